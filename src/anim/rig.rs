@@ -1,0 +1,416 @@
+//! The plain data of a loaded rig: what [`crate::gltf_import`] produces and everything else
+//! consumes. No `gltf` types appear here.
+//!
+//! Conventions: nodes are ordered parent before child (`nodes[i].parent < i`), every index
+//! below is into this rig's own arrays, and `gltf_index` keeps the file's numbering for
+//! messages and output.
+
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+
+/// A node's local transform as translation, rotation, scale: `M = T · R · S`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trs {
+    /// Translation.
+    pub translation: Vec3,
+    /// Unit rotation quaternion.
+    pub rotation: Quat,
+    /// Non-uniform scale.
+    pub scale: Vec3,
+}
+
+impl Default for Trs {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Trs {
+    /// The identity transform.
+    pub const IDENTITY: Self = Self {
+        translation: Vec3::ZERO,
+        rotation: Quat::IDENTITY,
+        scale: Vec3::ONE,
+    };
+
+    /// `T · R · S` as a matrix.
+    #[inline]
+    #[must_use]
+    pub fn to_mat4(&self) -> Mat4 {
+        Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// One node of the hierarchy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// The node's name in the file, if any.
+    pub name: Option<String>,
+    /// The node's index in the glTF file.
+    pub gltf_index: usize,
+    /// Parent node (always a smaller index), or `None` for a root.
+    pub parent: Option<usize>,
+    /// Child nodes.
+    pub children: Vec<usize>,
+    /// Rest (bind-time) local transform; animation channels replace its components.
+    pub rest: Trs,
+    /// Set when the file gave a matrix that is not exactly `T · R · S` (shear): used as the
+    /// local transform as long as no channel animates the node.
+    pub rest_matrix: Option<Mat4>,
+    /// Mesh instanced at this node.
+    pub mesh: Option<usize>,
+    /// Skin binding that mesh.
+    pub skin: Option<usize>,
+    /// Camera at this node.
+    pub camera: Option<usize>,
+    /// Morph weights of this node's instance of its mesh, overriding the mesh defaults.
+    pub weights: Option<Vec<f32>>,
+}
+
+/// A scene: a set of root nodes.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Scene {
+    /// Name in the file.
+    pub name: Option<String>,
+    /// Root nodes of the scene (rig indices).
+    pub roots: Vec<usize>,
+}
+
+/// A skin: joints and their inverse bind matrices.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Skin {
+    /// Name in the file.
+    pub name: Option<String>,
+    /// Joint nodes (rig indices), in the order `JOINTS_n` refers to them.
+    pub joints: Vec<usize>,
+    /// One inverse bind matrix per joint (identity where the file gives none).
+    pub inverse_bind: Vec<Mat4>,
+    /// The optional skeleton root node.
+    pub skeleton: Option<usize>,
+}
+
+/// Primitive topology as the file gave it. Strips and fans are converted to triangle lists
+/// on import; points and lines are kept but not rendered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Topology {
+    /// Triangle list (also strips and fans after conversion).
+    Triangles,
+    /// Points, kept for vertex output but not rendered.
+    Points,
+    /// Lines, line loops and line strips, kept for vertex output but not rendered.
+    Lines,
+}
+
+/// Per-vertex joint influences, up to 8 (`JOINTS_0/1`, `WEIGHTS_0/1`). Unused slots have
+/// weight 0 and joint 0.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Influences {
+    /// Joint indices into the skin's joint list.
+    pub joints: Vec<[u16; 8]>,
+    /// Weights as stored (decoded from normalised integers); skinning renormalises.
+    pub weights: Vec<[f32; 8]>,
+    /// 4 when only set 0 exists, 8 with set 1.
+    pub count: usize,
+}
+
+/// A morph target's deltas.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct MorphTarget {
+    /// Position deltas, one per vertex.
+    pub positions: Option<Vec<Vec3>>,
+    /// Normal deltas, one per vertex.
+    pub normals: Option<Vec<Vec3>>,
+}
+
+/// One mesh primitive with its vertex data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Primitive {
+    /// Topology.
+    pub topology: Topology,
+    /// `POSITION`.
+    pub positions: Vec<Vec3>,
+    /// `NORMAL`, if present.
+    pub normals: Option<Vec<Vec3>>,
+    /// `TEXCOORD_0`, if present.
+    pub uvs: Option<Vec<Vec2>>,
+    /// `COLOR_0` as linear RGBA, if present.
+    pub colors: Option<Vec<Vec4>>,
+    /// Joint influences, if skinned.
+    pub influences: Option<Influences>,
+    /// Vertex indices: 3 per triangle for [`Topology::Triangles`] (generated when the file
+    /// has none), else the file's indices or `0..n`.
+    pub indices: Vec<u32>,
+    /// Morph targets.
+    pub targets: Vec<MorphTarget>,
+    /// Material, or `None` for the glTF default material.
+    pub material: Option<usize>,
+}
+
+impl Primitive {
+    /// Number of vertices.
+    #[must_use]
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Number of triangles (0 for points and lines).
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        match self.topology {
+            Topology::Triangles => self.indices.len() / 3,
+            _ => 0,
+        }
+    }
+}
+
+/// A mesh: primitives and default morph weights.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Mesh {
+    /// Name in the file.
+    pub name: Option<String>,
+    /// Primitives.
+    pub primitives: Vec<Primitive>,
+    /// Default morph target weights (zeros when the file gives none).
+    pub weights: Vec<f32>,
+}
+
+/// Texture wrap mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// Repeat (glTF default).
+    #[default]
+    Repeat,
+    /// Mirrored repeat.
+    MirroredRepeat,
+    /// Clamp to edge.
+    ClampToEdge,
+}
+
+/// Texture filtering, reduced to what the renderer implements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Filter {
+    /// Bilinear (glTF default for rigblend).
+    #[default]
+    Linear,
+    /// Nearest texel.
+    Nearest,
+}
+
+/// A texture reference of a material.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    /// Index into [`Rig::images`].
+    pub image: usize,
+    /// Which `TEXCOORD_n` set (only 0 is imported; others fall back to 0).
+    pub texcoord: u32,
+    /// Wrap in u.
+    pub wrap_u: Wrap,
+    /// Wrap in v.
+    pub wrap_v: Wrap,
+    /// Magnification / minification filter.
+    pub filter: Filter,
+}
+
+/// Alpha mode of a material.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum AlphaMode {
+    /// Fully opaque.
+    #[default]
+    Opaque,
+    /// Alpha test against the cutoff.
+    Mask(f32),
+    /// Alpha blending (rendered opaque by rigblend's visibility buffer).
+    Blend,
+}
+
+/// The subset of a glTF material the renderer uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Name in the file.
+    pub name: Option<String>,
+    /// Linear RGBA base colour factor.
+    pub base_color_factor: Vec4,
+    /// Base colour texture (sRGB-encoded).
+    pub base_color_texture: Option<TextureRef>,
+    /// Double-sided: no back-face culling, normals flipped on back faces.
+    pub double_sided: bool,
+    /// Alpha mode.
+    pub alpha_mode: AlphaMode,
+}
+
+impl Default for Material {
+    /// The glTF default material: white, single-sided, opaque.
+    fn default() -> Self {
+        Self {
+            name: None,
+            base_color_factor: Vec4::ONE,
+            base_color_texture: None,
+            double_sided: false,
+            alpha_mode: AlphaMode::Opaque,
+        }
+    }
+}
+
+/// A decoded image, RGBA8, rows top to bottom, as stored (sRGB-encoded colour).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Image {
+    /// Name or URI in the file.
+    pub name: Option<String>,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 4` bytes.
+    pub rgba8: Vec<u8>,
+}
+
+/// Which property a channel animates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Property {
+    /// Translation (3 components).
+    Translation,
+    /// Rotation quaternion (4 components, stored x, y, z, w as glTF does).
+    Rotation,
+    /// Scale (3 components).
+    Scale,
+    /// Morph target weights (one per target).
+    Weights,
+}
+
+/// Keyframe interpolation as the file specifies it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
+    /// Hold the previous keyframe.
+    Step,
+    /// Lerp (slerp for rotations).
+    Linear,
+    /// Cubic Hermite spline; values are stored as (in-tangent, value, out-tangent) triples.
+    CubicSpline,
+}
+
+/// One animation channel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Channel {
+    /// Target node (rig index).
+    pub node: usize,
+    /// Target property.
+    pub property: Property,
+    /// Interpolation.
+    pub interpolation: Interpolation,
+    /// Keyframe times in seconds, strictly increasing, finite.
+    pub times: Vec<f32>,
+    /// Flat keyframe values: `times.len() * components` numbers, or three times that for
+    /// [`Interpolation::CubicSpline`] (in-tangent, value, out-tangent per keyframe).
+    pub values: Vec<f32>,
+    /// Numbers per value: 3, 4 (rotation) or the number of morph targets.
+    pub components: usize,
+}
+
+/// An animation clip.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Clip {
+    /// Name in the file.
+    pub name: Option<String>,
+    /// Channels.
+    pub channels: Vec<Channel>,
+    /// Earliest keyframe time over all channels (0 for an empty clip).
+    pub start: f32,
+    /// Latest keyframe time over all channels (0 for an empty clip).
+    pub end: f32,
+}
+
+impl Clip {
+    /// `end − start`.
+    #[must_use]
+    pub fn duration(&self) -> f32 {
+        self.end - self.start
+    }
+}
+
+/// A glTF camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Camera {
+    /// Perspective projection.
+    Perspective {
+        /// Vertical field of view in radians.
+        yfov: f32,
+        /// Aspect ratio, if given.
+        aspect: Option<f32>,
+        /// Near plane.
+        znear: f32,
+        /// Far plane, or `None` for infinite.
+        zfar: Option<f32>,
+    },
+    /// Orthographic projection.
+    Orthographic {
+        /// Half width.
+        xmag: f32,
+        /// Half height.
+        ymag: f32,
+        /// Near plane.
+        znear: f32,
+        /// Far plane.
+        zfar: f32,
+    },
+}
+
+/// Everything rigblend needs from a glTF file.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Rig {
+    /// Nodes, parent before child.
+    pub nodes: Vec<Node>,
+    /// Scenes.
+    pub scenes: Vec<Scene>,
+    /// The default scene (the file's `scene`, else 0 when scenes exist).
+    pub default_scene: Option<usize>,
+    /// Skins.
+    pub skins: Vec<Skin>,
+    /// Meshes.
+    pub meshes: Vec<Mesh>,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Decoded images.
+    pub images: Vec<Image>,
+    /// Animation clips.
+    pub clips: Vec<Clip>,
+    /// Cameras.
+    pub cameras: Vec<Camera>,
+}
+
+impl Rig {
+    /// The rest pose: every node's rest TRS.
+    #[must_use]
+    pub fn rest_pose(&self) -> Vec<Trs> {
+        self.nodes.iter().map(|n| n.rest).collect()
+    }
+
+    /// Finds a clip by name, or by index when `key` is a number.
+    #[must_use]
+    pub fn find_clip(&self, key: &str) -> Option<usize> {
+        if let Some(i) = self
+            .clips
+            .iter()
+            .position(|c| c.name.as_deref() == Some(key))
+        {
+            return Some(i);
+        }
+        key.parse::<usize>().ok().filter(|&i| i < self.clips.len())
+    }
+
+    /// Nodes of the default scene (all nodes reachable from its roots), in rig order; all
+    /// nodes when the file has no scene.
+    #[must_use]
+    pub fn scene_nodes(&self) -> Vec<usize> {
+        let Some(scene) = self.default_scene.and_then(|s| self.scenes.get(s)) else {
+            return (0..self.nodes.len()).collect();
+        };
+        let mut in_scene = vec![false; self.nodes.len()];
+        let mut stack: Vec<usize> = scene.roots.clone();
+        while let Some(n) = stack.pop() {
+            if !in_scene[n] {
+                in_scene[n] = true;
+                stack.extend(self.nodes[n].children.iter().copied());
+            }
+        }
+        (0..self.nodes.len()).filter(|&i| in_scene[i]).collect()
+    }
+}

@@ -1,0 +1,1 @@
+//! glTF import: the only module that touches the `gltf` crate.

@@ -1,0 +1,1 @@
+//! The wgpu compute path: skinning, raster and shading as compute shaders.

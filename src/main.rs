@@ -1,0 +1,49 @@
+//! The `rigblend` command-line tool. This is the only place that prints or exits.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// rigblend: glTF skeletal animation with dual-quaternion skinning, ScLERP blending and a
+/// deterministic CPU/GPU renderer.
+#[derive(Parser)]
+#[command(name = "rigblend", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Convert rotations and rigid motions between formalisms.
+    Convert(cli::convert::ConvertArgs),
+    /// Describe a glTF file: scenes, nodes, skins, meshes, materials, clips.
+    Info(cli::info::InfoArgs),
+    /// Print the posed nodes (and optionally skinned vertices) of a glTF file as JSON.
+    Pose(cli::pose::PoseArgs),
+    /// Render frames of a glTF file to PNG, GIF or APNG.
+    Render(cli::render::RenderArgs),
+    /// List GPU adapters and the features rigblend uses.
+    GpuInfo(cli::gpu_info::GpuInfoArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Convert(args) => cli::convert::run(args),
+        Command::Info(args) => cli::info::run(args),
+        Command::Pose(args) => cli::pose::run(args),
+        Command::Render(args) => cli::render::run(args),
+        Command::GpuInfo(args) => cli::gpu_info::run(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            // One line: the chain of causes joined by ": ".
+            eprintln!("error: {err:#}");
+            ExitCode::from(2)
+        }
+    }
+}

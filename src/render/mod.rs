@@ -1,0 +1,1 @@
+//! The deterministic CPU renderer: camera, fixed-point raster, shading, image encoding.

@@ -1,0 +1,1 @@
+//! CPU skinning: morph targets, linear blend skinning, dual-quaternion skinning.
