@@ -1,0 +1,719 @@
+//! The per-primitive skinning job and its per-vertex kernels.
+//!
+//! The kernels are written as explicit f32 arithmetic (no library calls whose internal
+//! operation order could change), because `shaders/skin.wgsl` repeats them step by step.
+
+use glam::{Mat3, Mat4, Vec3, Vec4};
+
+use super::{Attribute, SkinError, SkinningMethod};
+use crate::anim::{Influences, MorphTarget, PaletteEntry};
+
+/// How a primitive's morphed vertices are moved.
+#[derive(Clone, Copy, Debug)]
+pub enum Deform<'a> {
+    /// Skinned by the joints of a palette.
+    Skinned {
+        /// Per-vertex joint influences.
+        influences: &'a Influences,
+        /// The skin's palette, indexed by the influences' joint indices.
+        palette: &'a [PaletteEntry],
+        /// LBS or two-phase DQS.
+        method: SkinningMethod,
+    },
+    /// Moved rigidly (or affinely) by one matrix: unskinned meshes use their node's world
+    /// matrix. Same formulas as LBS with one influence of weight 1.
+    Matrix(Mat4),
+}
+
+/// Morphs and skins one primitive into caller-owned output slices (no allocation).
+///
+/// Inputs are borrowed; `out_positions` (and `out_normals` when the input has normals) must
+/// have one entry per vertex. [`SkinJob::run`] validates first and writes nothing on error.
+#[derive(Debug)]
+pub struct SkinJob<'a> {
+    /// Bind-pose positions.
+    pub positions: &'a [Vec3],
+    /// Bind-pose normals, if any.
+    pub normals: Option<&'a [Vec3]>,
+    /// Morph targets (may be empty).
+    pub targets: &'a [MorphTarget],
+    /// One weight per morph target.
+    pub morph_weights: &'a [f32],
+    /// Skinning or a single matrix.
+    pub deform: Deform<'a>,
+    /// Output positions, one per vertex.
+    pub out_positions: &'a mut [Vec3],
+    /// Output normals, one per vertex; required exactly when `normals` is given.
+    pub out_normals: Option<&'a mut [Vec3]>,
+}
+
+impl SkinJob<'_> {
+    /// Checks every rule of the job:
+    /// - output positions have one entry per input position;
+    /// - input normals, when given, have one per vertex, and output normals are given exactly
+    ///   when input normals are, with one per vertex;
+    /// - one morph weight per target, and each target's position and normal deltas (where
+    ///   present) have one per vertex;
+    /// - influences: at most 8 slots, joint and weight arrays with one entry per vertex, and
+    ///   every slot with a nonzero weight names a joint inside the palette.
+    pub fn validate(&self) -> Result<(), SkinError> {
+        let n = self.positions.len();
+        if self.out_positions.len() != n {
+            return Err(SkinError::LengthMismatch {
+                what: "output",
+                attribute: Attribute::Positions,
+                expected: n,
+                actual: self.out_positions.len(),
+            });
+        }
+        match (self.normals, self.out_normals.as_deref()) {
+            (Some(normals), Some(out)) => {
+                if normals.len() != n {
+                    return Err(SkinError::LengthMismatch {
+                        what: "input",
+                        attribute: Attribute::Normals,
+                        expected: n,
+                        actual: normals.len(),
+                    });
+                }
+                if out.len() != n {
+                    return Err(SkinError::LengthMismatch {
+                        what: "output",
+                        attribute: Attribute::Normals,
+                        expected: n,
+                        actual: out.len(),
+                    });
+                }
+            }
+            (None, None) => {}
+            (input, output) => {
+                return Err(SkinError::NormalsPresence {
+                    input: input.is_some(),
+                    output: output.is_some(),
+                })
+            }
+        }
+        if self.morph_weights.len() != self.targets.len() {
+            return Err(SkinError::MorphWeightCount {
+                expected: self.targets.len(),
+                actual: self.morph_weights.len(),
+            });
+        }
+        for (target, t) in self.targets.iter().enumerate() {
+            for (attribute, deltas) in [
+                (Attribute::Positions, t.positions.as_deref()),
+                (Attribute::Normals, t.normals.as_deref()),
+            ] {
+                if let Some(d) = deltas {
+                    if d.len() != n {
+                        return Err(SkinError::MorphTargetLength {
+                            target,
+                            attribute,
+                            expected: n,
+                            actual: d.len(),
+                        });
+                    }
+                }
+            }
+        }
+        if let Deform::Skinned {
+            influences,
+            palette,
+            ..
+        } = self.deform
+        {
+            validate_influences(influences, palette.len(), n)?;
+        }
+        Ok(())
+    }
+
+    /// Validates, then morphs and skins every vertex into the outputs.
+    pub fn run(&mut self) -> Result<(), SkinError> {
+        self.validate()?;
+        let n = self.positions.len();
+        let mut out_normals = self.out_normals.as_deref_mut();
+        for v in 0..n {
+            let (p, nrm) = morph_vertex(
+                self.positions,
+                self.normals,
+                self.targets,
+                self.morph_weights,
+                v,
+            );
+            let (p, nrm) = match self.deform {
+                Deform::Matrix(m) => {
+                    let blend = AffineBlend::single(&m);
+                    (blend.apply_point(p), blend.apply_normal(nrm))
+                }
+                Deform::Skinned {
+                    influences,
+                    palette,
+                    method,
+                } => {
+                    let weights = &influences.weights[v];
+                    let joints = &influences.joints[v];
+                    skin_vertex(
+                        &joints[..influences.count],
+                        &weights[..influences.count],
+                        palette,
+                        method,
+                        p,
+                        nrm,
+                    )
+                }
+            };
+            self.out_positions[v] = p;
+            if let Some(out) = out_normals.as_deref_mut() {
+                out[v] = nrm;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The influence rules of [`SkinJob::validate`], shared with the GPU skinner.
+pub(crate) fn validate_influences(
+    influences: &Influences,
+    palette_len: usize,
+    vertex_count: usize,
+) -> Result<(), SkinError> {
+    if influences.count > 8 {
+        return Err(SkinError::InfluenceCount {
+            count: influences.count,
+        });
+    }
+    for (attribute, len) in [
+        (Attribute::Joints, influences.joints.len()),
+        (Attribute::Weights, influences.weights.len()),
+    ] {
+        if len != vertex_count {
+            return Err(SkinError::LengthMismatch {
+                what: "input",
+                attribute,
+                expected: vertex_count,
+                actual: len,
+            });
+        }
+    }
+    for (vertex, (joints, weights)) in influences
+        .joints
+        .iter()
+        .zip(&influences.weights)
+        .enumerate()
+    {
+        for slot in 0..influences.count {
+            if weights[slot] != 0.0 && usize::from(joints[slot]) >= palette_len {
+                return Err(SkinError::JointOutOfPalette {
+                    vertex,
+                    slot,
+                    joint: joints[slot],
+                    palette_len,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Morphed position and normal of vertex `v` (normal zero when there are none).
+#[inline]
+fn morph_vertex(
+    positions: &[Vec3],
+    normals: Option<&[Vec3]>,
+    targets: &[MorphTarget],
+    weights: &[f32],
+    v: usize,
+) -> (Vec3, Vec3) {
+    let mut p = positions[v];
+    let mut n = normals.map_or(Vec3::ZERO, |ns| ns[v]);
+    for (t, &w) in targets.iter().zip(weights) {
+        if w == 0.0 {
+            continue;
+        }
+        if let Some(dp) = &t.positions {
+            p += dp[v] * w;
+        }
+        if normals.is_some() {
+            if let Some(dn) = &t.normals {
+                n += dn[v] * w;
+            }
+        }
+    }
+    (p, n)
+}
+
+/// A blended affine transform kept as four columns (the 3×3 part and the translation).
+#[derive(Clone, Copy)]
+struct AffineBlend {
+    c0: Vec3,
+    c1: Vec3,
+    c2: Vec3,
+    c3: Vec3,
+}
+
+impl AffineBlend {
+    const ZERO: Self = Self {
+        c0: Vec3::ZERO,
+        c1: Vec3::ZERO,
+        c2: Vec3::ZERO,
+        c3: Vec3::ZERO,
+    };
+
+    /// The matrix as one influence of weight 1 (so that the GPU's 1-joint palette for
+    /// unskinned meshes gives exactly the same numbers).
+    #[inline]
+    fn single(m: &Mat4) -> Self {
+        let mut b = Self::ZERO;
+        b.add_mat4(m, 1.0);
+        b
+    }
+
+    #[inline]
+    fn add_mat4(&mut self, m: &Mat4, w: f32) {
+        self.c0 += m.x_axis.truncate() * w;
+        self.c1 += m.y_axis.truncate() * w;
+        self.c2 += m.z_axis.truncate() * w;
+        self.c3 += m.w_axis.truncate() * w;
+    }
+
+    #[inline]
+    fn add_mat3(&mut self, m: &Mat3, w: f32) {
+        self.c0 += m.x_axis * w;
+        self.c1 += m.y_axis * w;
+        self.c2 += m.z_axis * w;
+    }
+
+    /// `M p` (with the translation column).
+    #[inline]
+    fn apply_point(&self, p: Vec3) -> Vec3 {
+        self.c0 * p.x + self.c1 * p.y + self.c2 * p.z + self.c3
+    }
+
+    /// `A p` (3×3 part only).
+    #[inline]
+    fn apply_linear(&self, p: Vec3) -> Vec3 {
+        self.c0 * p.x + self.c1 * p.y + self.c2 * p.z
+    }
+
+    /// `sign(det A) · cof(A) n`, the inverse transpose up to a positive factor, not yet
+    /// normalised. The cofactor's columns are `c1×c2, c2×c0, c0×c1`.
+    #[inline]
+    fn cofactor_normal(&self, n: Vec3) -> Vec3 {
+        let k0 = self.c1.cross(self.c2);
+        let k1 = self.c2.cross(self.c0);
+        let k2 = self.c0.cross(self.c1);
+        let det = self.c0.dot(k0);
+        let m = k0 * n.x + k1 * n.y + k2 * n.z;
+        if det < 0.0 {
+            -m
+        } else {
+            m
+        }
+    }
+
+    #[inline]
+    fn apply_normal(&self, n: Vec3) -> Vec3 {
+        normalize_or_zero(self.cofactor_normal(n))
+    }
+}
+
+/// `v / |v|`, or zero for a zero vector (written out so the shader can repeat it).
+#[inline]
+fn normalize_or_zero(v: Vec3) -> Vec3 {
+    let len2 = v.dot(v);
+    if len2 > 0.0 {
+        v * (1.0 / len2.sqrt())
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// Rotates `v` by the unit quaternion `q = (x, y, z, w)`:
+/// `t = 2 u × v`, `v' = v + w t + u × t`.
+#[inline]
+fn rotate(q: Vec4, v: Vec3) -> Vec3 {
+    let u = q.truncate();
+    let t = u.cross(v) * 2.0;
+    v + t * q.w + u.cross(t)
+}
+
+/// Skins one morphed vertex (position, normal) by its influences.
+#[inline]
+fn skin_vertex(
+    joints: &[u16],
+    weights: &[f32],
+    palette: &[PaletteEntry],
+    method: SkinningMethod,
+    p: Vec3,
+    n: Vec3,
+) -> (Vec3, Vec3) {
+    let mut total = 0.0f32;
+    let mut pivot = usize::MAX;
+    for (slot, &w) in weights.iter().enumerate() {
+        if w != 0.0 {
+            total += w;
+            if pivot == usize::MAX || w > weights[pivot] {
+                pivot = slot;
+            }
+        }
+    }
+    // Also rejects NaN totals.
+    if !(total > 0.0 && total.is_finite()) {
+        return (p, normalize_or_zero(n));
+    }
+    let inv_total = 1.0 / total;
+    match method {
+        SkinningMethod::Lbs => {
+            let mut blend = AffineBlend::ZERO;
+            for (&j, &w) in joints.iter().zip(weights) {
+                if w != 0.0 {
+                    blend.add_mat4(&palette[usize::from(j)].matrix, w * inv_total);
+                }
+            }
+            (blend.apply_point(p), blend.apply_normal(n))
+        }
+        SkinningMethod::Dqs => {
+            let pivot_real = Vec4::from(palette[usize::from(joints[pivot])].rigid.real);
+            let mut scale_shear = AffineBlend::ZERO;
+            let mut real = Vec4::ZERO;
+            let mut dual = Vec4::ZERO;
+            for (&j, &w) in joints.iter().zip(weights) {
+                if w == 0.0 {
+                    continue;
+                }
+                let entry = &palette[usize::from(j)];
+                let wn = w * inv_total;
+                scale_shear.add_mat3(&entry.scale_shear, wn);
+                let r = Vec4::from(entry.rigid.real);
+                let s = if pivot_real.dot(r) < 0.0 { -wn } else { wn };
+                real += r * s;
+                dual += Vec4::from(entry.rigid.dual) * s;
+            }
+            // Phase 1: scale and shear, linearly blended.
+            let ps = scale_shear.apply_linear(p);
+            let ns = scale_shear.cofactor_normal(n);
+            // Phase 2: the blended rigid motion, normalised (|r| = 1, r·d = 0).
+            let len = real.dot(real).sqrt();
+            if !(len > 0.0) {
+                return (ps, normalize_or_zero(ns));
+            }
+            let inv_len = 1.0 / len;
+            let r = real * inv_len;
+            let d = dual * inv_len;
+            let d = d - r * r.dot(d);
+            let rv = r.truncate();
+            let dv = d.truncate();
+            let t = (dv * r.w - rv * d.w + rv.cross(dv)) * 2.0;
+            (rotate(r, ps) + t, normalize_or_zero(rotate(r, ns)))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::DualQuat;
+    use glam::Quat;
+
+    fn rigid_entry(m: Mat4) -> PaletteEntry {
+        PaletteEntry {
+            matrix: m,
+            rigid: DualQuat::from_mat4(&m),
+            scale_shear: Mat3::IDENTITY,
+        }
+    }
+
+    fn one_joint(count: usize, joint: u16) -> Influences {
+        let mut j = [0u16; 8];
+        let mut w = [0f32; 8];
+        j[0] = joint;
+        w[0] = 1.0;
+        Influences {
+            joints: vec![j; count],
+            weights: vec![w; count],
+            count: 4,
+        }
+    }
+
+    #[test]
+    fn rotate_matches_glam() {
+        let q = Quat::from_axis_angle(Vec3::new(1.0, 2.0, -0.5).normalize(), 1.3);
+        let v = Vec3::new(0.3, -1.0, 2.0);
+        let ours = rotate(Vec4::from(q), v);
+        assert!((ours - q * v).length() < 1e-6, "{ours} vs {}", q * v);
+    }
+
+    #[test]
+    fn cofactor_normal_is_inverse_transpose_direction() {
+        let m = Mat4::from_scale_rotation_translation(
+            Vec3::new(2.0, -0.5, 3.0),
+            Quat::from_rotation_y(0.7),
+            Vec3::ONE,
+        );
+        let n = Vec3::new(0.2, 0.9, -0.4).normalize();
+        let ours = AffineBlend::single(&m).apply_normal(n);
+        let reference = (Mat3::from_mat4(m).inverse().transpose() * n).normalize();
+        assert!((ours - reference).length() < 1e-6, "{ours} vs {reference}");
+    }
+
+    #[test]
+    fn zero_weights_keep_the_morphed_bind_position() {
+        let positions = [Vec3::new(1.0, 2.0, 3.0)];
+        let normals = [Vec3::new(0.0, 2.0, 0.0)];
+        let targets = [MorphTarget {
+            positions: Some(vec![Vec3::X]),
+            normals: None,
+        }];
+        let influences = Influences {
+            joints: vec![[0; 8]],
+            weights: vec![[0.0; 8]],
+            count: 8,
+        };
+        let palette = [rigid_entry(Mat4::from_translation(Vec3::splat(5.0)))];
+        for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+            let mut out_p = [Vec3::ZERO];
+            let mut out_n = [Vec3::ZERO];
+            SkinJob {
+                positions: &positions,
+                normals: Some(&normals),
+                targets: &targets,
+                morph_weights: &[0.5],
+                deform: Deform::Skinned {
+                    influences: &influences,
+                    palette: &palette,
+                    method,
+                },
+                out_positions: &mut out_p,
+                out_normals: Some(&mut out_n),
+            }
+            .run()
+            .unwrap();
+            assert_eq!(out_p[0], Vec3::new(1.5, 2.0, 3.0), "{method:?}");
+            assert_eq!(out_n[0], Vec3::Y, "{method:?}");
+        }
+    }
+
+    #[test]
+    fn morph_targets_add_weighted_deltas() {
+        let positions = [Vec3::ZERO, Vec3::ONE];
+        let normals = [Vec3::Z, Vec3::Z];
+        let targets = [
+            MorphTarget {
+                positions: Some(vec![Vec3::X, Vec3::Y]),
+                normals: Some(vec![Vec3::X, Vec3::ZERO]),
+            },
+            MorphTarget {
+                positions: Some(vec![Vec3::Z, Vec3::Z]),
+                normals: None,
+            },
+        ];
+        let mut out_p = [Vec3::ZERO; 2];
+        let mut out_n = [Vec3::ZERO; 2];
+        SkinJob {
+            positions: &positions,
+            normals: Some(&normals),
+            targets: &targets,
+            morph_weights: &[1.0, 0.25],
+            deform: Deform::Matrix(Mat4::IDENTITY),
+            out_positions: &mut out_p,
+            out_normals: Some(&mut out_n),
+        }
+        .run()
+        .unwrap();
+        assert_eq!(
+            out_p,
+            [Vec3::new(1.0, 0.0, 0.25), Vec3::new(1.0, 2.0, 1.25)]
+        );
+        assert!((out_n[0] - Vec3::new(1.0, 0.0, 1.0).normalize()).length() < 1e-6);
+        assert_eq!(out_n[1], Vec3::Z);
+    }
+
+    #[test]
+    fn weights_are_renormalised() {
+        let a = Mat4::from_translation(Vec3::X);
+        let b = Mat4::from_translation(Vec3::Y);
+        let palette = [rigid_entry(a), rigid_entry(b)];
+        let mut j = [0u16; 8];
+        j[1] = 1;
+        let mut w = [0f32; 8];
+        w[0] = 0.2;
+        w[1] = 0.2;
+        let influences = Influences {
+            joints: vec![j],
+            weights: vec![w],
+            count: 4,
+        };
+        for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+            let mut out = [Vec3::ZERO];
+            SkinJob {
+                positions: &[Vec3::ZERO],
+                normals: None,
+                targets: &[],
+                morph_weights: &[],
+                deform: Deform::Skinned {
+                    influences: &influences,
+                    palette: &palette,
+                    method,
+                },
+                out_positions: &mut out,
+                out_normals: None,
+            }
+            .run()
+            .unwrap();
+            assert!(
+                (out[0] - Vec3::new(0.5, 0.5, 0.0)).length() < 1e-6,
+                "{method:?}: {}",
+                out[0]
+            );
+        }
+    }
+
+    /// Every invalid setup the job rejects, one by one.
+    #[test]
+    fn validate_rejects_every_invalid_setup() {
+        let positions = [Vec3::ZERO; 2];
+        let normals = [Vec3::Z; 2];
+        let palette = [rigid_entry(Mat4::IDENTITY)];
+        let good = one_joint(2, 0);
+        let bad_joint = one_joint(2, 1);
+        let short = one_joint(1, 0);
+        let mut too_many = one_joint(2, 0);
+        too_many.count = 9;
+        let target_short = [MorphTarget {
+            positions: Some(vec![Vec3::X]),
+            normals: None,
+        }];
+        let target_normals_short = [MorphTarget {
+            positions: None,
+            normals: Some(vec![Vec3::X; 3]),
+        }];
+        let skinned = |influences| Deform::Skinned {
+            influences,
+            palette: &palette,
+            method: SkinningMethod::Dqs,
+        };
+        type Case<'a> = (
+            &'a str,
+            Option<&'a [Vec3]>,
+            usize,
+            Option<usize>,
+            &'a [MorphTarget],
+            &'a [f32],
+            Deform<'a>,
+        );
+        let cases: Vec<Case> = vec![
+            ("short output", None, 1, None, &[], &[], skinned(&good)),
+            (
+                "missing output normals",
+                Some(&normals),
+                2,
+                None,
+                &[],
+                &[],
+                skinned(&good),
+            ),
+            (
+                "output normals without input",
+                None,
+                2,
+                Some(2),
+                &[],
+                &[],
+                skinned(&good),
+            ),
+            (
+                "short output normals",
+                Some(&normals),
+                2,
+                Some(1),
+                &[],
+                &[],
+                skinned(&good),
+            ),
+            (
+                "short input normals",
+                Some(&normals[..1]),
+                2,
+                Some(2),
+                &[],
+                &[],
+                skinned(&good),
+            ),
+            (
+                "weights without targets",
+                None,
+                2,
+                None,
+                &[],
+                &[1.0],
+                skinned(&good),
+            ),
+            (
+                "short target positions",
+                None,
+                2,
+                None,
+                &target_short,
+                &[1.0],
+                skinned(&good),
+            ),
+            (
+                "long target normals",
+                Some(&normals),
+                2,
+                Some(2),
+                &target_normals_short,
+                &[1.0],
+                skinned(&good),
+            ),
+            (
+                "joint outside palette",
+                None,
+                2,
+                None,
+                &[],
+                &[],
+                skinned(&bad_joint),
+            ),
+            ("short influences", None, 2, None, &[], &[], skinned(&short)),
+            (
+                "nine influences",
+                None,
+                2,
+                None,
+                &[],
+                &[],
+                skinned(&too_many),
+            ),
+        ];
+        for (name, normals_in, out_len, out_normals_len, targets, weights, deform) in cases {
+            let mut out_p = vec![Vec3::ZERO; out_len];
+            let mut out_n = out_normals_len.map(|l| vec![Vec3::ZERO; l]);
+            let mut job = SkinJob {
+                positions: &positions,
+                normals: normals_in,
+                targets,
+                morph_weights: weights,
+                deform,
+                out_positions: &mut out_p,
+                out_normals: out_n.as_deref_mut(),
+            };
+            assert!(job.validate().is_err(), "{name} should be rejected");
+            assert!(job.run().is_err(), "{name}: run must validate");
+        }
+        // And the valid setup passes.
+        let mut out_p = [Vec3::ZERO; 2];
+        let mut out_n = [Vec3::ZERO; 2];
+        SkinJob {
+            positions: &positions,
+            normals: Some(&normals),
+            targets: &[],
+            morph_weights: &[],
+            deform: skinned(&good),
+            out_positions: &mut out_p,
+            out_normals: Some(&mut out_n),
+        }
+        .run()
+        .expect("valid job");
+    }
+}
