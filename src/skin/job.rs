@@ -394,7 +394,7 @@ fn skin_vertex(
             let ns = scale_shear.cofactor_normal(n);
             // Phase 2: the blended rigid motion, normalised (|r| = 1, r·d = 0).
             let len = real.dot(real).sqrt();
-            if !(len > 0.0) {
+            if len.is_nan() || len == 0.0 {
                 return (ps, normalize_or_zero(ns));
             }
             let inv_len = 1.0 / len;
