@@ -1,1 +1,5 @@
 //! The wgpu compute path: skinning, raster and shading as compute shaders.
+
+pub mod context;
+
+pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};
