@@ -61,6 +61,9 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// The rig or frame handed to a GPU job is inconsistent (the CPU skinning rules).
+    #[error("GPU skinning input: {0}")]
+    Skin(#[from] crate::skin::SkinError),
     /// Mapping a buffer for readback failed.
     #[error("GPU readback of {what} failed: {message}")]
     Readback {

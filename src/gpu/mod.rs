@@ -1,5 +1,7 @@
 //! The wgpu compute path: skinning, raster and shading as compute shaders.
 
 pub mod context;
+pub mod skin;
 
 pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};
+pub use skin::{GpuSkinner, SkinnedVertex};

@@ -37,7 +37,9 @@
 mod job;
 mod poser;
 
+pub(crate) use job::validate_influences;
 pub use job::{Deform, SkinJob};
+pub(crate) use poser::{default_morph_weights, for_each_scene_primitive, instance_morph_weights};
 pub use poser::{PosedPrimitive, ScenePoser};
 
 /// How joint transforms are blended per vertex.
@@ -164,6 +166,16 @@ pub enum SkinError {
         skin: usize,
         /// Number of palettes in the frame.
         palettes: usize,
+    },
+    /// A frame's palette for a skin does not have one entry per joint of the skin.
+    #[error("skin {skin}: palette of {actual} entries for {expected} joints")]
+    PaletteLength {
+        /// Skin index.
+        skin: usize,
+        /// The skin's joint count.
+        expected: usize,
+        /// The palette's length.
+        actual: usize,
     },
     /// An error while skinning one primitive of one mesh instance.
     #[error("node {node}, mesh {mesh}, primitive {primitive}: {source}")]

@@ -130,6 +130,31 @@ impl ScenePoser {
     }
 }
 
+/// The morph weights a mesh instance uses when the frame gives none: the node's, else the
+/// mesh's defaults.
+pub(crate) fn default_morph_weights(rig: &Rig, node: usize, mesh: usize) -> &[f32] {
+    rig.nodes[node]
+        .weights
+        .as_deref()
+        .unwrap_or(&rig.meshes[mesh].weights)
+}
+
+/// The morph weights of a mesh instance in a frame: `frame.morph_weights[node]` when it is
+/// not empty (or the primitive has no targets), else `defaults`.
+pub(crate) fn instance_morph_weights<'a>(
+    frame: &'a FramePose,
+    node: usize,
+    target_count: usize,
+    defaults: &'a [f32],
+) -> &'a [f32] {
+    let from_frame = frame.morph_weights.get(node).map_or(&[][..], Vec::as_slice);
+    if !from_frame.is_empty() || target_count == 0 {
+        from_frame
+    } else {
+        defaults
+    }
+}
+
 fn pose_primitive(
     rig: &Rig,
     frame: &FramePose,
@@ -146,12 +171,12 @@ fn pose_primitive(
         node,
         world_len: frame.world.len(),
     })?;
-    let frame_weights = frame.morph_weights.get(node).map_or(&[][..], Vec::as_slice);
-    let morph_weights = if !frame_weights.is_empty() || prim.targets.is_empty() {
-        frame_weights
-    } else {
-        n.weights.as_deref().unwrap_or(&m.weights)
-    };
+    let morph_weights = instance_morph_weights(
+        frame,
+        node,
+        prim.targets.len(),
+        default_morph_weights(rig, node, mesh),
+    );
     let deform = match (n.skin, prim.influences.as_ref()) {
         (Some(skin), Some(influences)) => {
             let palette = frame.palettes.get(skin).ok_or(SkinError::MissingPalette {

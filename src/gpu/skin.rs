@@ -1,0 +1,691 @@
+//! GPU skinning: the compute shader `shaders/skin.wgsl` runs the CPU skinning rules of
+//! [`crate::skin`] (morph targets, LBS, two-phase DQS) and writes one vertex buffer per
+//! posed primitive, usable directly as a vertex buffer in a caller's render pass.
+//!
+//! ```text
+//!  new():  per primitive instance: bind vertices, influences, morph deltas (uploaded once),
+//!          params, output buffer, bind group; palette and weight buffers sized for the rig
+//!  skin(): palettes (matrix + dual quaternion + scale/shear) and morph weights written,
+//!          one compute pass, one dispatch per instance, one submission
+//! ```
+//!
+//! Unskinned instances get their node's world matrix as a one-entry palette, applied with
+//! the same formulas as LBS with a single influence of weight 1 (what the CPU does too).
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::context::{GpuContext, GpuError};
+use crate::anim::{FramePose, Rig};
+use crate::skin::{
+    default_morph_weights, for_each_scene_primitive, instance_morph_weights, validate_influences,
+    Attribute, SkinError, SkinningMethod,
+};
+
+/// One skinned vertex as the shader writes it: world-space position (`w = 1`) and unit
+/// normal (`w = 0`; all zero when the primitive has no normals).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SkinnedVertex {
+    /// `[x, y, z, 1]`.
+    pub position: [f32; 4],
+    /// `[nx, ny, nz, 0]`.
+    pub normal: [f32; 4],
+}
+
+impl SkinnedVertex {
+    /// The vertex buffer layout of [`SkinnedVertex`]: position at shader location 0 and
+    /// normal at location 1, both `Float32x4`.
+    pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<SkinnedVertex>() as wgpu::BufferAddress,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4],
+    };
+}
+
+/// Mirrors `Params` in the shader.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct GpuParams {
+    vertex_count: u32,
+    target_count: u32,
+    influence_count: u32,
+    method: u32,
+    skinned: u32,
+    has_normals: u32,
+    palette_offset: u32,
+    weight_offset: u32,
+}
+
+/// Mirrors `InVertex`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct GpuInVertex {
+    position: [f32; 4],
+    normal: [f32; 4],
+}
+
+/// Mirrors `Influence`: joints packed two per `u32`, low half first.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct GpuInfluence {
+    joints: [u32; 4],
+    w0: [f32; 4],
+    w1: [f32; 4],
+}
+
+/// Mirrors `PaletteEntry` (144 bytes, 16-byte aligned).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+struct GpuPaletteEntry {
+    matrix: [f32; 16],
+    real: [f32; 4],
+    dual: [f32; 4],
+    s0: [f32; 4],
+    s1: [f32; 4],
+    s2: [f32; 4],
+}
+
+impl GpuPaletteEntry {
+    fn of(e: &crate::anim::PaletteEntry) -> Self {
+        let s = e.scale_shear;
+        Self {
+            matrix: e.matrix.to_cols_array(),
+            real: e.rigid.real.to_array(),
+            dual: e.rigid.dual.to_array(),
+            s0: s.x_axis.extend(0.0).to_array(),
+            s1: s.y_axis.extend(0.0).to_array(),
+            s2: s.z_axis.extend(0.0).to_array(),
+        }
+    }
+
+    fn of_matrix(m: &glam::Mat4) -> Self {
+        Self {
+            matrix: m.to_cols_array(),
+            ..Self::default()
+        }
+    }
+}
+
+/// One posed primitive on the GPU.
+struct Instance {
+    node: usize,
+    mesh: usize,
+    primitive: usize,
+    /// The skin whose palette drives it, or `None` for the node's world matrix.
+    skin: Option<usize>,
+    vertex_count: u32,
+    target_count: usize,
+    params: GpuParams,
+    /// Morph weights used when the frame has none for the node.
+    default_weights: Vec<f32>,
+    params_buffer: wgpu::Buffer,
+    output: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Static inputs, kept alive for the bind group.
+    _inputs: Vec<wgpu::Buffer>,
+}
+
+/// Skins every mesh instance of a rig's default scene on the GPU, frame after frame, into
+/// vertex buffers of [`SkinnedVertex`] (`STORAGE | VERTEX | COPY_SRC`).
+///
+/// The pipeline and all buffers are created by [`GpuSkinner::new`]; [`GpuSkinner::skin`]
+/// only writes the frame's palettes and morph weights and submits one command buffer.
+pub struct GpuSkinner {
+    pipeline: wgpu::ComputePipeline,
+    instances: Vec<Instance>,
+    /// Palette offset per skin used by some instance, and the skin's joint count.
+    skin_slots: Vec<Option<(u32, usize)>>,
+    palette_buffer: wgpu::Buffer,
+    weights_buffer: wgpu::Buffer,
+    palette_staging: Vec<GpuPaletteEntry>,
+    weight_staging: Vec<f32>,
+    method: Option<SkinningMethod>,
+}
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Creates a buffer holding `contents` (at least `min_bytes`, zero-padded), after checking
+/// its size against the device limits.
+fn buffer_with(
+    ctx: &GpuContext,
+    label: &str,
+    contents: &[u8],
+    min_bytes: usize,
+    usage: wgpu::BufferUsages,
+) -> Result<wgpu::Buffer, GpuError> {
+    let len = contents.len().max(min_bytes).next_multiple_of(16);
+    ctx.check_storage_size(label, len as u64)?;
+    if contents.len() == len {
+        return Ok(ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            }));
+    }
+    let mut padded = vec![0u8; len];
+    padded[..contents.len()].copy_from_slice(contents);
+    Ok(ctx
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: &padded,
+            usage,
+        }))
+}
+
+fn method_code(method: SkinningMethod) -> u32 {
+    match method {
+        SkinningMethod::Dqs => 0,
+        SkinningMethod::Lbs => 1,
+    }
+}
+
+impl GpuSkinner {
+    /// Builds the pipeline and uploads the static vertex data of every primitive instance
+    /// of the rig's default scene (the instances and their order are those of
+    /// [`crate::skin::ScenePoser`]).
+    ///
+    /// # Errors
+    /// [`GpuError::Skin`] when the rig's data break the skinning rules (lengths, joint
+    /// indices outside the skin), [`GpuError::OverLimit`] when a buffer exceeds the device's
+    /// limits, [`GpuError::Wgpu`] when wgpu reports an error.
+    pub fn new(ctx: &GpuContext, rig: &Rig) -> Result<Self, GpuError> {
+        let device = &ctx.device;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("rigblend skin.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/skin.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("rigblend skin bind group layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, true),
+                storage_entry(4, true),
+                storage_entry(5, true),
+                storage_entry(6, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("rigblend skin pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("rigblend skin pipeline"),
+            layout: Some(&pipeline_layout),
+            module: &module,
+            entry_point: Some("skin_main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+
+        // The instance list and the static layout of the palette and weight buffers.
+        let mut found = Vec::new();
+        let (mut in_scene, mut stack) = (Vec::new(), Vec::new());
+        for_each_scene_primitive(rig, &mut in_scene, &mut stack, |node, mesh, primitive| {
+            found.push((node, mesh, primitive));
+            Ok(())
+        })?;
+        let mut skin_slots: Vec<Option<(u32, usize)>> = vec![None; rig.skins.len()];
+        let mut palette_len = 0u32;
+        let mut weight_len = 0u32;
+        let mut instances = Vec::with_capacity(found.len());
+        let mut pending = Vec::with_capacity(found.len());
+        for &(node, mesh, primitive) in &found {
+            let prim = &rig.meshes[mesh].primitives[primitive];
+            let skin = match (rig.nodes[node].skin, &prim.influences) {
+                (Some(s), Some(_)) if s < rig.skins.len() => Some(s),
+                (Some(s), Some(_)) => {
+                    return Err(SkinError::MissingPalette {
+                        node,
+                        skin: s,
+                        palettes: rig.skins.len(),
+                    }
+                    .into())
+                }
+                _ => None,
+            };
+            let palette_offset = match skin {
+                Some(s) => match skin_slots[s] {
+                    Some((offset, _)) => offset,
+                    None => {
+                        let offset = palette_len;
+                        let joints = rig.skins[s].joints.len();
+                        skin_slots[s] = Some((offset, joints));
+                        palette_len += joints as u32;
+                        offset
+                    }
+                },
+                None => {
+                    palette_len += 1;
+                    palette_len - 1
+                }
+            };
+            let weight_offset = weight_len;
+            weight_len += prim.targets.len() as u32;
+            pending.push((node, mesh, primitive, skin, palette_offset, weight_offset));
+        }
+        let palette_buffer = buffer_with(
+            ctx,
+            "rigblend skin palettes",
+            &[],
+            palette_len as usize * std::mem::size_of::<GpuPaletteEntry>(),
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let weights_buffer = buffer_with(
+            ctx,
+            "rigblend skin morph weights",
+            &[],
+            weight_len as usize * 4,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        )?;
+
+        for (node, mesh, primitive, skin, palette_offset, weight_offset) in pending {
+            let prim = &rig.meshes[mesh].primitives[primitive];
+            let instance = Self::upload_instance(
+                ctx,
+                &layout,
+                rig,
+                (node, mesh, primitive),
+                skin,
+                palette_offset,
+                weight_offset,
+                &palette_buffer,
+                &weights_buffer,
+            )
+            .map_err(|e| match e {
+                GpuError::Skin(source) => GpuError::Skin(SkinError::InPrimitive {
+                    node,
+                    mesh,
+                    primitive,
+                    source: Box::new(source),
+                }),
+                other => other,
+            })?;
+            debug_assert_eq!(instance.target_count, prim.targets.len());
+            instances.push(instance);
+        }
+        ctx.check("creating the GPU skinner")?;
+        Ok(Self {
+            pipeline,
+            instances,
+            skin_slots,
+            palette_buffer,
+            weights_buffer,
+            palette_staging: Vec::with_capacity(palette_len as usize),
+            weight_staging: Vec::with_capacity(weight_len as usize),
+            method: None,
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn upload_instance(
+        ctx: &GpuContext,
+        layout: &wgpu::BindGroupLayout,
+        rig: &Rig,
+        (node, mesh, primitive): (usize, usize, usize),
+        skin: Option<usize>,
+        palette_offset: u32,
+        weight_offset: u32,
+        palette_buffer: &wgpu::Buffer,
+        weights_buffer: &wgpu::Buffer,
+    ) -> Result<Instance, GpuError> {
+        let prim = &rig.meshes[mesh].primitives[primitive];
+        let n = prim.positions.len();
+        let vertex_count = u32::try_from(n).map_err(|_| GpuError::OverLimit {
+            what: "vertices of one primitive".to_string(),
+            requested: n as u64,
+            limit: u64::from(u32::MAX),
+        })?;
+        if let Some(normals) = &prim.normals {
+            if normals.len() != n {
+                return Err(SkinError::LengthMismatch {
+                    what: "input",
+                    attribute: Attribute::Normals,
+                    expected: n,
+                    actual: normals.len(),
+                }
+                .into());
+            }
+        }
+        let vertices: Vec<GpuInVertex> = (0..n)
+            .map(|v| GpuInVertex {
+                position: prim.positions[v].extend(1.0).to_array(),
+                normal: prim
+                    .normals
+                    .as_ref()
+                    .map_or([0.0; 4], |ns| ns[v].extend(0.0).to_array()),
+            })
+            .collect();
+        let mut deltas = vec![[0f32; 4]; n * 2 * prim.targets.len()];
+        for (t, target) in prim.targets.iter().enumerate() {
+            for (slot, (attribute, values)) in [
+                (Attribute::Positions, &target.positions),
+                (Attribute::Normals, &target.normals),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let Some(values) = values else { continue };
+                if values.len() != n {
+                    return Err(SkinError::MorphTargetLength {
+                        target: t,
+                        attribute,
+                        expected: n,
+                        actual: values.len(),
+                    }
+                    .into());
+                }
+                for (v, d) in values.iter().enumerate() {
+                    deltas[(t * n + v) * 2 + slot] = d.extend(0.0).to_array();
+                }
+            }
+        }
+        let mut influence_count = 0u32;
+        let influences: Vec<GpuInfluence> = match (skin, &prim.influences) {
+            (Some(s), Some(inf)) => {
+                validate_influences(inf, rig.skins[s].joints.len(), n)?;
+                influence_count = inf.count as u32;
+                inf.joints
+                    .iter()
+                    .zip(&inf.weights)
+                    .map(|(j, w)| GpuInfluence {
+                        joints: std::array::from_fn(|k| {
+                            u32::from(j[2 * k]) | (u32::from(j[2 * k + 1]) << 16)
+                        }),
+                        w0: [w[0], w[1], w[2], w[3]],
+                        w1: [w[4], w[5], w[6], w[7]],
+                    })
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        let storage = wgpu::BufferUsages::STORAGE;
+        let label = |what: &str| {
+            format!("rigblend skin {what} (node {node} mesh {mesh} primitive {primitive})")
+        };
+        let vertex_buffer = buffer_with(
+            ctx,
+            &label("input vertices"),
+            bytemuck::cast_slice(&vertices),
+            32,
+            storage,
+        )?;
+        let influence_buffer = buffer_with(
+            ctx,
+            &label("influences"),
+            bytemuck::cast_slice(&influences),
+            48,
+            storage,
+        )?;
+        let delta_buffer = buffer_with(
+            ctx,
+            &label("morph deltas"),
+            bytemuck::cast_slice(&deltas),
+            16,
+            storage,
+        )?;
+        let output_bytes = (n * std::mem::size_of::<SkinnedVertex>()).max(32) as u64;
+        ctx.check_storage_size(&label("output"), output_bytes)?;
+        let output = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&label("output")),
+            size: output_bytes,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::VERTEX
+                | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let params = GpuParams {
+            vertex_count,
+            target_count: prim.targets.len() as u32,
+            influence_count,
+            method: 0,
+            skinned: u32::from(skin.is_some()),
+            has_normals: u32::from(prim.normals.is_some()),
+            palette_offset,
+            weight_offset,
+        };
+        let params_buffer = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&label("params")),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            });
+        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label("bind group")),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: vertex_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: influence_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: delta_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: weights_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: palette_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: output.as_entire_binding(),
+                },
+            ],
+        });
+        Ok(Instance {
+            node,
+            mesh,
+            primitive,
+            skin,
+            vertex_count,
+            target_count: prim.targets.len(),
+            params,
+            default_weights: default_morph_weights(rig, node, mesh).to_vec(),
+            params_buffer,
+            output,
+            bind_group,
+            _inputs: vec![vertex_buffer, influence_buffer, delta_buffer],
+        })
+    }
+
+    /// Skins one frame: writes the palettes (matrix, dual quaternion, scale/shear) and morph
+    /// weights, then runs one compute pass in one submission. Does not wait for the GPU;
+    /// the output buffers can be used by later submissions on the same queue.
+    ///
+    /// # Errors
+    /// [`GpuError::Skin`] when the frame lacks a node's world matrix or a skin's palette, a
+    /// palette's length differs from its skin's joint count, or a mesh instance's morph
+    /// weights do not match its targets; [`GpuError::Wgpu`] or [`GpuError::DeviceLost`] as
+    /// wgpu reports them.
+    pub fn skin(
+        &mut self,
+        ctx: &GpuContext,
+        frame: &FramePose,
+        method: SkinningMethod,
+    ) -> Result<(), GpuError> {
+        self.palette_staging.clear();
+        self.weight_staging.clear();
+        // Palette offsets were assigned in instance order, each skin at its first instance:
+        // walking the instances in the same order fills the buffer front to back.
+        let mut next_offset = 0u32;
+        for instance in &self.instances {
+            let offset = instance.params.palette_offset;
+            if offset < next_offset {
+                continue; // this instance's skin is already written
+            }
+            debug_assert_eq!(offset, next_offset);
+            match instance.skin {
+                Some(s) => {
+                    let Some((_, joints)) = self.skin_slots[s] else {
+                        continue;
+                    };
+                    let palette = frame.palettes.get(s).ok_or(SkinError::MissingPalette {
+                        node: instance.node,
+                        skin: s,
+                        palettes: frame.palettes.len(),
+                    })?;
+                    if palette.len() != joints {
+                        return Err(SkinError::PaletteLength {
+                            skin: s,
+                            expected: joints,
+                            actual: palette.len(),
+                        }
+                        .into());
+                    }
+                    self.palette_staging
+                        .extend(palette.iter().map(GpuPaletteEntry::of));
+                    next_offset += joints as u32;
+                }
+                None => {
+                    let world =
+                        frame
+                            .world
+                            .get(instance.node)
+                            .ok_or(SkinError::NodeOutOfFrame {
+                                node: instance.node,
+                                world_len: frame.world.len(),
+                            })?;
+                    self.palette_staging.push(GpuPaletteEntry::of_matrix(world));
+                    next_offset += 1;
+                }
+            }
+            debug_assert_eq!(self.palette_staging.len(), next_offset as usize);
+        }
+        for instance in &self.instances {
+            let weights = instance_morph_weights(
+                frame,
+                instance.node,
+                instance.target_count,
+                &instance.default_weights,
+            );
+            if weights.len() != instance.target_count {
+                return Err(SkinError::InPrimitive {
+                    node: instance.node,
+                    mesh: instance.mesh,
+                    primitive: instance.primitive,
+                    source: Box::new(SkinError::MorphWeightCount {
+                        expected: instance.target_count,
+                        actual: weights.len(),
+                    }),
+                }
+                .into());
+            }
+            self.weight_staging.extend_from_slice(weights);
+        }
+        if !self.palette_staging.is_empty() {
+            ctx.queue.write_buffer(
+                &self.palette_buffer,
+                0,
+                bytemuck::cast_slice(&self.palette_staging),
+            );
+        }
+        if !self.weight_staging.is_empty() {
+            ctx.queue.write_buffer(
+                &self.weights_buffer,
+                0,
+                bytemuck::cast_slice(&self.weight_staging),
+            );
+        }
+        if self.method != Some(method) {
+            for instance in &mut self.instances {
+                instance.params.method = method_code(method);
+                ctx.queue.write_buffer(
+                    &instance.params_buffer,
+                    0,
+                    bytemuck::bytes_of(&instance.params),
+                );
+            }
+            self.method = Some(method);
+        }
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("rigblend skin frame"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("rigblend skin pass"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            for instance in &self.instances {
+                if instance.vertex_count == 0 {
+                    continue;
+                }
+                let groups = ctx.workgroups("skinning vertices", instance.vertex_count, 64)?;
+                pass.set_bind_group(0, &instance.bind_group, &[]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+        }
+        ctx.queue.submit([encoder.finish()]);
+        ctx.check("skinning a frame")
+    }
+
+    /// Per posed primitive, in [`crate::skin::ScenePoser`] order: `(node, mesh, primitive,
+    /// output buffer, vertex count)`. The buffers hold [`SkinnedVertex`] values
+    /// ([`SkinnedVertex::LAYOUT`]) and have `STORAGE | VERTEX | COPY_SRC` usage.
+    pub fn outputs(
+        &self,
+    ) -> impl ExactSizeIterator<Item = (usize, usize, usize, &wgpu::Buffer, u32)> {
+        self.instances
+            .iter()
+            .map(|i| (i.node, i.mesh, i.primitive, &i.output, i.vertex_count))
+    }
+
+    /// Copies every output buffer back to the CPU (waits for the GPU; for tests and tools).
+    ///
+    /// # Errors
+    /// What [`GpuContext::read_buffer`] reports.
+    pub fn read_back(&self, ctx: &GpuContext) -> Result<Vec<Vec<SkinnedVertex>>, GpuError> {
+        self.instances
+            .iter()
+            .map(|i| {
+                if i.vertex_count == 0 {
+                    return Ok(Vec::new());
+                }
+                let bytes = u64::from(i.vertex_count) * std::mem::size_of::<SkinnedVertex>() as u64;
+                let raw = ctx.read_buffer("skinned vertices", &i.output, bytes)?;
+                Ok(bytemuck::pod_collect_to_vec(&raw))
+            })
+            .collect()
+    }
+}
