@@ -2,6 +2,7 @@
 
 use glam::{Mat3, Mat4};
 
+use crate::anim::{AnimError, Rig, Trs};
 use crate::math::DualQuat;
 
 /// One joint's skinning transform, `matrix = joint world × inverse bind`, also split for
@@ -24,7 +25,7 @@ pub struct PaletteEntry {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FramePose {
     /// Local transform per node (rig order).
-    pub locals: Vec<crate::anim::Trs>,
+    pub locals: Vec<Trs>,
     /// World matrix per node (rig order).
     pub world: Vec<Mat4>,
     /// Morph weights per node: the node's mesh instance weights, empty when the node has no
@@ -32,4 +33,388 @@ pub struct FramePose {
     pub morph_weights: Vec<Vec<f32>>,
     /// Skin palette per skin, one entry per joint of that skin.
     pub palettes: Vec<Vec<PaletteEntry>>,
+}
+
+impl PaletteEntry {
+    /// Splits a skinning matrix for two-phase dual-quaternion skinning.
+    ///
+    /// With `M3` the upper 3×3 of `m` and `t` its translation, `M3 = R · S` where `R` is the
+    /// orthogonal factor of the polar decomposition (the rotation closest to `M3`) and
+    /// `S = Rᵀ · M3` the symmetric stretch. When `M3` mirrors (`det < 0`) the orthogonal
+    /// factor `Q` is not a rotation; `R = −Q` is used instead, so `R` stays proper and the
+    /// reflection lands in `S` (`S = −P`, negative definite). A mirrored subtree thus gets
+    /// one consistent `R` per joint and blends smoothly. A singular `M3` (a zero scale) has
+    /// no polar rotation: `R` is then the identity and `S = M3`.
+    ///
+    /// `S` is snapped to the exact identity when it is within `1e-6` of it, so rigid joints
+    /// are recognisable by `scale_shear == Mat3::IDENTITY`.
+    #[must_use]
+    pub fn from_matrix(m: Mat4) -> Self {
+        let m3 = Mat3::from_mat4(m);
+        let translation = m.w_axis.truncate();
+        let rotation = polar_rotation(m3);
+        let mut scale_shear = Mat3::from_quat(rotation).transpose() * m3;
+        if scale_shear.abs_diff_eq(Mat3::IDENTITY, 1e-6) {
+            scale_shear = Mat3::IDENTITY;
+        }
+        Self {
+            matrix: m,
+            rigid: DualQuat::from_rotation_translation(rotation, translation),
+            scale_shear,
+        }
+    }
+}
+
+/// The proper rotation of the polar decomposition of `m` (see
+/// [`PaletteEntry::from_matrix`]), computed in f64 with the scaled Newton iteration
+/// `X ← ½ (γ X + X⁻ᵀ / γ)`, `γ = sqrt(|X⁻¹|_F / |X|_F)` (Higham), which converges
+/// quadratically; a rotation is a fixed point from the first step.
+fn polar_rotation(m: Mat3) -> glam::Quat {
+    let mut x = m.as_dmat3();
+    let det = x.determinant();
+    // A relative determinant this small means a (numerically) zero scale on some axis.
+    let scale = x.x_axis.length() * x.y_axis.length() * x.z_axis.length();
+    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-12 * scale {
+        return glam::Quat::IDENTITY;
+    }
+    for _ in 0..32 {
+        let inv = x.inverse();
+        let norm = frobenius(x);
+        let inv_norm = frobenius(inv);
+        let gamma = (inv_norm / norm).sqrt();
+        let next = (x * gamma + inv.transpose() * (1.0 / gamma)) * 0.5;
+        let change = frobenius(next - x);
+        x = next;
+        if change <= 1e-13 {
+            break;
+        }
+    }
+    if det < 0.0 {
+        x = -x;
+    }
+    glam::DQuat::from_mat3(&x).normalize().as_quat()
+}
+
+fn frobenius(m: glam::DMat3) -> f64 {
+    (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+}
+
+/// Computes the world matrix of every node, `world[n] = world[parent] · local[n]`, in one
+/// pass (parents precede children). A node's local matrix is its `rest_matrix` when it has
+/// one and is not animated, else its TRS.
+pub struct WorldJob<'a> {
+    /// The rig.
+    pub rig: &'a Rig,
+    /// Local transform per node.
+    pub locals: &'a [Trs],
+    /// Per node: animated (then the TRS wins over a `rest_matrix`).
+    pub animated: &'a [bool],
+    /// Output world matrix per node.
+    pub world: &'a mut [Mat4],
+}
+
+impl WorldJob<'_> {
+    /// Checks buffer lengths and that every parent precedes its child.
+    pub fn validate(&self) -> Result<(), AnimError> {
+        let n = self.rig.nodes.len();
+        for (what, len) in [
+            ("world job locals", self.locals.len()),
+            ("world job animated flags", self.animated.len()),
+            ("world job output", self.world.len()),
+        ] {
+            if len != n {
+                return Err(AnimError::BufferLength {
+                    what,
+                    expected: n,
+                    actual: len,
+                });
+            }
+        }
+        for (node, data) in self.rig.nodes.iter().enumerate() {
+            if let Some(parent) = data.parent.filter(|&p| p >= node) {
+                return Err(AnimError::NodeOrder { node, parent });
+            }
+        }
+        Ok(())
+    }
+
+    /// Validates, then computes the world matrices.
+    pub fn run(&mut self) -> Result<(), AnimError> {
+        self.validate()?;
+        for (n, node) in self.rig.nodes.iter().enumerate() {
+            let local = match node.rest_matrix {
+                Some(m) if !self.animated[n] => m,
+                _ => self.locals[n].to_mat4(),
+            };
+            self.world[n] = match node.parent {
+                Some(p) => self.world[p] * local,
+                None => local,
+            };
+        }
+        Ok(())
+    }
+}
+
+/// Computes the skin palette of every skin: `joint world × inverse bind` per joint, split
+/// with [`PaletteEntry::from_matrix`]. Following glTF, the transform of the node that
+/// instances the skinned mesh does not apply: skinned vertices land in world space through
+/// the joints alone.
+pub struct PaletteJob<'a> {
+    /// The rig.
+    pub rig: &'a Rig,
+    /// World matrix per node (from [`WorldJob`]).
+    pub world: &'a [Mat4],
+    /// Output: one palette per skin, each with one entry per joint.
+    pub palettes: &'a mut [Vec<PaletteEntry>],
+}
+
+impl PaletteJob<'_> {
+    /// Checks buffer lengths and every skin's joints and inverse bind matrices.
+    pub fn validate(&self) -> Result<(), AnimError> {
+        let rig = self.rig;
+        if self.world.len() != rig.nodes.len() {
+            return Err(AnimError::BufferLength {
+                what: "palette job world matrices",
+                expected: rig.nodes.len(),
+                actual: self.world.len(),
+            });
+        }
+        if self.palettes.len() != rig.skins.len() {
+            return Err(AnimError::BufferLength {
+                what: "palette job skins",
+                expected: rig.skins.len(),
+                actual: self.palettes.len(),
+            });
+        }
+        for (skin, (data, palette)) in rig.skins.iter().zip(self.palettes.iter()).enumerate() {
+            validate_skin(rig, skin)?;
+            if palette.len() != data.joints.len() {
+                return Err(AnimError::BufferLength {
+                    what: "palette job palette",
+                    expected: data.joints.len(),
+                    actual: palette.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Validates, then computes every palette.
+    pub fn run(&mut self) -> Result<(), AnimError> {
+        self.validate()?;
+        for (skin, palette) in self.rig.skins.iter().zip(self.palettes.iter_mut()) {
+            for ((entry, &joint), ibm) in
+                palette.iter_mut().zip(&skin.joints).zip(&skin.inverse_bind)
+            {
+                *entry = PaletteEntry::from_matrix(self.world[joint] * *ibm);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that skin `skin` names existing joints, each with an inverse bind matrix.
+pub(crate) fn validate_skin(rig: &Rig, skin: usize) -> Result<(), AnimError> {
+    let data = &rig.skins[skin];
+    for (slot, &node) in data.joints.iter().enumerate() {
+        if node >= rig.nodes.len() || slot >= data.inverse_bind.len() {
+            return Err(AnimError::SkinJoint {
+                skin,
+                slot,
+                node,
+                nodes: rig.nodes.len(),
+                inverse_bind: data.inverse_bind.len(),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Default for PaletteEntry {
+    /// The identity transform.
+    fn default() -> Self {
+        Self {
+            matrix: Mat4::IDENTITY,
+            rigid: DualQuat::IDENTITY,
+            scale_shear: Mat3::IDENTITY,
+        }
+    }
+}
+
+impl FramePose {
+    /// A frame pose sized for `rig`, holding its rest pose's locals (world and palettes are
+    /// identity until evaluated).
+    #[must_use]
+    pub fn sized_for(rig: &Rig) -> Self {
+        Self {
+            locals: rig.rest_pose(),
+            world: vec![Mat4::IDENTITY; rig.nodes.len()],
+            morph_weights: (0..rig.nodes.len())
+                .map(|n| vec![0.0; crate::anim::sample::morph_count(rig, n)])
+                .collect(),
+            palettes: rig
+                .skins
+                .iter()
+                .map(|s| vec![PaletteEntry::default(); s.joints.len()])
+                .collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    fn reconstructs(m: Mat4) -> PaletteEntry {
+        let e = PaletteEntry::from_matrix(m);
+        let r = Mat3::from_quat(e.rigid.rotation());
+        assert!(
+            (r.determinant() - 1.0).abs() < 1e-5,
+            "rigid part must be a proper rotation"
+        );
+        assert!(e.rigid.is_normalized(), "rigid part must be a unit DQ");
+        for p in [
+            Vec3::new(0.3, -1.2, 2.0),
+            Vec3::X,
+            Vec3::new(-4.0, 0.5, 0.1),
+        ] {
+            let via_split = e.rigid.transform_point(e.scale_shear * p);
+            let direct = m.transform_point3(p);
+            assert!(
+                via_split.abs_diff_eq(direct, 1e-4 * (1.0 + direct.length())),
+                "rigid(S p) = {via_split} but M p = {direct}"
+            );
+        }
+        e
+    }
+
+    #[test]
+    fn rigid_matrix_has_identity_scale_shear() {
+        let q = Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 2.0);
+        let m = Mat4::from_rotation_translation(q, Vec3::new(1.0, 2.0, 3.0));
+        let e = reconstructs(m);
+        assert_eq!(e.scale_shear, Mat3::IDENTITY);
+        assert!(crate::math::rotation_distance(e.rigid.rotation(), q) < 1e-5);
+    }
+
+    #[test]
+    fn scaled_matrix_keeps_rotation_and_symmetric_stretch() {
+        let q = Quat::from_axis_angle(Vec3::new(1.0, 2.0, -0.5).normalize(), 0.9);
+        let m = Mat4::from_scale_rotation_translation(Vec3::new(2.0, 0.5, 1.5), q, Vec3::Y);
+        let e = reconstructs(m);
+        // M3 = R diag(s): the polar stretch is S = diag(s) and R = q.
+        assert!(crate::math::rotation_distance(e.rigid.rotation(), q) < 1e-5);
+        assert!(e
+            .scale_shear
+            .abs_diff_eq(Mat3::from_diagonal(Vec3::new(2.0, 0.5, 1.5)), 1e-4));
+    }
+
+    #[test]
+    fn sheared_and_mirrored_matrices_split_with_proper_rotation() {
+        let shear = Mat4::from_cols_array(&[
+            1.0, 0.4, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.3, 0.0, 1.0, 0.0, 0.5, 0.0, -1.0, 1.0,
+        ]);
+        let e = reconstructs(shear);
+        assert!(e.scale_shear.abs_diff_eq(e.scale_shear.transpose(), 1e-5));
+        let mirror = Mat4::from_scale_rotation_translation(
+            Vec3::new(-1.0, 1.0, 1.0),
+            Quat::from_rotation_y(0.4),
+            Vec3::ZERO,
+        );
+        let e = reconstructs(mirror);
+        assert!(e.scale_shear.determinant() < 0.0, "reflection belongs in S");
+    }
+
+    #[test]
+    fn zero_scale_gives_identity_rotation() {
+        let m = Mat4::from_scale_rotation_translation(
+            Vec3::new(0.0, 1.0, 1.0),
+            Quat::IDENTITY,
+            Vec3::X,
+        );
+        let e = PaletteEntry::from_matrix(m);
+        assert_eq!(e.rigid.rotation(), Quat::IDENTITY);
+        assert!(e.rigid.translation().abs_diff_eq(Vec3::X, 1e-6));
+        assert_eq!(e.scale_shear, Mat3::from_mat4(m));
+    }
+
+    #[test]
+    fn world_and_palette_of_chain_rest_pose_are_identity_palettes() {
+        let rig = crate::anim::test_rigs::chain(3);
+        let mut world = vec![Mat4::IDENTITY; rig.nodes.len()];
+        let animated = vec![false; rig.nodes.len()];
+        let locals = rig.rest_pose();
+        WorldJob {
+            rig: &rig,
+            locals: &locals,
+            animated: &animated,
+            world: &mut world,
+        }
+        .run()
+        .unwrap();
+        assert!(world[3]
+            .w_axis
+            .truncate()
+            .abs_diff_eq(Vec3::new(0.0, 3.0, 2.0), 1e-6));
+        let mut palettes = vec![vec![PaletteEntry::default(); 3]];
+        PaletteJob {
+            rig: &rig,
+            world: &world,
+            palettes: &mut palettes,
+        }
+        .run()
+        .unwrap();
+        for e in &palettes[0] {
+            assert!(e.matrix.abs_diff_eq(Mat4::IDENTITY, 1e-5));
+            assert_eq!(e.scale_shear, Mat3::IDENTITY);
+        }
+    }
+
+    #[test]
+    fn jobs_reject_bad_buffers_and_skins() {
+        let mut rig = crate::anim::test_rigs::chain(2);
+        let locals = rig.rest_pose();
+        let animated = vec![false; rig.nodes.len()];
+        let mut short = vec![Mat4::IDENTITY; 1];
+        let job = WorldJob {
+            rig: &rig,
+            locals: &locals,
+            animated: &animated,
+            world: &mut short,
+        };
+        assert!(matches!(
+            job.validate(),
+            Err(AnimError::BufferLength { .. })
+        ));
+        let world = vec![Mat4::IDENTITY; rig.nodes.len()];
+        let mut palettes = vec![vec![PaletteEntry::default(); 2]];
+        rig.skins[0].joints[1] = 99;
+        let job = PaletteJob {
+            rig: &rig,
+            world: &world,
+            palettes: &mut palettes,
+        };
+        assert!(matches!(
+            job.validate(),
+            Err(AnimError::SkinJoint {
+                skin: 0,
+                slot: 1,
+                node: 99,
+                ..
+            })
+        ));
+        rig.skins[0].joints[1] = 2;
+        rig.nodes[1].parent = Some(2);
+        let job = WorldJob {
+            rig: &rig,
+            locals: &locals,
+            animated: &animated,
+            world: &mut vec![Mat4::IDENTITY; 3],
+        };
+        assert!(matches!(
+            job.validate(),
+            Err(AnimError::NodeOrder { node: 1, parent: 2 })
+        ));
+    }
 }

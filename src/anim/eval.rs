@@ -1,0 +1,319 @@
+//! The [`Evaluator`]: one call from a request (clips, weights, time, modes) to a finished
+//! [`FramePose`], reusing every buffer.
+//!
+//! ```text
+//!  PoseRequest ─▶ validate ─▶ SampleJob per weighted clip ─▶ blend ─▶ WorldJob ─▶ PaletteJob
+//!                                 (per-clip LocalPose)        (LocalPose)   (world)   (palettes)
+//! ```
+
+use crate::anim::blend::{blend_layers, validate_layers, BlendMode, Layer};
+use crate::anim::pose::{FramePose, PaletteJob, WorldJob};
+use crate::anim::sample::{ClipBindings, InterpMode, LocalPose, PlayMode, SampleJob};
+use crate::anim::{AnimError, Rig};
+use crate::math::DualQuat;
+
+/// One clip of a request and its blend weight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClipWeight {
+    /// Clip index in the rig.
+    pub clip: usize,
+    /// Weight, finite and `≥ 0` (weights are normalised per node).
+    pub weight: f32,
+}
+
+/// What to evaluate: clips with weights at one time.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseRequest<'a> {
+    /// Clips and weights. Empty, or all weights 0: the rest pose.
+    pub clips: &'a [ClipWeight],
+    /// Time in seconds, mapped into each clip with `play`.
+    pub time: f32,
+    /// Play mode.
+    pub play: PlayMode,
+    /// Interpolation mode.
+    pub interp: InterpMode,
+    /// Blend mode.
+    pub blend: BlendMode,
+}
+
+impl<'a> PoseRequest<'a> {
+    /// A request with default modes (Clamp, Spec, Sclerp).
+    #[must_use]
+    pub fn new(clips: &'a [ClipWeight], time: f32) -> Self {
+        Self {
+            clips,
+            time,
+            play: PlayMode::default(),
+            interp: InterpMode::default(),
+            blend: BlendMode::default(),
+        }
+    }
+}
+
+/// Evaluates poses of one rig, frame after frame, without allocating (after the first
+/// frames have grown the blend scratch space). Owns a sampled pose per clip, the blended
+/// pose and the [`FramePose`] it returns.
+#[derive(Clone, Debug)]
+pub struct Evaluator {
+    bindings: Vec<Result<ClipBindings, AnimError>>,
+    sampled: Vec<LocalPose>,
+    rest: LocalPose,
+    blended: LocalPose,
+    frame: FramePose,
+    scratch: Vec<(DualQuat, f32)>,
+}
+
+impl Evaluator {
+    /// Prepares buffers for `rig` and validates its clips once (a clip that fails
+    /// validation is reported when a request uses it).
+    #[must_use]
+    pub fn new(rig: &Rig) -> Self {
+        let rest = LocalPose::rest(rig);
+        Self {
+            bindings: (0..rig.clips.len())
+                .map(|c| ClipBindings::new(rig, c))
+                .collect(),
+            sampled: vec![rest.clone(); rig.clips.len()],
+            blended: rest.clone(),
+            rest,
+            frame: FramePose::sized_for(rig),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The last evaluated frame.
+    #[must_use]
+    pub fn frame(&self) -> &FramePose {
+        &self.frame
+    }
+
+    /// The blended local pose of the last evaluation (with per-node animated flags).
+    #[must_use]
+    pub fn local_pose(&self) -> &LocalPose {
+        &self.blended
+    }
+
+    /// The sampled pose of clip `clip` from the last evaluation that used it.
+    #[must_use]
+    pub fn sampled_clip(&self, clip: usize) -> Option<&LocalPose> {
+        self.sampled.get(clip)
+    }
+
+    /// Validates the request (clip indices, finite time, finite weights `≥ 0`, the rig's
+    /// shape against the one this evaluator was built for), samples every clip with a
+    /// positive weight, blends, and computes world matrices and skin palettes.
+    pub fn evaluate(&mut self, rig: &Rig, req: &PoseRequest) -> Result<&FramePose, AnimError> {
+        self.rest
+            .validate_for(rig, "evaluator rig (built for another rig)")?;
+        if self.bindings.len() != rig.clips.len() {
+            return Err(AnimError::BufferLength {
+                what: "evaluator clips (built for another rig)",
+                expected: self.bindings.len(),
+                actual: rig.clips.len(),
+            });
+        }
+        if !req.time.is_finite() {
+            return Err(AnimError::NonFiniteTime { time: req.time });
+        }
+        for (entry, cw) in req.clips.iter().enumerate() {
+            if cw.clip >= rig.clips.len() {
+                return Err(AnimError::ClipOutOfRange {
+                    clip: cw.clip,
+                    count: rig.clips.len(),
+                });
+            }
+            if !cw.weight.is_finite() || cw.weight < 0.0 {
+                return Err(AnimError::BadWeight {
+                    entry,
+                    weight: cw.weight,
+                });
+            }
+            if let Err(e) = &self.bindings[cw.clip] {
+                return Err(e.clone());
+            }
+        }
+        for cw in req.clips.iter().filter(|c| c.weight > 0.0) {
+            let Ok(bindings) = &self.bindings[cw.clip] else {
+                continue;
+            };
+            SampleJob {
+                rig,
+                bindings,
+                time: req.time,
+                play: req.play,
+                interp: req.interp,
+                output: &mut self.sampled[cw.clip],
+            }
+            .run()?;
+        }
+        let sampled = &self.sampled;
+        let layers = req
+            .clips
+            .iter()
+            .filter(|c| c.weight > 0.0)
+            .map(|c| Layer::new(&sampled[c.clip], c.weight));
+        validate_layers(rig, layers.clone())?;
+        blend_layers(
+            layers,
+            req.blend,
+            &self.rest,
+            &mut self.blended,
+            &mut self.scratch,
+        );
+
+        let frame = &mut self.frame;
+        frame.locals.copy_from_slice(&self.blended.locals);
+        for (out, src) in frame
+            .morph_weights
+            .iter_mut()
+            .zip(&self.blended.morph_weights)
+        {
+            out.copy_from_slice(src);
+        }
+        WorldJob {
+            rig,
+            locals: &frame.locals,
+            animated: &self.blended.animated,
+            world: &mut frame.world,
+        }
+        .run()?;
+        PaletteJob {
+            rig,
+            world: &frame.world,
+            palettes: &mut frame.palettes,
+        }
+        .run()?;
+        Ok(&self.frame)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::test_rigs::chain;
+    use crate::math::{rotation_distance, sclerp};
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn single_clip_samples_keyframes_and_midpoints() {
+        let rig = chain(3);
+        let mut ev = Evaluator::new(&rig);
+        let clips = [ClipWeight {
+            clip: 0,
+            weight: 1.0,
+        }];
+        let frame = ev.evaluate(&rig, &PoseRequest::new(&clips, 0.5)).unwrap();
+        let expected = Quat::from_rotation_z(0.25);
+        for j in 1..=3 {
+            assert!(rotation_distance(frame.locals[j].rotation, expected) < 1e-5);
+        }
+        // Joint 3's world position: three links bent by 0.25 rad each about Z, then +2 in Z.
+        let mut p = Vec3::new(0.0, 0.0, 2.0);
+        let mut r = Quat::IDENTITY;
+        for _ in 0..3 {
+            p += r * Vec3::Y;
+            r *= expected;
+        }
+        assert!(frame.world[3].w_axis.truncate().abs_diff_eq(p, 1e-5));
+        // Palette = world × inverse bind: maps the rest position of joint 3 to its posed one.
+        let rest_tip = Vec3::new(0.0, 3.0, 2.0);
+        let moved = frame.palettes[0][2].matrix.transform_point3(rest_tip);
+        assert!(moved.abs_diff_eq(p, 1e-5), "{moved} vs {p}");
+        assert!(frame.palettes[0][2]
+            .rigid
+            .transform_point(rest_tip)
+            .abs_diff_eq(p, 1e-5));
+    }
+
+    #[test]
+    fn two_clip_sclerp_blend_equals_sclerp_of_sampled_locals() {
+        let rig = chain(2);
+        let mut ev = Evaluator::new(&rig);
+        let t = 0.8;
+        let w = [
+            ClipWeight {
+                clip: 0,
+                weight: 0.25,
+            },
+            ClipWeight {
+                clip: 1,
+                weight: 0.75,
+            },
+        ];
+        let blended = ev
+            .evaluate(&rig, &PoseRequest::new(&w, t))
+            .unwrap()
+            .locals
+            .clone();
+        let a = ev.sampled_clip(0).unwrap().locals.clone();
+        let b = ev.sampled_clip(1).unwrap().locals.clone();
+        for n in 0..rig.nodes.len() {
+            let dq = |x: &crate::anim::Trs| {
+                DualQuat::from_rotation_translation(x.rotation, x.translation)
+            };
+            let expected = sclerp(dq(&a[n]), dq(&b[n]), 0.75);
+            let got = dq(&blended[n]);
+            assert!(rotation_distance(got.rotation(), expected.rotation()) < 1e-5);
+            assert!(got.translation().abs_diff_eq(expected.translation(), 1e-5));
+        }
+        // DLB differs from ScLERP only slightly on these nearby poses, and stays rigid.
+        let req = PoseRequest {
+            blend: BlendMode::Dlb,
+            ..PoseRequest::new(&w, t)
+        };
+        let dlb_frame = ev.evaluate(&rig, &req).unwrap();
+        for e in &dlb_frame.palettes[0] {
+            assert!(e.rigid.is_normalized());
+            assert_eq!(e.scale_shear, glam::Mat3::IDENTITY);
+        }
+    }
+
+    #[test]
+    fn requests_are_validated() {
+        let rig = chain(1);
+        let mut ev = Evaluator::new(&rig);
+        let bad_clip = [ClipWeight {
+            clip: 7,
+            weight: 1.0,
+        }];
+        assert_eq!(
+            ev.evaluate(&rig, &PoseRequest::new(&bad_clip, 0.0))
+                .unwrap_err(),
+            AnimError::ClipOutOfRange { clip: 7, count: 2 }
+        );
+        for weight in [-1.0, f32::NAN, f32::INFINITY] {
+            let w = [ClipWeight { clip: 0, weight }];
+            assert!(matches!(
+                ev.evaluate(&rig, &PoseRequest::new(&w, 0.0)),
+                Err(AnimError::BadWeight { entry: 0, .. })
+            ));
+        }
+        let ok = [ClipWeight {
+            clip: 0,
+            weight: 1.0,
+        }];
+        assert!(matches!(
+            ev.evaluate(&rig, &PoseRequest::new(&ok, f32::NAN)),
+            Err(AnimError::NonFiniteTime { .. })
+        ));
+        let other = chain(4);
+        assert!(matches!(
+            ev.evaluate(&other, &PoseRequest::new(&ok, 0.0)),
+            Err(AnimError::BufferLength { .. })
+        ));
+    }
+
+    #[test]
+    fn zero_weights_give_rest_pose() {
+        let rig = chain(2);
+        let mut ev = Evaluator::new(&rig);
+        let w = [ClipWeight {
+            clip: 0,
+            weight: 0.0,
+        }];
+        let frame = ev.evaluate(&rig, &PoseRequest::new(&w, 0.7)).unwrap();
+        assert_eq!(frame.locals, rig.rest_pose());
+        let frame = ev.evaluate(&rig, &PoseRequest::new(&[], 0.7)).unwrap();
+        assert_eq!(frame.locals, rig.rest_pose());
+    }
+}

@@ -1,0 +1,553 @@
+//! Clip sampling as the glTF 2.0 specification defines it, plus the screw (ScLERP) variant.
+//!
+//! ```text
+//!  ClipBindings::new(rig, clip)   once per clip: validates channels, groups them by node
+//!           │
+//!  SampleJob { rig, bindings, time, play, interp, output }.run()   per frame, no allocation
+//!           │   1. map time into [start, end] (PlayMode)
+//!           │   2. reset output to the rest pose
+//!           │   3. apply each channel (InterpMode::Spec) or ScLERP rigid parts (Screw)
+//!           ▼
+//!      LocalPose (locals, morph weights, animated flags)
+//! ```
+
+use glam::{Quat, Vec3};
+
+use crate::anim::{AnimError, Channel, Interpolation, Property, Rig, Trs};
+use crate::math::{sclerp, DualQuat};
+
+/// How a request time maps into a clip's `[start, end]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PlayMode {
+    /// Hold the first pose before `start` and the last after `end`.
+    #[default]
+    Clamp,
+    /// Wrap around: `start + (t − start) mod duration`; `end` itself maps to `start`.
+    Loop,
+    /// Play forward, then backward, with period `2 · duration`.
+    PingPong,
+}
+
+/// How keyframes are interpolated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InterpMode {
+    /// Exactly as each channel's glTF interpolation says.
+    #[default]
+    Spec,
+    /// ScLERP each node's rigid local transform (rotation and translation) between the
+    /// bracketing keyframes; see [`SampleJob`] for the rules.
+    Screw,
+}
+
+/// Maps a request time into `[start, end]` according to `play`. A clip of zero (or
+/// negative) duration always maps to `start`. `t` should be finite (a NaN stays NaN).
+#[must_use]
+pub fn map_time(start: f32, end: f32, t: f32, play: PlayMode) -> f32 {
+    let duration = end - start;
+    if duration <= 0.0 {
+        return start;
+    }
+    match play {
+        PlayMode::Clamp => t.clamp(start, end),
+        PlayMode::Loop => start + (t - start).rem_euclid(duration),
+        PlayMode::PingPong => {
+            let phase = (t - start).rem_euclid(2.0 * duration);
+            if phase <= duration {
+                start + phase
+            } else {
+                start + (2.0 * duration - phase)
+            }
+        }
+    }
+}
+
+/// Where a time falls among a channel's keyframes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Span {
+    /// Exactly at (or clamped to) keyframe `k`.
+    At(usize),
+    /// Strictly between keyframes `k` and `k + 1`, at fraction `u ∈ (0, 1)`; `dt` is the
+    /// keyframe interval.
+    Between { k: usize, u: f32, dt: f32 },
+}
+
+/// Locates `t` in strictly increasing, non-empty `times`. Times before the first keyframe
+/// clamp to it, times after the last to the last (the glTF rule).
+fn locate(times: &[f32], t: f32) -> Span {
+    let last = times.len() - 1;
+    if t <= times[0] {
+        return Span::At(0);
+    }
+    if t >= times[last] {
+        return Span::At(last);
+    }
+    // times[k] <= t < times[k + 1]
+    let k = times.partition_point(|&x| x <= t) - 1;
+    if times[k] == t {
+        return Span::At(k);
+    }
+    let dt = times[k + 1] - times[k];
+    Span::Between {
+        k,
+        u: (t - times[k]) / dt,
+        dt,
+    }
+}
+
+/// The keyframe value `k` of a channel (the middle element of a cubic-spline triple).
+fn key_value(channel: &Channel, k: usize) -> &[f32] {
+    let c = channel.components;
+    match channel.interpolation {
+        Interpolation::CubicSpline => &channel.values[(3 * k + 1) * c..(3 * k + 2) * c],
+        _ => &channel.values[k * c..(k + 1) * c],
+    }
+}
+
+/// Samples any channel at time `t` into `out` (`out.len()` must be `channel.components`),
+/// component by component: STEP holds the previous keyframe, LINEAR lerps, CUBICSPLINE
+/// evaluates the Hermite spline
+/// `p(u) = (2u³−3u²+1) v_k + Δt (u³−2u²+u) b_k + (−2u³+3u²) v_{k+1} + Δt (u³−u²) a_{k+1}`
+/// with `b_k` the out-tangent of keyframe `k`, `a_{k+1}` the in-tangent of `k + 1` and
+/// `Δt` the keyframe interval. Rotations need [`sample_rotation`] instead (slerp and
+/// renormalisation). The channel must be valid (see [`ClipBindings::new`]).
+pub fn sample_channel(channel: &Channel, t: f32, out: &mut [f32]) {
+    let c = channel.components;
+    debug_assert_eq!(out.len(), c);
+    match locate(&channel.times, t) {
+        Span::At(k) => out.copy_from_slice(key_value(channel, k)),
+        Span::Between { k, u, dt } => match channel.interpolation {
+            Interpolation::Step => out.copy_from_slice(key_value(channel, k)),
+            Interpolation::Linear => {
+                let a = key_value(channel, k);
+                let b = key_value(channel, k + 1);
+                for i in 0..c {
+                    out[i] = a[i] + (b[i] - a[i]) * u;
+                }
+            }
+            Interpolation::CubicSpline => {
+                let (u2, u3) = (u * u, u * u * u);
+                let h00 = 2.0 * u3 - 3.0 * u2 + 1.0;
+                let h10 = (u3 - 2.0 * u2 + u) * dt;
+                let h01 = -2.0 * u3 + 3.0 * u2;
+                let h11 = (u3 - u2) * dt;
+                let v = &channel.values;
+                let value_k = (3 * k + 1) * c;
+                let out_tangent_k = (3 * k + 2) * c;
+                let in_tangent_k1 = (3 * (k + 1)) * c;
+                let value_k1 = (3 * (k + 1) + 1) * c;
+                for i in 0..c {
+                    out[i] = h00 * v[value_k + i]
+                        + h10 * v[out_tangent_k + i]
+                        + h01 * v[value_k1 + i]
+                        + h11 * v[in_tangent_k1 + i];
+                }
+            }
+        },
+    }
+}
+
+fn quat_from_slice(s: &[f32]) -> Quat {
+    Quat::from_xyzw(s[0], s[1], s[2], s[3])
+}
+
+/// Samples a rotation channel: STEP holds, LINEAR slerps along the shorter arc (glam's
+/// `slerp` negates the far keyframe when the dot product is negative; at exactly 180° the
+/// keyframe is kept as stored), CUBICSPLINE evaluates the spline on the components and
+/// renormalises. At a keyframe time the stored keyframe is returned (normalised).
+#[must_use]
+pub fn sample_rotation(channel: &Channel, t: f32) -> Quat {
+    match (locate(&channel.times, t), channel.interpolation) {
+        (Span::Between { k, u, .. }, Interpolation::Linear) => {
+            let a = quat_from_slice(key_value(channel, k)).normalize();
+            let b = quat_from_slice(key_value(channel, k + 1)).normalize();
+            a.slerp(b, u).normalize()
+        }
+        _ => {
+            let mut q = [0.0; 4];
+            sample_channel(channel, t, &mut q);
+            let q = quat_from_slice(&q);
+            // A spline can pass through zero between antipodal keys; keep the result finite.
+            if q.length_squared() > 0.0 {
+                q.normalize()
+            } else {
+                Quat::IDENTITY
+            }
+        }
+    }
+}
+
+/// Samples a translation or scale channel.
+#[must_use]
+pub fn sample_vec3(channel: &Channel, t: f32) -> Vec3 {
+    let mut v = [0.0; 3];
+    sample_channel(channel, t, &mut v);
+    Vec3::from_array(v)
+}
+
+/// The translation and rotation channels of one node (indices into the clip's channels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RigidTrack {
+    /// The animated node.
+    pub node: usize,
+    /// Its translation channel, if any.
+    pub translation: Option<usize>,
+    /// Its rotation channel, if any.
+    pub rotation: Option<usize>,
+}
+
+/// A validated clip, ready to be sampled many times: built once per clip, it checks every
+/// channel and groups translation and rotation channels per node for [`InterpMode::Screw`].
+/// When several channels target the same node and property the last one wins.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClipBindings {
+    /// The clip index in the rig.
+    pub clip: usize,
+    /// Nodes animated by translation or rotation channels, in the order first seen.
+    pub rigid_tracks: Vec<RigidTrack>,
+    /// Per node: does any channel of the clip target it.
+    pub animated: Vec<bool>,
+}
+
+impl ClipBindings {
+    /// Validates clip `clip` of `rig`: target nodes exist, keyframe times are finite and
+    /// strictly increasing, components match the property (3, 4, or the node's morph
+    /// target count), the value array has `keys × components` numbers (× 3 for cubic
+    /// splines) and every value is finite.
+    pub fn new(rig: &Rig, clip: usize) -> Result<Self, AnimError> {
+        let Some(data) = rig.clips.get(clip) else {
+            return Err(AnimError::ClipOutOfRange {
+                clip,
+                count: rig.clips.len(),
+            });
+        };
+        let mut animated = vec![false; rig.nodes.len()];
+        let mut rigid_tracks: Vec<RigidTrack> = Vec::new();
+        for (index, ch) in data.channels.iter().enumerate() {
+            validate_channel(rig, clip, index, ch)?;
+            animated[ch.node] = true;
+            let slot = match ch.property {
+                Property::Translation | Property::Rotation => {
+                    match rigid_tracks.iter().position(|r| r.node == ch.node) {
+                        Some(i) => i,
+                        None => {
+                            rigid_tracks.push(RigidTrack {
+                                node: ch.node,
+                                translation: None,
+                                rotation: None,
+                            });
+                            rigid_tracks.len() - 1
+                        }
+                    }
+                }
+                _ => continue,
+            };
+            if ch.property == Property::Translation {
+                rigid_tracks[slot].translation = Some(index);
+            } else {
+                rigid_tracks[slot].rotation = Some(index);
+            }
+        }
+        Ok(Self {
+            clip,
+            rigid_tracks,
+            animated,
+        })
+    }
+}
+
+/// Number of morph targets of a node's mesh instance (0 without a mesh).
+pub(crate) fn morph_count(rig: &Rig, node: usize) -> usize {
+    rig.nodes[node]
+        .mesh
+        .and_then(|m| rig.meshes.get(m))
+        .map_or(0, |m| m.weights.len())
+}
+
+fn validate_channel(rig: &Rig, clip: usize, channel: usize, ch: &Channel) -> Result<(), AnimError> {
+    if ch.node >= rig.nodes.len() {
+        return Err(AnimError::ChannelNode {
+            clip,
+            channel,
+            node: ch.node,
+            nodes: rig.nodes.len(),
+        });
+    }
+    if ch.times.is_empty() {
+        return Err(AnimError::NoKeyframes { clip, channel });
+    }
+    let mut previous = f32::NEG_INFINITY;
+    for (key, &time) in ch.times.iter().enumerate() {
+        if !time.is_finite() || time <= previous {
+            return Err(AnimError::KeyframeTimes {
+                clip,
+                channel,
+                key,
+                time,
+            });
+        }
+        previous = time;
+    }
+    let expected = match ch.property {
+        Property::Translation | Property::Scale => 3,
+        Property::Rotation => 4,
+        Property::Weights => morph_count(rig, ch.node),
+    };
+    if ch.components != expected || expected == 0 {
+        return Err(AnimError::ChannelComponents {
+            clip,
+            channel,
+            property: ch.property,
+            expected,
+            actual: ch.components,
+        });
+    }
+    let per_key = match ch.interpolation {
+        Interpolation::CubicSpline => 3 * expected,
+        _ => expected,
+    };
+    let count = ch.times.len() * per_key;
+    if ch.values.len() != count {
+        return Err(AnimError::ChannelValueCount {
+            clip,
+            channel,
+            expected: count,
+            actual: ch.values.len(),
+        });
+    }
+    if let Some(index) = ch.values.iter().position(|v| !v.is_finite()) {
+        return Err(AnimError::NonFiniteValue {
+            clip,
+            channel,
+            index,
+        });
+    }
+    Ok(())
+}
+
+/// A sampled local pose of every node: what [`SampleJob`] writes and
+/// [`BlendJob`](crate::anim::BlendJob) reads.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct LocalPose {
+    /// Local transform per node (rig order).
+    pub locals: Vec<Trs>,
+    /// Morph weights per node (empty for nodes without morph targets).
+    pub morph_weights: Vec<Vec<f32>>,
+    /// Per node: is it animated (then its TRS is authoritative even when the node has a
+    /// `rest_matrix`).
+    pub animated: Vec<bool>,
+}
+
+impl LocalPose {
+    /// The rest pose of `rig`: rest TRS, the instance's (else the mesh's) morph weights,
+    /// nothing animated. Allocates; build it once and reuse it.
+    #[must_use]
+    pub fn rest(rig: &Rig) -> Self {
+        let mut pose = Self {
+            locals: rig.rest_pose(),
+            morph_weights: (0..rig.nodes.len())
+                .map(|n| vec![0.0; morph_count(rig, n)])
+                .collect(),
+            animated: vec![false; rig.nodes.len()],
+        };
+        pose.reset_to_rest(rig);
+        pose
+    }
+
+    /// Overwrites this pose with the rest pose without allocating (the buffers must have
+    /// the sizes [`LocalPose::rest`] gives).
+    pub fn reset_to_rest(&mut self, rig: &Rig) {
+        for (n, node) in rig.nodes.iter().enumerate() {
+            self.locals[n] = node.rest;
+            self.animated[n] = false;
+            let weights = &mut self.morph_weights[n];
+            let defaults = match (&node.weights, node.mesh.and_then(|m| rig.meshes.get(m))) {
+                (Some(w), _) => w.as_slice(),
+                (None, Some(mesh)) => mesh.weights.as_slice(),
+                (None, None) => &[],
+            };
+            for (i, w) in weights.iter_mut().enumerate() {
+                *w = defaults.get(i).copied().unwrap_or(0.0);
+            }
+        }
+    }
+
+    /// Checks the buffer sizes against `rig`.
+    pub fn validate_for(&self, rig: &Rig, what: &'static str) -> Result<(), AnimError> {
+        let n = rig.nodes.len();
+        for len in [
+            self.locals.len(),
+            self.morph_weights.len(),
+            self.animated.len(),
+        ] {
+            if len != n {
+                return Err(AnimError::BufferLength {
+                    what,
+                    expected: n,
+                    actual: len,
+                });
+            }
+        }
+        for (node, w) in self.morph_weights.iter().enumerate() {
+            let expected = morph_count(rig, node);
+            if w.len() != expected {
+                return Err(AnimError::BufferLength {
+                    what,
+                    expected,
+                    actual: w.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Samples one clip at one time into a caller-owned [`LocalPose`]. No allocation.
+///
+/// Nodes without channels keep their rest transform and morph weights. With
+/// [`InterpMode::Spec`] every channel is sampled as glTF says. With [`InterpMode::Screw`],
+/// scale and weights channels are still sampled as glTF says, while for every node with a
+/// translation and/or rotation channel the rigid part `(R, t)` is interpolated as one screw
+/// motion:
+///
+/// - the keyframe times of the node's non-STEP translation and rotation channels are merged
+///   (their union); `t₀` is the last union key `≤ t` and `t₁` the first union key `> t`;
+/// - both endpoint poses are sampled as glTF says at `t₀` and `t₁` (a channel without a key
+///   there is interpolated by its own rule; a missing channel gives the rest value; a STEP
+///   channel is sampled at `t`, since it is constant between union keys);
+/// - the result is `sclerp(pose(t₀), pose(t₁), (t − t₀)/(t₁ − t₀))`.
+///
+/// At union keys, before the first and after the last, and when both channels are STEP,
+/// the result equals [`InterpMode::Spec`].
+pub struct SampleJob<'a> {
+    /// The rig.
+    pub rig: &'a Rig,
+    /// The clip's bindings (which clip is `bindings.clip`).
+    pub bindings: &'a ClipBindings,
+    /// Request time in seconds (mapped into the clip with `play`).
+    pub time: f32,
+    /// Play mode.
+    pub play: PlayMode,
+    /// Interpolation mode.
+    pub interp: InterpMode,
+    /// Output pose, sized for the rig ([`LocalPose::rest`]).
+    pub output: &'a mut LocalPose,
+}
+
+impl SampleJob<'_> {
+    /// Checks that the clip exists, the time is finite and the output fits the rig.
+    pub fn validate(&self) -> Result<(), AnimError> {
+        if self.bindings.clip >= self.rig.clips.len()
+            || self.bindings.animated.len() != self.rig.nodes.len()
+        {
+            return Err(AnimError::ClipOutOfRange {
+                clip: self.bindings.clip,
+                count: self.rig.clips.len(),
+            });
+        }
+        if !self.time.is_finite() {
+            return Err(AnimError::NonFiniteTime { time: self.time });
+        }
+        self.output.validate_for(self.rig, "sample output")
+    }
+
+    /// Validates, then samples.
+    pub fn run(&mut self) -> Result<(), AnimError> {
+        self.validate()?;
+        let clip = &self.rig.clips[self.bindings.clip];
+        let t = map_time(clip.start, clip.end, self.time, self.play);
+        let out = &mut *self.output;
+        out.reset_to_rest(self.rig);
+        out.animated.copy_from_slice(&self.bindings.animated);
+        for ch in &clip.channels {
+            let local = &mut out.locals[ch.node];
+            match ch.property {
+                Property::Translation if self.interp == InterpMode::Spec => {
+                    local.translation = sample_vec3(ch, t);
+                }
+                Property::Rotation if self.interp == InterpMode::Spec => {
+                    local.rotation = sample_rotation(ch, t);
+                }
+                Property::Translation | Property::Rotation => {}
+                Property::Scale => local.scale = sample_vec3(ch, t),
+                Property::Weights => sample_channel(ch, t, &mut out.morph_weights[ch.node]),
+            }
+        }
+        if self.interp == InterpMode::Screw {
+            for track in &self.bindings.rigid_tracks {
+                let rest = self.rig.nodes[track.node].rest;
+                let translation = track.translation.map(|i| &clip.channels[i]);
+                let rotation = track.rotation.map(|i| &clip.channels[i]);
+                let (r, tr) = screw_sample(translation, rotation, &rest, t);
+                let local = &mut out.locals[track.node];
+                local.rotation = r;
+                local.translation = tr;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Spec sampling of a node's rigid part at `t` (rest values for missing channels).
+fn rigid_at(
+    translation: Option<&Channel>,
+    rotation: Option<&Channel>,
+    rest: &Trs,
+    t: f32,
+) -> (Quat, Vec3) {
+    (
+        rotation.map_or(rest.rotation, |c| sample_rotation(c, t)),
+        translation.map_or(rest.translation, |c| sample_vec3(c, t)),
+    )
+}
+
+/// The screw interpolation of one node's rigid part (see [`SampleJob`]).
+fn screw_sample(
+    translation: Option<&Channel>,
+    rotation: Option<&Channel>,
+    rest: &Trs,
+    t: f32,
+) -> (Quat, Vec3) {
+    let mut t0 = f32::NEG_INFINITY;
+    let mut t1 = f32::INFINITY;
+    for ch in [translation, rotation]
+        .into_iter()
+        .flatten()
+        .filter(|c| c.interpolation != Interpolation::Step)
+    {
+        let times = &ch.times;
+        let after = times.partition_point(|&x| x <= t);
+        if after > 0 {
+            t0 = t0.max(times[after - 1]);
+        }
+        if after < times.len() {
+            t1 = t1.min(times[after]);
+        }
+    }
+    if !(t0.is_finite() && t1.is_finite()) || t0 == t {
+        return rigid_at(translation, rotation, rest, t);
+    }
+    let endpoint = |s: f32| {
+        let tr = translation.map(|c| {
+            if c.interpolation == Interpolation::Step {
+                sample_vec3(c, t)
+            } else {
+                sample_vec3(c, s)
+            }
+        });
+        let ro = rotation.map(|c| {
+            if c.interpolation == Interpolation::Step {
+                sample_rotation(c, t)
+            } else {
+                sample_rotation(c, s)
+            }
+        });
+        DualQuat::from_rotation_translation(
+            ro.unwrap_or(rest.rotation),
+            tr.unwrap_or(rest.translation),
+        )
+    };
+    let u = (t - t0) / (t1 - t0);
+    let q = sclerp(endpoint(t0), endpoint(t1), u);
+    let (r, tr) = q.to_rotation_translation();
+    (r.normalize(), tr)
+}
