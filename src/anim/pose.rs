@@ -410,7 +410,7 @@ mod tests {
             rig: &rig,
             locals: &locals,
             animated: &animated,
-            world: &mut vec![Mat4::IDENTITY; 3],
+            world: &mut [Mat4::IDENTITY; 3],
         };
         assert!(matches!(
             job.validate(),
