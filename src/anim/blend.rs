@@ -299,3 +299,192 @@ fn apply_additive(pose: &mut Trs, reference: &Trs, clip: &Trs, w: f32) {
         pose.scale[axis] *= factor;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::test_rigs::chain;
+    use crate::math::rotation_distance;
+    use glam::Quat;
+
+    fn posed(rig: &Rig, rotation: Quat, translation: Vec3, scale: f32) -> LocalPose {
+        let mut p = LocalPose::rest(rig);
+        for l in &mut p.locals[1..] {
+            *l = Trs {
+                translation,
+                rotation,
+                scale: Vec3::splat(scale),
+            };
+            p.animated.fill(true);
+        }
+        p
+    }
+
+    fn run(rig: &Rig, layers: &[Layer], mode: BlendMode) -> Result<LocalPose, AnimError> {
+        let rest = LocalPose::rest(rig);
+        let mut out = LocalPose::rest(rig);
+        let mut scratch = Vec::new();
+        BlendJob {
+            rig,
+            layers,
+            mode,
+            rest: &rest,
+            output: &mut out,
+            scratch: &mut scratch,
+        }
+        .run()?;
+        Ok(out)
+    }
+
+    #[test]
+    fn masks_weight_layers_per_node_and_scale_blends_linearly() {
+        let rig = chain(2);
+        let a = posed(&rig, Quat::from_rotation_x(0.4), Vec3::Y, 1.0);
+        let b = posed(&rig, Quat::from_rotation_x(-0.4), Vec3::Y, 3.0);
+        // Layer b only affects node 2.
+        let mask = [0.0, 0.0, 1.0];
+        let layers = [
+            Layer::new(&a, 1.0),
+            Layer {
+                mask: Some(&mask),
+                ..Layer::new(&b, 1.0)
+            },
+        ];
+        let out = run(&rig, &layers, BlendMode::Sclerp).unwrap();
+        assert_eq!(out.locals[1], a.locals[1], "node 1 sees layer a alone");
+        assert!(rotation_distance(out.locals[2].rotation, Quat::IDENTITY) < 1e-5);
+        assert!(out.locals[2].scale.abs_diff_eq(Vec3::splat(2.0), 1e-6));
+        // Node 0 is at rest in both layers.
+        assert_eq!(out.locals[0], rig.nodes[0].rest);
+    }
+
+    #[test]
+    fn three_layer_blends_do_not_depend_on_order() {
+        let rig = chain(1);
+        let poses = [
+            posed(
+                &rig,
+                Quat::from_rotation_x(0.9),
+                Vec3::new(0.0, 1.0, 0.0),
+                1.0,
+            ),
+            posed(
+                &rig,
+                Quat::from_rotation_y(-0.6),
+                Vec3::new(0.5, 1.0, 0.0),
+                1.0,
+            ),
+            posed(
+                &rig,
+                Quat::from_rotation_z(1.3),
+                Vec3::new(0.0, 1.0, 0.7),
+                1.0,
+            ),
+        ];
+        let weights = [0.2, 0.5, 0.3];
+        for mode in [BlendMode::Sclerp, BlendMode::Dlb] {
+            let fwd: Vec<Layer> = (0..3).map(|i| Layer::new(&poses[i], weights[i])).collect();
+            let rev: Vec<Layer> = (0..3)
+                .rev()
+                .map(|i| Layer::new(&poses[i], weights[i]))
+                .collect();
+            let (x, y) = (
+                run(&rig, &fwd, mode).unwrap(),
+                run(&rig, &rev, mode).unwrap(),
+            );
+            assert!(rotation_distance(x.locals[1].rotation, y.locals[1].rotation) < 1e-5);
+            assert!(x.locals[1]
+                .translation
+                .abs_diff_eq(y.locals[1].translation, 1e-5));
+        }
+    }
+
+    #[test]
+    fn additive_layer_applies_weighted_delta() {
+        let rig = chain(1);
+        let base = posed(&rig, Quat::from_rotation_y(0.5), Vec3::Y, 1.0);
+        let reference = posed(&rig, Quat::IDENTITY, Vec3::Y, 1.0);
+        let clip = posed(&rig, Quat::from_rotation_x(0.8), Vec3::Y, 2.0);
+        let layers = [
+            Layer::new(&base, 1.0),
+            Layer {
+                additive: true,
+                reference: Some(&reference),
+                ..Layer::new(&clip, 0.5)
+            },
+        ];
+        let out = run(&rig, &layers, BlendMode::Sclerp).unwrap();
+        // delta = ref⁻¹ · clip = rotation x 0.8 (the translations cancel up to the rotation).
+        let delta = DualQuat::from_rotation_translation(Quat::IDENTITY, Vec3::Y).inverse()
+            * DualQuat::from_rotation_translation(Quat::from_rotation_x(0.8), Vec3::Y);
+        let expected = DualQuat::from_rotation_translation(Quat::from_rotation_y(0.5), Vec3::Y)
+            * delta.powf(0.5);
+        assert!(rotation_distance(out.locals[1].rotation, expected.rotation()) < 1e-5);
+        assert!(out.locals[1]
+            .translation
+            .abs_diff_eq(expected.translation(), 1e-5));
+        assert!(out.locals[1]
+            .scale
+            .abs_diff_eq(Vec3::splat(2f32.sqrt()), 1e-5));
+    }
+
+    #[test]
+    fn cross_fade_weights_ramp() {
+        let f = CrossFade {
+            from: 0,
+            to: 1,
+            start: 1.0,
+            duration: 2.0,
+        };
+        assert_eq!(f.weights(0.0), (1.0, 0.0));
+        assert_eq!(f.weights(2.0), (0.5, 0.5));
+        assert_eq!(f.weights(9.0), (0.0, 1.0));
+        let step = CrossFade { duration: 0.0, ..f };
+        assert_eq!(step.weights(0.99), (1.0, 0.0));
+        assert_eq!(step.weights(1.0), (0.0, 1.0));
+        assert_eq!(f.clip_weights(2.0)[1].clip, 1);
+    }
+
+    #[test]
+    fn blend_job_rejects_every_invalid_setup() {
+        let rig = chain(1);
+        let pose = LocalPose::rest(&rig);
+        let short = [1.0];
+        let negative = [1.0, -1.0];
+        let mut small = LocalPose::rest(&rig);
+        small.locals.pop();
+        let invalid: [(Layer, &str); 5] = [
+            (Layer::new(&pose, -1.0), "negative weight"),
+            (Layer::new(&pose, f32::NAN), "NaN weight"),
+            (
+                Layer {
+                    mask: Some(&short),
+                    ..Layer::new(&pose, 1.0)
+                },
+                "short mask",
+            ),
+            (
+                Layer {
+                    mask: Some(&negative),
+                    ..Layer::new(&pose, 1.0)
+                },
+                "negative mask",
+            ),
+            (
+                Layer {
+                    additive: true,
+                    ..Layer::new(&pose, 1.0)
+                },
+                "additive without reference",
+            ),
+        ];
+        for (layer, what) in invalid {
+            assert!(run(&rig, &[layer], BlendMode::Sclerp).is_err(), "{what}");
+        }
+        assert!(matches!(
+            run(&rig, &[Layer::new(&small, 1.0)], BlendMode::Sclerp),
+            Err(AnimError::BufferLength { .. })
+        ));
+        assert!(run(&rig, &[Layer::new(&pose, 1.0)], BlendMode::Sclerp).is_ok());
+    }
+}

@@ -551,3 +551,289 @@ fn screw_sample(
     let (r, tr) = q.to_rotation_translation();
     (r.normalize(), tr)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::test_rigs::{chain, channel, clip};
+    use crate::math::rotation_distance;
+
+    fn translation_channel(interpolation: Interpolation, values: &[f32]) -> Channel {
+        channel(1, Property::Translation, interpolation, &[1.0, 3.0], values)
+    }
+
+    #[test]
+    fn step_linear_and_clamping() {
+        let values = [0.0, 1.0, 2.0, 4.0, 5.0, 6.0];
+        let step = translation_channel(Interpolation::Step, &values);
+        let linear = translation_channel(Interpolation::Linear, &values);
+        assert_eq!(sample_vec3(&step, 2.9), Vec3::new(0.0, 1.0, 2.0));
+        assert_eq!(sample_vec3(&step, 3.0), Vec3::new(4.0, 5.0, 6.0));
+        assert_eq!(sample_vec3(&linear, 1.5), Vec3::new(1.0, 2.0, 3.0));
+        // Clamped before the first and after the last keyframe.
+        assert_eq!(sample_vec3(&linear, -10.0), Vec3::new(0.0, 1.0, 2.0));
+        assert_eq!(sample_vec3(&linear, 10.0), Vec3::new(4.0, 5.0, 6.0));
+    }
+
+    #[test]
+    fn cubic_spline_matches_hermite_with_scaled_tangents() {
+        // Keys at t = 1 and 3 (Δt = 2): values 0 and 1 in x, out-tangent of key 0 is 3,
+        // in-tangent of key 1 is −1.
+        #[rustfmt::skip]
+        let values = [
+            9.0, 0.0, 0.0,   0.0, 0.0, 0.0,   3.0, 0.0, 0.0,
+            -1.0, 0.0, 0.0,  1.0, 0.0, 0.0,   9.0, 0.0, 0.0,
+        ];
+        let c = translation_channel(Interpolation::CubicSpline, &values);
+        let u: f32 = 0.25;
+        let (h00, h10, h01, h11) = (
+            2.0 * u.powi(3) - 3.0 * u * u + 1.0,
+            u.powi(3) - 2.0 * u * u + u,
+            -2.0 * u.powi(3) + 3.0 * u * u,
+            u.powi(3) - u * u,
+        );
+        let expected = h00 * 0.0 + h10 * 2.0 * 3.0 + h01 * 1.0 + h11 * 2.0 * -1.0;
+        assert!((sample_vec3(&c, 1.5).x - expected).abs() < 1e-6);
+        assert_eq!(sample_vec3(&c, 3.0).x, 1.0, "keyframe value, not a tangent");
+        assert_eq!(sample_vec3(&c, 0.0).x, 0.0);
+    }
+
+    #[test]
+    fn rotation_slerp_takes_short_path_and_returns_keys_exactly() {
+        let a = Quat::from_rotation_y(0.2);
+        // Stored with the far sign: the short path from a is still 0.2 → 1.0 rad.
+        let b = -Quat::from_rotation_y(1.0);
+        let ch = channel(
+            1,
+            Property::Rotation,
+            Interpolation::Linear,
+            &[0.0, 1.0],
+            &[a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w],
+        );
+        let mid = sample_rotation(&ch, 0.5);
+        assert!(rotation_distance(mid, Quat::from_rotation_y(0.6)) < 1e-5);
+        assert_eq!(sample_rotation(&ch, 0.0), a.normalize());
+        assert_eq!(sample_rotation(&ch, 1.0), b.normalize());
+    }
+
+    #[test]
+    fn cubic_rotation_is_renormalised() {
+        let (a, b) = (Quat::IDENTITY, Quat::from_rotation_x(1.2));
+        let z = [0.0f32; 4];
+        let mut values = Vec::new();
+        for q in [a, b] {
+            values.extend(z);
+            values.extend([q.x, q.y, q.z, q.w]);
+            values.extend(z);
+        }
+        let ch = channel(
+            1,
+            Property::Rotation,
+            Interpolation::CubicSpline,
+            &[0.0, 1.0],
+            &values,
+        );
+        let q = sample_rotation(&ch, 0.3);
+        assert!((q.length() - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn play_modes_map_time() {
+        assert_eq!(map_time(1.0, 3.0, 0.0, PlayMode::Clamp), 1.0);
+        assert_eq!(map_time(1.0, 3.0, 5.0, PlayMode::Clamp), 3.0);
+        assert_eq!(map_time(1.0, 3.0, 3.5, PlayMode::Loop), 1.5);
+        assert_eq!(map_time(1.0, 3.0, 3.0, PlayMode::Loop), 1.0);
+        assert_eq!(map_time(1.0, 3.0, 0.5, PlayMode::Loop), 2.5);
+        assert_eq!(map_time(1.0, 3.0, 3.5, PlayMode::PingPong), 2.5);
+        assert_eq!(map_time(1.0, 3.0, 5.5, PlayMode::PingPong), 1.5);
+        assert_eq!(map_time(1.0, 3.0, 0.5, PlayMode::PingPong), 1.5);
+        assert_eq!(map_time(2.0, 2.0, 7.0, PlayMode::Loop), 2.0);
+    }
+
+    fn screw_rig(t_times: &[f32], t_values: &[f32]) -> Rig {
+        let mut rig = chain(1);
+        let (a, b) = (Quat::IDENTITY, Quat::from_rotation_z(1.5));
+        rig.clips = vec![clip(vec![
+            channel(
+                1,
+                Property::Rotation,
+                Interpolation::Linear,
+                &[0.0, 1.0],
+                &[a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w],
+            ),
+            channel(
+                1,
+                Property::Translation,
+                Interpolation::Linear,
+                t_times,
+                t_values,
+            ),
+        ])];
+        rig
+    }
+
+    fn sample(rig: &Rig, time: f32, interp: InterpMode) -> Trs {
+        let bindings = ClipBindings::new(rig, 0).unwrap();
+        let mut out = LocalPose::rest(rig);
+        SampleJob {
+            rig,
+            bindings: &bindings,
+            time,
+            play: PlayMode::Clamp,
+            interp,
+            output: &mut out,
+        }
+        .run()
+        .unwrap();
+        out.locals[1]
+    }
+
+    #[test]
+    fn screw_interpolates_rigid_part_between_keys() {
+        let rig = screw_rig(&[0.0, 1.0], &[0.0, 0.0, 0.0, 2.0, 0.0, 0.0]);
+        let spec = sample(&rig, 0.5, InterpMode::Spec);
+        let screw = sample(&rig, 0.5, InterpMode::Screw);
+        let dq = |r: Quat, t: Vec3| DualQuat::from_rotation_translation(r, t);
+        let expected = sclerp(
+            dq(Quat::IDENTITY, Vec3::ZERO),
+            dq(Quat::from_rotation_z(1.5), Vec3::new(2.0, 0.0, 0.0)),
+            0.5,
+        );
+        assert!(rotation_distance(screw.rotation, expected.rotation()) < 1e-5);
+        assert!(screw.translation.abs_diff_eq(expected.translation(), 1e-5));
+        // Same rotation as slerp, but the translation follows the screw's helix.
+        assert!(rotation_distance(screw.rotation, spec.rotation) < 1e-5);
+        assert!(screw.translation.distance(spec.translation) > 0.05);
+        // At keys and outside the range both modes agree.
+        for t in [0.0, 1.0, 2.0, -1.0] {
+            let (a, b) = (
+                sample(&rig, t, InterpMode::Spec),
+                sample(&rig, t, InterpMode::Screw),
+            );
+            assert!(rotation_distance(a.rotation, b.rotation) < 1e-6);
+            assert!(a.translation.abs_diff_eq(b.translation, 1e-6));
+        }
+    }
+
+    #[test]
+    fn screw_uses_union_of_key_times() {
+        // Translation has an extra key at 0.5: screw between 0.5 and 1.0 must start from the
+        // spec pose at 0.5 (rotation interpolated there by its own rule).
+        let rig = screw_rig(&[0.0, 0.5, 1.0], &[0.0; 9]);
+        let at_union_key = sample(&rig, 0.5, InterpMode::Screw);
+        assert!(rotation_distance(at_union_key.rotation, Quat::from_rotation_z(0.75)) < 1e-5);
+        let inside = sample(&rig, 0.75, InterpMode::Screw);
+        assert!(rotation_distance(inside.rotation, Quat::from_rotation_z(1.125)) < 1e-5);
+        // Pure rotation about the node's origin: translation stays 0.
+        assert!(inside.translation.length() < 1e-5);
+    }
+
+    #[test]
+    fn bindings_reject_every_invalid_channel() {
+        let base = chain(1);
+        let good = channel(
+            1,
+            Property::Translation,
+            Interpolation::Linear,
+            &[0.0, 1.0],
+            &[0.0; 6],
+        );
+        let cases: Vec<(Channel, fn(&AnimError) -> bool)> = vec![
+            (
+                Channel {
+                    node: 9,
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::ChannelNode { node: 9, .. }),
+            ),
+            (
+                Channel {
+                    times: vec![],
+                    values: vec![],
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::NoKeyframes { .. }),
+            ),
+            (
+                Channel {
+                    times: vec![1.0, 1.0],
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::KeyframeTimes { key: 1, .. }),
+            ),
+            (
+                Channel {
+                    times: vec![0.0, f32::NAN],
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::KeyframeTimes { key: 1, .. }),
+            ),
+            (
+                Channel {
+                    components: 4,
+                    ..good.clone()
+                },
+                |e| {
+                    matches!(
+                        e,
+                        AnimError::ChannelComponents {
+                            expected: 3,
+                            actual: 4,
+                            ..
+                        }
+                    )
+                },
+            ),
+            (
+                Channel {
+                    values: vec![0.0; 5],
+                    ..good.clone()
+                },
+                |e| {
+                    matches!(
+                        e,
+                        AnimError::ChannelValueCount {
+                            expected: 6,
+                            actual: 5,
+                            ..
+                        }
+                    )
+                },
+            ),
+            (
+                Channel {
+                    interpolation: Interpolation::CubicSpline,
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::ChannelValueCount { expected: 18, .. }),
+            ),
+            (
+                Channel {
+                    values: vec![0.0, 0.0, f32::INFINITY, 0.0, 0.0, 0.0],
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::NonFiniteValue { index: 2, .. }),
+            ),
+            (
+                Channel {
+                    property: Property::Weights,
+                    ..good.clone()
+                },
+                |e| matches!(e, AnimError::ChannelComponents { expected: 0, .. }),
+            ),
+        ];
+        for (i, (ch, expected)) in cases.into_iter().enumerate() {
+            let mut rig = base.clone();
+            rig.clips = vec![clip(vec![good.clone(), ch])];
+            let err = ClipBindings::new(&rig, 0).unwrap_err();
+            assert!(expected(&err), "case {i}: unexpected {err:?}");
+        }
+        let mut rig = base.clone();
+        rig.clips = vec![clip(vec![good])];
+        assert!(ClipBindings::new(&rig, 0).is_ok());
+        assert!(matches!(
+            ClipBindings::new(&rig, 1),
+            Err(AnimError::ClipOutOfRange { clip: 1, count: 1 })
+        ));
+    }
+}

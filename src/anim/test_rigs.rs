@@ -46,11 +46,11 @@ pub fn channel(
 pub fn clip(channels: Vec<Channel>) -> Clip {
     let start = channels
         .iter()
-        .map(|c| c.times[0])
+        .filter_map(|c| c.times.first().copied())
         .fold(f32::INFINITY, f32::min);
     let end = channels
         .iter()
-        .map(|c| *c.times.last().unwrap())
+        .filter_map(|c| c.times.last().copied())
         .fold(f32::NEG_INFINITY, f32::max);
     Clip {
         name: None,
