@@ -592,7 +592,7 @@ mod tests {
             -2.0 * u.powi(3) + 3.0 * u * u,
             u.powi(3) - u * u,
         );
-        let expected = h00 * 0.0 + h10 * 2.0 * 3.0 + h01 * 1.0 + h11 * 2.0 * -1.0;
+        let expected = h00 * 0.0 + h10 * 2.0 * 3.0 + h01 * 1.0 - h11 * 2.0;
         assert!((sample_vec3(&c, 1.5).x - expected).abs() < 1e-6);
         assert_eq!(sample_vec3(&c, 3.0).x, 1.0, "keyframe value, not a tangent");
         assert_eq!(sample_vec3(&c, 0.0).x, 0.0);
@@ -738,7 +738,8 @@ mod tests {
             &[0.0, 1.0],
             &[0.0; 6],
         );
-        let cases: Vec<(Channel, fn(&AnimError) -> bool)> = vec![
+        type Check = fn(&AnimError) -> bool;
+        let cases: Vec<(Channel, Check)> = vec![
             (
                 Channel {
                     node: 9,
