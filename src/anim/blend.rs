@@ -1,0 +1,490 @@
+//! Blending sampled poses: weighted layers (ScLERP/DIB or DLB), per-node masks, additive
+//! layers and cross-fades.
+//!
+//! ```text
+//!  layers ──▶ per node: normal layers, weights × mask, normalised
+//!               ├─ total weight 0 ──▶ rest pose
+//!               ├─ rigid part: 1 layer = copy, 2 = sclerp, more = dib (Sclerp) | dlb (Dlb)
+//!               └─ scale, morph weights: weighted mean
+//!            ──▶ additive layers in order: pose · (reference⁻¹ · clip)^w
+//! ```
+
+use glam::Vec3;
+
+use crate::anim::{AnimError, LocalPose, Rig, Trs};
+use crate::math::{dib, dlb, sclerp, DibSettings, DualQuat};
+
+/// How the rigid parts (rotation + translation) of normal layers are averaged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BlendMode {
+    /// The exact weighted screw average ([`dib`]); for two layers exactly [`sclerp`].
+    #[default]
+    Sclerp,
+    /// Dual-quaternion linear blending ([`dlb`]): one normalised weighted sum, faster and
+    /// close to `Sclerp` for nearby poses.
+    Dlb,
+}
+
+/// One input of a blend.
+#[derive(Clone, Copy, Debug)]
+pub struct Layer<'a> {
+    /// The sampled pose.
+    pub pose: &'a LocalPose,
+    /// Layer weight, finite and `≥ 0`.
+    pub weight: f32,
+    /// Optional per-node factor (finite, `≥ 0`, one per node) multiplied into `weight`.
+    pub mask: Option<&'a [f32]>,
+    /// Additive layer: applied after the normal layers as `pose · delta^w` with
+    /// `delta = reference⁻¹ · self.pose` per node.
+    pub additive: bool,
+    /// The reference pose of an additive layer (ignored for normal layers).
+    pub reference: Option<&'a LocalPose>,
+}
+
+impl<'a> Layer<'a> {
+    /// A normal, unmasked layer.
+    #[must_use]
+    pub fn new(pose: &'a LocalPose, weight: f32) -> Self {
+        Self {
+            pose,
+            weight,
+            mask: None,
+            additive: false,
+            reference: None,
+        }
+    }
+
+    fn node_weight(&self, node: usize) -> f32 {
+        self.mask.map_or(self.weight, |m| self.weight * m[node])
+    }
+}
+
+/// A cross-fade from clip `from` to clip `to`: the weight of `to` ramps linearly from 0 at
+/// `start` to 1 at `start + duration` (a step at `start` when `duration ≤ 0`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CrossFade {
+    /// Clip faded out.
+    pub from: usize,
+    /// Clip faded in.
+    pub to: usize,
+    /// Time the fade begins, in seconds.
+    pub start: f32,
+    /// Length of the fade, in seconds.
+    pub duration: f32,
+}
+
+impl CrossFade {
+    /// The weights `(from, to)` at time `t`; they sum to 1.
+    #[must_use]
+    pub fn weights(&self, t: f32) -> (f32, f32) {
+        let to = if self.duration <= 0.0 {
+            if t >= self.start {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            ((t - self.start) / self.duration).clamp(0.0, 1.0)
+        };
+        (1.0 - to, to)
+    }
+
+    /// The two clip weights at `t` as request entries.
+    #[must_use]
+    pub fn clip_weights(&self, t: f32) -> [crate::anim::ClipWeight; 2] {
+        let (a, b) = self.weights(t);
+        [
+            crate::anim::ClipWeight {
+                clip: self.from,
+                weight: a,
+            },
+            crate::anim::ClipWeight {
+                clip: self.to,
+                weight: b,
+            },
+        ]
+    }
+}
+
+/// Blends layers into a caller-owned pose. No allocation once `scratch` has grown to the
+/// number of layers.
+pub struct BlendJob<'a> {
+    /// The rig.
+    pub rig: &'a Rig,
+    /// Layers, in order (additive layers apply in this order).
+    pub layers: &'a [Layer<'a>],
+    /// Rigid blend mode of normal layers.
+    pub mode: BlendMode,
+    /// Pose used where the normal layers' total weight at a node is 0.
+    pub rest: &'a LocalPose,
+    /// Output pose, sized for the rig.
+    pub output: &'a mut LocalPose,
+    /// Reusable scratch space for the per-node weighted inputs.
+    pub scratch: &'a mut Vec<(DualQuat, f32)>,
+}
+
+impl BlendJob<'_> {
+    /// Checks every rule: the rest, output, each layer pose and reference fit the rig;
+    /// weights are finite and `≥ 0`; masks have one finite, `≥ 0` entry per node; additive
+    /// layers have a reference.
+    pub fn validate(&self) -> Result<(), AnimError> {
+        validate_layers(self.rig, self.layers.iter().copied())?;
+        self.rest.validate_for(self.rig, "blend rest pose")?;
+        self.output.validate_for(self.rig, "blend output")
+    }
+
+    /// Validates, then blends.
+    pub fn run(&mut self) -> Result<(), AnimError> {
+        self.validate()?;
+        blend_layers(
+            self.layers.iter().copied(),
+            self.mode,
+            self.rest,
+            self.output,
+            self.scratch,
+        );
+        Ok(())
+    }
+}
+
+pub(crate) fn validate_layers<'l>(
+    rig: &Rig,
+    layers: impl Iterator<Item = Layer<'l>>,
+) -> Result<(), AnimError> {
+    let n = rig.nodes.len();
+    for (i, layer) in layers.enumerate() {
+        if !layer.weight.is_finite() || layer.weight < 0.0 {
+            return Err(AnimError::BadWeight {
+                entry: i,
+                weight: layer.weight,
+            });
+        }
+        if let Some(mask) = layer.mask {
+            if mask.len() != n || mask.iter().any(|m| !m.is_finite() || *m < 0.0) {
+                return Err(AnimError::BadMask {
+                    layer: i,
+                    expected: n,
+                    actual: mask.len(),
+                });
+            }
+        }
+        layer.pose.validate_for(rig, "layer pose")?;
+        if layer.additive {
+            match layer.reference {
+                Some(r) => r.validate_for(rig, "additive reference pose")?,
+                None => return Err(AnimError::MissingReference { layer: i }),
+            }
+        }
+    }
+    Ok(())
+}
+
+fn rigid(trs: &Trs) -> DualQuat {
+    DualQuat::from_rotation_translation(trs.rotation, trs.translation)
+}
+
+/// The blend proper, on already validated inputs. Generic over the layer iterator so the
+/// evaluator can feed it without collecting layers into a buffer.
+pub(crate) fn blend_layers<'l, I>(
+    layers: I,
+    mode: BlendMode,
+    rest: &LocalPose,
+    output: &mut LocalPose,
+    scratch: &mut Vec<(DualQuat, f32)>,
+) where
+    I: Iterator<Item = Layer<'l>> + Clone,
+{
+    for node in 0..output.locals.len() {
+        let mut total = 0.0f32;
+        let mut count = 0usize;
+        let mut single: Option<&LocalPose> = None;
+        for layer in layers.clone().filter(|l| !l.additive) {
+            let w = layer.node_weight(node);
+            if w > 0.0 {
+                total += w;
+                count += 1;
+                single = Some(layer.pose);
+            }
+        }
+        let weights_out = &mut output.morph_weights[node];
+        if count == 0 || !total.is_finite() {
+            output.locals[node] = rest.locals[node];
+            weights_out.copy_from_slice(&rest.morph_weights[node]);
+            output.animated[node] = false;
+        } else if let (1, Some(pose)) = (count, single) {
+            // One contributing layer: copy it exactly.
+            output.locals[node] = pose.locals[node];
+            weights_out.copy_from_slice(&pose.morph_weights[node]);
+            output.animated[node] = pose.animated[node];
+        } else {
+            scratch.clear();
+            let mut scale = Vec3::ZERO;
+            weights_out.fill(0.0);
+            let mut animated = false;
+            for layer in layers.clone().filter(|l| !l.additive) {
+                let w = layer.node_weight(node);
+                if w <= 0.0 {
+                    continue;
+                }
+                let local = &layer.pose.locals[node];
+                let wn = w / total;
+                scratch.push((rigid(local), wn));
+                scale += local.scale * wn;
+                for (o, v) in weights_out.iter_mut().zip(&layer.pose.morph_weights[node]) {
+                    *o += v * wn;
+                }
+                animated |= layer.pose.animated[node];
+            }
+            let q = match mode {
+                BlendMode::Sclerp if scratch.len() == 2 => {
+                    sclerp(scratch[0].0, scratch[1].0, scratch[1].1)
+                }
+                BlendMode::Sclerp => dib(scratch, DibSettings::default()),
+                BlendMode::Dlb => dlb(scratch),
+            };
+            let (rotation, translation) = q.to_rotation_translation();
+            output.locals[node] = Trs {
+                translation,
+                rotation: rotation.normalize(),
+                scale,
+            };
+            output.animated[node] = animated;
+        }
+        for layer in layers.clone().filter(|l| l.additive) {
+            let w = layer.node_weight(node);
+            let Some(reference) = layer.reference else {
+                continue;
+            };
+            if w <= 0.0 {
+                continue;
+            }
+            apply_additive(
+                &mut output.locals[node],
+                &reference.locals[node],
+                &layer.pose.locals[node],
+                w,
+            );
+            for ((o, v), r) in output.morph_weights[node]
+                .iter_mut()
+                .zip(&layer.pose.morph_weights[node])
+                .zip(&reference.morph_weights[node])
+            {
+                *o += w * (v - r);
+            }
+            output.animated[node] |= layer.pose.animated[node];
+        }
+    }
+}
+
+/// `pose ← pose · (reference⁻¹ · clip)^w` on the rigid part; scale is multiplied by
+/// `(clip / reference)^w` per axis (where both are positive, else by the linear
+/// `1 + w (clip / reference − 1)`, and left alone where the reference scale is 0).
+fn apply_additive(pose: &mut Trs, reference: &Trs, clip: &Trs, w: f32) {
+    let delta = rigid(reference).inverse() * rigid(clip);
+    let q = (rigid(pose) * delta.powf(w)).normalize();
+    let (rotation, translation) = q.to_rotation_translation();
+    pose.rotation = rotation.normalize();
+    pose.translation = translation;
+    for axis in 0..3 {
+        let (r, c) = (reference.scale[axis], clip.scale[axis]);
+        if r == 0.0 {
+            continue;
+        }
+        let ratio = c / r;
+        let factor = if ratio > 0.0 {
+            ratio.powf(w)
+        } else {
+            1.0 + w * (ratio - 1.0)
+        };
+        pose.scale[axis] *= factor;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::test_rigs::chain;
+    use crate::math::rotation_distance;
+    use glam::Quat;
+
+    fn posed(rig: &Rig, rotation: Quat, translation: Vec3, scale: f32) -> LocalPose {
+        let mut p = LocalPose::rest(rig);
+        for l in &mut p.locals[1..] {
+            *l = Trs {
+                translation,
+                rotation,
+                scale: Vec3::splat(scale),
+            };
+            p.animated.fill(true);
+        }
+        p
+    }
+
+    fn run(rig: &Rig, layers: &[Layer], mode: BlendMode) -> Result<LocalPose, AnimError> {
+        let rest = LocalPose::rest(rig);
+        let mut out = LocalPose::rest(rig);
+        let mut scratch = Vec::new();
+        BlendJob {
+            rig,
+            layers,
+            mode,
+            rest: &rest,
+            output: &mut out,
+            scratch: &mut scratch,
+        }
+        .run()?;
+        Ok(out)
+    }
+
+    #[test]
+    fn masks_weight_layers_per_node_and_scale_blends_linearly() {
+        let rig = chain(2);
+        let a = posed(&rig, Quat::from_rotation_x(0.4), Vec3::Y, 1.0);
+        let b = posed(&rig, Quat::from_rotation_x(-0.4), Vec3::Y, 3.0);
+        // Layer b only affects node 2.
+        let mask = [0.0, 0.0, 1.0];
+        let layers = [
+            Layer::new(&a, 1.0),
+            Layer {
+                mask: Some(&mask),
+                ..Layer::new(&b, 1.0)
+            },
+        ];
+        let out = run(&rig, &layers, BlendMode::Sclerp).unwrap();
+        assert_eq!(out.locals[1], a.locals[1], "node 1 sees layer a alone");
+        assert!(rotation_distance(out.locals[2].rotation, Quat::IDENTITY) < 1e-5);
+        assert!(out.locals[2].scale.abs_diff_eq(Vec3::splat(2.0), 1e-6));
+        // Node 0 is at rest in both layers.
+        assert_eq!(out.locals[0], rig.nodes[0].rest);
+    }
+
+    #[test]
+    fn three_layer_blends_do_not_depend_on_order() {
+        let rig = chain(1);
+        let poses = [
+            posed(
+                &rig,
+                Quat::from_rotation_x(0.9),
+                Vec3::new(0.0, 1.0, 0.0),
+                1.0,
+            ),
+            posed(
+                &rig,
+                Quat::from_rotation_y(-0.6),
+                Vec3::new(0.5, 1.0, 0.0),
+                1.0,
+            ),
+            posed(
+                &rig,
+                Quat::from_rotation_z(1.3),
+                Vec3::new(0.0, 1.0, 0.7),
+                1.0,
+            ),
+        ];
+        let weights = [0.2, 0.5, 0.3];
+        for mode in [BlendMode::Sclerp, BlendMode::Dlb] {
+            let fwd: Vec<Layer> = (0..3).map(|i| Layer::new(&poses[i], weights[i])).collect();
+            let rev: Vec<Layer> = (0..3)
+                .rev()
+                .map(|i| Layer::new(&poses[i], weights[i]))
+                .collect();
+            let (x, y) = (
+                run(&rig, &fwd, mode).unwrap(),
+                run(&rig, &rev, mode).unwrap(),
+            );
+            assert!(rotation_distance(x.locals[1].rotation, y.locals[1].rotation) < 1e-5);
+            assert!(x.locals[1]
+                .translation
+                .abs_diff_eq(y.locals[1].translation, 1e-5));
+        }
+    }
+
+    #[test]
+    fn additive_layer_applies_weighted_delta() {
+        let rig = chain(1);
+        let base = posed(&rig, Quat::from_rotation_y(0.5), Vec3::Y, 1.0);
+        let reference = posed(&rig, Quat::IDENTITY, Vec3::Y, 1.0);
+        let clip = posed(&rig, Quat::from_rotation_x(0.8), Vec3::Y, 2.0);
+        let layers = [
+            Layer::new(&base, 1.0),
+            Layer {
+                additive: true,
+                reference: Some(&reference),
+                ..Layer::new(&clip, 0.5)
+            },
+        ];
+        let out = run(&rig, &layers, BlendMode::Sclerp).unwrap();
+        // delta = ref⁻¹ · clip = rotation x 0.8 (the translations cancel up to the rotation).
+        let delta = DualQuat::from_rotation_translation(Quat::IDENTITY, Vec3::Y).inverse()
+            * DualQuat::from_rotation_translation(Quat::from_rotation_x(0.8), Vec3::Y);
+        let expected = DualQuat::from_rotation_translation(Quat::from_rotation_y(0.5), Vec3::Y)
+            * delta.powf(0.5);
+        assert!(rotation_distance(out.locals[1].rotation, expected.rotation()) < 1e-5);
+        assert!(out.locals[1]
+            .translation
+            .abs_diff_eq(expected.translation(), 1e-5));
+        assert!(out.locals[1]
+            .scale
+            .abs_diff_eq(Vec3::splat(2f32.sqrt()), 1e-5));
+    }
+
+    #[test]
+    fn cross_fade_weights_ramp() {
+        let f = CrossFade {
+            from: 0,
+            to: 1,
+            start: 1.0,
+            duration: 2.0,
+        };
+        assert_eq!(f.weights(0.0), (1.0, 0.0));
+        assert_eq!(f.weights(2.0), (0.5, 0.5));
+        assert_eq!(f.weights(9.0), (0.0, 1.0));
+        let step = CrossFade { duration: 0.0, ..f };
+        assert_eq!(step.weights(0.99), (1.0, 0.0));
+        assert_eq!(step.weights(1.0), (0.0, 1.0));
+        assert_eq!(f.clip_weights(2.0)[1].clip, 1);
+    }
+
+    #[test]
+    fn blend_job_rejects_every_invalid_setup() {
+        let rig = chain(1);
+        let pose = LocalPose::rest(&rig);
+        let short = [1.0];
+        let negative = [1.0, -1.0];
+        let mut small = LocalPose::rest(&rig);
+        small.locals.pop();
+        let invalid: [(Layer, &str); 5] = [
+            (Layer::new(&pose, -1.0), "negative weight"),
+            (Layer::new(&pose, f32::NAN), "NaN weight"),
+            (
+                Layer {
+                    mask: Some(&short),
+                    ..Layer::new(&pose, 1.0)
+                },
+                "short mask",
+            ),
+            (
+                Layer {
+                    mask: Some(&negative),
+                    ..Layer::new(&pose, 1.0)
+                },
+                "negative mask",
+            ),
+            (
+                Layer {
+                    additive: true,
+                    ..Layer::new(&pose, 1.0)
+                },
+                "additive without reference",
+            ),
+        ];
+        for (layer, what) in invalid {
+            assert!(run(&rig, &[layer], BlendMode::Sclerp).is_err(), "{what}");
+        }
+        assert!(matches!(
+            run(&rig, &[Layer::new(&small, 1.0)], BlendMode::Sclerp),
+            Err(AnimError::BufferLength { .. })
+        ));
+        assert!(run(&rig, &[Layer::new(&pose, 1.0)], BlendMode::Sclerp).is_ok());
+    }
+}
