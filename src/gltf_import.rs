@@ -270,11 +270,42 @@ pub enum ImportWarning {
         /// Why.
         reason: String,
     },
+    /// A buffer without `uri` outside a GLB was read as zeros.
+    BufferZeroFilled {
+        /// Buffer index.
+        buffer: usize,
+    },
+    /// A channel whose sampler input has no data at all (no buffer view, not sparse) was
+    /// skipped: such zero-filled keyframe times carry no animation.
+    ChannelWithoutKeyframes {
+        /// Animation index.
+        animation: usize,
+        /// Channel index in the file.
+        channel: usize,
+    },
+    /// Channels without a target node (e.g. `KHR_animation_pointer`) were skipped.
+    ChannelsSkipped {
+        /// Animation index.
+        animation: usize,
+        /// How many channels.
+        count: usize,
+    },
 }
 
 impl fmt::Display for ImportWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            Self::BufferZeroFilled { buffer } => {
+                write!(f, "/buffers/{buffer}: no uri outside a GLB, read as zeros")
+            }
+            Self::ChannelWithoutKeyframes { animation, channel } => write!(
+                f,
+                "/animations/{animation}/channels/{channel}: input has no data, channel skipped"
+            ),
+            Self::ChannelsSkipped { animation, count } => write!(
+                f,
+                "/animations/{animation}: {count} channel(s) without a target node skipped"
+            ),
             Self::ImageDropped { image, reason } => {
                 write!(f, "/images/{image}: texture dropped: {reason}")
             }
@@ -323,18 +354,25 @@ pub fn load_slice_with_warnings(
     } else {
         (bytes, None)
     };
-    let root: gltf::json::Root =
-        gltf::json::deserialize::from_slice(json).map_err(|e| ImportError::Json {
+    let mut value: serde_json::Value =
+        serde_json::from_slice(json).map_err(|e| ImportError::Json {
             reason: e.to_string(),
         })?;
-    let required = root.extensions_required.clone();
-    let document = gltf::Document::from_json(root).map_err(|e| validation_error(e, &required))?;
+    let mut warnings = Vec::new();
+    let sourceless_textures = prepare_json(&mut value, &mut warnings)?;
+    let root: gltf::json::Root = serde_json::from_value(value).map_err(|e| ImportError::Json {
+        reason: e.to_string(),
+    })?;
+    let unreadable_accessors = validate(&root)?;
+    let document = gltf::Document::from_json_without_validation(root);
     let mut importer = Importer {
         doc: &document,
         blob,
         base_dir,
         buffers: HashMap::new(),
-        warnings: Vec::new(),
+        sourceless_textures,
+        unreadable_accessors,
+        warnings,
     };
     let rig = importer.build()?;
     Ok((rig, importer.warnings))
@@ -413,46 +451,194 @@ fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), ImportError> {
     Ok((json, bin))
 }
 
-fn validation_error(error: gltf::Error, required: &[String]) -> ImportError {
-    match error {
-        gltf::Error::Validation(list) => {
-            let more = list.len().saturating_sub(1);
-            let Some((path, kind)) = list.into_iter().next() else {
-                return ImportError::Validation {
-                    pointer: "/".into(),
-                    reason: "validation failed".into(),
-                    more: 0,
-                };
-            };
-            let pointer = json_pointer(&path.0);
-            if kind == gltf::json::validation::Error::Unsupported {
-                if let Some(index) = pointer
-                    .strip_prefix("/extensionsRequired/")
-                    .and_then(|s| s.parse::<usize>().ok())
-                {
-                    return ImportError::UnsupportedExtension {
-                        name: required.get(index).cloned().unwrap_or_default(),
-                        index,
-                    };
+/// Runs the `gltf` crate's validation, ignoring what the specification allows and this
+/// importer handles itself: accessors without a buffer view (zeros, maybe sparse),
+/// primitives without `POSITION`, textures without a core `source`.
+///
+/// An accessor whose `type` or `componentType` is not in the specification's list is only
+/// an error when something reads it; those accessors are returned.
+fn validate(root: &gltf::json::Root) -> Result<Vec<usize>, ImportError> {
+    use gltf::json::validation::{Error as V, Validate};
+    let mut errors: Vec<(String, V)> = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        errors.push((json_pointer(&path().0), error));
+    });
+    let mut unreadable = Vec::new();
+    errors.retain(|(pointer, error)| {
+        let parts: Vec<&str> = pointer.split('/').collect();
+        let tolerated = match (error, parts.as_slice()) {
+            (
+                V::Missing,
+                ["", "accessors", _, "bufferView"]
+                | ["", "meshes", _, "primitives", _, "attributes", "POSITION"]
+                | ["", "textures", _, "source"],
+            ) => true,
+            (V::Invalid, ["", "accessors", index, "type" | "componentType"]) => {
+                unreadable.extend(index.parse::<usize>().ok());
+                true
+            }
+            _ => false,
+        };
+        !tolerated
+    });
+    let more = errors.len().saturating_sub(1);
+    let Some((pointer, kind)) = errors.into_iter().next() else {
+        return Ok(unreadable);
+    };
+    if kind == V::Unsupported {
+        if let Some(index) = pointer
+            .strip_prefix("/extensionsRequired/")
+            .and_then(|s| s.parse::<usize>().ok())
+        {
+            return Err(ImportError::UnsupportedExtension {
+                name: root
+                    .extensions_required
+                    .get(index)
+                    .cloned()
+                    .unwrap_or_default(),
+                index,
+            });
+        }
+    }
+    let reason = match kind {
+        V::IndexOutOfBounds => "index out of bounds",
+        V::Invalid => "invalid value",
+        V::Missing => "missing required value",
+        V::Oversize => "size or offset too large",
+        V::Unsupported => "unsupported",
+    };
+    Err(ImportError::Validation {
+        pointer,
+        reason: reason.into(),
+        more,
+    })
+}
+
+/// Prepares the raw JSON for the `gltf` crate, whose schema is stricter than the
+/// specification in a few places, and checks what its validation would index unchecked.
+/// Returns the textures that have no core `source`.
+///
+/// - integral numbers written as floats (`1.0`) become integers (JSON does not distinguish);
+/// - `extras` are dropped (any JSON value is allowed there; rigblend does not use them);
+/// - a scene without `nodes` gets an empty list;
+/// - channels without a target node (`KHR_animation_pointer`) are dropped with a warning;
+/// - a primitive's `POSITION` must name an existing accessor.
+fn prepare_json(
+    value: &mut serde_json::Value,
+    warnings: &mut Vec<ImportWarning>,
+) -> Result<Vec<usize>, ImportError> {
+    use serde_json::Value;
+    fn normalise(v: &mut Value) {
+        match v {
+            Value::Number(n) => {
+                if let Some(f) = n.as_f64().filter(|_| !n.is_i64() && !n.is_u64()) {
+                    if f.fract() == 0.0 && f.abs() < 9.0e15 {
+                        *v = if f < 0.0 {
+                            Value::from(f as i64)
+                        } else {
+                            Value::from(f as u64)
+                        };
+                    }
                 }
             }
-            let reason = match kind {
-                gltf::json::validation::Error::IndexOutOfBounds => "index out of bounds",
-                gltf::json::validation::Error::Invalid => "invalid value",
-                gltf::json::validation::Error::Missing => "missing required value",
-                gltf::json::validation::Error::Oversize => "size or offset too large",
-                gltf::json::validation::Error::Unsupported => "unsupported",
-            };
-            ImportError::Validation {
-                pointer,
-                reason: reason.into(),
-                more,
+            Value::Array(a) => a.iter_mut().for_each(normalise),
+            Value::Object(o) => {
+                o.remove("extras");
+                o.values_mut().for_each(normalise);
+            }
+            _ => {}
+        }
+    }
+    normalise(value);
+    let Some(root) = value.as_object_mut() else {
+        return Err(ImportError::Json {
+            reason: "top level is not an object".into(),
+        });
+    };
+    if let Some(Value::Array(scenes)) = root.get_mut("scenes") {
+        for scene in scenes.iter_mut().filter_map(Value::as_object_mut) {
+            scene
+                .entry("nodes")
+                .or_insert_with(|| Value::Array(Vec::new()));
+        }
+    }
+    let node_count = root
+        .get("nodes")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    if let Some(Value::Array(animations)) = root.get_mut("animations") {
+        for (a, animation) in animations.iter_mut().enumerate() {
+            let sampler_count = animation
+                .get("samplers")
+                .and_then(Value::as_array)
+                .map_or(0, Vec::len);
+            if let Some(Value::Array(channels)) = animation.get("channels") {
+                for (c, channel) in channels.iter().enumerate() {
+                    let node = channel.get("target").and_then(|t| t.get("node"));
+                    let checks = [
+                        ("target/node", node, node_count),
+                        ("sampler", channel.get("sampler"), sampler_count),
+                    ];
+                    for (field, index, len) in checks {
+                        if index.is_some_and(|i| i.as_u64().is_none_or(|i| i as usize >= len)) {
+                            return Err(ImportError::Validation {
+                                pointer: format!("/animations/{a}/channels/{c}/{field}"),
+                                reason: "index out of bounds".into(),
+                                more: 0,
+                            });
+                        }
+                    }
+                }
+            }
+            if let Some(Value::Array(channels)) = animation.get_mut("channels") {
+                let before = channels.len();
+                channels.retain(|c| c.get("target").is_none_or(|t| t.get("node").is_some()));
+                if channels.len() < before {
+                    warnings.push(ImportWarning::ChannelsSkipped {
+                        animation: a,
+                        count: before - channels.len(),
+                    });
+                }
             }
         }
-        other => ImportError::Json {
-            reason: other.to_string(),
-        },
     }
+    let accessor_count = root
+        .get("accessors")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    if let Some(Value::Array(meshes)) = root.get("meshes") {
+        for (m, mesh) in meshes.iter().enumerate() {
+            let Some(Value::Array(primitives)) = mesh.get("primitives") else {
+                continue;
+            };
+            for (p, primitive) in primitives.iter().enumerate() {
+                let Some(position) = primitive.get("attributes").and_then(|a| a.get("POSITION"))
+                else {
+                    continue;
+                };
+                if position
+                    .as_u64()
+                    .is_none_or(|i| i as usize >= accessor_count)
+                {
+                    return Err(ImportError::Validation {
+                        pointer: format!("/meshes/{m}/primitives/{p}/attributes/POSITION"),
+                        reason: "index out of bounds".into(),
+                        more: 0,
+                    });
+                }
+            }
+        }
+    }
+    let sourceless = match root.get("textures") {
+        Some(Value::Array(textures)) => textures
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.get("source").is_none())
+            .map(|(i, _)| i)
+            .collect(),
+        _ => Vec::new(),
+    };
+    Ok(sourceless)
 }
 
 /// Turns the `gltf` crate's path (`meshes[0].primitives[1].indices`) into a JSON pointer.
@@ -768,6 +954,10 @@ struct Importer<'a> {
     base_dir: Option<&'a Path>,
     /// Buffers read so far, truncated to their declared `byteLength`.
     buffers: HashMap<usize, Cow<'a, [u8]>>,
+    /// Textures without a core `source` (extension-only images): treated as untextured.
+    sourceless_textures: Vec<usize>,
+    /// Accessors with an invalid `type` or `componentType`: an error only when read.
+    unreadable_accessors: Vec<usize>,
     warnings: Vec<ImportWarning>,
 }
 
@@ -883,7 +1073,7 @@ impl<'a> Importer<'a> {
         Ok(&self.buffers[&index])
     }
 
-    fn load_buffer(&self, index: usize) -> Result<Cow<'a, [u8]>, ImportError> {
+    fn load_buffer(&mut self, index: usize) -> Result<Cow<'a, [u8]>, ImportError> {
         let buffer = self
             .doc
             .buffers()
@@ -905,11 +1095,24 @@ impl<'a> Importer<'a> {
                         reason: "only buffer 0 may refer to the GLB BIN chunk".into(),
                     });
                 }
-                let blob = self.blob.ok_or_else(|| ImportError::Buffer {
-                    buffer: index,
-                    reason: "no uri and no GLB BIN chunk".into(),
-                })?;
-                Cow::Borrowed(blob)
+                match self.blob {
+                    Some(blob) => Cow::Borrowed(blob),
+                    None => {
+                        // Outside a GLB the data is "supplied by other means" that we do
+                        // not have; read it as zeros, as for an accessor without a view.
+                        if declared > MAX_ZERO_FILLED_COMPONENTS * 4 {
+                            return Err(ImportError::Buffer {
+                                buffer: index,
+                                reason: format!(
+                                    "no uri and no GLB BIN chunk, and {declared} bytes are too many to zero-fill"
+                                ),
+                            });
+                        }
+                        self.warnings
+                            .push(ImportWarning::BufferZeroFilled { buffer: index });
+                        return Ok(Cow::Owned(vec![0; declared]));
+                    }
+                }
             }
             gltf::buffer::Source::Uri(uri) => {
                 let pointer = format!("/buffers/{index}");
@@ -960,6 +1163,13 @@ impl<'a> Importer<'a> {
         decode: impl Fn(&[u8], DataType, bool) -> T,
     ) -> Result<(Vec<T>, usize), ImportError> {
         let index = accessor.index();
+        if self.unreadable_accessors.contains(&index) {
+            return Err(ImportError::Accessor {
+                accessor: index,
+                usage: usage.to_string(),
+                reason: "type or componentType is not a valid glTF value".into(),
+            });
+        }
         let ty = accessor.data_type();
         let normalized = accessor.normalized();
         let dim = accessor.dimensions();
@@ -1186,10 +1396,22 @@ impl<'a> Importer<'a> {
             primitive,
             reason,
         };
-        let positions = match p.get(&Semantic::Positions) {
-            Some(a) => self.read_vec3(&a, "POSITION")?,
-            None => Vec::new(),
+        let Some(position_accessor) = p.get(&Semantic::Positions) else {
+            // The specification lets clients skip such primitives: keep an empty one so
+            // primitive indices still match the file.
+            return Ok(Primitive {
+                topology: Topology::Triangles,
+                positions: Vec::new(),
+                normals: None,
+                uvs: None,
+                colors: None,
+                influences: None,
+                indices: Vec::new(),
+                targets: p.morph_targets().map(|_| MorphTarget::default()).collect(),
+                material: p.material().index(),
+            });
         };
+        let positions = self.read_vec3(&position_accessor, "POSITION")?;
         let n = positions.len();
         let check_count = |what: &str, len: usize| {
             if len == n {
@@ -1418,7 +1640,10 @@ impl<'a> Importer<'a> {
             let pbr = m.pbr_metallic_roughness();
             let factor = Vec4::from_array(pbr.base_color_factor());
             let mut base_color_texture = None;
-            if let Some(info) = pbr.base_color_texture() {
+            if let Some(info) = pbr
+                .base_color_texture()
+                .filter(|i| !self.sourceless_textures.contains(&i.texture().index()))
+            {
                 let texture = info.texture();
                 let image = texture.source();
                 let file_image = image.index();
@@ -1536,6 +1761,13 @@ impl<'a> Importer<'a> {
             // The input accessor decides the times, so it keys the cache.
             let input = sampler.input();
             let s = input.index();
+            if input.view().is_none() && input.sparse().is_none() {
+                self.warnings.push(ImportWarning::ChannelWithoutKeyframes {
+                    animation: a,
+                    channel: c,
+                });
+                continue;
+            }
             let target = ch.target();
             let file_node = target.node().index();
             let node = rig_of[file_node];
