@@ -1,0 +1,136 @@
+//! `rigblend info` as a subprocess: text, JSON, and a missing file.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sample(rel: &str) -> Option<PathBuf> {
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/samples"
+    ))
+    .join(rel);
+    if path.is_file() {
+        return Some(path);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI is set but {} is missing",
+        path.display()
+    );
+    eprintln!("skipping: {} not found", path.display());
+    None
+}
+
+fn rigblend() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rigblend"))
+}
+
+#[test]
+fn json_describes_fox() {
+    let Some(fox) = sample("Fox/glTF-Binary/Fox.glb") else {
+        return;
+    };
+    let out = rigblend()
+        .arg("info")
+        .arg(&fox)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    assert_eq!(json["skins"][0]["joint_count"], 24);
+    assert_eq!(json["skins"][0]["joints"].as_array().unwrap().len(), 24);
+    let clips = json["clips"].as_array().unwrap();
+    let names: Vec<_> = clips.iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["Survey", "Walk", "Run"]);
+    let channels: u64 = clips.iter().map(|c| c["channels"].as_u64().unwrap()).sum();
+    assert_eq!(channels, 63);
+    assert!(clips
+        .iter()
+        .all(|c| c["interpolations"]["LINEAR"] == c["channels"]));
+    let prim = &json["meshes"][0]["primitives"][0];
+    assert_eq!(prim["influences"], 4);
+    let attributes: Vec<_> = prim["attributes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    assert!(
+        attributes.contains(&"POSITION") && attributes.contains(&"JOINTS_0"),
+        "{attributes:?}"
+    );
+    assert!(prim["vertices"].as_u64().unwrap() > 0 && prim["triangles"].as_u64().unwrap() > 0);
+    assert_eq!(json["nodes"].as_array().unwrap().len(), 26);
+}
+
+#[test]
+fn json_reports_morph_targets_and_interpolations() {
+    let Some(path) = sample("InterpolationTest/glTF-Binary/InterpolationTest.glb") else {
+        return;
+    };
+    let out = rigblend()
+        .arg("info")
+        .arg(&path)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let total = |mode: &str| -> u64 {
+        json["clips"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["interpolations"][mode].as_u64().unwrap())
+            .sum()
+    };
+    assert_eq!(
+        (total("STEP"), total("LINEAR"), total("CUBICSPLINE")),
+        (3, 3, 3)
+    );
+
+    let Some(path) = sample("AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb") else {
+        return;
+    };
+    let out = rigblend()
+        .arg("info")
+        .arg(&path)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["meshes"][0]["morph_targets"], 2);
+    assert!((json["clips"][0]["duration"].as_f64().unwrap() - 4.2).abs() < 1e-3);
+}
+
+#[test]
+fn text_describes_a_skin() {
+    let Some(path) = sample("SimpleSkin/glTF/SimpleSkin.gltf") else {
+        return;
+    };
+    let out = rigblend().arg("info").arg(&path).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("skins: 1"), "{text}");
+    assert!(text.contains("2 joints"), "{text}");
+    assert!(text.contains("clips: 1"), "{text}");
+    assert!(text.contains("LINEAR×1"), "{text}");
+}
+
+#[test]
+fn a_missing_file_is_one_line_and_exit_2() {
+    let out = rigblend()
+        .args(["info", "/nonexistent/rig.glb"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("rig.glb"), "{stderr}");
+    assert!(out.stdout.is_empty());
+}
