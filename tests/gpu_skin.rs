@@ -291,3 +291,82 @@ fn gpu_skinner_reports_bad_frames() {
         .skin(&ctx, &frame, SkinningMethod::Dqs)
         .expect("good frame");
 }
+
+/// Every sample model (skinned, morphed or just animated), at the start, middle and end of
+/// its first clip, both methods.
+#[test]
+fn gpu_skinning_matches_cpu_on_sample_models() {
+    use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+    let dir = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/samples"
+    ));
+    if !dir.is_dir() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but {} is missing",
+            dir.display()
+        );
+        eprintln!("skipping: {} is absent", dir.display());
+        return;
+    }
+    let Some(ctx) = context() else { return };
+    let mut files = Vec::new();
+    for model in std::fs::read_dir(dir).expect("samples directory") {
+        let model = model.expect("entry").path();
+        let name = model.file_name().unwrap().to_string_lossy().to_string();
+        let glb = model.join("glTF-Binary").join(format!("{name}.glb"));
+        let gltf = model.join("glTF").join(format!("{name}.gltf"));
+        if glb.is_file() {
+            files.push(glb);
+        } else if gltf.is_file() {
+            files.push(gltf);
+        }
+    }
+    files.sort();
+    assert!(
+        !files.is_empty(),
+        "no sample models under {}",
+        dir.display()
+    );
+    for path in files {
+        let rig = rigblend::gltf_import::load(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut evaluator = Evaluator::new(&rig);
+        let times = match rig.clips.first() {
+            Some(c) => vec![c.start, 0.5 * (c.start + c.end), c.end],
+            None => vec![0.0],
+        };
+        let clips: Vec<ClipWeight> = if rig.clips.is_empty() {
+            Vec::new()
+        } else {
+            vec![ClipWeight {
+                clip: 0,
+                weight: 1.0,
+            }]
+        };
+        for time in times {
+            let frame = evaluator
+                .evaluate(&rig, &PoseRequest::new(&clips, time))
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+                .clone();
+            for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+                let (rel, normal) = compare(&ctx, &rig, &frame, method);
+                eprintln!(
+                    "{} t={time:.3} {method:?}: max |Δp| / extent = {rel:.2e}, max |Δn| = {normal:.2e}",
+                    path.file_name().unwrap().to_string_lossy()
+                );
+                assert!(
+                    rel <= 1e-5,
+                    "{}: positions off by {rel:e} of the extent",
+                    path.display()
+                );
+                assert!(
+                    normal <= 1e-5,
+                    "{}: normals off by {normal:e}",
+                    path.display()
+                );
+            }
+        }
+    }
+}

@@ -546,3 +546,228 @@ fn scene_poser_reports_missing_frame_data() {
         .unwrap_err();
     assert!(err.to_string().contains("world matrix"), "{err}");
 }
+
+// ---------------------------------------------------------------------------------------
+// Sample models against an independent, straightforward f64 implementation.
+
+mod reference {
+    //! Textbook skinning in f64 from the frame's world matrices and the skins' inverse bind
+    //! matrices: LBS as `Σ wᵢ Mᵢ`, DQS with the polar split `M₃ = R S` (R proper),
+    //! `x' = q (Σ wᵢ Sᵢ x)` with `q` the sign-aligned, normalised blend of the rigid parts,
+    //! normals by the inverse transpose.
+
+    use glam::{DMat3, DMat4, DQuat, DVec3, DVec4, Vec3};
+    use rigblend::anim::{FramePose, Rig};
+    use rigblend::skin::SkinningMethod;
+
+    fn polar(m: DMat3) -> DMat3 {
+        let mut x = m;
+        for _ in 0..100 {
+            let next = (x + x.inverse().transpose()) * 0.5;
+            let done = (next - x).to_cols_array().iter().all(|d| d.abs() < 1e-15);
+            x = next;
+            if done {
+                break;
+            }
+        }
+        if x.determinant() < 0.0 {
+            -x
+        } else {
+            x
+        }
+    }
+
+    /// One posed primitive: positions and normals (when the primitive has normals).
+    pub fn pose(
+        rig: &Rig,
+        frame: &FramePose,
+        node: usize,
+        mesh: usize,
+        primitive: usize,
+        method: SkinningMethod,
+    ) -> (Vec<DVec3>, Option<Vec<DVec3>>) {
+        let prim = &rig.meshes[mesh].primitives[primitive];
+        let n = &rig.nodes[node];
+        let frame_weights = &frame.morph_weights[node];
+        let weights: &[f32] = if !frame_weights.is_empty() {
+            frame_weights
+        } else {
+            n.weights.as_deref().unwrap_or(&rig.meshes[mesh].weights)
+        };
+        let d = |v: Vec3| v.as_dvec3();
+        let skin = n.skin.filter(|_| prim.influences.is_some());
+        // Per joint: matrix, rotation R, stretch S, translation.
+        let joints: Vec<(DMat4, DQuat, DMat3, DVec3)> = match skin {
+            Some(s) => rig.skins[s]
+                .joints
+                .iter()
+                .zip(&rig.skins[s].inverse_bind)
+                .map(|(&j, ib)| {
+                    let m = frame.world[j].as_dmat4() * ib.as_dmat4();
+                    let m3 = DMat3::from_mat4(m);
+                    let r = polar(m3);
+                    let q = DQuat::from_mat3(&r).normalize();
+                    (m, q, r.transpose() * m3, m.w_axis.truncate())
+                })
+                .collect(),
+            None => vec![],
+        };
+        let world = frame.world[node].as_dmat4();
+        let mut positions = Vec::new();
+        let mut normals = prim.normals.as_ref().map(|_| Vec::new());
+        for v in 0..prim.positions.len() {
+            let mut p = d(prim.positions[v]);
+            let mut nr = prim.normals.as_ref().map_or(DVec3::ZERO, |ns| d(ns[v]));
+            for (t, &w) in prim.targets.iter().zip(weights) {
+                if let Some(dp) = &t.positions {
+                    p += d(dp[v]) * w as f64;
+                }
+                if let Some(dn) = &t.normals {
+                    nr += d(dn[v]) * w as f64;
+                }
+            }
+            let (out_p, out_n) = match (skin, &prim.influences) {
+                (Some(_), Some(inf)) => {
+                    let total: f64 = inf.weights[v][..inf.count].iter().map(|&w| w as f64).sum();
+                    if total <= 0.0 {
+                        (p, nr)
+                    } else {
+                        let slots: Vec<(usize, f64)> = (0..inf.count)
+                            .filter(|&k| inf.weights[v][k] != 0.0)
+                            .map(|k| (inf.joints[v][k] as usize, inf.weights[v][k] as f64 / total))
+                            .collect();
+                        match method {
+                            SkinningMethod::Lbs => {
+                                let mut m = DMat4::ZERO;
+                                for &(j, w) in &slots {
+                                    m += joints[j].0 * w;
+                                }
+                                let it = DMat3::from_mat4(m).inverse().transpose();
+                                (m.transform_point3(p), it * nr)
+                            }
+                            SkinningMethod::Dqs => {
+                                let mut pivot = slots[0];
+                                for &s in &slots {
+                                    if s.1 > pivot.1 {
+                                        pivot = s;
+                                    }
+                                }
+                                let qp = joints[pivot.0].1;
+                                let mut a = DMat3::ZERO;
+                                let mut real = DVec4::ZERO;
+                                let mut dual = DVec4::ZERO;
+                                for &(j, w) in &slots {
+                                    let (_, q, s, t) = joints[j];
+                                    a += s * w;
+                                    let sign = if qp.dot(q) < 0.0 { -w } else { w };
+                                    // dual = ½ (0, t) ⊗ q
+                                    let dq = DQuat::from_xyzw(t.x, t.y, t.z, 0.0) * q * 0.5;
+                                    real += DVec4::from(q) * sign;
+                                    dual += DVec4::from(dq) * sign;
+                                }
+                                let len = real.length();
+                                let r = DQuat::from_vec4(real / len);
+                                let dd = DQuat::from_vec4(dual / len);
+                                let t = dd * r.conjugate() * 2.0;
+                                let t = DVec3::new(t.x, t.y, t.z);
+                                let it = a.inverse().transpose();
+                                (r * (a * p) + t, r * (it * nr))
+                            }
+                        }
+                    }
+                }
+                _ => (
+                    world.transform_point3(p),
+                    DMat3::from_mat4(world).inverse().transpose() * nr,
+                ),
+            };
+            positions.push(out_p);
+            if let Some(ns) = normals.as_mut() {
+                ns.push(out_n.normalize_or_zero());
+            }
+        }
+        (positions, normals)
+    }
+}
+
+fn samples_dir() -> Option<std::path::PathBuf> {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
+    if dir.is_dir() {
+        Some(dir.to_path_buf())
+    } else if std::env::var_os("CI").is_some() {
+        panic!("CI is set but {} is missing", dir.display());
+    } else {
+        eprintln!("skipping: {} is absent", dir.display());
+        None
+    }
+}
+
+/// Three keyframe times of a clip: its first, a middle and its last keyframe.
+fn keyframe_times(rig: &Rig, clip: usize) -> Vec<f32> {
+    let mut times: Vec<f32> = rig.clips[clip]
+        .channels
+        .iter()
+        .flat_map(|c| c.times.iter().copied())
+        .collect();
+    times.sort_by(f32::total_cmp);
+    times.dedup();
+    vec![times[0], times[times.len() / 2], times[times.len() - 1]]
+}
+
+#[test]
+fn sample_models_match_an_independent_f64_implementation() {
+    use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+    let Some(dir) = samples_dir() else { return };
+    for name in ["RiggedSimple", "CesiumMan", "Fox"] {
+        let path = dir
+            .join("samples")
+            .join(name)
+            .join("glTF-Binary")
+            .join(format!("{name}.glb"));
+        let rig = rigblend::gltf_import::load(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut evaluator = Evaluator::new(&rig);
+        let mut poser = ScenePoser::new();
+        for clip in 0..rig.clips.len().min(3) {
+            for time in keyframe_times(&rig, clip) {
+                let clips = [ClipWeight { clip, weight: 1.0 }];
+                let frame = evaluator
+                    .evaluate(&rig, &PoseRequest::new(&clips, time))
+                    .unwrap_or_else(|e| panic!("{name} clip {clip} t={time}: {e}"))
+                    .clone();
+                for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+                    let posed = poser.pose(&rig, &frame, method).unwrap();
+                    assert!(!posed.is_empty(), "{name}: nothing posed");
+                    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+                    for p in posed.iter().flat_map(|p| &p.positions) {
+                        lo = lo.min(*p);
+                        hi = hi.max(*p);
+                    }
+                    let extent = f64::from((hi - lo).max_element());
+                    let (mut dp, mut dn) = (0.0f64, 0.0f64);
+                    for pp in posed {
+                        let (rp, rn) =
+                            reference::pose(&rig, &frame, pp.node, pp.mesh, pp.primitive, method);
+                        for (v, r) in rp.iter().enumerate() {
+                            dp = dp.max((pp.positions[v].as_dvec3() - *r).abs().max_element());
+                        }
+                        if let (Some(ours), Some(theirs)) = (&pp.normals, &rn) {
+                            for (v, r) in theirs.iter().enumerate() {
+                                dn = dn.max((ours[v].as_dvec3() - *r).abs().max_element());
+                            }
+                        }
+                    }
+                    println!(
+                        "{name} clip {clip} t={time:.3} {method:?}: max |Δp| = {:.2e} of extent {extent:.3}, max |Δn| = {dn:.2e}",
+                        dp / extent
+                    );
+                    assert!(
+                        dp <= 1e-5 * extent,
+                        "{name} {method:?} t={time}: |Δp| {dp:e}"
+                    );
+                    assert!(dn <= 1e-4, "{name} {method:?} t={time}: |Δn| {dn:e}");
+                }
+            }
+        }
+    }
+}

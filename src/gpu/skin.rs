@@ -165,7 +165,8 @@ fn buffer_with(
     min_bytes: usize,
     usage: wgpu::BufferUsages,
 ) -> Result<wgpu::Buffer, GpuError> {
-    let len = contents.len().max(min_bytes).next_multiple_of(16);
+    // wgpu rejects zero-sized bindings: at least 16 bytes even when nothing is stored.
+    let len = contents.len().max(min_bytes).max(16).next_multiple_of(16);
     ctx.check_storage_size(label, len as u64)?;
     if contents.len() == len {
         return Ok(ctx
