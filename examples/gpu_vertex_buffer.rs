@@ -6,7 +6,7 @@
 //! cargo run --example gpu_vertex_buffer -- [MODEL.glb] [OUT.png] [TIME]
 //! ```
 //!
-//! Defaults: CesiumMan from `../shared/gltf/samples`, `target/gpu_vertex_buffer.png`, the
+//! Defaults: `CesiumMan` from `../shared/gltf/samples`, `target/gpu_vertex_buffer.png`, the
 //! middle of the first clip. The skinned buffers are bound as vertex buffers as they are:
 //! no copy, no readback (the camera framing reads them back once, for the bounds only).
 
