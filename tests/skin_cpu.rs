@@ -771,3 +771,50 @@ fn sample_models_match_an_independent_f64_implementation() {
         }
     }
 }
+
+#[test]
+fn parallel_run_gives_the_same_bits() {
+    let mut rng = Stream(99);
+    let palette: Vec<PaletteEntry> = (0..16)
+        .map(|_| entry_trs(rng.vec3(), rng.rotation(), Vec3::new(1.0, 1.2, 0.9)))
+        .collect();
+    let n = 10_000;
+    let positions: Vec<Vec3> = (0..n).map(|_| rng.vec3()).collect();
+    let normals: Vec<Vec3> = (0..n).map(|_| rng.vec3().normalize()).collect();
+    let mut influences = Influences {
+        count: 4,
+        ..Default::default()
+    };
+    for _ in 0..n {
+        let mut j = [0u16; 8];
+        let mut w = [0f32; 8];
+        for k in 0..4 {
+            j[k] = (rng.next_f32() * 15.99) as u16;
+            w[k] = rng.next_f32();
+        }
+        influences.joints.push(j);
+        influences.weights.push(w);
+    }
+    for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+        let (serial_p, serial_n) = skin(&positions, &normals, &influences, &palette, method);
+        let mut par_p = vec![Vec3::ZERO; n];
+        let mut par_n = vec![Vec3::ZERO; n];
+        SkinJob {
+            positions: &positions,
+            normals: Some(&normals),
+            targets: &[],
+            morph_weights: &[],
+            deform: Deform::Skinned {
+                influences: &influences,
+                palette: &palette,
+                method,
+            },
+            out_positions: &mut par_p,
+            out_normals: Some(&mut par_n),
+        }
+        .run_parallel()
+        .unwrap();
+        assert_eq!(serial_p, par_p, "{method:?} positions");
+        assert_eq!(serial_n, par_n, "{method:?} normals");
+    }
+}

@@ -47,7 +47,7 @@ pub struct SkinJob<'a> {
     pub out_normals: Option<&'a mut [Vec3]>,
 }
 
-impl SkinJob<'_> {
+impl<'a> SkinJob<'a> {
     /// Checks every rule of the job:
     /// - output positions have one entry per input position;
     /// - input normals, when given, have one per vertex, and output normals are given exactly
@@ -130,9 +130,65 @@ impl SkinJob<'_> {
     /// Validates, then morphs and skins every vertex into the outputs.
     pub fn run(&mut self) -> Result<(), SkinError> {
         self.validate()?;
-        let n = self.positions.len();
-        let mut out_normals = self.out_normals.as_deref_mut();
-        for v in 0..n {
+        let inputs = self.inputs();
+        inputs.run_range(0, self.out_positions, self.out_normals.as_deref_mut());
+        Ok(())
+    }
+
+    /// [`SkinJob::run`] on all cores (rayon), in chunks of 4096 vertices. Same results
+    /// bit for bit: every vertex is computed by the same code, independently.
+    pub fn run_parallel(&mut self) -> Result<(), SkinError> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 4096;
+        self.validate()?;
+        let inputs = self.inputs();
+        match self.out_normals.as_deref_mut() {
+            Some(normals) => self
+                .out_positions
+                .par_chunks_mut(CHUNK)
+                .zip(normals.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(i, (p, n))| inputs.run_range(i * CHUNK, p, Some(n))),
+            None => self
+                .out_positions
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(i, p)| inputs.run_range(i * CHUNK, p, None)),
+        }
+        Ok(())
+    }
+
+    fn inputs(&self) -> JobInputs<'a> {
+        JobInputs {
+            positions: self.positions,
+            normals: self.normals,
+            targets: self.targets,
+            morph_weights: self.morph_weights,
+            deform: self.deform,
+        }
+    }
+}
+
+/// The borrowed inputs of a validated job, shareable between threads.
+#[derive(Clone, Copy)]
+struct JobInputs<'a> {
+    positions: &'a [Vec3],
+    normals: Option<&'a [Vec3]>,
+    targets: &'a [MorphTarget],
+    morph_weights: &'a [f32],
+    deform: Deform<'a>,
+}
+
+impl JobInputs<'_> {
+    /// Skins vertices `start..start + out_positions.len()` (already validated).
+    fn run_range(
+        &self,
+        start: usize,
+        out_positions: &mut [Vec3],
+        mut out_normals: Option<&mut [Vec3]>,
+    ) {
+        for (i, out_p) in out_positions.iter_mut().enumerate() {
+            let v = start + i;
             let (p, nrm) = morph_vertex(
                 self.positions,
                 self.normals,
@@ -162,12 +218,11 @@ impl SkinJob<'_> {
                     )
                 }
             };
-            self.out_positions[v] = p;
+            *out_p = p;
             if let Some(out) = out_normals.as_deref_mut() {
-                out[v] = nrm;
+                out[i] = nrm;
             }
         }
-        Ok(())
     }
 }
 
