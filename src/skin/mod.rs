@@ -82,7 +82,7 @@ pub enum SkinError {
     /// An input or output array does not have one entry per vertex.
     #[error("{what} {attribute}: {actual} entries for {expected} vertices")]
     LengthMismatch {
-        /// `"input"`, `"output"` or `"morph target N"`-style origin of the array.
+        /// `"input"` or `"output"`: which side the array is on.
         what: &'static str,
         /// The attribute.
         attribute: Attribute,
