@@ -23,6 +23,7 @@
 //! - [`gpu`]: the wgpu compute path that mirrors [`skin`] and [`render`].
 
 pub mod anim;
+pub mod authoring;
 pub mod gltf_import;
 pub mod gpu;
 pub mod math;
