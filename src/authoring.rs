@@ -179,6 +179,14 @@ pub enum AuthoringError {
         /// Number of joints in the skin.
         joints: usize,
     },
+    /// A value that does not fit the narrower component type a rig asked for.
+    #[error("a {what} does not fit in {bits} bits")]
+    Narrowing {
+        /// What was being narrowed.
+        what: &'static str,
+        /// The width it had to fit.
+        bits: u32,
+    },
     /// No scene was set, so a reader would show nothing.
     #[error("no scene set")]
     NoScene,

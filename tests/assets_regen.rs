@@ -248,10 +248,16 @@ fn assets_are_valid_skinned_gltf() {
 /// Clip names and durations, joint counts: the facts other code and docs rely on.
 #[test]
 fn assets_have_the_documented_joints_and_clips() {
-    let expected: [(&str, usize, &[(&str, f32)]); 2] = [
+    let expected: [(&str, usize, &[(&str, f32)]); 3] = [
         ("twist.glb", 2, &[("twist", 2.0)]),
         ("bend.glb", 2, &[("bend", 1.0)]),
+        ("character.glb", 17, &[("walk", 1.0), ("wave", 1.5)]),
     ];
+    assert_eq!(
+        rigs::ALL.len(),
+        expected.len(),
+        "every asset is described here"
+    );
     for (file, joints, clips) in expected {
         let (_, build) = rigs::ALL.iter().find(|(f, _)| *f == file).unwrap();
         let bytes = build().unwrap();
@@ -304,4 +310,90 @@ fn twist_clip_ends_half_a_turn_about_the_axis() {
         "end angle {angle}"
     );
     assert!(axis.abs_diff_eq(Vec3::Y, 1e-5), "end axis {axis}");
+}
+
+/// The walk loops: every channel ends exactly where it starts. The wave returns to rest.
+#[test]
+fn character_walk_loops_and_wave_returns_to_rest() {
+    let bytes = rigs::character().unwrap();
+    let gltf = open(&bytes, "character.glb");
+    let blob = gltf.blob.as_deref().unwrap();
+    let names: Vec<&str> = gltf
+        .skins()
+        .next()
+        .unwrap()
+        .joints()
+        .map(|j| j.name().unwrap())
+        .collect();
+    for joint in ["hips", "spine", "chest", "neck", "head"] {
+        assert!(names.contains(&joint), "missing joint {joint}");
+    }
+    for side in ["L", "R"] {
+        for part in [
+            "upper_arm",
+            "lower_arm",
+            "hand",
+            "upper_leg",
+            "lower_leg",
+            "foot",
+        ] {
+            let joint = format!("{part}.{side}");
+            assert!(names.contains(&joint.as_str()), "missing joint {joint}");
+        }
+    }
+    assert!(gltf.materials().count() >= 2, "a couple of colours");
+    for anim in gltf.animations() {
+        let name = anim.name().unwrap();
+        let mut moved_legs_or_arms = 0;
+        for channel in anim.channels() {
+            let node = channel.target().node();
+            let outputs: Vec<Vec<f32>> =
+                match channel.reader(|_| Some(blob)).read_outputs().unwrap() {
+                    gltf::animation::util::ReadOutputs::Rotations(r) => {
+                        r.into_f32().map(|q| q.to_vec()).collect()
+                    }
+                    gltf::animation::util::ReadOutputs::Translations(t) => {
+                        t.map(|v| v.to_vec()).collect()
+                    }
+                    _ => panic!("{name}: only rotations and translations are keyed"),
+                };
+            let (first, last) = (&outputs[0], outputs.last().unwrap());
+            if name == "walk" {
+                assert_eq!(first, last, "walk: {:?} does not loop", node.name());
+            } else {
+                let rest: Vec<f32> = match channel.target().property() {
+                    gltf::animation::Property::Rotation => node.transform().decomposed().1.to_vec(),
+                    _ => node.transform().decomposed().0.to_vec(),
+                };
+                for (v, r) in [first, last].iter().zip([&rest, &rest]) {
+                    let close = v.iter().zip(r).all(|(a, b)| (a - b).abs() < 1e-6);
+                    assert!(
+                        close,
+                        "wave: {:?} starts/ends at {v:?}, rest {r:?}",
+                        node.name()
+                    );
+                }
+            }
+            let span = outputs
+                .iter()
+                .map(|v| {
+                    v.iter()
+                        .zip(first)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f32::max)
+                })
+                .fold(0.0, f32::max);
+            let limb = node
+                .name()
+                .is_some_and(|n| n.contains("arm") || n.contains("leg"));
+            if limb && span > 0.1 {
+                moved_legs_or_arms += 1;
+            }
+        }
+        let wanted = if name == "walk" { 6 } else { 2 };
+        assert!(
+            moved_legs_or_arms >= wanted,
+            "{name}: only {moved_legs_or_arms} limbs move"
+        );
+    }
 }

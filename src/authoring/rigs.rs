@@ -7,19 +7,27 @@
 //! | `bend.glb`      | [`bend_bar`]         | 2      | `bend` (1 s)               |
 //! | `character.glb` | [`character`]        | 17     | `walk` (1 s), `wave` (1.5 s) |
 
-use super::shapes::{capped_cylinder, smoothstep};
+use super::shapes::{
+    capped_cylinder, capsule_profile, chain_influences, cuboid, lathe, smoothstep, Influences,
+    MeshData,
+};
 use super::{
     AuthoringError, ChannelSpec, ChannelValues, GltfBuilder, Indices, JointIndices, MaterialSpec,
     PrimitiveSpec,
 };
 use crate::anim::rig::Trs;
-use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
+use glam::{DVec3, Mat4, Quat, Vec2, Vec3, Vec4};
+use std::f64::consts::TAU;
 
 /// A function that builds one asset's bytes.
 pub type AssetFn = fn() -> Result<Vec<u8>, AuthoringError>;
 
 /// Every asset: its file name under `assets/` and the function that builds it.
-pub const ALL: [(&str, AssetFn); 2] = [("twist.glb", twist_cylinder), ("bend.glb", bend_bar)];
+pub const ALL: [(&str, AssetFn); 3] = [
+    ("twist.glb", twist_cylinder),
+    ("bend.glb", bend_bar),
+    ("character.glb", character),
+];
 
 /// Rotation by `degrees` about `axis`, computed in `f64` and rounded once.
 fn axis_angle(axis: DVec3, degrees: f64) -> Quat {
@@ -33,6 +41,13 @@ fn translation(t: Vec3) -> Trs {
         translation: t,
         ..Trs::IDENTITY
     }
+}
+
+/// `n + 1` key times `0, d/n, …, d`, each computed from its index (no accumulated error).
+fn key_times(duration: f64, n: u32) -> Vec<f32> {
+    (0..=n)
+        .map(|i| (duration * f64::from(i) / f64::from(n)) as f32)
+        .collect()
 }
 
 /// A two-joint capped cylinder along +Y with a LINEAR rotation clip of the second joint.
@@ -178,4 +193,441 @@ pub fn bend_bar() -> Result<Vec<u8>, AuthoringError> {
         color: Vec4::new(0.2, 0.55, 0.3, 1.0),
     }
     .build()
+}
+
+/// The character's joints, in skin order (which is also their node order): name, parent,
+/// offset from the parent in the bind pose. Every bind rotation is the identity, so the
+/// character stands facing +Z with its arms hanging down, its left side at +X.
+const CHARACTER_JOINTS: [(&str, Option<u16>, [f32; 3]); 17] = [
+    ("hips", None, [0.0, 0.95, 0.0]),
+    ("spine", Some(HIPS), [0.0, 0.10, 0.0]),
+    ("chest", Some(SPINE), [0.0, 0.20, 0.0]),
+    ("neck", Some(CHEST), [0.0, 0.22, 0.0]),
+    ("head", Some(NECK), [0.0, 0.09, 0.0]),
+    ("upper_arm.L", Some(CHEST), [0.23, 0.19, 0.0]),
+    ("lower_arm.L", Some(UPPER_ARM_L), [0.0, -0.28, 0.0]),
+    ("hand.L", Some(LOWER_ARM_L), [0.0, -0.26, 0.0]),
+    ("upper_arm.R", Some(CHEST), [-0.23, 0.19, 0.0]),
+    ("lower_arm.R", Some(UPPER_ARM_R), [0.0, -0.28, 0.0]),
+    ("hand.R", Some(LOWER_ARM_R), [0.0, -0.26, 0.0]),
+    ("upper_leg.L", Some(HIPS), [0.095, -0.05, 0.0]),
+    ("lower_leg.L", Some(UPPER_LEG_L), [0.0, -0.40, 0.0]),
+    ("foot.L", Some(LOWER_LEG_L), [0.0, -0.41, 0.0]),
+    ("upper_leg.R", Some(HIPS), [-0.095, -0.05, 0.0]),
+    ("lower_leg.R", Some(UPPER_LEG_R), [0.0, -0.40, 0.0]),
+    ("foot.R", Some(LOWER_LEG_R), [0.0, -0.41, 0.0]),
+];
+const HIPS: u16 = 0;
+const SPINE: u16 = 1;
+const CHEST: u16 = 2;
+const NECK: u16 = 3;
+const HEAD: u16 = 4;
+const UPPER_ARM_L: u16 = 5;
+const LOWER_ARM_L: u16 = 6;
+const HAND_L: u16 = 7;
+const UPPER_ARM_R: u16 = 8;
+const LOWER_ARM_R: u16 = 9;
+const HAND_R: u16 = 10;
+const UPPER_LEG_L: u16 = 11;
+const LOWER_LEG_L: u16 = 12;
+const FOOT_L: u16 = 13;
+const UPPER_LEG_R: u16 = 14;
+const LOWER_LEG_R: u16 = 15;
+const FOOT_R: u16 = 16;
+
+/// One side of the body: +1 for left (+X), −1 for right.
+#[derive(Clone, Copy)]
+struct Side {
+    sign: f32,
+    upper_arm: u16,
+    lower_arm: u16,
+    hand: u16,
+    upper_leg: u16,
+    lower_leg: u16,
+    foot: u16,
+}
+
+const LEFT: Side = Side {
+    sign: 1.0,
+    upper_arm: UPPER_ARM_L,
+    lower_arm: LOWER_ARM_L,
+    hand: HAND_L,
+    upper_leg: UPPER_LEG_L,
+    lower_leg: LOWER_LEG_L,
+    foot: FOOT_L,
+};
+const RIGHT: Side = Side {
+    sign: -1.0,
+    upper_arm: UPPER_ARM_R,
+    lower_arm: LOWER_ARM_R,
+    hand: HAND_R,
+    upper_leg: UPPER_LEG_R,
+    lower_leg: LOWER_LEG_R,
+    foot: FOOT_R,
+};
+
+/// Weight blend half-widths (m) at the joints: wide enough to bend smoothly, narrow enough
+/// that neighbouring blend zones never overlap (so at most two joints per vertex).
+const TORSO_BLEND: f32 = 0.06;
+const NECK_BLEND: f32 = 0.03;
+const LIMB_BLEND: f32 = 0.04;
+
+fn torso_weights(p: Vec3) -> Influences {
+    chain_influences(p.y, &[HIPS, SPINE, CHEST], &[1.05, 1.25], TORSO_BLEND)
+}
+
+fn neck_weights(p: Vec3) -> Influences {
+    chain_influences(p.y, &[CHEST, NECK, HEAD], &[1.47, 1.56], NECK_BLEND)
+}
+
+/// Arm weights by height: chest above the shoulder blend (so the shoulder deforms rather
+/// than tearing), then upper arm, lower arm (elbow at y = 1.16), hand (wrist at y = 0.90).
+fn arm_weights(side: Side) -> impl Fn(Vec3) -> Influences {
+    move |p| {
+        chain_influences(
+            -p.y,
+            &[CHEST, side.upper_arm, side.lower_arm, side.hand],
+            &[-1.40, -1.16, -0.90],
+            LIMB_BLEND,
+        )
+    }
+}
+
+/// Leg weights by height: hips above the groin, then upper leg, lower leg (knee at
+/// y = 0.50), foot (ankle at y = 0.09).
+fn leg_weights(side: Side) -> impl Fn(Vec3) -> Influences {
+    move |p| {
+        chain_influences(
+            -p.y,
+            &[HIPS, side.upper_leg, side.lower_leg, side.foot],
+            &[-0.86, -0.50, -0.09],
+            LIMB_BLEND,
+        )
+    }
+}
+
+/// A capsule standing on the vertical line `(x, z)` from `bottom` to `top`.
+fn capsule(
+    x: f32,
+    z: f32,
+    (bottom, top): (f32, f32),
+    bottom_radii: Vec2,
+    top_radii: Vec2,
+    (cap_rings, body_rings, segments): (u32, u32, u32),
+    weights: impl Fn(Vec3) -> Influences,
+) -> MeshData {
+    let profile = capsule_profile(bottom, top, bottom_radii, top_radii, cap_rings, body_rings);
+    lathe(Vec2::new(x, z), &profile, segments, weights)
+}
+
+/// The character's geometry, one [`MeshData`] per material, in the order of
+/// [`character_materials`].
+fn character_parts() -> Vec<MeshData> {
+    let mut shirt = capsule(
+        0.0,
+        0.0,
+        (0.90, 1.50),
+        Vec2::new(0.15, 0.10),
+        Vec2::new(0.18, 0.11),
+        (4, 10, 16),
+        torso_weights,
+    );
+    let mut skin = capsule(
+        0.0,
+        0.0,
+        (1.42, 1.62),
+        Vec2::splat(0.045),
+        Vec2::splat(0.045),
+        (2, 3, 12),
+        neck_weights,
+    );
+    skin.append(&capsule(
+        0.0,
+        0.0,
+        (1.54, 1.84),
+        Vec2::new(0.10, 0.11),
+        Vec2::new(0.10, 0.11),
+        (5, 2, 16),
+        neck_weights,
+    ));
+    let mut trousers = capsule(
+        0.0,
+        0.0,
+        (0.80, 1.00),
+        Vec2::new(0.16, 0.105),
+        Vec2::new(0.16, 0.105),
+        (3, 2, 16),
+        torso_weights,
+    );
+    let mut shoes = MeshData::default();
+    let mut eyes = MeshData::default();
+    for side in [LEFT, RIGHT] {
+        let arm_x = 0.23 * side.sign;
+        let leg_x = 0.095 * side.sign;
+        shirt.append(&capsule(
+            arm_x,
+            0.0,
+            (1.12, 1.50),
+            Vec2::splat(0.055),
+            Vec2::splat(0.06),
+            (3, 8, 12),
+            arm_weights(side),
+        ));
+        skin.append(&capsule(
+            arm_x,
+            0.0,
+            (0.88, 1.20),
+            Vec2::splat(0.045),
+            Vec2::splat(0.05),
+            (3, 7, 12),
+            arm_weights(side),
+        ));
+        skin.append(&capsule(
+            arm_x,
+            0.0,
+            (0.76, 0.93),
+            Vec2::new(0.03, 0.045),
+            Vec2::new(0.03, 0.045),
+            (3, 2, 12),
+            arm_weights(side),
+        ));
+        trousers.append(&capsule(
+            leg_x,
+            0.0,
+            (0.44, 0.98),
+            Vec2::splat(0.06),
+            Vec2::splat(0.075),
+            (3, 10, 12),
+            leg_weights(side),
+        ));
+        trousers.append(&capsule(
+            leg_x,
+            0.0,
+            (0.06, 0.56),
+            Vec2::splat(0.045),
+            Vec2::splat(0.058),
+            (3, 10, 12),
+            leg_weights(side),
+        ));
+        shoes.append(&cuboid(
+            Vec3::new(leg_x, 0.045, 0.045),
+            Vec3::new(0.05, 0.045, 0.11),
+            side.foot,
+        ));
+        eyes.append(&cuboid(
+            Vec3::new(0.04 * side.sign, 1.72, 0.100),
+            Vec3::new(0.014, 0.018, 0.012),
+            HEAD,
+        ));
+    }
+    vec![shirt, skin, trousers, shoes, eyes]
+}
+
+fn character_materials() -> [MaterialSpec; 5] {
+    let material = |name: &str, r, g, b| MaterialSpec {
+        name: name.to_owned(),
+        base_color: Vec4::new(r, g, b, 1.0),
+        double_sided: false,
+    };
+    [
+        material("shirt", 0.05, 0.25, 0.65),
+        material("skin", 0.80, 0.50, 0.35),
+        material("trousers", 0.10, 0.10, 0.14),
+        material("shoes", 0.25, 0.10, 0.04),
+        material("eyes", 0.02, 0.02, 0.02),
+    ]
+}
+
+/// One keyed property of the character's clips.
+enum Track {
+    /// Rotation of a joint about an axis, in degrees, as a function of time.
+    Rotate(u16, DVec3, fn(f64) -> f64),
+    /// Translation of a joint as a function of time.
+    Translate(u16, fn(f64) -> DVec3),
+}
+
+/// Phase of the 1 s walk cycle at time `t`; whole cycles are dropped so the last key
+/// (t = 1) is bit-identical to the first.
+fn stride(t: f64) -> f64 {
+    TAU * t.fract()
+}
+
+/// Knee flexion (degrees) for a leg whose swing starts at phase `p`: most bent while the
+/// leg swings forward, nearly straight while it carries the body.
+fn knee(p: f64) -> f64 {
+    let swing = 0.5 + 0.5 * p.cos();
+    5.0 + 35.0 * swing * swing
+}
+
+/// Elbow flexion (degrees, negative brings the forearm forward) for an arm swung by
+/// `swing` in [−1, 1], where −1 is fully forward.
+fn elbow(swing: f64) -> f64 {
+    -(10.0 + 15.0 * (0.5 - 0.5 * swing))
+}
+
+const WALK: [Track; 10] = [
+    Track::Translate(HIPS, |t| {
+        DVec3::new(0.0, 0.95 + 0.012 * (1.0 - (2.0 * stride(t)).cos()), 0.0)
+    }),
+    Track::Rotate(HIPS, DVec3::Y, |t| 5.0 * stride(t).sin()),
+    Track::Rotate(CHEST, DVec3::Y, |t| -7.0 * stride(t).sin()),
+    Track::Rotate(UPPER_LEG_L, DVec3::X, |t| -28.0 * stride(t).sin()),
+    Track::Rotate(UPPER_LEG_R, DVec3::X, |t| 28.0 * stride(t).sin()),
+    Track::Rotate(LOWER_LEG_L, DVec3::X, |t| knee(stride(t))),
+    Track::Rotate(LOWER_LEG_R, DVec3::X, |t| knee(stride(t) + TAU / 2.0)),
+    Track::Rotate(UPPER_ARM_L, DVec3::X, |t| 22.0 * stride(t).sin()),
+    Track::Rotate(UPPER_ARM_R, DVec3::X, |t| -22.0 * stride(t).sin()),
+    Track::Rotate(LOWER_ARM_L, DVec3::X, |t| elbow(stride(t).sin())),
+];
+
+/// The right forearm in the walk mirrors the left one half a cycle later.
+const WALK_RIGHT_ELBOW: Track = Track::Rotate(LOWER_ARM_R, DVec3::X, |t| elbow(-stride(t).sin()));
+
+/// How far the wave has come: rises over 0.35 s, holds, falls over the last 0.35 s.
+fn wave_envelope(t: f64) -> f64 {
+    let rise = f64::from(smoothstep((t / 0.35) as f32));
+    let fall = f64::from(smoothstep(((t - 1.15) / 0.35) as f32));
+    rise * (1.0 - fall)
+}
+
+/// The forearm's to-and-fro, two waves a second once the arm is up.
+fn wave_swing(t: f64) -> f64 {
+    (TAU * 2.0 * (t - 0.35)).sin()
+}
+
+const WAVE: [Track; 6] = [
+    // Raise the right arm sideways to 150° from hanging (negative Z turns −Y towards −X).
+    Track::Rotate(UPPER_ARM_R, DVec3::Z, |t| -150.0 * wave_envelope(t)),
+    // Forearm swings across the vertical: total arm angle between −150° and −200°.
+    Track::Rotate(LOWER_ARM_R, DVec3::Z, |t| {
+        wave_envelope(t) * (-25.0 + 25.0 * wave_swing(t))
+    }),
+    Track::Rotate(HAND_R, DVec3::Z, |t| {
+        wave_envelope(t) * 10.0 * wave_swing(t)
+    }),
+    Track::Rotate(UPPER_ARM_L, DVec3::Z, |t| 5.0 * wave_envelope(t)),
+    Track::Rotate(CHEST, DVec3::Z, |t| 3.0 * wave_envelope(t)),
+    Track::Rotate(HEAD, DVec3::Z, |t| 6.0 * wave_envelope(t)),
+];
+
+/// Samples tracks at `times` into channel data: (node, values) pairs.
+fn sample_tracks(tracks: &[&Track], times: &[f32]) -> Vec<(u16, TrackValues)> {
+    tracks
+        .iter()
+        .map(|track| match track {
+            Track::Rotate(joint, axis, angle) => {
+                let mut keys: Vec<Quat> = Vec::with_capacity(times.len());
+                for &t in times {
+                    let mut q = axis_angle(*axis, angle(f64::from(t)));
+                    // Keep consecutive keys in one hemisphere: glTF slerps the short way.
+                    if keys.last().is_some_and(|prev| prev.dot(q) < 0.0) {
+                        q = -q;
+                    }
+                    keys.push(q);
+                }
+                (*joint, TrackValues::Rotation(keys))
+            }
+            Track::Translate(joint, at) => {
+                let keys = times.iter().map(|&t| at(f64::from(t)).as_vec3()).collect();
+                (*joint, TrackValues::Translation(keys))
+            }
+        })
+        .collect()
+}
+
+enum TrackValues {
+    Rotation(Vec<Quat>),
+    Translation(Vec<Vec3>),
+}
+
+/// `character.glb`: a small articulated character.
+///
+/// 17 joints (`hips`, `spine`, `chest`, `neck`, `head`, and per side `.L`/`.R`:
+/// `upper_arm`, `lower_arm`, `hand`, `upper_leg`, `lower_leg`, `foot`), capsule limbs with
+/// weights blended smoothly across each joint, box feet and eyes, five materials. It faces
+/// +Z, 1.84 m tall. Clips:
+/// - `walk`, 1 s, looping (first and last keys equal): legs and arms swing in opposition,
+///   knees and elbows flex, hips bob twice per cycle and counter-rotate with the chest;
+/// - `wave`, 1.5 s: the right arm rises to 150°, the forearm waves across the vertical
+///   twice a second, then the arm comes back down.
+///
+/// Keys every 0.05 s.
+pub fn character() -> Result<Vec<u8>, AuthoringError> {
+    let mut b = GltfBuilder::new();
+    let mut nodes = Vec::with_capacity(CHARACTER_JOINTS.len());
+    let mut world = Vec::with_capacity(CHARACTER_JOINTS.len());
+    for &(name, parent, offset) in &CHARACTER_JOINTS {
+        let offset = Vec3::from_array(offset);
+        let node = b.add_node(name, translation(offset))?;
+        // Summed in f32 exactly as a reader composes identity-rotation transforms, so
+        // joint world × inverse bind is exactly the identity at rest.
+        let at = match parent {
+            Some(p) => {
+                b.add_child(nodes[usize::from(p)], node)?;
+                world[usize::from(p)] + offset
+            }
+            None => offset,
+        };
+        nodes.push(node);
+        world.push(at);
+    }
+    let inverse_bind: Vec<Mat4> = world.iter().map(|&w| Mat4::from_translation(-w)).collect();
+    let skin = b.add_skin("character", &nodes, &inverse_bind, Some(nodes[0]))?;
+    let mut materials = Vec::new();
+    for m in &character_materials() {
+        materials.push(b.add_material(m)?);
+    }
+    let parts = character_parts();
+    let mut narrowed = Vec::with_capacity(parts.len());
+    for part in &parts {
+        // 17 joints fit a byte; under 65 536 vertices per part fit 16-bit indices.
+        let joints = part.joints_u8().ok_or(AuthoringError::Narrowing {
+            what: "joint index",
+            bits: 8,
+        })?;
+        let indices = part.indices_u16().ok_or(AuthoringError::Narrowing {
+            what: "vertex index",
+            bits: 16,
+        })?;
+        narrowed.push((joints, indices));
+    }
+    let primitives: Vec<PrimitiveSpec> = parts
+        .iter()
+        .zip(&narrowed)
+        .zip(&materials)
+        .map(|((part, (joints, indices)), &material)| PrimitiveSpec {
+            positions: &part.positions,
+            normals: Some(&part.normals),
+            uvs: None,
+            colors: None,
+            joints: Some(JointIndices::U8(joints)),
+            weights: Some(&part.weights),
+            indices: Indices::U16(indices),
+            material: Some(material),
+        })
+        .collect();
+    let mesh = b.add_mesh("character", &primitives)?;
+    let mesh_node = b.add_node("character_mesh", Trs::IDENTITY)?;
+    b.set_mesh(mesh_node, mesh, Some(skin))?;
+
+    let walk: Vec<&Track> = WALK.iter().chain([&WALK_RIGHT_ELBOW]).collect();
+    let wave: Vec<&Track> = WAVE.iter().collect();
+    for (name, tracks, duration, keys) in [("walk", walk, 1.0, 20), ("wave", wave, 1.5, 30)] {
+        let times = key_times(duration, keys);
+        let sampled = sample_tracks(&tracks, &times);
+        let channels: Vec<ChannelSpec> = sampled
+            .iter()
+            .map(|(joint, values)| ChannelSpec {
+                node: nodes[usize::from(*joint)],
+                times: &times,
+                values: match values {
+                    TrackValues::Rotation(q) => ChannelValues::Rotation(q),
+                    TrackValues::Translation(t) => ChannelValues::Translation(t),
+                },
+            })
+            .collect();
+        b.add_animation(name, &channels)?;
+    }
+    b.set_scene("character", &[nodes[0], mesh_node])?;
+    b.to_glb()
 }

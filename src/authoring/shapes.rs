@@ -249,7 +249,11 @@ pub struct Ring {
 
 /// A capsule-like profile from `bottom` to `top` (pole to pole) whose section goes
 /// linearly from `(rx0, rz0)` at the bottom to `(rx1, rz1)` at the top, with elliptical
-/// end caps of `cap_rings` rings and `body_rings` bands between them.
+/// end caps of `cap_rings` rings and `body_rings` bands between them. When the caps fill the
+/// whole height (radius ≥ half the length) it is an ellipsoid.
+///
+/// # Panics
+/// Debug-asserts `cap_rings ≥ 1`, `body_rings ≥ 1` and `top > bottom`.
 #[must_use]
 pub fn capsule_profile(
     bottom: f32,
@@ -259,12 +263,18 @@ pub fn capsule_profile(
     cap_rings: u32,
     body_rings: u32,
 ) -> Vec<Ring> {
+    debug_assert!(cap_rings >= 1 && body_rings >= 1 && top > bottom);
     let h0 = f64::from(bottom_radii.min_element()).min(f64::from(top - bottom) / 2.0);
     let h1 = f64::from(top_radii.min_element()).min(f64::from(top - bottom) / 2.0);
     let (b, t) = (f64::from(bottom), f64::from(top));
     let (body_b, body_t) = (b + h0, t - h1);
+    let has_body = body_t > body_b;
     let radii_at = |y: f64| -> Vec2 {
-        let f = ((y - body_b) / (body_t - body_b)).clamp(0.0, 1.0) as f32;
+        let f = if has_body {
+            ((y - body_b) / (body_t - body_b)).clamp(0.0, 1.0) as f32
+        } else {
+            0.0
+        };
         bottom_radii.lerp(top_radii, f)
     };
     let mut rings = Vec::new();
@@ -278,6 +288,7 @@ pub fn capsule_profile(
             rz: r.y,
         });
     }
+    let body_rings = if has_body { body_rings } else { 1 };
     for i in 1..body_rings {
         let y = body_b + (body_t - body_b) * f64::from(i) / f64::from(body_rings);
         let r = radii_at(y);
@@ -287,7 +298,9 @@ pub fn capsule_profile(
             rz: r.y,
         });
     }
-    for k in (0..=cap_rings).rev() {
+    // Without a body the two equators coincide; keep only one.
+    let top_equator = if has_body { cap_rings } else { cap_rings - 1 };
+    for k in (0..=top_equator).rev() {
         let phi = FRAC_PI_2 * f64::from(k) / f64::from(cap_rings);
         let y = t - h1 * (1.0 - phi.cos());
         let r = radii_at(y) * phi.sin() as f32;
