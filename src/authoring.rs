@@ -1097,3 +1097,281 @@ fn vec3_bytes(v: &[Vec3]) -> Vec<u8> {
 fn vec4_bytes(v: &[Vec4]) -> Vec<u8> {
     floats_bytes(v.iter().flat_map(|x| x.to_array()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRIANGLE: [Vec3; 3] = [Vec3::ZERO, Vec3::X, Vec3::Y];
+
+    fn triangle(indices: &[u16]) -> PrimitiveSpec<'_> {
+        PrimitiveSpec {
+            positions: &TRIANGLE,
+            normals: None,
+            uvs: None,
+            colors: None,
+            joints: None,
+            weights: None,
+            indices: Indices::U16(indices),
+            material: None,
+        }
+    }
+
+    /// The JSON chunk of a GLB, parsed.
+    fn json_of(glb: &[u8]) -> serde_json::Value {
+        let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+        serde_json::from_slice(&glb[20..20 + len]).unwrap()
+    }
+
+    fn one_triangle_document() -> GltfBuilder {
+        let mut b = GltfBuilder::new();
+        let mesh = b.add_mesh("tri", &[triangle(&[0, 1, 2])]).unwrap();
+        let node = b.add_node("n", Trs::IDENTITY).unwrap();
+        b.set_mesh(node, mesh, None).unwrap();
+        b.set_scene("s", &[node]).unwrap();
+        b
+    }
+
+    #[test]
+    fn minimal_document_has_required_fields_bounds_and_padding() {
+        let glb = one_triangle_document().to_glb().unwrap();
+        assert_eq!(glb.len() % 4, 0);
+        let doc = json_of(&glb);
+        assert_eq!(doc["asset"]["version"], "2.0");
+        assert_eq!(doc["asset"]["generator"], "rigblend authoring");
+        assert_eq!(doc["scene"], 0);
+        let position = &doc["accessors"][0];
+        assert_eq!(position["min"], serde_json::json!([0.0, 0.0, 0.0]));
+        assert_eq!(position["max"], serde_json::json!([1.0, 1.0, 0.0]));
+        assert_eq!(doc["bufferViews"][0]["target"], TARGET_ARRAY_BUFFER);
+        assert_eq!(doc["bufferViews"][1]["target"], TARGET_ELEMENT_ARRAY_BUFFER);
+        // 36 bytes of positions, then 6 bytes of u16 indices padded to 8.
+        assert_eq!(doc["bufferViews"][1]["byteOffset"], 36);
+        assert_eq!(doc["buffers"][0]["byteLength"], 44);
+        assert!(
+            doc["nodes"][0].get("translation").is_none(),
+            "identity parts left out"
+        );
+        assert_eq!(
+            glb,
+            one_triangle_document().to_glb().unwrap(),
+            "deterministic"
+        );
+    }
+
+    #[test]
+    fn views_stay_four_byte_aligned_after_odd_sized_data() {
+        let mut b = GltfBuilder::new();
+        // 3 u16 indices = 6 bytes; the next view must still start on a multiple of 4.
+        b.add_mesh("a", &[triangle(&[0, 1, 2]), triangle(&[2, 1, 0])])
+            .unwrap();
+        let node = b.add_node("n", Trs::IDENTITY).unwrap();
+        b.set_scene("s", &[node]).unwrap();
+        let doc = json_of(&b.to_glb().unwrap());
+        for view in doc["bufferViews"].as_array().unwrap() {
+            assert_eq!(view["byteOffset"].as_u64().unwrap() % 4, 0, "{view}");
+        }
+    }
+
+    #[test]
+    fn channels_with_equal_times_share_one_input_accessor() {
+        let mut b = GltfBuilder::new();
+        let node = b.add_node("n", Trs::IDENTITY).unwrap();
+        let times = [0.0, 0.5, 1.0];
+        let rotations = [
+            Quat::IDENTITY,
+            Quat::from_rotation_y(0.5),
+            Quat::from_rotation_y(1.0),
+        ];
+        let translations = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let later = [0.25, 0.5, 1.0];
+        b.add_animation(
+            "clip",
+            &[
+                ChannelSpec {
+                    node,
+                    times: &times,
+                    values: ChannelValues::Rotation(&rotations),
+                },
+                ChannelSpec {
+                    node,
+                    times: &times,
+                    values: ChannelValues::Translation(&translations),
+                },
+                ChannelSpec {
+                    node,
+                    times: &later,
+                    values: ChannelValues::Scale(&translations),
+                },
+            ],
+        )
+        .unwrap();
+        b.set_scene("s", &[node]).unwrap();
+        let doc = json_of(&b.to_glb().unwrap());
+        let samplers = doc["animations"][0]["samplers"].as_array().unwrap();
+        assert_eq!(samplers[0]["input"], samplers[1]["input"]);
+        assert_ne!(samplers[0]["input"], samplers[2]["input"]);
+        let input = &doc["accessors"][samplers[2]["input"].as_u64().unwrap() as usize];
+        assert_eq!(input["min"], serde_json::json!([0.25]));
+        assert_eq!(input["max"], serde_json::json!([1.0]));
+        assert_eq!(
+            doc["animations"][0]["channels"][2]["target"]["path"],
+            "scale"
+        );
+    }
+
+    #[test]
+    fn invalid_input_is_reported_not_written() {
+        let mut b = GltfBuilder::new();
+        let a = b.add_node("a", Trs::IDENTITY).unwrap();
+        let c = b.add_node("c", Trs::IDENTITY).unwrap();
+        b.add_child(a, c).unwrap();
+        assert!(
+            matches!(b.add_child(c, a), Err(AuthoringError::Hierarchy { .. })),
+            "cycle"
+        );
+        assert!(
+            matches!(b.add_child(a, a), Err(AuthoringError::Hierarchy { .. })),
+            "self"
+        );
+        assert!(
+            matches!(b.add_child(a, c), Err(AuthoringError::Hierarchy { .. })),
+            "parent twice"
+        );
+        assert!(matches!(
+            b.add_child(a, 9),
+            Err(AuthoringError::IndexOutOfRange {
+                what: "node",
+                index: 9,
+                count: 2
+            })
+        ));
+        let bad_rotation = Trs {
+            rotation: Quat::from_xyzw(0.0, 0.0, 0.0, 2.0),
+            ..Trs::IDENTITY
+        };
+        assert!(matches!(
+            b.add_node("q", bad_rotation),
+            Err(AuthoringError::NotUnit { .. })
+        ));
+        let nan = Trs {
+            translation: Vec3::new(f32::NAN, 0.0, 0.0),
+            ..Trs::IDENTITY
+        };
+        assert!(matches!(
+            b.add_node("nan", nan),
+            Err(AuthoringError::NonFinite { .. })
+        ));
+
+        let short_normals = [Vec3::Z; 2];
+        let p = PrimitiveSpec {
+            normals: Some(&short_normals),
+            ..triangle(&[0, 1, 2])
+        };
+        assert!(matches!(
+            b.add_mesh("m", &[p]),
+            Err(AuthoringError::AttributeLength {
+                attribute: "NORMAL",
+                expected: 3,
+                actual: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            b.add_mesh("m", &[triangle(&[0, 1, 3])]),
+            Err(AuthoringError::VertexIndex { index: 3, .. })
+        ));
+        assert!(matches!(
+            b.add_mesh("m", &[triangle(&[0, 1])]),
+            Err(AuthoringError::IndexCount { count: 2, .. })
+        ));
+        let weights = [Vec4::X; 3];
+        let p = PrimitiveSpec {
+            weights: Some(&weights),
+            ..triangle(&[0, 1, 2])
+        };
+        assert!(matches!(
+            b.add_mesh("m", &[p]),
+            Err(AuthoringError::UnpairedInfluences { .. })
+        ));
+        let p = PrimitiveSpec {
+            material: Some(0),
+            ..triangle(&[0, 1, 2])
+        };
+        assert!(matches!(
+            b.add_mesh("m", &[p]),
+            Err(AuthoringError::IndexOutOfRange {
+                what: "material",
+                ..
+            })
+        ));
+        assert!(matches!(
+            b.add_skin("s", &[a, c], &[Mat4::IDENTITY], None),
+            Err(AuthoringError::SkinShape {
+                joints: 2,
+                matrices: 1,
+                ..
+            })
+        ));
+
+        let values = [Vec3::ZERO, Vec3::X];
+        let channel = |times: &'static [f32]| ChannelSpec {
+            node: a,
+            times,
+            values: ChannelValues::Translation(&values),
+        };
+        for (times, reason) in [
+            (&[0.5f32, 0.5][..], "are not strictly increasing"),
+            (&[-1.0, 0.0][..], "start before 0"),
+            (&[][..], "are empty"),
+        ] {
+            match b.add_animation("clip", &[channel(times)]) {
+                Err(AuthoringError::KeyTimes { reason: r, .. }) => assert_eq!(r, reason),
+                other => panic!("times {times:?}: {other:?}"),
+            }
+        }
+        assert!(matches!(
+            b.add_animation("clip", &[channel(&[0.0, 1.0, 2.0])]),
+            Err(AuthoringError::KeyCount {
+                times: 3,
+                values: 2,
+                ..
+            })
+        ));
+        assert!(matches!(b.to_glb(), Err(AuthoringError::NoScene)));
+    }
+
+    #[test]
+    fn skinned_meshes_need_a_skin_with_enough_joints() {
+        let joints = [[0u8, 3, 0, 0]; 3];
+        let weights = [Vec4::new(0.5, 0.5, 0.0, 0.0); 3];
+        let skinned = PrimitiveSpec {
+            joints: Some(JointIndices::U8(&joints)),
+            weights: Some(&weights),
+            ..triangle(&[0, 1, 2])
+        };
+        let mut b = GltfBuilder::new();
+        let mesh = b.add_mesh("m", &[skinned]).unwrap();
+        let j0 = b.add_node("j0", Trs::IDENTITY).unwrap();
+        let j1 = b.add_node("j1", Trs::IDENTITY).unwrap();
+        let node = b.add_node("n", Trs::IDENTITY).unwrap();
+        b.set_scene("s", &[j0, j1, node]).unwrap();
+        b.set_mesh(node, mesh, None).unwrap();
+        assert!(matches!(
+            b.to_glb(),
+            Err(AuthoringError::MissingSkin { node: 2 })
+        ));
+        let skin = b
+            .add_skin("s", &[j0, j1], &[Mat4::IDENTITY; 2], None)
+            .unwrap();
+        b.set_mesh(node, mesh, Some(skin)).unwrap();
+        assert!(matches!(
+            b.to_glb(),
+            Err(AuthoringError::JointIndex {
+                node: 2,
+                joint: 3,
+                joints: 2
+            })
+        ));
+    }
+}

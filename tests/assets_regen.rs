@@ -6,6 +6,7 @@
 
 use glam::{Mat4, Quat, Vec3, Vec4};
 use rigblend::authoring::rigs;
+use rigblend::math::dual_quat::{dlb, DualQuat};
 use std::path::PathBuf;
 
 const MAX_ASSET_BYTES: usize = 200 * 1024;
@@ -396,4 +397,79 @@ fn character_walk_loops_and_wave_returns_to_rest() {
             "{name}: only {moved_legs_or_arms} limbs move"
         );
     }
+}
+
+/// At the end of `twist` the asset shows the candy-wrapper artefact: linear blend skinning
+/// collapses the middle ring (equal weights, joints half a turn apart) onto the axis, while
+/// dual-quaternion blending keeps its radius.
+#[test]
+fn twist_end_pose_collapses_under_lbs_but_not_dqs() {
+    let bytes = rigs::twist_cylinder().unwrap();
+    let gltf = open(&bytes, "twist.glb");
+    let blob = gltf.blob.as_deref().unwrap();
+    let buffers = |_: gltf::Buffer| Some(blob);
+    let channel = gltf.animations().next().unwrap().channels().next().unwrap();
+    let Some(gltf::animation::util::ReadOutputs::Rotations(r)) =
+        channel.reader(buffers).read_outputs()
+    else {
+        panic!("twist channel is a rotation");
+    };
+    let end_rotation = Quat::from_array(r.into_f32().last().unwrap());
+    let end_node = channel.target().node().index();
+    let posed = world_matrices(&gltf.document, |n| {
+        let (t, q, s) = n.transform().decomposed();
+        let q = if n.index() == end_node {
+            end_rotation
+        } else {
+            Quat::from_array(q)
+        };
+        Mat4::from_scale_rotation_translation(s.into(), q, t.into())
+    });
+    let skin = gltf.skins().next().unwrap();
+    let ibm: Vec<Mat4> = skin
+        .reader(buffers)
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .map(|m| Mat4::from_cols_array_2d(&m))
+        .collect();
+    let palette: Vec<Mat4> = skin
+        .joints()
+        .zip(&ibm)
+        .map(|(j, b)| posed[j.index()] * *b)
+        .collect();
+    let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(buffers);
+    let positions: Vec<Vec3> = reader.read_positions().unwrap().map(Vec3::from).collect();
+    let joints: Vec<[u16; 4]> = reader.read_joints(0).unwrap().into_u16().collect();
+    let weights: Vec<[f32; 4]> = reader.read_weights(0).unwrap().into_f32().collect();
+    let mut middle = 0;
+    for ((p, j), w) in positions.iter().zip(&joints).zip(&weights) {
+        if (p.y - 1.0).abs() > 1e-6 || p.x.hypot(p.z) < 0.2 {
+            continue;
+        }
+        middle += 1;
+        assert!((w[0] - 0.5).abs() < 1e-6, "middle ring weights {w:?}");
+        let lbs: Vec3 = (0..4)
+            .map(|k| palette[j[k] as usize].transform_point3(*p) * w[k])
+            .sum();
+        assert!(
+            lbs.x.hypot(lbs.z) < 1e-5,
+            "LBS keeps radius {}",
+            lbs.x.hypot(lbs.z)
+        );
+        let blended = dlb(&[
+            (DualQuat::from_mat4(&palette[j[0] as usize]), w[0]),
+            (DualQuat::from_mat4(&palette[j[1] as usize]), w[1]),
+        ]);
+        let dqs = blended.transform_point(*p);
+        assert!(
+            (dqs.x.hypot(dqs.z) - 0.25).abs() < 1e-5,
+            "DQS radius {}",
+            dqs.x.hypot(dqs.z)
+        );
+    }
+    assert_eq!(
+        middle, 25,
+        "one ring of 24 segments plus its seam vertex at y = 1"
+    );
 }

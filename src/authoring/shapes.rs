@@ -488,6 +488,26 @@ mod tests {
     }
 
     #[test]
+    fn capsule_without_body_is_a_closed_ellipsoid() {
+        let rigid = |_| vec![(0u16, 1.0f32)];
+        // Radius 0.5 over a height of 1: the two caps meet, giving a sphere.
+        let profile = capsule_profile(0.0, 1.0, Vec2::splat(0.5), Vec2::splat(0.5), 6, 4);
+        let ys: Vec<f32> = profile.iter().map(|r| r.y).collect();
+        assert!(
+            ys.windows(2).all(|w| w[0] < w[1]),
+            "rings strictly rise: {ys:?}"
+        );
+        let sphere = lathe(Vec2::ZERO, &profile, 24, rigid);
+        let v = sphere.signed_volume();
+        let ideal = 4.0 / 3.0 * std::f32::consts::PI * 0.125;
+        assert!(
+            v > 0.95 * ideal && v < ideal,
+            "sphere volume {v}, ideal {ideal}"
+        );
+        assert!(sphere.positions.iter().all(|p| p.is_finite()));
+    }
+
+    #[test]
     fn append_offsets_indices_and_keeps_shared_attributes() {
         let rigid = |_| vec![(0u16, 1.0f32)];
         let a = capped_cylinder(0.5, 1.0, 6, 2, true, rigid);
