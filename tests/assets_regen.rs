@@ -246,10 +246,13 @@ fn assets_are_valid_skinned_gltf() {
     }
 }
 
+/// A file, its joint count, and its clips with their durations.
+type Documented = (&'static str, usize, &'static [(&'static str, f32)]);
+
 /// Clip names and durations, joint counts: the facts other code and docs rely on.
 #[test]
 fn assets_have_the_documented_joints_and_clips() {
-    let expected: [(&str, usize, &[(&str, f32)]); 3] = [
+    let expected: [Documented; 3] = [
         ("twist.glb", 2, &[("twist", 2.0)]),
         ("bend.glb", 2, &[("bend", 1.0)]),
         ("character.glb", 17, &[("walk", 1.0), ("wave", 1.5)]),
