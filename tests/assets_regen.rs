@@ -201,6 +201,8 @@ fn assets_are_valid_skinned_gltf() {
                 for (j, w) in joint_rows.iter().zip(&weight_rows) {
                     assert!((w.element_sum() - 1.0).abs() < 1e-5, "{file}: weights {w}");
                     assert!(w.min_element() >= 0.0, "{file}: weights {w}");
+                    let used = w.to_array().iter().filter(|&&x| x > 0.0).count();
+                    assert!(used <= 2, "{file}: blend zones overlap, weights {w}");
                     for k in 0..4 {
                         assert!((j[k] as usize) < joints.len(), "{file}: joint {}", j[k]);
                         if w[k] == 0.0 {
