@@ -180,6 +180,10 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
     let mut poser = ScenePoser::new();
     let cpu = poser.pose(rig, frame, method).expect("CPU skinning");
     assert_eq!(gpu.len(), cpu.len(), "same instances on both paths");
+    assert!(
+        cpu.iter().any(|c| !c.positions.is_empty()),
+        "nothing to compare"
+    );
     let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
     for p in cpu.iter().flat_map(|c| &c.positions) {
         lo = lo.min(*p);
@@ -292,7 +296,7 @@ fn gpu_skinner_reports_bad_frames() {
         .expect("good frame");
 }
 
-/// Every sample model (skinned, morphed or just animated), at the start, middle and end of
+/// Every sample model (skinned, morphed or just animated) and every rig in `assets/`, at the start, middle and end of
 /// its first clip, both methods.
 #[test]
 fn gpu_skinning_matches_cpu_on_sample_models() {
@@ -329,6 +333,16 @@ fn gpu_skinning_matches_cpu_on_sample_models() {
         "no sample models under {}",
         dir.display()
     );
+    // rigblend's own rigs (twist, bend, character) as well.
+    let assets = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
+    if let Ok(entries) = std::fs::read_dir(assets) {
+        let mut own: Vec<_> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "glb"))
+            .collect();
+        own.sort();
+        files.extend(own);
+    }
     for path in files {
         let rig = rigblend::gltf_import::load(&path)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
