@@ -8,7 +8,7 @@
 //! The scalar coefficients are evaluated in f64 with series near `θ = 0`, where the closed
 //! forms cancel catastrophically, so the maps keep f32 accuracy all the way down to θ = 0.
 
-use glam::{DVec3, Mat3, Mat4, Quat, Vec3};
+use glam::{DQuat, DVec3, Mat3, Mat4, Quat, Vec3};
 
 /// A twist `ξ = (ω, v)`: angular part first, then linear part.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -131,8 +131,13 @@ pub fn vee(m: Mat3) -> Vec3 {
 /// `exp` of so(3): the unit quaternion rotating by `|ω|` about `ω/|ω|`.
 #[must_use]
 pub fn so3_exp(omega: Vec3) -> Quat {
-    let w = omega.as_dvec3();
-    let theta = w.length();
+    so3_exp_f64(omega.as_dvec3()).as_quat()
+}
+
+/// [`so3_exp`] in f64 (the conversions use it to avoid an f32 round trip in the middle).
+#[must_use]
+pub fn so3_exp_f64(omega: DVec3) -> DQuat {
+    let theta = omega.length();
     let half = 0.5 * theta;
     // sin(θ/2)/θ, with its series below 1e-4 where θ² is under f64 epsilon's reach.
     let k = if theta < 1e-4 {
@@ -140,8 +145,8 @@ pub fn so3_exp(omega: Vec3) -> Quat {
     } else {
         half.sin() / theta
     };
-    let v = w * k;
-    Quat::from_xyzw(v.x as f32, v.y as f32, v.z as f32, half.cos() as f32)
+    let v = omega * k;
+    DQuat::from_xyzw(v.x, v.y, v.z, half.cos())
 }
 
 /// `log` of SO(3): the rotation vector `ω = θ ê` of a quaternion, with `θ ∈ [0, π]`.
@@ -153,8 +158,14 @@ pub fn so3_exp(omega: Vec3) -> Quat {
 /// both signs of the input agree.
 #[must_use]
 pub fn so3_log(q: Quat) -> Vec3 {
-    let mut v = DVec3::new(q.x as f64, q.y as f64, q.z as f64);
-    let mut w = q.w as f64;
+    so3_log_f64(q.as_dquat()).as_vec3()
+}
+
+/// [`so3_log`] in f64.
+#[must_use]
+pub fn so3_log_f64(q: DQuat) -> DVec3 {
+    let mut v = DVec3::new(q.x, q.y, q.z);
+    let mut w = q.w;
     if w < 0.0 {
         v = -v;
         w = -w;
@@ -173,17 +184,21 @@ pub fn so3_log(q: Quat) -> Vec3 {
     }
     let s = v.length();
     if s == 0.0 {
-        return Vec3::ZERO;
+        return DVec3::ZERO;
     }
     let theta = 2.0 * s.atan2(w);
-    (v * (theta / s)).as_vec3()
+    v * (theta / s)
 }
 
 /// `V(ω) v` with `V(ω) = I + a ω^ + b ω^²`, `a = (1 − cos θ)/θ²`, `b = (θ − sin θ)/θ³`.
 #[must_use]
 pub fn v_matrix_apply(omega: Vec3, v: Vec3) -> Vec3 {
-    let w = omega.as_dvec3();
-    let x = v.as_dvec3();
+    v_matrix_apply_f64(omega.as_dvec3(), v.as_dvec3()).as_vec3()
+}
+
+/// [`v_matrix_apply`] in f64.
+#[must_use]
+pub fn v_matrix_apply_f64(w: DVec3, x: DVec3) -> DVec3 {
     let t2 = w.length_squared();
     let theta = t2.sqrt();
     let (a, b) = if theta < 0.1 {
@@ -199,15 +214,19 @@ pub fn v_matrix_apply(omega: Vec3, v: Vec3) -> Vec3 {
         )
     };
     let wx = w.cross(x);
-    (x + a * wx + b * w.cross(wx)).as_vec3()
+    x + a * wx + b * w.cross(wx)
 }
 
 /// `V(ω)⁻¹ t = t − ½ ω × t + c ω × (ω × t)`, `c = (1 − (θ/2) cot(θ/2))/θ²`.
 /// Valid for `|ω| < 2π`; rigblend only calls it with `|ω| ≤ π`.
 #[must_use]
 pub fn v_inverse_apply(omega: Vec3, t: Vec3) -> Vec3 {
-    let w = omega.as_dvec3();
-    let x = t.as_dvec3();
+    v_inverse_apply_f64(omega.as_dvec3(), t.as_dvec3()).as_vec3()
+}
+
+/// [`v_inverse_apply`] in f64.
+#[must_use]
+pub fn v_inverse_apply_f64(w: DVec3, x: DVec3) -> DVec3 {
     let t2 = w.length_squared();
     let theta = t2.sqrt();
     let c = if theta < 0.1 {
@@ -217,7 +236,7 @@ pub fn v_inverse_apply(omega: Vec3, t: Vec3) -> Vec3 {
         (1.0 - half * half.cos() / half.sin()) / t2
     };
     let wx = w.cross(x);
-    (x - 0.5 * wx + c * w.cross(wx)).as_vec3()
+    x - 0.5 * wx + c * w.cross(wx)
 }
 
 #[cfg(test)]
