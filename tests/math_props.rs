@@ -185,8 +185,8 @@ fn case(region: Region, rigid: bool) -> impl Strategy<Value = Case> {
         (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
         (
             0usize..24,
-            -3.14f64..3.14,
-            -3.14f64..3.14,
+            -core::f64::consts::PI..core::f64::consts::PI,
+            -core::f64::consts::PI..core::f64::consts::PI,
             -1.0f64..1.0,
             any::<bool>(),
         ),

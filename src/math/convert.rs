@@ -195,7 +195,7 @@ impl Form {
 
     /// How many numbers the form takes.
     #[must_use]
-    pub fn len(self) -> usize {
+    pub fn value_count(self) -> usize {
         match self {
             Self::Matrix => 9,
             Self::Quat => 4,
@@ -398,10 +398,10 @@ fn encode(form: Form, m: &Motion) -> Vec<f64> {
 /// not a rotation, a non-affine homogeneous matrix, a zero quaternion, a translation asked
 /// for as a rotation, or a result beyond f32.
 pub fn convert(from: Form, to: Form, values: &[f64]) -> Result<Vec<f32>, ConvertError> {
-    if values.len() != from.len() {
+    if values.len() != from.value_count() {
         return Err(ConvertError::WrongCount {
             form: from.to_string(),
-            expected: from.len(),
+            expected: from.value_count(),
             actual: values.len(),
         });
     }

@@ -245,7 +245,16 @@ mod tests {
 
     #[test]
     fn exp_log_round_trip_small_and_large_angles() {
-        for &theta in &[0.0f32, 1e-7, 1e-4, 0.05, 0.5, 2.0, 3.0, 3.14159] {
+        for &theta in &[
+            0.0f32,
+            1e-7,
+            1e-4,
+            0.05,
+            0.5,
+            2.0,
+            3.0,
+            core::f32::consts::PI - 2.7e-6,
+        ] {
             let axis = Vec3::new(0.3, -0.5, 0.8).normalize();
             let xi = Twist::new(axis * theta, Vec3::new(0.4, 1.5, -2.0));
             let (r, t) = xi.exp();
