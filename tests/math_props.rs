@@ -1,7 +1,7 @@
 //! Property tests of `rigblend::math::convert`: round trips between every pair of rotation
 //! forms (3 + 24 Euler variants) and every pair of rigid forms (3 + 24 Euler-position
 //! variants), plus rotation ↔ rigid with zero translation, over random inputs and the hard
-//! regions (θ < 1e-6, |θ − π| < 1e-5, Euler middle angle within 1e-6 of gimbal lock,
+//! regions (θ < 1e-6, |θ − π| < 1e-5, Euler middle angle within 1e-6 (and 1e-2) of gimbal lock,
 //! quaternions of norm far from 1).
 //!
 //! Errors are measured against an independent f64 reading of the input numbers (elemental
@@ -223,8 +223,15 @@ fn case(region: Region, rigid: bool) -> impl Strategy<Value = Case> {
                         (false, true) => core::f64::consts::FRAC_PI_2,
                         (false, false) => -core::f64::consts::FRAC_PI_2,
                     };
-                    // Middle angle within 1e-6 of the lock (exactly at it for d = 0).
-                    let angles = [a1, lock + 1e-6 * d, a3];
+                    // Middle angle within 1e-6 of the lock for half the cases (exactly at
+                    // it for d = 0); for the other half 1e-6 to 1e-2 away, log-uniformly,
+                    // which is where a badly chosen lock threshold would show.
+                    let offset = if u < 0.5 {
+                        1e-6 * d
+                    } else {
+                        d.signum() * 10f64.powf(-6.0 + 4.0 * (2.0 * u - 1.0))
+                    };
+                    let angles = [a1, lock + offset, a3];
                     // The truth is the f32 reading of the angles, as they will be given.
                     let angles = angles.map(|a| a as f32 as f64);
                     locked = Some((conv, seq, angles));
@@ -426,7 +433,7 @@ fn rotation_pairs_near_pi() {
 #[test]
 fn rotation_pairs_gimbal_lock() {
     check_all_pairs(
-        "rotation, gimbal lock ± 1e-6",
+        "rotation, gimbal lock ± 1e-2",
         Region::GimbalLock,
         false,
         &mixed_forms(),
@@ -464,7 +471,7 @@ fn rigid_pairs_near_pi() {
 #[test]
 fn rigid_pairs_gimbal_lock() {
     check_all_pairs(
-        "rigid, gimbal lock ± 1e-6",
+        "rigid, gimbal lock ± 1e-2",
         Region::GimbalLock,
         true,
         &rigid_forms(),

@@ -226,7 +226,8 @@ impl DualQuat {
         }
     }
 
-    /// The 8-component dot product (real parts only would ignore the translation).
+    /// The dot product of the real parts: its sign says whether two dual quaternions lie on
+    /// the same side (used to align signs before blending).
     #[inline]
     #[must_use]
     pub fn dot_real(self, other: Self) -> f32 {

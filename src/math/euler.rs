@@ -425,4 +425,30 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn glam_to_euler_near_lock_is_measured_against_ours() {
+        // glam's Mat3::to_euler reads the first and third angles separately from entries
+        // that shrink with cos θ2; measured here on an f32 matrix approaching the lock, it
+        // reconstructs as well as ours (both at the f32 rounding of the matrix). We keep ours
+        // for the unbroken f64 chain and the documented lock rule.
+        let xyz: EulerSequence = "xyz".parse().unwrap();
+        let mut worst_glam = 0.0f64;
+        let mut worst_ours = 0.0f64;
+        for i in 0..50 {
+            let offset = 10f64.powf(-5.5 + 2.5 * i as f64 / 49.0);
+            let truth = [0.9, FRAC_PI_2 - offset, -2.2];
+            let q = euler_to_quat_f64(xyz, EulerConvention::Intrinsic, truth);
+            let m = quat_to_mat3_f64(q).as_mat3();
+            let (a, b, c) = m.to_euler(glam::EulerRot::XYZ);
+            let glam_q =
+                euler_to_quat_f64(xyz, EulerConvention::Intrinsic, [a, b, c].map(f64::from));
+            let ours = mat3_to_euler(xyz, EulerConvention::Intrinsic, m).map(f64::from);
+            let ours_q = euler_to_quat_f64(xyz, EulerConvention::Intrinsic, ours);
+            worst_glam = worst_glam.max(rotation_distance_f64(q, glam_q));
+            worst_ours = worst_ours.max(rotation_distance_f64(q, ours_q));
+        }
+        assert!(worst_ours < 1e-6, "ours {worst_ours}");
+        assert!(worst_glam < 1e-6, "glam {worst_glam} vs ours {worst_ours}");
+    }
 }

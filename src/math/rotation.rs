@@ -10,14 +10,15 @@
 //! - Matrix → quaternion is ours ([`mat3_to_quat_f64`]): the classic branch on the largest of
 //!   `trace, R₀₀, R₁₁, R₂₂`, in f64, tolerant of a matrix that is a rotation only within
 //!   rounding. glam's `Quat::from_mat3` branches on signs rather than on the largest term and
-//!   runs in f32; the tests measure it (it is good to about 1e-7 rad on unit matrices), but
+//!   runs in f32; the tests measure it within 1e-6 rad of ours on rotation matrices, but
 //!   ours keeps the f64 chain unbroken.
 //! - Quaternion → matrix is ours ([`quat_to_mat3_f64`]) because glam's `Mat3::from_quat`
 //!   expects a unit quaternion; ours divides by `|q|²`, so a non-unit quaternion gives the
 //!   rotation it represents.
-//! - Slerp is ours: glam's `Quat::slerp` takes the angle from an approximate `acos`
-//!   (a minimax polynomial, error around 1e-7 in the cosine that becomes up to ~1e-4 rad in
-//!   the angle near 0), which the tests show; ours goes through the exact log/exp.
+//! - Slerp on the short path is glam's `Quat::slerp` (after normalising the inputs): the
+//!   tests measure it within 2e-7 rad of the exact answer. The long path is ours
+//!   ([`slerp_long`]): glam's `slerp_long` keeps the input signs instead of taking the long
+//!   way round.
 
 use glam::{DMat3, DQuat, DVec3, Mat3, Quat, Vec3};
 
@@ -256,16 +257,6 @@ fn unit_quat_pow(q: DQuat, t: f64) -> DQuat {
     DQuat::from_xyzw(u.x, u.y, u.z, cos)
 }
 
-fn slerp_f64(a: DQuat, b: DQuat, t: f64, long: bool) -> DQuat {
-    let a = unit_quat_f64(a).unwrap_or(DQuat::IDENTITY);
-    let mut b = unit_quat_f64(b).unwrap_or(DQuat::IDENTITY);
-    let d = a.dot(b);
-    if (!long && d < 0.0) || (long && d > 0.0) {
-        b = -b;
-    }
-    a * unit_quat_pow(a.conjugate() * b, t)
-}
-
 /// Spherical linear interpolation on the short path: `a (a* b')^t`, `b' = ±b` with
 /// `a · b' ≥ 0`.
 ///
@@ -273,20 +264,35 @@ fn slerp_f64(a: DQuat, b: DQuat, t: f64, long: bool) -> DQuat {
 /// (≤ 180°) and `q`, `−q` inputs give the same rotations. At `t = 1` the result is that
 /// sign-aligned `b'` (so possibly `−b`). At exactly 180° apart (`a · b = 0`) both ways are
 /// equally short; the path through `b` as given is taken. Inputs need not be unit (they are
-/// normalised; a zero quaternion counts as the identity). Computed in f64 through the exact
-/// log/exp.
+/// normalised; a zero quaternion counts as the identity).
+///
+/// This is glam's `Quat::slerp` after normalising: the tests measure it within 1e-7 rad of
+/// the exact f64 answer (2e-7 rad) from 1e-6 to π rad apart, so it is reused.
 #[must_use]
 pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
-    slerp_f64(a.as_dquat(), b.as_dquat(), t as f64, false).as_quat()
+    let unit = |q: Quat| {
+        unit_quat_f64(q.as_dquat())
+            .unwrap_or(DQuat::IDENTITY)
+            .as_quat()
+    };
+    unit(a).slerp(unit(b), t)
 }
 
 /// Spherical linear interpolation on the long path: like [`slerp`], but `b` is negated when
 /// `a · b > 0`, so the rotation turns by the larger angle (≥ 180°). Between equal rotations
 /// this is a full turn, about +X by convention. At exactly 180° apart it is the path through
-/// `b` as given, the same as [`slerp`].
+/// `b` as given, the same as [`slerp`]. Computed in f64 through the exact log/exp.
+///
+/// Not glam's `Quat::slerp_long`, which keeps the signs as given (so takes the short path
+/// when `a · b > 0`, and divides by zero between `q` and `−q`).
 #[must_use]
 pub fn slerp_long(a: Quat, b: Quat, t: f32) -> Quat {
-    slerp_f64(a.as_dquat(), b.as_dquat(), t as f64, true).as_quat()
+    let a = unit_quat_f64(a.as_dquat()).unwrap_or(DQuat::IDENTITY);
+    let mut b = unit_quat_f64(b.as_dquat()).unwrap_or(DQuat::IDENTITY);
+    if a.dot(b) > 0.0 {
+        b = -b;
+    }
+    (a * unit_quat_pow(a.conjugate() * b, t as f64)).as_quat()
 }
 
 /// How far a 3×3 matrix is from being a rotation.
@@ -453,15 +459,30 @@ mod tests {
     }
 
     #[test]
-    fn glam_slerp_is_less_accurate_than_ours_at_small_angles() {
-        // The reason for writing slerp: glam's approximate acos.
+    fn glam_slerp_is_accurate_and_reused() {
+        // Swept over relative angles from 1e-6 to 3.1 rad at t = 0.3, against the exact f64
+        // answer: this is what licenses `slerp` to be glam's.
+        let mut worst = 0.0f64;
+        for i in 0..200 {
+            let angle = 10f64.powf(-6.0 + 6.49 * i as f64 / 199.0);
+            let axis = DVec3::new(0.3, -0.9, 0.2).normalize();
+            let b = DQuat::from_axis_angle(axis, angle);
+            let truth = DQuat::from_axis_angle(axis, 0.3 * angle);
+            let got = slerp(Quat::IDENTITY, b.as_quat(), 0.3).as_dquat();
+            worst = worst.max(rotation_distance_f64(got, truth));
+        }
+        assert!(worst < 2e-7, "glam slerp worst {worst}");
+    }
+
+    #[test]
+    fn slerp_long_goes_the_other_way_where_glam_does_not() {
         let a = Quat::IDENTITY;
-        let b = Quat::from_rotation_y(0.01);
-        let truth = DQuat::from_rotation_y(0.005);
-        let ours = rotation_distance_f64(slerp(a, b, 0.5).as_dquat(), truth);
-        let theirs = rotation_distance_f64(a.slerp(b, 0.5).as_dquat(), truth);
-        assert!(ours < 1e-7, "ours {ours}");
-        assert!(theirs >= ours, "glam {theirs} vs ours {ours}");
+        let b = Quat::from_rotation_x(0.4);
+        let ours = slerp_long(a, b, 0.5);
+        let expected = DQuat::from_rotation_x(0.5 * (0.4 - 2.0 * PI));
+        assert!(rotation_distance_f64(ours.as_dquat(), expected) < 1e-6);
+        let glam = a.slerp_long(b, 0.5);
+        assert!(rotation_distance_f64(glam.as_dquat(), DQuat::from_rotation_x(0.2)) < 1e-6);
     }
 
     #[test]
