@@ -44,10 +44,6 @@ fn gap(a: DualQuat, b: DualQuat) -> (f32, f32) {
     (rotation_distance(ra, rb), (ta - tb).length())
 }
 
-fn tbound(t: Vec3) -> f32 {
-    1e-5 * t.length() + 1e-6
-}
-
 /// Runs a property, records the worst value it returns, prints it, and fails on error.
 fn check<S: Strategy>(
     name: &str,
@@ -75,16 +71,12 @@ fn sclerp_endpoints_are_exact() {
         "sclerp endpoints (rad + m)",
         (motion(), motion()),
         |(a, b)| {
+            // Rounding scales with the largest translation involved, at either end.
+            let bound = 1e-5 * a.translation().length().max(b.translation().length()) + 1e-6;
             let (r0, t0) = gap(sclerp(a, b, 0.0), a);
             let (r1, t1) = gap(sclerp(a, b, 1.0), b);
-            prop_assert!(
-                r0 <= 1e-5 && t0 <= tbound(a.translation()),
-                "t=0: {r0} {t0}"
-            );
-            prop_assert!(
-                r1 <= 1e-5 && t1 <= tbound(b.translation()),
-                "t=1: {r1} {t1}"
-            );
+            prop_assert!(r0 <= 1e-5 && t0 <= bound, "t=0: {r0} {t0}");
+            prop_assert!(r1 <= 1e-5 && t1 <= bound, "t=1: {r1} {t1}");
             Ok(r0.max(r1).max(t0).max(t1))
         },
     );
@@ -186,10 +178,11 @@ fn pair_within(max_angle: f32) -> impl Strategy<Value = (DualQuat, DualQuat)> {
 
 #[test]
 fn dlb_of_two_stays_close_to_sclerp() {
-    // Measured, not assumed: DLB is the normalised chord, ScLERP the arc; their rotations
-    // part by a cubic in the relative angle. The bound 1e-3 rad holds up to about 35°; at
-    // 90° the gap is about 1.6e-2 rad (printed below).
-    for (max_deg, bound) in [(35.0f32, 1e-3f32), (90.0, 2e-2)] {
+    // DLB is the normalised chord, ScLERP the arc; their rotations part by about a cubic in
+    // the relative angle. In exact arithmetic the largest gap over the weight is 5.8e-4 rad
+    // at 30°, 1.0e-3 at 36° and 1.6e-2 at 90°, so "within 1e-3 rad" holds below 36° only;
+    // the test checks 1e-3 below 30° and 2e-2 below 90° and prints what it saw.
+    for (max_deg, bound) in [(30.0f32, 1e-3f32), (90.0, 2e-2)] {
         check(
             &format!("dlb vs sclerp rotation below {max_deg}° (rad)"),
             (pair_within(max_deg.to_radians()), 0.0f32..1.0),
@@ -249,4 +242,32 @@ fn dib_does_not_depend_on_input_order() {
             Ok(r.max(d))
         },
     );
+}
+
+#[test]
+fn dual_quat_screw_power_and_log_exp_round_trip() {
+    check("screw/power/log-exp round trips (rad + m)", motion(), |q| {
+        let scale = 1.0 + q.translation().length();
+        let (r1, d1) = gap(DualQuat::from_screw(q.screw()), q);
+        prop_assert!(r1 <= 1e-5 && d1 <= 1e-5 * scale, "screw {r1} {d1}");
+        let (r2, d2) = gap(DualQuat::exp(q.log()), q);
+        prop_assert!(r2 <= 1e-5 && d2 <= 1e-5 * scale, "log/exp {r2} {d2}");
+        // q^½ has at most half of q's ≤ π angle, so squaring it gives q back.
+        let half = q.powf(0.5);
+        let (r3, d3) = gap(half * half, q);
+        prop_assert!(r3 <= 1e-5 && d3 <= 1e-5 * scale, "power {r3} {d3}");
+        // The screw axis is fixed by the motion (for a real rotation): points on it only
+        // slide along it.
+        let s = q.screw();
+        if s.angle > 1e-3 {
+            let moved = q.transform_point(s.point);
+            let slide = moved - s.point;
+            prop_assert!(
+                (slide - s.axis * s.displacement).length() <= 1e-5 * (scale + s.point.length()),
+                "axis point moved off its line: {slide} vs {}",
+                s.axis * s.displacement
+            );
+        }
+        Ok(r1.max(d1).max(r2).max(d2).max(r3).max(d3))
+    });
 }
