@@ -13,7 +13,7 @@
 //! - [`euler`]: the 12 Euler sequences, intrinsic and extrinsic.
 //! - [`se3`]: twists, exp/log of SO(3) and SE(3).
 //! - [`dual_quat`]: dual quaternions, screws, ScLERP, DLB, DIB.
-//! - [`convert`]: any form to any form as numbers (behind `rigblend convert`).
+//! - [`convert`](mod@convert): any form to any form as numbers (behind `rigblend convert`).
 //!
 //! Conversions compute in f64 and round to f32 once.
 

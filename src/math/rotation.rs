@@ -2,7 +2,7 @@
 //!
 //! Every conversion is computed in f64 (glam's `DQuat`/`DMat3`) and rounded once at the end,
 //! so the f32 results carry only the final rounding. The f64 functions are public too; the
-//! conversions of [`convert`](super::convert) chain them without intermediate rounding.
+//! conversions of [`convert`](mod@super::convert) chain them without intermediate rounding.
 //!
 //! What is glam's and what is ours:
 //! - glam's Hamilton product (`Quat * Quat`), conjugate, and `Quat * Vec3` are used as they
