@@ -2,13 +2,104 @@
 //!
 //! The public frame types of this module ([`DrawItem`], [`View`], [`FrameSettings`],
 //! [`Background`], [`RenderOutput`]) are shared with the GPU path in [`crate::gpu`], which
-//! implements the same rules.
+//! implements the same rules. Typical use:
+//!
+//! ```text
+//!  posed primitives ──draw_items──▶ [DrawItem]          Aabb of all posed vertices
+//!                                       │                  │ Camera::frame (or from_gltf)
+//!                                       ▼                  ▼
+//!                       CpuRenderer::render(items, camera.view(w, h), settings)
+//!                                       ▼
+//!                       RenderOutput ──▶ write_png / AnimationWriter (GIF, APNG, %04d)
+//! ```
+//!
+//! # The raster and shading rules (normative)
+//!
+//! These are the rules of `docs/render-spec.md`, which both render paths implement; the
+//! steps are public functions of [`raster`] and [`shade`]. Everything from the snap to the
+//! visibility buffer is integer arithmetic, so the two paths agree exactly once their
+//! snapped vertices agree; only f32 rounding before the snap and in shading can differ.
+//! Every integer fits in i64/u64.
+//!
+//! **Frame input.** An ordered list of [`DrawItem`]s. Triangle ids are global: item 0 has
+//! ids `0..n0`, item 1 `n0..n0+n1`, and so on. The frame is rendered at `W × H` samples,
+//! `W = width × ssaa`, `H = height × ssaa`, `ssaa ∈ {1, 2, 4}`, `W, H ≤ 16384`.
+//!
+//! **Camera (f32, CPU only).** `view_proj = perspective_rh(fov_y, W / H, near, far) *
+//! look_at_rh(eye, target, up)` (depth [0, 1], NDC y up: in glam 0.34 these are
+//! `camera::rh::proj::directx::perspective` and `camera::rh::view::look_at_mat4`;
+//! `directx::perspective_infinite` without a far plane), handed to both paths as 16 f32. `up` is +Y for framed cameras and the node's +Y
+//! for glTF cameras (see [`camera`]).
+//!
+//! **Projection and snap (f32).** `c = view_proj * vec4(p, 1)`; a vertex is valid when
+//! `c.w > 0` and `0 ≤ c.z / c.w ≤ 1`. `ndc = c.xyz / c.w`, `sx = (ndc.x * 0.5 + 0.5) * W`,
+//! `sy = (0.5 - ndc.y * 0.5) * H`, `X = i32(floor(sx * 256 + 0.5))`, likewise `Y`,
+//! `Z = min(u32(floor(ndc.z * 16777215 + 0.5)), 2^24 - 1)` (the `min` catches the f32 tie
+//! that rounds `ndc.z = 1` up to `2^24`), each product and sum a separate f32 operation (no
+//! fused multiply-add). A triangle is dropped when a vertex is invalid or has `|X|` or `|Y|`
+//! above `2^22` (tested on the f32 value, before the conversion to i32).
+//!
+//! **Triangle setup (i64).** `A = (X1 - X0)(Y2 - Y0) - (Y1 - Y0)(X2 - X0)`; `A = 0` is
+//! dropped. `front = (A < 0) != flip_winding` (glTF front faces are counter-clockwise in
+//! NDC); back faces are dropped unless the material is double-sided. When `A < 0`, vertices
+//! 1 and 2 are swapped (rasterisation order, `A > 0`). Edge `i → j` is top-left when
+//! `dy < 0 || (dy == 0 && dx > 0)` (`dx = Xj - Xi`, `dy = Yj - Yi`, rasterisation order).
+//!
+//! **Coverage (i64).** Sample `(i, j)` has centre `(256 i + 128, 256 j + 128)`.
+//! `E_ij(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)`, `w0 = E_12`, `w1 = E_20`,
+//! `w2 = E_01` (they sum to `A`). Covered when every edge has `w > 0`, or `w == 0` and the
+//! edge is top-left. Only samples in the clamped bounding box are visited; the visiting
+//! order does not matter.
+//!
+//! **Depth and visibility (i64).** `b1 = (w1 << 16) / A`, `b2 = (w2 << 16) / A`,
+//! `z = clamp(Z0 + ((b1 (Z1 - Z0) + b2 (Z2 - Z0)) >> 16), 0, 2^24 - 1)` (rasterisation
+//! order, arithmetic shift), `key = (z << 32) | triangle_id`. Each sample keeps the minimum
+//! key; empty is `u64::MAX`. (The GPU may split this into a depth pass and an id pass.)
+//!
+//! **Shading (f32).** Recompute `w0, w1, w2` and `A` as above, then map the weights back to
+//! the original vertex order (when setup swapped 1 and 2: `(w0, w2, w1)`). `b_i = f32(w_i) /
+//! f32(A)`, `bp_i = b_i / c_i.w`, `bp_i /= bp_0 + bp_1 + bp_2`. Normals, `TEXCOORD_0` and
+//! vertex colours are interpolated with `bp`. `n = normalize(Σ bp_i n_i)`, or without normals
+//! the face normal `normalize(cross(p1 - p0, p2 - p0))` (original order, world space),
+//! negated when `flip_winding`; a zero-length (or non-finite) vector normalises to 0.
+//! A visible back face (double-sided) uses `-n`. `light = 0.30 + 0.75 max(n·L1, 0) +
+//! 0.25 max(n·L2, 0)` with `L1, L2 = normalize(0.4, 0.7, 0.6), normalize(-0.6, -0.2, 0.5)`
+//! in camera space, turned into world space once per frame ([`View::light_dirs`]).
+//! `base = factor × texture(uv) × vertex_colour` (texture 1 without a texture or without
+//! `TEXCOORD_0`, colour 1 without `COLOR_0`), `rgb = base.rgb × light`. Alpha is ignored.
+//!
+//! **Texture sampling.** Texel bytes are decoded through [`srgb::decode_table`] (alpha is
+//! `a / 255`). Bilinear: `x = u w - 0.5`, `x0 = floor(x)`, `fx = x - x0` (likewise y), the
+//! four texels wrapped per axis, `(t00 (1 - fx) + t10 fx)(1 - fy) + (t01 (1 - fx) + t11 fx)
+//! fy`. Nearest: `floor(u w)` wrapped. Repeat `((i % w) + w) % w`; clamp `clamp(i, 0,
+//! w - 1)`; mirrored repeat `m = ((i % 2w) + 2w) % 2w`, then `m < w ? m : 2w - 1 - m`.
+//!
+//! **Quantisation and resolve (integer).** `L = u32(floor(clamp(c, 0, 1) * 65535 + 0.5))`
+//! per channel; background samples take the background colour's `L`. With `n = ssaa²`:
+//! opaque background `avg = (Σ L + n / 2) / n`, alpha 255; transparent background
+//! `avg = (Σ L + k / 2) / k` over the `k` covered samples (0 when `k = 0`), alpha
+//! `(k · 255 + n / 2) / n`. Output `SRGB_ENCODE[avg >> 4]` ([`srgb::encode_table`]).
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
 use crate::anim::{Image, Material};
 
+pub mod camera;
+mod cpu;
+pub mod diff;
+pub mod encode;
+mod items;
+pub mod raster;
+pub mod shade;
 pub mod srgb;
+
+pub use camera::{Aabb, Camera, Framing};
+pub use cpu::{render_cpu, shade_triangle_sample, snapped_vertices, validate_frame, CpuRenderer};
+pub use diff::{diff_image, DiffStats};
+pub use encode::{
+    frame_path, write_animation, write_png, write_png_rgba, AnimationFormat, AnimationWriter,
+};
+pub use items::draw_items;
 
 /// One drawable triangle list of a frame: world-space vertices plus what shading needs.
 ///

@@ -97,7 +97,10 @@ mod tests {
             if byte >= 18 {
                 assert_eq!(back, byte, "byte {byte}");
             } else {
-                assert!(back == byte || back + 1 == byte, "byte {byte} came back {back}");
+                assert!(
+                    back == byte || back + 1 == byte,
+                    "byte {byte} came back {back}"
+                );
             }
         }
     }

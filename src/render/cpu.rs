@@ -1,0 +1,417 @@
+//! The CPU render path: validation, projection, setup, binning, raster, shade, resolve.
+
+use glam::{Vec2, Vec3, Vec4};
+use rayon::prelude::*;
+
+use super::raster::{
+    self, edge_weights, sample_center, ProjectedVertex, SnappedVertex, TriangleSetup, EMPTY_KEY,
+};
+use super::shade::{self, Sampler};
+use super::{srgb, DrawItem, FrameSettings, RenderError, RenderOutput, View};
+
+/// Sample rows per raster band: the unit of parallel work of the visibility pass.
+const BAND_ROWS: u32 = 16;
+
+/// A triangle that survived setup, with what shading needs to find its vertices.
+#[derive(Clone, Copy, Debug)]
+struct TriangleRecord {
+    setup: TriangleSetup,
+    /// Draw item index.
+    item: u32,
+    /// Vertex indices within the draw item, original order.
+    verts: [u32; 3],
+}
+
+/// A reusable CPU renderer: keeps its per-frame buffers (projected vertices, triangle
+/// setups, raster bins, sRGB tables) between frames so that rendering a sequence does not
+/// reallocate them.
+#[derive(Debug)]
+pub struct CpuRenderer {
+    projected: Vec<ProjectedVertex>,
+    vertex_offsets: Vec<usize>,
+    triangle_offsets: Vec<usize>,
+    triangles: Vec<Option<TriangleRecord>>,
+    bins: Vec<Vec<u32>>,
+    decode: [f32; 256],
+    encode: Vec<u8>,
+}
+
+impl Default for CpuRenderer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl CpuRenderer {
+    /// A renderer with empty buffers and the sRGB tables computed.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            projected: Vec::new(),
+            vertex_offsets: Vec::new(),
+            triangle_offsets: Vec::new(),
+            triangles: Vec::new(),
+            bins: Vec::new(),
+            decode: srgb::decode_table(),
+            encode: srgb::encode_table(),
+        }
+    }
+
+    /// Renders one frame into `out`, reusing its buffers.
+    ///
+    /// # Errors
+    /// [`RenderError`] for unusable settings or inconsistent draw items (see
+    /// [`validate_frame`]); `out` is then left unspecified.
+    pub fn render(
+        &mut self,
+        items: &[DrawItem],
+        view: &View,
+        settings: &FrameSettings,
+        out: &mut RenderOutput,
+    ) -> Result<(), RenderError> {
+        validate_frame(items, settings)?;
+        let sw = settings.sample_width();
+        let sh = settings.sample_height();
+        self.project(items, view, sw, sh);
+        self.setup(items, sw, sh);
+        self.bin(sh);
+        self.rasterize(out, sw, sh);
+        self.shade_and_resolve(items, view, settings, out);
+        Ok(())
+    }
+
+    fn project(&mut self, items: &[DrawItem], view: &View, sw: u32, sh: u32) {
+        self.vertex_offsets.clear();
+        self.triangle_offsets.clear();
+        let mut vertices = 0usize;
+        let mut triangles = 0usize;
+        for item in items {
+            self.vertex_offsets.push(vertices);
+            self.triangle_offsets.push(triangles);
+            vertices += item.positions.len();
+            triangles += item.indices.len() / 3;
+        }
+        self.vertex_offsets.push(vertices);
+        self.triangle_offsets.push(triangles);
+        let placeholder = ProjectedVertex {
+            clip: Vec4::ZERO,
+            snapped: None,
+        };
+        self.projected.clear();
+        self.projected.resize(vertices, placeholder);
+        let mut rest = self.projected.as_mut_slice();
+        for item in items {
+            let (mine, tail) = rest.split_at_mut(item.positions.len());
+            rest = tail;
+            mine.par_iter_mut()
+                .zip(item.positions.par_iter())
+                .for_each(|(slot, &p)| *slot = raster::project_vertex(&view.view_proj, p, sw, sh));
+        }
+    }
+
+    fn setup(&mut self, items: &[DrawItem], sw: u32, sh: u32) {
+        let total = *self.triangle_offsets.last().unwrap_or(&0);
+        self.triangles.clear();
+        self.triangles.resize(total, None);
+        let offsets = &self.triangle_offsets;
+        let vertex_offsets = &self.vertex_offsets;
+        let projected = &self.projected;
+        self.triangles
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(id, slot)| {
+                // The item whose id range contains `id` (offsets are non-decreasing and the
+                // last one is `total > id`).
+                let item_index = offsets.partition_point(|&o| o <= id) - 1;
+                let item = &items[item_index];
+                let local = id - offsets[item_index];
+                let idx = &item.indices[3 * local..3 * local + 3];
+                let base = vertex_offsets[item_index];
+                let snapped = |k: usize| projected[base + idx[k] as usize].snapped;
+                let (Some(a), Some(b), Some(c)) = (snapped(0), snapped(1), snapped(2)) else {
+                    return;
+                };
+                *slot = raster::setup_triangle(
+                    [a, b, c],
+                    item.flip_winding,
+                    item.material.double_sided,
+                    sw,
+                    sh,
+                )
+                .map(|setup| TriangleRecord {
+                    setup,
+                    item: item_index as u32,
+                    verts: [idx[0], idx[1], idx[2]],
+                });
+            });
+    }
+
+    fn bin(&mut self, sh: u32) {
+        let bands = sh.div_ceil(BAND_ROWS) as usize;
+        self.bins.resize_with(bands.max(self.bins.len()), Vec::new);
+        for bin in &mut self.bins {
+            bin.clear();
+        }
+        for (id, record) in self.triangles.iter().enumerate() {
+            if let Some(record) = record {
+                let first = record.setup.bounds.y0 / BAND_ROWS;
+                let last = record.setup.bounds.y1 / BAND_ROWS;
+                for band in first..=last {
+                    // Ids fit u32: validate_frame checked the triangle count.
+                    self.bins[band as usize].push(id as u32);
+                }
+            }
+        }
+    }
+
+    fn rasterize(&self, out: &mut RenderOutput, sw: u32, sh: u32) {
+        out.visibility.clear();
+        out.visibility.resize(sw as usize * sh as usize, EMPTY_KEY);
+        let band_len = (BAND_ROWS * sw) as usize;
+        out.visibility
+            .par_chunks_mut(band_len)
+            .zip(self.bins.par_iter())
+            .enumerate()
+            .for_each(|(band, (rows, ids))| {
+                let row0 = band as u32 * BAND_ROWS;
+                for &id in ids {
+                    if let Some(record) = &self.triangles[id as usize] {
+                        raster::raster_triangle(&record.setup, id, rows, row0, sw);
+                    }
+                }
+            });
+    }
+
+    fn shade_and_resolve(
+        &self,
+        items: &[DrawItem],
+        view: &View,
+        settings: &FrameSettings,
+        out: &mut RenderOutput,
+    ) {
+        let (width, height, ssaa) = (settings.width, settings.height, settings.ssaa);
+        let sw = settings.sample_width() as usize;
+        out.width = width;
+        out.height = height;
+        out.rgba8.clear();
+        out.rgba8.resize(width as usize * height as usize * 4, 0);
+        let samples = ssaa * ssaa;
+        let visibility = &out.visibility;
+        out.rgba8
+            .par_chunks_mut(width as usize * 4)
+            .enumerate()
+            .for_each(|(row, pixels)| {
+                for (x, px) in pixels.chunks_exact_mut(4).enumerate() {
+                    let mut sum = [0u32; 3];
+                    let mut covered = 0u32;
+                    for sy in 0..ssaa {
+                        let j = row as u32 * ssaa + sy;
+                        for sx in 0..ssaa {
+                            let i = x as u32 * ssaa + sx;
+                            let key = visibility[j as usize * sw + i as usize];
+                            if key == EMPTY_KEY {
+                                continue;
+                            }
+                            let id = (key & 0xFFFF_FFFF) as usize;
+                            let Some(record) = &self.triangles[id] else {
+                                continue;
+                            };
+                            let rgb = self.shade(items, view, record, i, j);
+                            for ch in 0..3 {
+                                sum[ch] += shade::quantize(rgb[ch]);
+                            }
+                            covered += 1;
+                        }
+                    }
+                    px.copy_from_slice(&shade::resolve_pixel(
+                        sum,
+                        covered,
+                        samples,
+                        &settings.background,
+                        &self.encode,
+                    ));
+                }
+            });
+    }
+
+    /// The linear colour of sample `(i, j)` covered by `record`.
+    fn shade(
+        &self,
+        items: &[DrawItem],
+        view: &View,
+        record: &TriangleRecord,
+        i: u32,
+        j: u32,
+    ) -> Vec3 {
+        let item = &items[record.item as usize];
+        let base = self.vertex_offsets[record.item as usize];
+        let v = record.verts.map(|k| k as usize);
+        let clip_w = v.map(|k| self.projected[base + k].clip.w);
+        let (px, py) = sample_center(i, j);
+        let w = shade::original_order_weights(&record.setup, edge_weights(&record.setup, px, py));
+        let b = shade::perspective_barycentrics(w, record.setup.area, clip_w);
+        shade_triangle_sample(item, v, record.setup.front, b, view, &self.decode)
+    }
+}
+
+/// The shading rule for one sample of triangle `v` (vertex indices of `item`, original
+/// order) with perspective-correct barycentrics `b`; `front` says whether the triangle
+/// faces the viewer. Returns linear RGB (not yet clamped).
+#[must_use]
+pub fn shade_triangle_sample(
+    item: &DrawItem,
+    v: [usize; 3],
+    front: bool,
+    b: [f32; 3],
+    view: &View,
+    decode: &[f32; 256],
+) -> Vec3 {
+    let mut n = match item.normals {
+        Some(normals) => shade::normalize_or_zero(
+            b[0] * normals[v[0]] + b[1] * normals[v[1]] + b[2] * normals[v[2]],
+        ),
+        None => shade::face_normal(v.map(|k| item.positions[k]), item.flip_winding),
+    };
+    if !front {
+        n = -n;
+    }
+    let light = shade::light_intensity(n, &view.light_dirs);
+    let mut base = item.material.base_color_factor;
+    if let (Some(image), Some(uvs)) = (item.texture, item.uvs) {
+        let uv: Vec2 = b[0] * uvs[v[0]] + b[1] * uvs[v[1]] + b[2] * uvs[v[2]];
+        let sampler = item
+            .material
+            .base_color_texture
+            .map(|t| Sampler {
+                wrap_u: t.wrap_u,
+                wrap_v: t.wrap_v,
+                filter: t.filter,
+            })
+            .unwrap_or_default();
+        base *= shade::sample_texture(image, uv, sampler, decode);
+    }
+    if let Some(colors) = item.colors {
+        base *= b[0] * colors[v[0]] + b[1] * colors[v[1]] + b[2] * colors[v[2]];
+    }
+    base.truncate() * light
+}
+
+/// Checks settings and draw items before rendering: ssaa ∈ {1, 2, 4}, a non-empty frame
+/// within [`FrameSettings::MAX_SAMPLE_SIDE`] samples per side, index lists of whole
+/// triangles within range, attributes as long as the positions, textures whose bytes match
+/// their size, and at most `u32::MAX` triangles.
+///
+/// # Errors
+/// The first rule broken, as a [`RenderError`].
+pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<(), RenderError> {
+    let bad = |reason| RenderError::InvalidSettings {
+        width: settings.width,
+        height: settings.height,
+        ssaa: settings.ssaa,
+        reason,
+    };
+    if !matches!(settings.ssaa, 1 | 2 | 4) {
+        return Err(bad("ssaa must be 1, 2 or 4"));
+    }
+    if settings.width == 0 || settings.height == 0 {
+        return Err(bad("width and height must be positive"));
+    }
+    let max = FrameSettings::MAX_SAMPLE_SIDE;
+    if settings.sample_width() > max || settings.sample_height() > max {
+        return Err(bad("width*ssaa and height*ssaa must be at most 16384"));
+    }
+    let mut triangles = 0u64;
+    for (index, item) in items.iter().enumerate() {
+        let n = item.positions.len();
+        if item.indices.len() % 3 != 0 {
+            return Err(RenderError::IndexCount {
+                item: index,
+                len: item.indices.len(),
+            });
+        }
+        if let Some((position, &bad_index)) = item
+            .indices
+            .iter()
+            .enumerate()
+            .find(|(_, &i)| i as usize >= n)
+        {
+            return Err(RenderError::IndexOutOfRange {
+                item: index,
+                position,
+                index: bad_index,
+                vertex_count: n,
+            });
+        }
+        let lengths = [
+            ("normals", item.normals.map(<[Vec3]>::len)),
+            ("uvs", item.uvs.map(<[Vec2]>::len)),
+            ("colors", item.colors.map(<[Vec4]>::len)),
+        ];
+        for (attribute, len) in lengths {
+            if let Some(actual) = len.filter(|&l| l != n) {
+                return Err(RenderError::AttributeLength {
+                    item: index,
+                    attribute,
+                    expected: n,
+                    actual,
+                });
+            }
+        }
+        if let Some(image) = item.texture {
+            let expected = image.width as usize * image.height as usize * 4;
+            if image.width == 0 || image.height == 0 || image.rgba8.len() != expected {
+                return Err(RenderError::TextureSize {
+                    item: index,
+                    width: image.width,
+                    height: image.height,
+                    actual: image.rgba8.len(),
+                });
+            }
+        }
+        triangles += (item.indices.len() / 3) as u64;
+    }
+    if triangles > u64::from(u32::MAX) {
+        return Err(RenderError::TooManyTriangles {
+            count: triangles,
+            max: u64::from(u32::MAX),
+        });
+    }
+    Ok(())
+}
+
+/// The snapped vertices of every triangle of a frame, for tests that compare the raster
+/// inputs of two paths: `None` where a vertex is invalid.
+#[must_use]
+pub fn snapped_vertices(
+    item: &DrawItem,
+    view: &View,
+    settings: &FrameSettings,
+) -> Vec<Option<SnappedVertex>> {
+    item.positions
+        .iter()
+        .map(|&p| {
+            raster::project_vertex(
+                &view.view_proj,
+                p,
+                settings.sample_width(),
+                settings.sample_height(),
+            )
+            .snapped
+        })
+        .collect()
+}
+
+/// Renders one frame with a fresh [`CpuRenderer`] (convenient for single images; reuse a
+/// `CpuRenderer` and a [`RenderOutput`] for sequences).
+///
+/// # Errors
+/// As [`CpuRenderer::render`].
+pub fn render_cpu(
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+) -> Result<RenderOutput, RenderError> {
+    let mut out = RenderOutput::default();
+    CpuRenderer::new().render(items, view, settings, &mut out)?;
+    Ok(out)
+}

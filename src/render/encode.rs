@@ -1,0 +1,446 @@
+//! Image and animation output: PNG, animated GIF, APNG and numbered PNG sequences.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError};
+
+use image::codecs::gif::{GifEncoder, Repeat};
+use image::{Delay, Frame, RgbaImage};
+
+use super::{RenderError, RenderOutput};
+
+/// `NeuQuant` sampling factor for GIF palettes: 1 is best and slowest, 30 fastest; 10 keeps
+/// 512×512 frames well under a second each with little visible loss.
+const GIF_QUANTIZER_SPEED: i32 = 10;
+
+fn io_error(path: &Path, source: std::io::Error) -> RenderError {
+    RenderError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn png_error(path: &Path, source: png::EncodingError) -> RenderError {
+    match source {
+        png::EncodingError::IoError(source) => io_error(path, source),
+        source => RenderError::Png {
+            path: path.to_path_buf(),
+            source,
+        },
+    }
+}
+
+fn check_frame(
+    frame: &RenderOutput,
+    index: usize,
+    width: u32,
+    height: u32,
+) -> Result<(), RenderError> {
+    if frame.width != width
+        || frame.height != height
+        || frame.rgba8.len() != width as usize * height as usize * 4
+    {
+        return Err(RenderError::FrameSize {
+            index,
+            width: frame.width,
+            height: frame.height,
+            bytes: frame.rgba8.len(),
+            expected_width: width,
+            expected_height: height,
+        });
+    }
+    Ok(())
+}
+
+fn check_fps(fps: u32) -> Result<(), RenderError> {
+    if (1..=1000).contains(&fps) {
+        Ok(())
+    } else {
+        Err(RenderError::InvalidFps { fps })
+    }
+}
+
+impl RenderOutput {
+    /// The colour image as an [`image::RgbaImage`] (copies the pixels), or `None` when the
+    /// buffer does not match the size.
+    #[must_use]
+    pub fn to_rgba_image(&self) -> Option<RgbaImage> {
+        RgbaImage::from_raw(self.width, self.height, self.rgba8.clone())
+    }
+}
+
+/// Writes an RGBA8 image (`width * height * 4` bytes, rows top to bottom) as a PNG file.
+///
+/// # Errors
+/// [`RenderError::FrameSize`] when the buffer does not match the size,
+/// [`RenderError::Io`] naming the path when it cannot be written, [`RenderError::Png`].
+pub fn write_png_rgba(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgba8: &[u8],
+) -> Result<(), RenderError> {
+    if width == 0 || height == 0 || rgba8.len() != width as usize * height as usize * 4 {
+        return Err(RenderError::FrameSize {
+            index: 0,
+            width,
+            height,
+            bytes: rgba8.len(),
+            expected_width: width,
+            expected_height: height,
+        });
+    }
+    let file = File::create(path).map_err(|e| io_error(path, e))?;
+    let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| png_error(path, e))?;
+    writer
+        .write_image_data(rgba8)
+        .map_err(|e| png_error(path, e))?;
+    writer.finish().map_err(|e| png_error(path, e))
+}
+
+/// Writes a rendered frame as a PNG file.
+///
+/// # Errors
+/// As [`write_png_rgba`].
+pub fn write_png(path: &Path, frame: &RenderOutput) -> Result<(), RenderError> {
+    write_png_rgba(path, frame.width, frame.height, &frame.rgba8)
+}
+
+/// A parsed frame-sequence pattern: text before and after one `%d` or `%0Nd`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct FramePattern {
+    prefix: String,
+    width: usize,
+    suffix: String,
+}
+
+impl FramePattern {
+    fn parse(pattern: &str) -> Result<Self, RenderError> {
+        let bad = || RenderError::BadPattern {
+            pattern: pattern.to_string(),
+        };
+        let start = pattern.find('%').ok_or_else(bad)?;
+        let rest = &pattern[start + 1..];
+        let digits = rest.bytes().take_while(u8::is_ascii_digit).count();
+        if !rest[digits..].starts_with('d') {
+            return Err(bad());
+        }
+        let width = match &rest[..digits] {
+            "" => 0,
+            spec if spec.starts_with('0') => spec.parse().map_err(|_| bad())?,
+            _ => return Err(bad()),
+        };
+        let suffix = &rest[digits + 1..];
+        if suffix.contains('%') || width > 20 {
+            return Err(bad());
+        }
+        Ok(Self {
+            prefix: pattern[..start].to_string(),
+            width,
+            suffix: suffix.to_string(),
+        })
+    }
+
+    fn path(&self, index: usize) -> PathBuf {
+        PathBuf::from(format!(
+            "{}{:0width$}{}",
+            self.prefix,
+            index,
+            self.suffix,
+            width = self.width
+        ))
+    }
+}
+
+/// The file of frame `index` of a sequence pattern such as `out_%04d.png` (one `%d` or
+/// `%0Nd` placeholder).
+///
+/// # Errors
+/// [`RenderError::BadPattern`] when the pattern has no single valid placeholder.
+pub fn frame_path(pattern: &str, index: usize) -> Result<PathBuf, RenderError> {
+    Ok(FramePattern::parse(pattern)?.path(index))
+}
+
+/// An animation container.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AnimationFormat {
+    /// Animated GIF (256-colour palette per frame, 1-bit transparency, delays in 1/100 s).
+    Gif,
+    /// Animated PNG (full RGBA, exact frame delay `1 / fps`).
+    Apng,
+    /// One PNG per frame, named by a `%0Nd` pattern.
+    PngSequence,
+}
+
+impl AnimationFormat {
+    /// Guesses the format from an output path: a `%` placeholder means a PNG sequence,
+    /// `.gif` a GIF, `.png` or `.apng` an APNG; anything else is `None`.
+    #[must_use]
+    pub fn from_path(path: &str) -> Option<Self> {
+        if path.contains('%') {
+            return Some(Self::PngSequence);
+        }
+        let ext = Path::new(path).extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "gif" => Some(Self::Gif),
+            "png" | "apng" => Some(Self::Apng),
+            _ => None,
+        }
+    }
+}
+
+/// A byte buffer the GIF encoder writes into and the writer reads back after the encoder
+/// is dropped (the encoder owns its sink and only writes its trailer on drop).
+#[derive(Clone, Default)]
+struct SharedBytes(Arc<Mutex<Vec<u8>>>);
+
+impl Write for SharedBytes {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut bytes = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        bytes.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+enum Sink {
+    Gif {
+        encoder: GifEncoder<SharedBytes>,
+        bytes: SharedBytes,
+        delay: Delay,
+    },
+    Apng(png::Writer<BufWriter<File>>),
+    Sequence(FramePattern),
+}
+
+/// Writes an animation frame by frame, so a long clip never has to be held in memory.
+///
+/// GIF frames are quantised to a palette by the `image` crate's `NeuQuant` quantiser and
+/// kept in memory until [`AnimationWriter::finish`] writes the file; APNG frames stream
+/// to the file; sequences write one PNG per [`AnimationWriter::push`].
+pub struct AnimationWriter {
+    sink: Sink,
+    path: String,
+    width: u32,
+    height: u32,
+    expected_frames: usize,
+    written: usize,
+}
+
+impl std::fmt::Debug for AnimationWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AnimationWriter")
+            .field("path", &self.path)
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("expected_frames", &self.expected_frames)
+            .field("written", &self.written)
+            .finish_non_exhaustive()
+    }
+}
+
+impl AnimationWriter {
+    /// Starts an animation of `frame_count` frames of `width × height` at `fps` frames per
+    /// second, looping forever. `path` is the file, or the pattern for
+    /// [`AnimationFormat::PngSequence`].
+    ///
+    /// # Errors
+    /// [`RenderError::InvalidFps`], [`RenderError::FrameCount`] for zero frames,
+    /// [`RenderError::BadPattern`], [`RenderError::Io`] naming the path, or
+    /// [`RenderError::Png`].
+    pub fn create(
+        path: &str,
+        format: AnimationFormat,
+        width: u32,
+        height: u32,
+        fps: u32,
+        frame_count: usize,
+    ) -> Result<Self, RenderError> {
+        check_fps(fps)?;
+        if frame_count == 0 {
+            return Err(RenderError::FrameCount {
+                expected: 1,
+                actual: 0,
+            });
+        }
+        let sink = match format {
+            AnimationFormat::Gif => {
+                let bytes = SharedBytes::default();
+                let mut encoder = GifEncoder::new_with_speed(bytes.clone(), GIF_QUANTIZER_SPEED);
+                encoder
+                    .set_repeat(Repeat::Infinite)
+                    .map_err(|source| RenderError::Gif {
+                        path: PathBuf::from(path),
+                        source,
+                    })?;
+                Sink::Gif {
+                    encoder,
+                    bytes,
+                    delay: Delay::from_numer_denom_ms(1000, fps),
+                }
+            }
+            AnimationFormat::Apng => {
+                let file_path = Path::new(path);
+                let file = File::create(file_path).map_err(|e| io_error(file_path, e))?;
+                let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+                encoder.set_color(png::ColorType::Rgba);
+                encoder.set_depth(png::BitDepth::Eight);
+                let frames = u32::try_from(frame_count).unwrap_or(u32::MAX);
+                encoder
+                    .set_animated(frames, 0)
+                    .and_then(|()| encoder.set_frame_delay(1, fps as u16))
+                    .map_err(|e| png_error(file_path, e))?;
+                Sink::Apng(
+                    encoder
+                        .write_header()
+                        .map_err(|e| png_error(file_path, e))?,
+                )
+            }
+            AnimationFormat::PngSequence => Sink::Sequence(FramePattern::parse(path)?),
+        };
+        Ok(Self {
+            sink,
+            path: path.to_string(),
+            width,
+            height,
+            expected_frames: frame_count,
+            written: 0,
+        })
+    }
+
+    /// Appends the next frame.
+    ///
+    /// # Errors
+    /// [`RenderError::FrameSize`] for a frame of another size,
+    /// [`RenderError::FrameCount`] past the announced count, or the encoder's error.
+    pub fn push(&mut self, frame: &RenderOutput) -> Result<(), RenderError> {
+        check_frame(frame, self.written, self.width, self.height)?;
+        if self.written == self.expected_frames {
+            return Err(RenderError::FrameCount {
+                expected: self.expected_frames,
+                actual: self.written + 1,
+            });
+        }
+        match &mut self.sink {
+            Sink::Gif { encoder, delay, .. } => {
+                let image = RgbaImage::from_raw(frame.width, frame.height, frame.rgba8.clone())
+                    .ok_or(RenderError::FrameSize {
+                        index: self.written,
+                        width: frame.width,
+                        height: frame.height,
+                        bytes: frame.rgba8.len(),
+                        expected_width: self.width,
+                        expected_height: self.height,
+                    })?;
+                encoder
+                    .encode_frame(Frame::from_parts(image, 0, 0, *delay))
+                    .map_err(|source| RenderError::Gif {
+                        path: PathBuf::from(&self.path),
+                        source,
+                    })?;
+            }
+            Sink::Apng(writer) => writer
+                .write_image_data(&frame.rgba8)
+                .map_err(|e| png_error(Path::new(&self.path), e))?,
+            Sink::Sequence(pattern) => write_png(&pattern.path(self.written), frame)?,
+        }
+        self.written += 1;
+        Ok(())
+    }
+
+    /// Completes the file(s).
+    ///
+    /// # Errors
+    /// [`RenderError::FrameCount`] when fewer frames than announced were pushed, or the
+    /// error of writing the file.
+    pub fn finish(self) -> Result<(), RenderError> {
+        if self.written != self.expected_frames {
+            return Err(RenderError::FrameCount {
+                expected: self.expected_frames,
+                actual: self.written,
+            });
+        }
+        let path = Path::new(&self.path);
+        match self.sink {
+            Sink::Gif { encoder, bytes, .. } => {
+                // Dropping the encoder writes the GIF trailer into `bytes`.
+                drop(encoder);
+                let data =
+                    std::mem::take(&mut *bytes.0.lock().unwrap_or_else(PoisonError::into_inner));
+                std::fs::write(path, data).map_err(|e| io_error(path, e))
+            }
+            Sink::Apng(writer) => writer.finish().map_err(|e| png_error(path, e)),
+            Sink::Sequence(_) => Ok(()),
+        }
+    }
+}
+
+/// Writes a whole animation (see [`AnimationWriter`]).
+///
+/// # Errors
+/// As [`AnimationWriter::create`], [`AnimationWriter::push`] and
+/// [`AnimationWriter::finish`]; an empty `frames` is [`RenderError::FrameCount`].
+pub fn write_animation(
+    path: &str,
+    format: AnimationFormat,
+    frames: &[RenderOutput],
+    fps: u32,
+) -> Result<(), RenderError> {
+    let first = frames.first().ok_or(RenderError::FrameCount {
+        expected: 1,
+        actual: 0,
+    })?;
+    let mut writer =
+        AnimationWriter::create(path, format, first.width, first.height, fps, frames.len())?;
+    for frame in frames {
+        writer.push(frame)?;
+    }
+    writer.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_patterns() {
+        assert_eq!(
+            frame_path("out_%04d.png", 7).unwrap(),
+            PathBuf::from("out_0007.png")
+        );
+        assert_eq!(
+            frame_path("f%d.png", 123).unwrap(),
+            PathBuf::from("f123.png")
+        );
+        for bad in ["out.png", "out_%4d.png", "a%d_%d.png", "%x.png", "%04"] {
+            assert!(
+                matches!(frame_path(bad, 0), Err(RenderError::BadPattern { .. })),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn format_from_path() {
+        assert_eq!(
+            AnimationFormat::from_path("a.GIF"),
+            Some(AnimationFormat::Gif)
+        );
+        assert_eq!(
+            AnimationFormat::from_path("a.png"),
+            Some(AnimationFormat::Apng)
+        );
+        assert_eq!(
+            AnimationFormat::from_path("a_%03d.png"),
+            Some(AnimationFormat::PngSequence)
+        );
+        assert_eq!(AnimationFormat::from_path("a.jpg"), None);
+    }
+}

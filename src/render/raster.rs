@@ -1,0 +1,435 @@
+//! Fixed-point rasterisation: per-vertex projection and snap, triangle setup, coverage with
+//! the top-left rule, integer depth and the visibility key.
+//!
+//! Every function here is one step of the module-level rules and is public so that the GPU
+//! tests can compare intermediate values with the shader's.
+
+use glam::{Mat4, Vec3, Vec4};
+
+/// Subpixel bits of the snapped grid: 256 units per sample.
+pub const SUBPIXEL_BITS: u32 = 8;
+/// Fixed-point units per sample.
+pub const SUBPIXEL_SCALE: i64 = 1 << SUBPIXEL_BITS;
+/// Largest `|X|` or `|Y|` a vertex may have (the guard band).
+pub const GUARD_BAND: i64 = 1 << 22;
+/// Largest depth value (24 bits).
+pub const DEPTH_MAX: u32 = (1 << 24) - 1;
+/// The visibility key of a sample no triangle covers.
+pub const EMPTY_KEY: u64 = u64::MAX;
+
+/// A vertex after projection and snapping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SnappedVertex {
+    /// Screen x in 1/256 sample units.
+    pub x: i32,
+    /// Screen y in 1/256 sample units (y grows downwards).
+    pub y: i32,
+    /// 24-bit depth.
+    pub z: u32,
+}
+
+/// A projected vertex: the clip-space position (its `w` drives perspective correction) and,
+/// when the vertex is valid, its snapped position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProjectedVertex {
+    /// `view_proj * vec4(p, 1)`.
+    pub clip: Vec4,
+    /// `None` when the vertex is invalid (behind the eye, outside the depth range, or
+    /// outside the guard band): every triangle using it is dropped.
+    pub snapped: Option<SnappedVertex>,
+}
+
+/// Projects a world-space point and snaps it to the fixed-point grid of a
+/// `sample_width × sample_height` frame.
+#[inline]
+#[must_use]
+pub fn project_vertex(
+    view_proj: &Mat4,
+    p: Vec3,
+    sample_width: u32,
+    sample_height: u32,
+) -> ProjectedVertex {
+    let clip = *view_proj * p.extend(1.0);
+    ProjectedVertex {
+        clip,
+        snapped: snap_clip(clip, sample_width, sample_height),
+    }
+}
+
+/// Snaps a clip-space position (the validity test, the viewport transform and the
+/// rounding of the rules), or `None` when the vertex is invalid.
+#[inline]
+#[must_use]
+pub fn snap_clip(clip: Vec4, sample_width: u32, sample_height: u32) -> Option<SnappedVertex> {
+    // Every test below also rejects NaN.
+    if clip.w.is_nan() || clip.w <= 0.0 {
+        return None;
+    }
+    let ndc_x = clip.x / clip.w;
+    let ndc_y = clip.y / clip.w;
+    let ndc_z = clip.z / clip.w;
+    if !(0.0..=1.0).contains(&ndc_z) {
+        return None;
+    }
+    let sx = (ndc_x * 0.5 + 0.5) * sample_width as f32;
+    let sy = (0.5 - ndc_y * 0.5) * sample_height as f32;
+    let fx = (sx * 256.0 + 0.5).floor();
+    let fy = (sy * 256.0 + 0.5).floor();
+    // The guard band is tested on the float value, before the conversion could saturate.
+    let band = GUARD_BAND as f32;
+    if fx.is_nan() || fy.is_nan() || fx.abs() > band || fy.abs() > band {
+        return None;
+    }
+    // Above 0.5 the f32 product is an integer and `+ 0.5` is a tie that rounds to even, so
+    // ndc.z = 1 gives 2^24: the clamp keeps Z within 24 bits.
+    let fz = (ndc_z * 16_777_215.0 + 0.5).floor();
+    Some(SnappedVertex {
+        x: fx as i32,
+        y: fy as i32,
+        z: (fz as u32).min(DEPTH_MAX),
+    })
+}
+
+/// An inclusive rectangle of sample indices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SampleRect {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// Last column (inclusive).
+    pub x1: u32,
+    /// Last row (inclusive).
+    pub y1: u32,
+}
+
+/// A triangle ready for coverage, in rasterisation order (`area > 0`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TriangleSetup {
+    /// The three snapped vertices in rasterisation order (1 and 2 swapped when `swapped`).
+    pub v: [SnappedVertex; 3],
+    /// Twice the signed area in rasterisation order: always positive.
+    pub area: i64,
+    /// Whether the triangle faces the viewer (after `flip_winding`).
+    pub front: bool,
+    /// Whether vertices 1 and 2 were swapped to make the area positive.
+    pub swapped: bool,
+    /// Top-left flags of the edges opposite vertex 0, 1, 2 (edges 1→2, 2→0, 0→1), in
+    /// rasterisation order.
+    pub top_left: [bool; 3],
+    /// Samples whose centres lie in the triangle's bounding box, clamped to the frame.
+    pub bounds: SampleRect,
+}
+
+/// Twice the signed area of a snapped triangle: `(X1 - X0)(Y2 - Y0) - (Y1 - Y0)(X2 - X0)`.
+/// Negative for counter-clockwise triangles in NDC (y-down screen space).
+#[inline]
+#[must_use]
+pub fn signed_area(v: &[SnappedVertex; 3]) -> i64 {
+    let [a, b, c] = v.map(|s| (i64::from(s.x), i64::from(s.y)));
+    (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)
+}
+
+/// Whether the edge `from → to` is a top or left edge of a triangle with positive area.
+#[inline]
+#[must_use]
+pub fn is_top_left(from: SnappedVertex, to: SnappedVertex) -> bool {
+    let dx = i64::from(to.x) - i64::from(from.x);
+    let dy = i64::from(to.y) - i64::from(from.y);
+    dy < 0 || (dy == 0 && dx > 0)
+}
+
+/// The samples whose centres `(256 i + 128, 256 j + 128)` lie in the bounding box of `v`,
+/// clamped to a `sample_width × sample_height` frame, or `None` when none does.
+#[must_use]
+pub fn sample_bounds(
+    v: &[SnappedVertex; 3],
+    sample_width: u32,
+    sample_height: u32,
+) -> Option<SampleRect> {
+    let min_x = v.iter().map(|s| i64::from(s.x)).min()?;
+    let max_x = v.iter().map(|s| i64::from(s.x)).max()?;
+    let min_y = v.iter().map(|s| i64::from(s.y)).min()?;
+    let max_y = v.iter().map(|s| i64::from(s.y)).max()?;
+    let half = SUBPIXEL_SCALE / 2;
+    // First centre at or after min, last centre at or before max.
+    let first = |min: i64| (min - half + SUBPIXEL_SCALE - 1).div_euclid(SUBPIXEL_SCALE);
+    let last = |max: i64| (max - half).div_euclid(SUBPIXEL_SCALE);
+    let x0 = first(min_x).max(0);
+    let y0 = first(min_y).max(0);
+    let x1 = last(max_x).min(i64::from(sample_width) - 1);
+    let y1 = last(max_y).min(i64::from(sample_height) - 1);
+    if x0 > x1 || y0 > y1 {
+        return None;
+    }
+    // All four are within [0, side - 1] here.
+    Some(SampleRect {
+        x0: x0 as u32,
+        y0: y0 as u32,
+        x1: x1 as u32,
+        y1: y1 as u32,
+    })
+}
+
+/// Triangle setup: drops degenerate and culled triangles, orients the rest to positive
+/// area, flags top-left edges and computes the clamped sample bounds. `None` when the
+/// triangle is dropped or covers no sample centre's bounding box.
+#[must_use]
+pub fn setup_triangle(
+    v: [SnappedVertex; 3],
+    flip_winding: bool,
+    double_sided: bool,
+    sample_width: u32,
+    sample_height: u32,
+) -> Option<TriangleSetup> {
+    let area = signed_area(&v);
+    if area == 0 {
+        return None;
+    }
+    let front = (area < 0) != flip_winding;
+    if !front && !double_sided {
+        return None;
+    }
+    let swapped = area < 0;
+    let v = if swapped { [v[0], v[2], v[1]] } else { v };
+    let bounds = sample_bounds(&v, sample_width, sample_height)?;
+    Some(TriangleSetup {
+        v,
+        area: area.abs(),
+        front,
+        swapped,
+        top_left: [
+            is_top_left(v[1], v[2]),
+            is_top_left(v[2], v[0]),
+            is_top_left(v[0], v[1]),
+        ],
+        bounds,
+    })
+}
+
+/// The fixed-point centre of sample `(i, j)`.
+#[inline]
+#[must_use]
+pub fn sample_center(i: u32, j: u32) -> (i64, i64) {
+    (
+        SUBPIXEL_SCALE * i64::from(i) + SUBPIXEL_SCALE / 2,
+        SUBPIXEL_SCALE * i64::from(j) + SUBPIXEL_SCALE / 2,
+    )
+}
+
+/// The edge function `E_ij(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)`.
+#[inline]
+#[must_use]
+pub fn edge_function(from: SnappedVertex, to: SnappedVertex, px: i64, py: i64) -> i64 {
+    let (xi, yi) = (i64::from(from.x), i64::from(from.y));
+    let (xj, yj) = (i64::from(to.x), i64::from(to.y));
+    (xj - xi) * (py - yi) - (yj - yi) * (px - xi)
+}
+
+/// `[w0, w1, w2] = [E_12(P), E_20(P), E_01(P)]` in rasterisation order; they sum to `area`.
+#[inline]
+#[must_use]
+pub fn edge_weights(tri: &TriangleSetup, px: i64, py: i64) -> [i64; 3] {
+    let [a, b, c] = tri.v;
+    [
+        edge_function(b, c, px, py),
+        edge_function(c, a, px, py),
+        edge_function(a, b, px, py),
+    ]
+}
+
+/// The coverage test of one sample from its edge weights.
+#[inline]
+#[must_use]
+pub fn covers(tri: &TriangleSetup, w: [i64; 3]) -> bool {
+    (0..3).all(|k| w[k] > 0 || (w[k] == 0 && tri.top_left[k]))
+}
+
+/// The interpolated 24-bit depth of a covered sample from its edge weights.
+#[inline]
+#[must_use]
+pub fn sample_depth(tri: &TriangleSetup, w: [i64; 3]) -> u32 {
+    let b1 = (w[1] << 16) / tri.area;
+    let b2 = (w[2] << 16) / tri.area;
+    let [z0, z1, z2] = tri.v.map(|s| i64::from(s.z));
+    let z = z0 + ((b1 * (z1 - z0) + b2 * (z2 - z0)) >> 16);
+    z.clamp(0, i64::from(DEPTH_MAX)) as u32
+}
+
+/// The visibility key `(z << 32) | triangle_id`.
+#[inline]
+#[must_use]
+pub fn visibility_key(depth: u32, triangle_id: u32) -> u64 {
+    (u64::from(depth) << 32) | u64::from(triangle_id)
+}
+
+/// Rasterises one triangle into the rows `row0 .. row0 + band.len() / sample_width` of a
+/// visibility buffer (`band` holds those rows), keeping the minimum key per sample.
+///
+/// The edge weights are stepped incrementally along a row: they are linear in the sample
+/// index, so the integers equal those of [`edge_weights`] exactly.
+pub fn raster_triangle(
+    tri: &TriangleSetup,
+    triangle_id: u32,
+    band: &mut [u64],
+    row0: u32,
+    sample_width: u32,
+) {
+    if sample_width == 0 {
+        return;
+    }
+    let rows = (band.len() / sample_width as usize) as u32;
+    let y_start = tri.bounds.y0.max(row0);
+    let y_end = tri.bounds.y1.min(row0 + rows.saturating_sub(1));
+    if rows == 0 || y_start > y_end {
+        return;
+    }
+    let [a, b, c] = tri.v;
+    // dE/dPx for each edge function: -(Yj - Yi) * 256.
+    let step = [
+        -(i64::from(c.y) - i64::from(b.y)) * SUBPIXEL_SCALE,
+        -(i64::from(a.y) - i64::from(c.y)) * SUBPIXEL_SCALE,
+        -(i64::from(b.y) - i64::from(a.y)) * SUBPIXEL_SCALE,
+    ];
+    for j in y_start..=y_end {
+        let row_start = ((j - row0) * sample_width) as usize;
+        let row = &mut band[row_start..row_start + sample_width as usize];
+        let (px, py) = sample_center(tri.bounds.x0, j);
+        let mut w = edge_weights(tri, px, py);
+        for slot in &mut row[tri.bounds.x0 as usize..=tri.bounds.x1 as usize] {
+            if covers(tri, w) {
+                let key = visibility_key(sample_depth(tri, w), triangle_id);
+                if key < *slot {
+                    *slot = key;
+                }
+            }
+            w[0] += step[0];
+            w[1] += step[1];
+            w[2] += step[2];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sv(x: i32, y: i32, z: u32) -> SnappedVertex {
+        SnappedVertex { x, y, z }
+    }
+
+    #[test]
+    fn snap_maps_ndc_corners_to_frame_corners() {
+        let w = 8;
+        let h = 4;
+        let top_left = snap_clip(Vec4::new(-1.0, 1.0, 0.0, 1.0), w, h).unwrap();
+        assert_eq!((top_left.x, top_left.y, top_left.z), (0, 0, 0));
+        let bottom_right = snap_clip(Vec4::new(2.0, -2.0, 2.0, 2.0), w, h).unwrap();
+        assert_eq!(
+            (bottom_right.x, bottom_right.y, bottom_right.z),
+            (8 * 256, 4 * 256, DEPTH_MAX)
+        );
+    }
+
+    #[test]
+    fn snap_rejects_invalid_vertices() {
+        assert_eq!(
+            snap_clip(Vec4::new(0.0, 0.0, 0.5, 0.0), 4, 4),
+            None,
+            "w = 0"
+        );
+        assert_eq!(
+            snap_clip(Vec4::new(0.0, 0.0, 0.5, -1.0), 4, 4),
+            None,
+            "behind"
+        );
+        assert_eq!(
+            snap_clip(Vec4::new(0.0, 0.0, -0.1, 1.0), 4, 4),
+            None,
+            "z < 0"
+        );
+        assert_eq!(
+            snap_clip(Vec4::new(0.0, 0.0, 1.1, 1.0), 4, 4),
+            None,
+            "z > 1"
+        );
+        assert_eq!(
+            snap_clip(Vec4::new(f32::NAN, 0.0, 0.5, 1.0), 4, 4),
+            None,
+            "NaN"
+        );
+        assert_eq!(
+            snap_clip(Vec4::new(1e9, 0.0, 0.5, 1.0), 4, 4),
+            None,
+            "guard"
+        );
+    }
+
+    #[test]
+    fn setup_orients_and_culls() {
+        // Counter-clockwise in NDC = clockwise-looking in y-down numbers: A < 0.
+        let ccw = [sv(0, 0, 0), sv(0, 512, 0), sv(512, 0, 0)];
+        assert!(signed_area(&ccw) < 0);
+        let t = setup_triangle(ccw, false, false, 4, 4).expect("front face kept");
+        assert!(t.front && t.swapped && t.area > 0);
+        assert_eq!(signed_area(&t.v), t.area);
+        assert_eq!(
+            setup_triangle(ccw, true, false, 4, 4),
+            None,
+            "flipped: culled"
+        );
+        let back = setup_triangle(ccw, true, true, 4, 4).expect("double-sided kept");
+        assert!(!back.front);
+        let degenerate = [sv(0, 0, 0), sv(256, 256, 0), sv(512, 512, 0)];
+        assert_eq!(setup_triangle(degenerate, false, true, 4, 4), None);
+    }
+
+    #[test]
+    fn bounds_contain_exactly_the_centres_inside_the_box() {
+        let v = [sv(128, 128, 0), sv(383, 128, 0), sv(128, 640, 0)];
+        let r = sample_bounds(&v, 10, 10).unwrap();
+        assert_eq!(
+            r,
+            SampleRect {
+                x0: 0,
+                y0: 0,
+                x1: 0,
+                y1: 2
+            }
+        );
+        let off = [sv(-900, 0, 0), sv(-300, 0, 0), sv(-300, 500, 0)];
+        assert_eq!(sample_bounds(&off, 10, 10), None);
+    }
+
+    #[test]
+    fn incremental_raster_matches_direct_edge_weights() {
+        let v = [sv(37, 20, 100), sv(1500, 300, 9000), sv(400, 1900, 50)];
+        let t = setup_triangle(v, true, true, 8, 8).unwrap();
+        let mut buf = vec![EMPTY_KEY; 64];
+        raster_triangle(&t, 7, &mut buf, 0, 8);
+        for j in 0..8 {
+            for i in 0..8 {
+                let (px, py) = sample_center(i, j);
+                let w = edge_weights(&t, px, py);
+                let expected = if covers(&t, w) {
+                    visibility_key(sample_depth(&t, w), 7)
+                } else {
+                    EMPTY_KEY
+                };
+                assert_eq!(buf[(j * 8 + i) as usize], expected, "sample {i},{j}");
+            }
+        }
+        assert!(buf.iter().any(|&k| k != EMPTY_KEY));
+    }
+
+    #[test]
+    fn depth_interpolates_between_vertices() {
+        let v = [sv(0, 0, 0), sv(2560, 0, 1000), sv(0, 2560, 2000)];
+        let t = setup_triangle(v, true, true, 10, 10).unwrap();
+        // At a vertex the weights are (A, 0, 0) etc.: the vertex depth.
+        let w = edge_weights(&t, 0, 0);
+        assert_eq!(sample_depth(&t, w), 0);
+        let w = edge_weights(&t, 1280, 0);
+        assert_eq!(sample_depth(&t, w), 500);
+    }
+}
