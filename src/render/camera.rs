@@ -29,6 +29,12 @@ impl Aabb {
         points.iter().fold(Self::EMPTY, |b, &p| b.including(p))
     }
 
+    /// The union of `boxes` ([`Aabb::EMPTY`] for none), e.g. per-frame bounds over a clip.
+    #[must_use]
+    pub fn from_boxes(boxes: &[Aabb]) -> Self {
+        boxes.iter().fold(Self::EMPTY, |a, &b| a.union(b))
+    }
+
     /// The bounds grown to contain `p`.
     #[must_use]
     pub fn including(self, p: Vec3) -> Self {

@@ -80,6 +80,22 @@ impl CpuRenderer {
         Ok(())
     }
 
+    /// The projected vertices of the last frame, all draw items concatenated in order
+    /// (for comparing the snap with another path).
+    #[must_use]
+    pub fn projected_vertices(&self) -> &[ProjectedVertex] {
+        &self.projected
+    }
+
+    /// The setup of global triangle `id` in the last frame, or `None` when it was dropped
+    /// (invalid vertex, degenerate, culled or off-screen) or does not exist.
+    #[must_use]
+    pub fn triangle_setup(&self, id: u32) -> Option<&TriangleSetup> {
+        self.triangles
+            .get(id as usize)
+            .and_then(|t| t.as_ref().map(|r| &r.setup))
+    }
+
     fn project(&mut self, items: &[DrawItem], view: &View, sw: u32, sh: u32) {
         self.vertex_offsets.clear();
         self.triangle_offsets.clear();

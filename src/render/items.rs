@@ -5,7 +5,7 @@ use glam::Vec4;
 use crate::anim::{AlphaMode, Material, Rig, Topology};
 use crate::skin::PosedPrimitive;
 
-use super::DrawItem;
+use super::{Aabb, DrawItem};
 
 /// The glTF default material (white, single-sided, opaque), for primitives without one.
 static DEFAULT_MATERIAL: Material = Material {
@@ -15,6 +15,16 @@ static DEFAULT_MATERIAL: Material = Material {
     double_sided: false,
     alpha_mode: AlphaMode::Opaque,
 };
+
+/// The bounds of every posed vertex (all primitives, including points and lines): sample
+/// it at each frame of a clip and take [`Aabb::union`] or [`Aabb::from_boxes`] to frame the
+/// whole clip with [`super::Camera::frame`].
+#[must_use]
+pub fn posed_bounds(posed: &[PosedPrimitive]) -> Aabb {
+    posed
+        .iter()
+        .fold(Aabb::EMPTY, |b, p| b.union(Aabb::from_points(&p.positions)))
+}
 
 /// One draw item per posed triangle primitive, in `posed` order: positions and normals
 /// from the pose, `TEXCOORD_0` and `COLOR_0` from the rig's primitive, its material (the
@@ -52,4 +62,78 @@ pub fn draw_items<'a>(rig: &'a Rig, posed: &'a [PosedPrimitive]) -> Vec<DrawItem
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::{Mesh, Primitive, TextureRef};
+    use glam::{Vec2, Vec3};
+
+    fn primitive(topology: Topology, material: Option<usize>) -> Primitive {
+        Primitive {
+            topology,
+            positions: vec![Vec3::ZERO; 3],
+            normals: None,
+            uvs: Some(vec![Vec2::ZERO; 3]),
+            colors: None,
+            influences: None,
+            indices: vec![0, 1, 2],
+            targets: Vec::new(),
+            material,
+        }
+    }
+
+    #[test]
+    fn items_resolve_materials_textures_and_skip_non_triangles() {
+        let textured = Material {
+            base_color_texture: Some(TextureRef {
+                image: 0,
+                texcoord: 0,
+                wrap_u: crate::anim::Wrap::Repeat,
+                wrap_v: crate::anim::Wrap::Repeat,
+                filter: crate::anim::Filter::Linear,
+            }),
+            double_sided: true,
+            ..Material::default()
+        };
+        let rig = Rig {
+            meshes: vec![Mesh {
+                primitives: vec![
+                    primitive(Topology::Triangles, Some(0)),
+                    primitive(Topology::Lines, None),
+                    primitive(Topology::Triangles, None),
+                ],
+                ..Mesh::default()
+            }],
+            materials: vec![textured],
+            images: vec![crate::anim::Image {
+                width: 1,
+                height: 1,
+                rgba8: vec![255; 4],
+                ..Default::default()
+            }],
+            ..Rig::default()
+        };
+        let posed: Vec<PosedPrimitive> = (0..4)
+            .map(|k| PosedPrimitive {
+                node: 0,
+                mesh: 0,
+                primitive: k,
+                positions: vec![Vec3::splat(k as f32); 3],
+                flip_winding: k == 2,
+                ..PosedPrimitive::default()
+            })
+            .collect();
+        let items = draw_items(&rig, &posed);
+        // Primitive 1 is lines, primitive 3 does not exist.
+        assert_eq!(items.len(), 2);
+        assert!(items[0].material.double_sided && items[0].texture.is_some());
+        assert_eq!(items[0].positions[0], Vec3::ZERO);
+        assert_eq!(*items[1].material, Material::default());
+        assert!(items[1].texture.is_none() && items[1].flip_winding);
+        assert_eq!(items[1].positions[0], Vec3::splat(2.0));
+        let bounds = posed_bounds(&posed);
+        assert_eq!((bounds.min, bounds.max), (Vec3::ZERO, Vec3::splat(3.0)));
+    }
 }
