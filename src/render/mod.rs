@@ -1,1 +1,376 @@
 //! The deterministic CPU renderer: camera, fixed-point raster, shading, image encoding.
+//!
+//! The public frame types of this module ([`DrawItem`], [`View`], [`FrameSettings`],
+//! [`Background`], [`RenderOutput`]) are shared with the GPU path in [`crate::gpu`], which
+//! implements the same rules. Typical use:
+//!
+//! ```text
+//!  posed primitives ──draw_items──▶ [DrawItem]          Aabb of all posed vertices
+//!                                       │                  │ Camera::frame (or from_gltf)
+//!                                       ▼                  ▼
+//!                       CpuRenderer::render(items, camera.view(w, h), settings)
+//!                                       ▼
+//!                       RenderOutput ──▶ write_png / AnimationWriter (GIF, APNG, %04d)
+//! ```
+//!
+//! # The raster and shading rules (normative)
+//!
+//! These are the rules of `docs/render-spec.md`, which both render paths implement; the
+//! steps are public functions of [`raster`] and [`shade`]. Everything from the snap to the
+//! visibility buffer is integer arithmetic, so the two paths agree exactly once their
+//! snapped vertices agree; only f32 rounding before the snap and in shading can differ.
+//! Every integer fits in i64/u64.
+//!
+//! **Frame input.** An ordered list of [`DrawItem`]s. Triangle ids are global: item 0 has
+//! ids `0..n0`, item 1 `n0..n0+n1`, and so on. The frame is rendered at `W × H` samples,
+//! `W = width × ssaa`, `H = height × ssaa`, `ssaa ∈ {1, 2, 4}`, `W, H ≤ 16384`.
+//!
+//! **Camera (f32, CPU only).** `view_proj = perspective_rh(fov_y, W / H, near, far) *
+//! look_at_rh(eye, target, up)` (depth [0, 1], NDC y up: in glam 0.34 these are
+//! `camera::rh::proj::directx::perspective` and `camera::rh::view::look_at_mat4`;
+//! `directx::perspective_infinite` without a far plane), handed to both paths as 16 f32. `up` is +Y for framed cameras and the node's +Y
+//! for glTF cameras (see [`camera`]).
+//!
+//! **Projection and snap (f32).** `c = view_proj * vec4(p, 1)`; a vertex is valid when
+//! `c.w > 0` and `0 ≤ c.z / c.w ≤ 1`. `ndc = c.xyz / c.w`, `sx = (ndc.x * 0.5 + 0.5) * W`,
+//! `sy = (0.5 - ndc.y * 0.5) * H`, `X = i32(floor(sx * 256 + 0.5))`, likewise `Y`,
+//! `Z = min(u32(floor(ndc.z * 16777215 + 0.5)), 2^24 - 1)` (the `min` catches the f32 tie
+//! that rounds `ndc.z = 1` up to `2^24`), each product and sum a separate f32 operation (no
+//! fused multiply-add). A triangle is dropped when a vertex is invalid or has `|X|` or `|Y|`
+//! above `2^22` (tested on the f32 value, before the conversion to i32).
+//!
+//! **Triangle setup (i64).** `A = (X1 - X0)(Y2 - Y0) - (Y1 - Y0)(X2 - X0)`; `A = 0` is
+//! dropped. `front = (A < 0) != flip_winding` (glTF front faces are counter-clockwise in
+//! NDC); back faces are dropped unless the material is double-sided. When `A < 0`, vertices
+//! 1 and 2 are swapped (rasterisation order, `A > 0`). Edge `i → j` is top-left when
+//! `dy < 0 || (dy == 0 && dx > 0)` (`dx = Xj - Xi`, `dy = Yj - Yi`, rasterisation order).
+//!
+//! **Coverage (i64).** Sample `(i, j)` has centre `(256 i + 128, 256 j + 128)`.
+//! `E_ij(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)`, `w0 = E_12`, `w1 = E_20`,
+//! `w2 = E_01` (they sum to `A`). Covered when every edge has `w > 0`, or `w == 0` and the
+//! edge is top-left. Only samples in the clamped bounding box are visited; the visiting
+//! order does not matter.
+//!
+//! **Depth and visibility (i64).** `b1 = (w1 << 16) / A`, `b2 = (w2 << 16) / A`,
+//! `z = clamp(Z0 + ((b1 (Z1 - Z0) + b2 (Z2 - Z0)) >> 16), 0, 2^24 - 1)` (rasterisation
+//! order, arithmetic shift), `key = (z << 32) | triangle_id`. Each sample keeps the minimum
+//! key; empty is `u64::MAX`. (The GPU may split this into a depth pass and an id pass.)
+//!
+//! **Shading (f32).** Recompute `w0, w1, w2` and `A` as above, then map the weights back to
+//! the original vertex order (when setup swapped 1 and 2: `(w0, w2, w1)`). `b_i = f32(w_i) /
+//! f32(A)`, `bp_i = b_i / c_i.w`, `bp_i /= bp_0 + bp_1 + bp_2`. Normals, `TEXCOORD_0` and
+//! vertex colours are interpolated with `bp`. `n = normalize(Σ bp_i n_i)`, or without normals
+//! the face normal `normalize(cross(p1 - p0, p2 - p0))` (original order, world space),
+//! negated when `flip_winding`; a zero-length (or non-finite) vector normalises to 0.
+//! A visible back face (double-sided) uses `-n`. `light = 0.30 + 0.75 max(n·L1, 0) +
+//! 0.25 max(n·L2, 0)` with `L1, L2 = normalize(0.4, 0.7, 0.6), normalize(-0.6, -0.2, 0.5)`
+//! in camera space, turned into world space once per frame ([`View::light_dirs`]).
+//! `base = factor × texture(uv) × vertex_colour` (texture 1 without a texture or without
+//! `TEXCOORD_0`, colour 1 without `COLOR_0`), `rgb = base.rgb × light`. Alpha is ignored.
+//!
+//! **Texture sampling.** Texel bytes are decoded through [`srgb::decode_table`] (alpha is
+//! `a / 255`). Bilinear: `x = u w - 0.5`, `x0 = floor(x)`, `fx = x - x0` (likewise y), the
+//! four texels wrapped per axis, `(t00 (1 - fx) + t10 fx)(1 - fy) + (t01 (1 - fx) + t11 fx)
+//! fy`. Nearest: `floor(u w)` wrapped. Repeat `((i % w) + w) % w`; clamp `clamp(i, 0,
+//! w - 1)`; mirrored repeat `m = ((i % 2w) + 2w) % 2w`, then `m < w ? m : 2w - 1 - m`.
+//!
+//! **Quantisation and resolve (integer).** `L = u32(floor(clamp(c, 0, 1) * 65535 + 0.5))`
+//! per channel; background samples take the background colour's `L`. With `n = ssaa²`:
+//! opaque background `avg = (Σ L + n / 2) / n`, alpha 255; transparent background
+//! `avg = (Σ L + k / 2) / k` over the `k` covered samples (0 when `k = 0`), alpha
+//! `(k · 255 + n / 2) / n`. Output `SRGB_ENCODE[avg >> 4]` ([`srgb::encode_table`]).
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+
+use crate::anim::{Image, Material};
+
+pub mod camera;
+mod cpu;
+pub mod diff;
+pub mod encode;
+mod items;
+pub mod raster;
+pub mod shade;
+pub mod srgb;
+
+pub use camera::{Aabb, Camera, Framing};
+pub use cpu::{render_cpu, shade_triangle_sample, snapped_vertices, validate_frame, CpuRenderer};
+pub use diff::{diff_image, DiffStats};
+pub use encode::{
+    frame_path, write_animation, write_png, write_png_rgba, AnimationFormat, AnimationWriter,
+};
+pub use items::{draw_items, posed_bounds};
+
+/// One drawable triangle list of a frame: world-space vertices plus what shading needs.
+///
+/// All per-vertex slices that are present have `positions.len()` entries; `indices` has 3
+/// entries per triangle, each below `positions.len()`.
+#[derive(Clone, Copy, Debug)]
+pub struct DrawItem<'a> {
+    /// World-space positions.
+    pub positions: &'a [Vec3],
+    /// World-space normals (need not be unit length); without them shading uses the face
+    /// normal.
+    pub normals: Option<&'a [Vec3]>,
+    /// `TEXCOORD_0`.
+    pub uvs: Option<&'a [Vec2]>,
+    /// Linear RGBA vertex colours (`COLOR_0`).
+    pub colors: Option<&'a [Vec4]>,
+    /// Triangle list, 3 indices per triangle.
+    pub indices: &'a [u32],
+    /// Material: base colour factor, sampler of the base colour texture, double-sided flag.
+    pub material: &'a Material,
+    /// The base colour texture's image (sRGB bytes), sampled as `material`'s
+    /// `base_color_texture` says.
+    pub texture: Option<&'a Image>,
+    /// Reverses which winding is front-facing (an unskinned mesh whose node world matrix
+    /// has a negative determinant).
+    pub flip_winding: bool,
+}
+
+/// What samples that no triangle covers show.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Background {
+    /// An opaque colour, linear RGBA (alpha is ignored: the output alpha is 255).
+    Opaque(Vec4),
+    /// Transparent: alpha is the covered fraction of each pixel.
+    Transparent,
+}
+
+impl Default for Background {
+    /// An opaque mid-dark grey (linear 0.2).
+    fn default() -> Self {
+        Background::Opaque(Vec4::new(0.2, 0.2, 0.2, 1.0))
+    }
+}
+
+/// Size and antialiasing of one frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSettings {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+    /// Supersampling factor per axis: 1, 2 or 4 (`ssaa²` samples per pixel).
+    pub ssaa: u32,
+    /// Background of uncovered samples.
+    pub background: Background,
+}
+
+impl Default for FrameSettings {
+    /// 512 × 512, 2 × 2 supersampling, the default background.
+    fn default() -> Self {
+        Self {
+            width: 512,
+            height: 512,
+            ssaa: 2,
+            background: Background::default(),
+        }
+    }
+}
+
+impl FrameSettings {
+    /// Largest sample-grid side (`width * ssaa`, `height * ssaa`): keeps every fixed-point
+    /// product of the raster within i64 (see the module docs).
+    pub const MAX_SAMPLE_SIDE: u32 = 16384;
+
+    /// Sample-grid width `W = width * ssaa`.
+    #[must_use]
+    pub fn sample_width(&self) -> u32 {
+        self.width.saturating_mul(self.ssaa)
+    }
+
+    /// Sample-grid height `H = height * ssaa`.
+    #[must_use]
+    pub fn sample_height(&self) -> u32 {
+        self.height.saturating_mul(self.ssaa)
+    }
+}
+
+/// The per-frame camera data both render paths receive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// `perspective_rh(fov_y, W / H, near, far) * look_at_rh(eye, target, up)`, depth range
+    /// [0, 1].
+    pub view_proj: Mat4,
+    /// The two unit light directions (towards the lights) in world space.
+    pub light_dirs: [Vec3; 2],
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RenderOutput {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 4` bytes, rows top to bottom, sRGB colour, straight alpha.
+    pub rgba8: Vec<u8>,
+    /// Sample-level visibility keys (`W * H = width*ssaa × height*ssaa`, rows top to
+    /// bottom): `(depth << 32) | triangle_id`, `u64::MAX` = empty.
+    pub visibility: Vec<u64>,
+}
+
+/// Errors of the render area: bad frame input, camera setup and image encoding.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// The frame size or supersampling factor is unusable.
+    #[error("invalid frame settings {width}x{height} ssaa {ssaa}: {reason}")]
+    InvalidSettings {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// Requested supersampling factor.
+        ssaa: u32,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A draw item's index list is not a whole number of triangles.
+    #[error("draw item {item}: {len} indices is not a multiple of 3")]
+    IndexCount {
+        /// Draw item.
+        item: usize,
+        /// Number of indices.
+        len: usize,
+    },
+    /// A draw item's index refers past its vertices.
+    #[error("draw item {item}: index {index} at position {position} is out of range for {vertex_count} vertices")]
+    IndexOutOfRange {
+        /// Draw item.
+        item: usize,
+        /// Position in the index list.
+        position: usize,
+        /// The offending index.
+        index: u32,
+        /// Number of vertices.
+        vertex_count: usize,
+    },
+    /// A per-vertex attribute has the wrong number of entries.
+    #[error("draw item {item}: {attribute} has {actual} entries, expected {expected}")]
+    AttributeLength {
+        /// Draw item.
+        item: usize,
+        /// Attribute name (`normals`, `uvs`, `colors`).
+        attribute: &'static str,
+        /// Number of positions.
+        expected: usize,
+        /// Number of entries given.
+        actual: usize,
+    },
+    /// A texture's pixel data does not match its size.
+    #[error("draw item {item}: texture {width}x{height} has {actual} bytes, expected width*height*4 (and a non-zero size)")]
+    TextureSize {
+        /// Draw item.
+        item: usize,
+        /// Texture width.
+        width: u32,
+        /// Texture height.
+        height: u32,
+        /// Bytes given.
+        actual: usize,
+    },
+    /// More triangles than 32-bit triangle ids can name.
+    #[error("frame has {count} triangles, more than the {max} a 32-bit id allows")]
+    TooManyTriangles {
+        /// Triangles in the frame.
+        count: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// A camera parameter is unusable.
+    #[error("invalid camera: {what} = {value}")]
+    InvalidCamera {
+        /// Which parameter.
+        what: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// Bounds to frame are empty or not finite.
+    #[error("cannot frame the camera: {reason}")]
+    InvalidBounds {
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// A glTF camera kind the renderer does not support.
+    #[error("unsupported camera: {reason}")]
+    UnsupportedCamera {
+        /// What is unsupported.
+        reason: &'static str,
+    },
+    /// Two images that must have the same size do not.
+    #[error("image size mismatch: {a_width}x{a_height} vs {b_width}x{b_height}")]
+    SizeMismatch {
+        /// First image width.
+        a_width: u32,
+        /// First image height.
+        a_height: u32,
+        /// Second image width.
+        b_width: u32,
+        /// Second image height.
+        b_height: u32,
+    },
+    /// A frame's pixel buffer does not match its size or the animation's size.
+    #[error("frame {index}: {width}x{height} with {bytes} bytes does not fit an animation of {expected_width}x{expected_height}")]
+    FrameSize {
+        /// Frame number.
+        index: usize,
+        /// Frame width.
+        width: u32,
+        /// Frame height.
+        height: u32,
+        /// Bytes in the frame.
+        bytes: usize,
+        /// The animation's width.
+        expected_width: u32,
+        /// The animation's height.
+        expected_height: u32,
+    },
+    /// A frame-sequence pattern has no `%d` / `%0Nd` placeholder.
+    #[error("frame pattern {pattern:?} needs one %d or %0Nd placeholder")]
+    BadPattern {
+        /// The pattern.
+        pattern: String,
+    },
+    /// Frames per second out of range.
+    #[error("invalid frame rate {fps}: must be in 1..=1000")]
+    InvalidFps {
+        /// Requested rate.
+        fps: u32,
+    },
+    /// An animation got a different number of frames than announced.
+    #[error("animation announced {expected} frames but got {actual}")]
+    FrameCount {
+        /// Announced.
+        expected: usize,
+        /// Written.
+        actual: usize,
+    },
+    /// A file could not be created or written.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The PNG/APNG encoder failed.
+    #[error("PNG encoding of {path} failed: {source}")]
+    Png {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        #[source]
+        source: png::EncodingError,
+    },
+    /// The GIF encoder failed.
+    #[error("GIF encoding of {path} failed: {source}")]
+    Gif {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        #[source]
+        source: image::ImageError,
+    },
+}
