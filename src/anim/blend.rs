@@ -429,6 +429,33 @@ mod tests {
     }
 
     #[test]
+    fn morph_weights_blend_linearly_and_additively() {
+        let rig = crate::anim::test_rigs::chain_with_morph(1);
+        let rest = LocalPose::rest(&rig);
+        assert_eq!(rest.morph_weights[1], vec![0.1, 0.2], "mesh defaults");
+        let mut a = rest.clone();
+        a.morph_weights[1] = vec![1.0, 0.0];
+        let mut b = rest.clone();
+        b.morph_weights[1] = vec![0.0, 1.0];
+        let out = run(
+            &rig,
+            &[Layer::new(&a, 3.0), Layer::new(&b, 1.0)],
+            BlendMode::Sclerp,
+        )
+        .unwrap();
+        assert_eq!(out.morph_weights[1], vec![0.75, 0.25]);
+        let additive = Layer {
+            additive: true,
+            reference: Some(&rest),
+            ..Layer::new(&b, 0.5)
+        };
+        let out = run(&rig, &[Layer::new(&a, 1.0), additive], BlendMode::Dlb).unwrap();
+        // a + 0.5 (b − rest) = (1 − 0.05, 0 + 0.4)
+        assert!((out.morph_weights[1][0] - 0.95).abs() < 1e-6);
+        assert!((out.morph_weights[1][1] - 0.4).abs() < 1e-6);
+    }
+
+    #[test]
     fn cross_fade_weights_ramp() {
         let f = CrossFade {
             from: 0,

@@ -372,6 +372,28 @@ mod tests {
     }
 
     #[test]
+    fn rest_matrix_applies_only_while_not_animated() {
+        let mut rig = crate::anim::test_rigs::chain(1);
+        let shear = Mat4::from_cols_array(&[
+            1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0,
+        ]);
+        rig.nodes[1].rest_matrix = Some(shear);
+        let locals = rig.rest_pose();
+        let mut world = vec![Mat4::IDENTITY; 2];
+        for (animated, expected) in [(false, shear), (true, locals[1].to_mat4())] {
+            WorldJob {
+                rig: &rig,
+                locals: &locals,
+                animated: &[false, animated],
+                world: &mut world,
+            }
+            .run()
+            .unwrap();
+            assert_eq!(world[1], world[0] * expected, "animated = {animated}");
+        }
+    }
+
+    #[test]
     fn jobs_reject_bad_buffers_and_skins() {
         let mut rig = crate::anim::test_rigs::chain(2);
         let locals = rig.rest_pose();

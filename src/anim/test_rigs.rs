@@ -137,3 +137,15 @@ pub fn chain(joints: usize) -> Rig {
     rig.clips.push(clip(clip1));
     rig
 }
+
+/// [`chain`] with a two-target mesh instanced at node 1 (default weights 0.1, 0.2).
+pub fn chain_with_morph(joints: usize) -> Rig {
+    let mut rig = chain(joints);
+    rig.meshes.push(crate::anim::Mesh {
+        name: None,
+        primitives: Vec::new(),
+        weights: vec![0.1, 0.2],
+    });
+    rig.nodes[1].mesh = Some(0);
+    rig
+}
