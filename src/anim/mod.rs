@@ -8,6 +8,37 @@
 //! The stages are also public jobs for embedders who drive them separately:
 //! [`SampleJob`], [`BlendJob`], [`WorldJob`] and [`PaletteJob`], each a struct of borrowed
 //! inputs and caller-owned outputs with `validate()` and `run()`.
+//!
+//! ```
+//! use rigblend::anim::*;
+//! # fn main() -> Result<(), AnimError> {
+//! // One node whose rotation turns 90° about Y over one second.
+//! let q = glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+//! let rig = Rig {
+//!     nodes: vec![Node {
+//!         name: None, gltf_index: 0, parent: None, children: vec![], rest: Trs::IDENTITY,
+//!         rest_matrix: None, mesh: None, skin: None, camera: None, weights: None,
+//!     }],
+//!     clips: vec![Clip {
+//!         name: Some("turn".into()),
+//!         channels: vec![Channel {
+//!             node: 0, property: Property::Rotation, interpolation: Interpolation::Linear,
+//!             times: vec![0.0, 1.0], values: vec![0.0, 0.0, 0.0, 1.0, q.x, q.y, q.z, q.w],
+//!             components: 4,
+//!         }],
+//!         start: 0.0,
+//!         end: 1.0,
+//!     }],
+//!     ..Rig::default()
+//! };
+//! let mut evaluator = Evaluator::new(&rig);
+//! let clips = [ClipWeight { clip: 0, weight: 1.0 }];
+//! let frame = evaluator.evaluate(&rig, &PoseRequest::new(&clips, 0.5))?;
+//! let half = glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_4);
+//! assert!(frame.locals[0].rotation.angle_between(half) < 1e-5);
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod blend;
 pub mod error;
