@@ -1,5 +1,6 @@
 //! Subcommands of the `rigblend` binary, one module each.
 
+pub mod args;
 pub mod convert;
 pub mod gpu_info;
 pub mod info;

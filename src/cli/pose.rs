@@ -38,33 +38,24 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
-use rigblend::anim::{BlendMode, ClipWeight, Evaluator, InterpMode, PlayMode, PoseRequest, Rig};
+use rigblend::anim::Evaluator;
 use rigblend::skin::{ScenePoser, SkinningMethod};
+
+use super::args::{check_time, AnimArgs, SkinningArg};
 
 /// Arguments of `rigblend pose`.
 #[derive(clap::Args)]
 pub struct PoseArgs {
     /// The .glb or .gltf file.
     pub file: PathBuf,
-    /// A clip to play, by name or index, with an optional weight: `Walk`, `2`, `Run:0.5`.
-    /// Repeat to blend several clips.
-    #[arg(long = "clip", value_name = "NAME_OR_INDEX[:WEIGHT]")]
-    pub clips: Vec<String>,
+    #[command(flatten)]
+    pub anim: AnimArgs,
     /// Time in seconds.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub time: f32,
-    /// How the rigid parts of several clips are blended.
-    #[arg(long, value_enum, default_value_t = BlendArg::Sclerp)]
-    pub blend: BlendArg,
-    /// How keyframes are interpolated.
-    #[arg(long, value_enum, default_value_t = InterpArg::Spec)]
-    pub interp: InterpArg,
-    /// How the time maps into each clip.
-    #[arg(long, value_enum, default_value_t = PlayArg::Clamp)]
-    pub play: PlayArg,
     /// Skinning method for `--vertices`.
     #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
     pub skinning: SkinningArg,
@@ -74,81 +65,6 @@ pub struct PoseArgs {
     /// Print JSON (the schema is in the module documentation).
     #[arg(long)]
     pub json: bool,
-}
-
-/// `--blend` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum BlendArg {
-    /// Screw-linear (exact weighted screw average).
-    Sclerp,
-    /// Dual-quaternion linear blending.
-    Dlb,
-}
-
-/// `--interp` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum InterpArg {
-    /// As the glTF specification says.
-    Spec,
-    /// ScLERP of each node's rigid local transform between keyframes.
-    Screw,
-}
-
-/// `--play` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum PlayArg {
-    /// Hold the ends.
-    Clamp,
-    /// Wrap around.
-    Loop,
-    /// Forward, then backward.
-    Pingpong,
-}
-
-/// `--skinning` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum SkinningArg {
-    /// Dual-quaternion skinning (two-phase for scale).
-    Dqs,
-    /// Linear blend skinning.
-    Lbs,
-}
-
-/// Resolves one `--clip` argument against the rig.
-fn parse_clip(rig: &Rig, arg: &str) -> anyhow::Result<ClipWeight> {
-    if let Some(clip) = rig.find_clip(arg) {
-        return Ok(ClipWeight { clip, weight: 1.0 });
-    }
-    let Some((key, weight_text)) = arg.rsplit_once(':') else {
-        bail!("unknown clip {arg:?} ({})", clip_list(rig));
-    };
-    let Some(clip) = rig.find_clip(key) else {
-        bail!("unknown clip {key:?} ({})", clip_list(rig));
-    };
-    let weight: f32 = weight_text
-        .parse()
-        .ok()
-        .filter(|w: &f32| w.is_finite() && *w >= 0.0)
-        .with_context(|| {
-            format!("bad weight {weight_text:?} for clip {key:?}: expected a number >= 0")
-        })?;
-    Ok(ClipWeight { clip, weight })
-}
-
-fn clip_list(rig: &Rig) -> String {
-    if rig.clips.is_empty() {
-        return "the file has no clips".to_owned();
-    }
-    let names: Vec<String> = rig
-        .clips
-        .iter()
-        .enumerate()
-        .map(|(i, c)| match &c.name {
-            Some(n) => format!("{i}: {n:?}"),
-            None => i.to_string(),
-        })
-        .collect();
-    format!("clips are {}", names.join(", "))
 }
 
 /// `{"<node>": [...]}` in node order (a plain map would sort the keys as strings).
@@ -190,46 +106,11 @@ struct PoseOut<'a> {
 
 /// Runs the subcommand.
 pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
-    if !args.time.is_finite() {
-        bail!(
-            "--time must be a finite number of seconds, got {}",
-            args.time
-        );
-    }
+    let time = check_time("--time", args.time)?;
     let rig = rigblend::gltf_import::load(&args.file)
         .with_context(|| format!("cannot load {}", args.file.display()))?;
-    let clips: Vec<ClipWeight> = if args.clips.is_empty() {
-        if rig.clips.is_empty() {
-            Vec::new()
-        } else {
-            vec![ClipWeight {
-                clip: 0,
-                weight: 1.0,
-            }]
-        }
-    } else {
-        args.clips
-            .iter()
-            .map(|a| parse_clip(&rig, a))
-            .collect::<anyhow::Result<_>>()?
-    };
-    let request = PoseRequest {
-        clips: &clips,
-        time: args.time,
-        play: match args.play {
-            PlayArg::Clamp => PlayMode::Clamp,
-            PlayArg::Loop => PlayMode::Loop,
-            PlayArg::Pingpong => PlayMode::PingPong,
-        },
-        interp: match args.interp {
-            InterpArg::Spec => InterpMode::Spec,
-            InterpArg::Screw => InterpMode::Screw,
-        },
-        blend: match args.blend {
-            BlendArg::Sclerp => BlendMode::Sclerp,
-            BlendArg::Dlb => BlendMode::Dlb,
-        },
-    };
+    let clips = args.anim.clip_weights(&rig)?;
+    let request = args.anim.request(&clips, time);
     let mut evaluator = Evaluator::new(&rig);
     let frame = evaluator
         .evaluate(&rig, &request)
@@ -257,10 +138,7 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
             .collect(),
     );
     let meshes = if args.vertices {
-        let method = match args.skinning {
-            SkinningArg::Dqs => SkinningMethod::Dqs,
-            SkinningArg::Lbs => SkinningMethod::Lbs,
-        };
+        let method: SkinningMethod = args.skinning.into();
         let mut poser = ScenePoser::new();
         let posed = poser
             .pose(&rig, frame, method)

@@ -1,12 +1,532 @@
-//! `rigblend render` (placeholder until its issue lands).
+//! `rigblend render`: render frames of a glTF file to PNG, a PNG sequence, GIF or APNG.
+//!
+//! ```text
+//! rigblend render FILE [--clip NAME[:W]]... [--time T] [-o out.png] [--size WxH]
+//!                 [--skinning dqs|lbs] [--ssaa 1|2|4] [--backend auto|cpu|gpu]
+//!                 [--frames A..B] [--fps N] [--compare dqs,lbs]
+//!                 [--yaw DEG] [--pitch DEG] [--fov DEG] [--distance M] [--camera N]
+//!                 [--background '#rrggbb'|transparent] [--blend ..] [--interp ..] [--play ..]
+//! ```
+//!
+//! With only a file it renders the first clip at t = 0, 512×512, to `<file stem>.png`.
+//! Sequences: `--frames A..B` (B excluded; `A..=B` includes it) at `--fps`, frame k at
+//! t = k / fps, to `-o out_%04d.png`, `-o anim.gif` or `-o anim.apng`; an animated output
+//! without `--frames` gets the whole clip. The camera frames the model's bounds over the
+//! whole clip (or over the rendered frames), so the framing is steady across frames.
 
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::{bail, Context};
+use glam::Vec4;
+use rayon::prelude::*;
+
+use rigblend::anim::{ClipWeight, Evaluator, Rig};
+use rigblend::render::{
+    self, posed_bounds, Aabb, AnimationFormat, AnimationWriter, Background, Camera, CpuRenderer,
+    FrameSettings, Framing, RenderOutput, View,
+};
+use rigblend::skin::{ScenePoser, SkinningMethod};
+
+use super::args::{check_time, AnimArgs, SkinningArg};
 
 /// Arguments of `rigblend render`.
 #[derive(clap::Args)]
-pub struct RenderArgs {}
+pub struct RenderArgs {
+    /// The .glb or .gltf file.
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub anim: AnimArgs,
+    /// Time in seconds of a single frame.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub time: f32,
+    /// Output: `out.png`, `out_%04d.png` (one PNG per frame), `anim.gif`, `anim.apng`.
+    /// Default: `<file stem>.png`, or `<file stem>_%04d.png` with `--frames`.
+    #[arg(short = 'o', long)]
+    pub output: Option<String>,
+    /// Output size in pixels.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Skinning method.
+    #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
+    pub skinning: SkinningArg,
+    /// Supersampling per axis (1, 2 or 4).
+    #[arg(long, default_value_t = 2, value_parser = parse_ssaa)]
+    pub ssaa: u32,
+    /// Where to render: `auto` uses a hardware GPU when one exists, else the CPU.
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+    /// Frames to render, `A..B` (B excluded) or `A..=B`; frame k is at t = k / fps.
+    #[arg(long, value_parser = parse_frames)]
+    pub frames: Option<(u32, u32)>,
+    /// Frames per second of a sequence.
+    #[arg(long, default_value_t = 24)]
+    pub fps: u32,
+    /// Render two skinning methods side by side: `dqs,lbs`.
+    #[arg(long, value_parser = parse_compare)]
+    pub compare: Option<(SkinningArg, SkinningArg)>,
+    /// Camera yaw in degrees about +Y (default 30).
+    #[arg(long, allow_negative_numbers = true)]
+    pub yaw: Option<f32>,
+    /// Camera pitch in degrees above the horizon (default 15).
+    #[arg(long, allow_negative_numbers = true)]
+    pub pitch: Option<f32>,
+    /// Vertical field of view in degrees (default 40).
+    #[arg(long)]
+    pub fov: Option<f32>,
+    /// Camera distance from the model's centre (default: fit the bounds).
+    #[arg(long)]
+    pub distance: Option<f32>,
+    /// Look through the file's camera N (the first node that carries it).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Background: `#rrggbb` (sRGB) or `transparent`.
+    #[arg(long, default_value = "#333333", value_parser = parse_background)]
+    pub background: Background,
+}
+
+/// `--backend` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendArg {
+    /// A hardware GPU when one exists, else the CPU (software Vulkan adapters such as
+    /// lavapipe are slower than the CPU path, so `auto` passes them over).
+    Auto,
+    /// The CPU path.
+    Cpu,
+    /// The wgpu compute path on any Vulkan adapter, lavapipe included.
+    Gpu,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
+    let dim = |t: &str| {
+        t.parse::<u32>()
+            .ok()
+            .filter(|&v| (1..=8192).contains(&v))
+            .ok_or_else(|| format!("size {t:?} is not a whole number from 1 to 8192"))
+    };
+    Ok((dim(w)?, dim(h)?))
+}
+
+fn parse_ssaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" => Ok(1),
+        "2" => Ok(2),
+        "4" => Ok(4),
+        _ => Err(format!("supersampling must be 1, 2 or 4, got {s:?}")),
+    }
+}
+
+fn parse_frames(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected frames as A..B or A..=B with whole numbers, got {s:?}");
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let a: u32 = a.trim().parse().map_err(|_| bad())?;
+    let b: u32 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive { b.checked_add(1).ok_or_else(bad)? } else { b };
+    if end <= a {
+        return Err(format!("the frame range {s:?} is empty"));
+    }
+    if end - a > 100_000 {
+        return Err(format!("the frame range {s:?} has more than 100000 frames"));
+    }
+    Ok((a, end))
+}
+
+fn parse_compare(s: &str) -> Result<(SkinningArg, SkinningArg), String> {
+    let one = |t: &str| match t.trim() {
+        "dqs" => Ok(SkinningArg::Dqs),
+        "lbs" => Ok(SkinningArg::Lbs),
+        other => Err(format!("unknown skinning method {other:?} (dqs or lbs)")),
+    };
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected two methods like dqs,lbs, got {s:?}"))?;
+    Ok((one(a)?, one(b)?))
+}
+
+fn parse_background(s: &str) -> Result<Background, String> {
+    if s.eq_ignore_ascii_case("transparent") {
+        return Ok(Background::Transparent);
+    }
+    let hex = s.strip_prefix('#').unwrap_or(s);
+    if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err(format!("expected #rrggbb or transparent, got {s:?}"));
+    }
+    let decode = render::srgb::decode_table();
+    let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).map_err(|e| e.to_string());
+    Ok(Background::Opaque(Vec4::new(
+        decode[usize::from(byte(0)?)],
+        decode[usize::from(byte(2)?)],
+        decode[usize::from(byte(4)?)],
+        1.0,
+    )))
+}
+
+/// What to render: the frame times and where they go.
+struct Plan {
+    times: Vec<f32>,
+    output: String,
+    format: Option<AnimationFormat>,
+}
+
+fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Plan> {
+    if args.fps == 0 || args.fps > 1000 {
+        bail!("--fps must be from 1 to 1000, got {}", args.fps);
+    }
+    let stem = args
+        .file
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("render")
+        .to_owned();
+    let output = match (&args.output, args.frames) {
+        (Some(o), _) => o.clone(),
+        (None, Some(_)) => format!("{stem}_%04d.png"),
+        (None, None) => format!("{stem}.png"),
+    };
+    let animated_path = output.contains('%')
+        || matches!(
+            Path::new(&output)
+                .extension()
+                .and_then(|e| e.to_str())
+                .map(str::to_ascii_lowercase)
+                .as_deref(),
+            Some("gif" | "apng")
+        );
+    let fps = args.fps as f32;
+    let frames = match args.frames {
+        Some(f) => Some(f),
+        None if animated_path => {
+            // The whole clip: from 0 to the latest key of the clips in play.
+            let end = clips
+                .iter()
+                .map(|c| rig.clips[c.clip].end)
+                .fold(0.0f32, f32::max);
+            Some((0, (end * fps).round() as u32 + 1))
+        }
+        None => None,
+    };
+    let Some((a, b)) = frames else {
+        let ext = Path::new(&output)
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if ext.as_deref() != Some("png") {
+            bail!("output {output:?}: a single frame is written as .png");
+        }
+        return Ok(Plan {
+            times: vec![check_time("--time", args.time)?],
+            output,
+            format: None,
+        });
+    };
+    let format = AnimationFormat::from_path(&output).with_context(|| {
+        format!("output {output:?}: a sequence needs a %04d pattern, .gif, .apng or .png (APNG)")
+    })?;
+    Ok(Plan {
+        times: (a..b).map(|k| k as f32 / fps).collect(),
+        output,
+        format: Some(format),
+    })
+}
+
+/// Per-thread state of the CPU path: nothing is allocated per frame once warm.
+struct CpuFrame {
+    evaluator: Evaluator,
+    poser: ScenePoser,
+    renderer: CpuRenderer,
+}
+
+impl CpuFrame {
+    fn new(rig: &Rig) -> Self {
+        Self {
+            evaluator: Evaluator::new(rig),
+            poser: ScenePoser::new(),
+            renderer: CpuRenderer::new(),
+        }
+    }
+
+    fn render(
+        &mut self,
+        job: &Job,
+        time: f32,
+        method: SkinningMethod,
+        out: &mut RenderOutput,
+    ) -> anyhow::Result<()> {
+        let request = job.anim.request(&job.clips, time);
+        let frame = self
+            .evaluator
+            .evaluate(job.rig, &request)
+            .with_context(|| format!("evaluating the pose at t = {time}"))?;
+        let view = job.view_at(frame)?;
+        let posed = self
+            .poser
+            .pose(job.rig, frame, method)
+            .with_context(|| format!("skinning at t = {time}"))?;
+        let items = render::draw_items(job.rig, posed);
+        self.renderer
+            .render(&items, &view, &job.settings, out)
+            .with_context(|| format!("rendering t = {time}"))?;
+        Ok(())
+    }
+}
+
+/// Everything that is the same for every frame.
+struct Job<'a> {
+    rig: &'a Rig,
+    anim: &'a AnimArgs,
+    clips: Vec<ClipWeight>,
+    settings: FrameSettings,
+    /// The framed camera, or `None` with `--camera`.
+    framed: Option<View>,
+    gltf_camera: Option<(usize, usize)>,
+}
+
+impl Job<'_> {
+    fn view_at(&self, frame: &rigblend::anim::FramePose) -> anyhow::Result<View> {
+        if let Some(view) = self.framed {
+            return Ok(view);
+        }
+        let (camera, node) = self.gltf_camera.context("no camera")?;
+        let (w, h) = (self.settings.width, self.settings.height);
+        let cam = Camera::from_gltf(
+            &self.rig.cameras[camera],
+            frame.world[node],
+            w as f32 / h as f32,
+        )
+        .with_context(|| format!("camera {camera}"))?;
+        Ok(cam.view(w, h)?)
+    }
+}
+
+/// Bounds of the posed model over `times` (at most 256 of them, evenly spread), for every
+/// method that will be rendered.
+fn clip_bounds(
+    rig: &Rig,
+    anim: &AnimArgs,
+    clips: &[ClipWeight],
+    times: &[f32],
+    methods: &[SkinningMethod],
+) -> anyhow::Result<Aabb> {
+    let mut evaluator = Evaluator::new(rig);
+    let mut poser = ScenePoser::new();
+    let stride = times.len().div_ceil(256).max(1);
+    let mut bounds = Aabb::EMPTY;
+    for &t in times.iter().step_by(stride) {
+        let frame = evaluator.evaluate(rig, &anim.request(clips, t))?;
+        for &m in methods {
+            bounds = bounds.union(posed_bounds(poser.pose(rig, frame, m)?));
+        }
+    }
+    if bounds.is_empty() {
+        bail!("the default scene has no mesh to render");
+    }
+    Ok(bounds)
+}
+
+/// Places two equally sized frames side by side.
+fn side_by_side(a: &RenderOutput, b: &RenderOutput) -> RenderOutput {
+    let (w, h) = (a.width as usize, a.height as usize);
+    let mut rgba8 = Vec::with_capacity(w * h * 8);
+    for row in 0..h {
+        rgba8.extend_from_slice(&a.rgba8[row * w * 4..(row + 1) * w * 4]);
+        rgba8.extend_from_slice(&b.rgba8[row * w * 4..(row + 1) * w * 4]);
+    }
+    RenderOutput {
+        width: a.width * 2,
+        height: a.height,
+        rgba8,
+        visibility: Vec::new(),
+    }
+}
 
 /// Runs the subcommand.
-pub fn run(_args: RenderArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`render` is not implemented yet")
+pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
+    let rig = rigblend::gltf_import::load(&args.file)
+        .with_context(|| format!("cannot load {}", args.file.display()))?;
+    let clips = args.anim.clip_weights(&rig)?;
+    let plan = plan(&args, &rig, &clips)?;
+    let methods: Vec<SkinningMethod> = match args.compare {
+        Some((a, b)) => vec![a.into(), b.into()],
+        None => vec![args.skinning.into()],
+    };
+    let (width, height) = args.size;
+    let settings = FrameSettings {
+        width,
+        height,
+        ssaa: args.ssaa,
+        background: args.background,
+    };
+
+    let gltf_camera = match args.camera {
+        None => None,
+        Some(c) => {
+            if c >= rig.cameras.len() {
+                bail!("--camera {c}: the file has {} cameras", rig.cameras.len());
+            }
+            let node = rig
+                .scene_nodes()
+                .into_iter()
+                .find(|&n| rig.nodes[n].camera == Some(c))
+                .with_context(|| format!("--camera {c}: no node of the default scene uses it"))?;
+            Some((c, node))
+        }
+    };
+    let framed = if gltf_camera.is_some() {
+        None
+    } else {
+        // Frame over the whole clip for a single frame, over the frames for a sequence.
+        let times: Vec<f32> = if plan.times.len() > 1 {
+            plan.times.clone()
+        } else {
+            let end = clips
+                .iter()
+                .map(|c| rig.clips[c.clip].end)
+                .fold(0.0f32, f32::max);
+            let mut t: Vec<f32> = (0..=32).map(|k| end * k as f32 / 32.0).collect();
+            t.push(plan.times[0]);
+            t
+        };
+        let bounds = clip_bounds(&rig, &args.anim, &clips, &times, &methods)?;
+        let mut framing = Framing::default();
+        if let Some(y) = args.yaw {
+            framing.yaw_deg = y;
+        }
+        if let Some(p) = args.pitch {
+            framing.pitch_deg = p;
+        }
+        if let Some(f) = args.fov {
+            framing.fov_y_deg = f;
+        }
+        framing.distance = args.distance;
+        let camera = Camera::frame(&bounds, &framing, width, height)?;
+        Some(camera.view(width, height)?)
+    };
+    let job = Job {
+        rig: &rig,
+        anim: &args.anim,
+        clips,
+        settings,
+        framed,
+        gltf_camera,
+    };
+
+    let backend = choose_backend(args.backend)?;
+    let frames = match backend {
+        Backend::Cpu => render_cpu_frames(&job, &plan, &methods)?,
+    };
+    eprintln!(
+        "rigblend: wrote {} frame{} to {}",
+        frames,
+        if frames == 1 { "" } else { "s" },
+        plan.output
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+enum Backend {
+    Cpu,
+}
+
+fn choose_backend(arg: BackendArg) -> anyhow::Result<Backend> {
+    match arg {
+        BackendArg::Cpu | BackendArg::Auto => Ok(Backend::Cpu),
+        BackendArg::Gpu => bail!("--backend gpu is not available in this build"),
+    }
+}
+
+/// Sink for finished frames, in order.
+enum Sink {
+    Single(String),
+    Animation(AnimationWriter),
+}
+
+impl Sink {
+    fn open(plan: &Plan, width: u32, height: u32, fps: u32) -> anyhow::Result<Self> {
+        Ok(match plan.format {
+            None => Sink::Single(plan.output.clone()),
+            Some(format) => Sink::Animation(AnimationWriter::create(
+                &plan.output,
+                format,
+                width,
+                height,
+                fps,
+                plan.times.len(),
+            )?),
+        })
+    }
+
+    fn push(&mut self, frame: &RenderOutput) -> anyhow::Result<()> {
+        match self {
+            Sink::Single(path) => render::write_png(Path::new(path), frame)?,
+            Sink::Animation(w) => w.push(frame)?,
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> anyhow::Result<()> {
+        if let Sink::Animation(w) = self {
+            w.finish()?;
+        }
+        Ok(())
+    }
+}
+
+fn progress_bar(frames: usize) -> indicatif::ProgressBar {
+    if frames < 2 || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(frames as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {eta} left")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Renders every planned frame on the CPU, frames in parallel on all cores (each thread
+/// with its own evaluator, poser and renderer), written in order as they complete.
+fn render_cpu_frames(job: &Job, plan: &Plan, methods: &[SkinningMethod]) -> anyhow::Result<usize> {
+    let width = job.settings.width * methods.len() as u32;
+    let mut sink = Sink::open(plan, width, job.settings.height, 24.max(1))?;
+    let bar = progress_bar(plan.times.len());
+    let chunk = rayon::current_num_threads().max(1) * 2;
+    for times in plan.times.chunks(chunk) {
+        let rendered: Vec<anyhow::Result<RenderOutput>> = times
+            .par_iter()
+            .map_init(
+                || CpuFrame::new(job.rig),
+                |state, &t| {
+                    let mut outs = Vec::with_capacity(methods.len());
+                    for &m in methods {
+                        let mut out = RenderOutput::default();
+                        state.render(job, t, m, &mut out)?;
+                        outs.push(out);
+                    }
+                    Ok(if outs.len() == 2 {
+                        side_by_side(&outs[0], &outs[1])
+                    } else {
+                        outs.swap_remove(0)
+                    })
+                },
+            )
+            .collect();
+        for frame in rendered {
+            sink.push(&frame?)?;
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    sink.finish()?;
+    Ok(plan.times.len())
 }
