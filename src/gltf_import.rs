@@ -52,11 +52,11 @@ pub const MAX_FILE_BYTES: u64 = 1 << 31;
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
     /// A file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
+        /// The underlying error (shown by error chains, e.g. `{:#}` in anyhow).
         source: std::io::Error,
     },
     /// The GLB container is malformed.
@@ -1776,18 +1776,20 @@ impl<'a> Importer<'a> {
                 gltf::animation::Interpolation::Linear => Interpolation::Linear,
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
-            if !times_of.contains_key(&s) {
-                let (times, _) = self.read_f32(
-                    &input,
-                    "animation input",
-                    &[Dimensions::Scalar],
-                    Allowed::Float,
-                )?;
-                check_times(&times)
-                    .map_err(|r| err(format!("channels/{c}/sampler"), format!("input: {r}")))?;
-                times_of.insert(s, times);
-            }
-            let times = times_of[&s].clone();
+            let times = match times_of.entry(s) {
+                std::collections::hash_map::Entry::Occupied(e) => e.get().clone(),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    let (times, _) = self.read_f32(
+                        &input,
+                        "animation input",
+                        &[Dimensions::Scalar],
+                        Allowed::Float,
+                    )?;
+                    check_times(&times)
+                        .map_err(|r| err(format!("channels/{c}/sampler"), format!("input: {r}")))?;
+                    e.insert(times).clone()
+                }
+            };
             let (property, components, dims, allowed) = match target.property() {
                 gltf::animation::Property::Translation => {
                     (Property::Translation, 3, Dimensions::Vec3, Allowed::Float)

@@ -267,9 +267,9 @@ fn output_count_must_match_the_keyframes() {
     assert!(matches!(err, ImportError::Animation { .. }), "{err}");
 }
 
-/// A skinned triangle: 3 vertices, one skin with `joints`, JOINTS_0 (u8) and WEIGHTS_0
-/// given per vertex, node 0 = mesh + skin, joints are nodes 1.. (children of node 0's
-/// sibling root `joint_root`). `scene_roots` lists the scene's roots.
+/// A skinned triangle: 3 vertices with the given `JOINTS_0` (u8) and `WEIGHTS_0` (float);
+/// node 0 holds mesh and skin, the skin's joints are node 1 and its child node 2.
+/// `scene_roots` lists the scene's roots.
 fn skinned_file(
     joints_attr: [[u8; 4]; 3],
     weights_attr: [[f32; 4]; 3],
