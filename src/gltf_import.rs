@@ -45,6 +45,11 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// Such accessors take no room in the file, so their size needs its own bound.
 pub const MAX_ZERO_FILLED_COMPONENTS: usize = 1 << 24;
 
+/// Decoded numbers allowed per byte of input (the model file plus external buffers), on top
+/// of [`MAX_ZERO_FILLED_COMPONENTS`]. Accessors may alias the same bytes; this bounds the
+/// memory a small file can make the importer use. Real files need 1 to 3.
+pub const DECODED_NUMBERS_PER_INPUT_BYTE: usize = 16;
+
 /// Largest accepted file (model, external buffer or image) in bytes.
 pub const MAX_FILE_BYTES: u64 = 1 << 31;
 
@@ -372,6 +377,8 @@ pub fn load_slice_with_warnings(
         buffers: HashMap::new(),
         sourceless_textures,
         unreadable_accessors,
+        decode_budget: MAX_ZERO_FILLED_COMPONENTS
+            .saturating_add(bytes.len().saturating_mul(DECODED_NUMBERS_PER_INPUT_BYTE)),
         warnings,
     };
     let rig = importer.build()?;
@@ -958,6 +965,8 @@ struct Importer<'a> {
     sourceless_textures: Vec<usize>,
     /// Accessors with an invalid `type` or `componentType`: an error only when read.
     unreadable_accessors: Vec<usize>,
+    /// Numbers accessor reads may still produce (see [`DECODED_NUMBERS_PER_INPUT_BYTE`]).
+    decode_budget: usize,
     warnings: Vec<ImportWarning>,
 }
 
@@ -1118,7 +1127,13 @@ impl<'a> Importer<'a> {
                 let pointer = format!("/buffers/{index}");
                 match resolve_uri(uri, self.base_dir, &pointer)? {
                     UriData::Embedded(bytes) => Cow::Owned(bytes),
-                    UriData::File(path) => Cow::Owned(read_file(&path, Some(declared as u64))?),
+                    UriData::File(path) => {
+                        let bytes = read_file(&path, Some(declared as u64))?;
+                        self.decode_budget = self.decode_budget.saturating_add(
+                            bytes.len().saturating_mul(DECODED_NUMBERS_PER_INPUT_BYTE),
+                        );
+                        Cow::Owned(bytes)
+                    }
                 }
             }
         };
@@ -1138,7 +1153,7 @@ impl<'a> Importer<'a> {
     fn view_bytes(&mut self, view: &gltf::buffer::View) -> Result<&[u8], ImportError> {
         let buffer = view.buffer().index();
         let start = view.offset() as u64;
-        let end = start + view.length() as u64;
+        let end = start.saturating_add(view.length() as u64);
         let data = self.buffer(buffer)?;
         if end > data.len() as u64 {
             return Err(ImportError::ViewOutOfBounds {
@@ -1213,24 +1228,29 @@ impl<'a> Importer<'a> {
                     )));
                 }
                 let offset = accessor.offset();
-                let bytes = self.view_bytes(&view)?;
                 if offset % cs != 0 || (view.stride().is_some() && stride % cs != 0) {
                     return Err(bad(format!(
                         "byteOffset {offset} or byteStride {stride} not a multiple of the component size {cs}"
                     )));
                 }
+                // Checked against the view's declared length first (no allocation can depend
+                // on an unchecked count); `view_bytes` then checks the view against its buffer.
+                let view_len = view.length() as u64;
                 if count > 0 {
-                    let end =
-                        (offset as u64) + (stride as u64) * (count as u64 - 1) + layout.size as u64;
-                    if end > bytes.len() as u64 {
+                    let end = (offset as u64)
+                        .saturating_add((stride as u64).saturating_mul(count as u64 - 1))
+                        .saturating_add(layout.size as u64);
+                    if end > view_len {
                         return Err(ImportError::AccessorOutOfBounds {
                             accessor: index,
                             part: "data",
                             end,
-                            len: bytes.len() as u64,
+                            len: view_len,
                         });
                     }
                 }
+                self.spend_budget(total, &bad)?;
+                let bytes = self.view_bytes(&view)?;
                 out = Vec::with_capacity(total);
                 for e in 0..count {
                     let base = offset + e * stride;
@@ -1245,6 +1265,7 @@ impl<'a> Importer<'a> {
                         "{count} elements without a buffer view exceed the limit of {MAX_ZERO_FILLED_COMPONENTS} numbers"
                     )));
                 }
+                self.spend_budget(total, &bad)?;
                 let zero = decode(&[0u8; 4][..cs], ty, normalized);
                 out = vec![zero; total];
             }
@@ -1266,7 +1287,8 @@ impl<'a> Importer<'a> {
             let isz = component_size(index_ty);
             let ioffset = indices.offset();
             let ibytes = self.view_bytes(&indices.view())?;
-            let iend = ioffset as u64 + (isz * sparse_count) as u64;
+            let iend =
+                (ioffset as u64).saturating_add((isz as u64).saturating_mul(sparse_count as u64));
             if iend > ibytes.len() as u64 {
                 return Err(ImportError::AccessorOutOfBounds {
                     accessor: index,
@@ -1296,7 +1318,8 @@ impl<'a> Importer<'a> {
             let values = sparse.values();
             let voffset = values.offset();
             let vbytes = self.view_bytes(&values.view())?;
-            let vend = voffset as u64 + (layout.size * sparse_count) as u64;
+            let vend = (voffset as u64)
+                .saturating_add((layout.size as u64).saturating_mul(sparse_count as u64));
             if vend > vbytes.len() as u64 {
                 return Err(ImportError::AccessorOutOfBounds {
                     accessor: index,
@@ -1314,6 +1337,22 @@ impl<'a> Importer<'a> {
             }
         }
         Ok((out, n))
+    }
+
+    /// Takes `numbers` from the decode budget, or fails when too little is left.
+    fn spend_budget(
+        &mut self,
+        numbers: usize,
+        bad: &dyn Fn(String) -> ImportError,
+    ) -> Result<(), ImportError> {
+        if numbers > self.decode_budget {
+            return Err(bad(format!(
+                "{numbers} numbers exceed what is left of the decode budget ({}): accessors alias too much data",
+                self.decode_budget
+            )));
+        }
+        self.decode_budget -= numbers;
+        Ok(())
     }
 
     /// Reads numbers, rejecting NaN and infinities.
@@ -2208,6 +2247,189 @@ mod tests {
         assert_eq!(i, vec![1, 2, 0, 2, 3, 0]);
         let (_, i) = triangulate(Mode::Triangles, None, 4);
         assert_eq!(i, vec![0, 1, 2], "an incomplete last triangle is dropped");
+    }
+
+    /// Wraps JSON and a BIN chunk into a GLB.
+    fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+        let mut json = json.as_bytes().to_vec();
+        while json.len() % 4 != 0 {
+            json.push(b' ');
+        }
+        let mut bin = bin.to_vec();
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = b"glTF".to_vec();
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(&CHUNK_JSON.to_le_bytes());
+        out.extend_from_slice(&json);
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(&CHUNK_BIN.to_le_bytes());
+        out.extend_from_slice(&bin);
+        out
+    }
+
+    fn f32s(v: &[f32]) -> Vec<u8> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    /// One GLB exercising byteStride, normalised integer attributes, a triangle strip, a
+    /// sparse accessor without a buffer view, matrix nodes, a CUBICSPLINE rotation in
+    /// normalised shorts and an undecodable image.
+    #[test]
+    fn glb_with_strides_sparse_normalised_and_cubic_data() {
+        let mut bin = Vec::new();
+        let positions = [
+            [0.0f32, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ];
+        for p in positions {
+            bin.extend(f32s(&p));
+            bin.extend(f32s(&[99.0])); // padding inside the 16-byte stride
+        }
+        assert_eq!(bin.len(), 64);
+        bin.extend([255u8, 0, 51, 0, 255, 0, 0, 0, 255, 255, 255, 255]); // COLOR_0 u8 vec3
+        for uv in [[0u16, 0], [65535, 0], [0, 65535], [65535, 65535]] {
+            bin.extend(uv.iter().flat_map(|x| x.to_le_bytes()));
+        }
+        assert_eq!(bin.len(), 92);
+        bin.extend([2u8, 0, 0, 0]); // sparse index (u8) + padding
+        bin.extend(f32s(&[1.0, 2.0, 3.0])); // sparse value
+        assert_eq!(bin.len(), 108);
+        bin.extend(f32s(&[0.0, 1.0])); // times
+        let shorts: [i16; 24] = [
+            0, 0, 0, 0, /* */ 0, 0, 0, 32767, /* */ 0, 0, 0,
+            0, // key 0: in, value, out
+            0, 0, 0, 0, /* */ 0, 23170, 0, 23170, /* */ -32768, 0, 0, 0, // key 1
+        ];
+        bin.extend(shorts.iter().flat_map(|x| x.to_le_bytes()));
+        assert_eq!(bin.len(), 164);
+        bin.extend(b"notapng!");
+        let json = r#"{"asset":{"version":"2.0"},
+          "scene":0,"scenes":[{"nodes":[0,1]}],
+          "nodes":[{"mesh":0,"weights":[0.5],"matrix":[1,0,0,0, 0.5,1,0,0, 0,0,1,0, 0,0,0,1]},
+                   {"matrix":[2,0,0,0, 0,2,0,0, 0,0,2,0, 1,2,3,1]}],
+          "meshes":[{"primitives":[{"mode":5,"material":0,
+             "attributes":{"POSITION":0,"COLOR_0":1,"TEXCOORD_0":2},
+             "targets":[{"POSITION":3}]}]}],
+          "materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}],
+          "textures":[{"source":0}],
+          "images":[{"bufferView":7,"mimeType":"image/png"}],
+          "buffers":[{"byteLength":172}],
+          "bufferViews":[{"buffer":0,"byteLength":64,"byteStride":16},
+                         {"buffer":0,"byteOffset":64,"byteLength":12},
+                         {"buffer":0,"byteOffset":76,"byteLength":16},
+                         {"buffer":0,"byteOffset":92,"byteLength":4},
+                         {"buffer":0,"byteOffset":96,"byteLength":12},
+                         {"buffer":0,"byteOffset":108,"byteLength":8},
+                         {"buffer":0,"byteOffset":116,"byteLength":48},
+                         {"buffer":0,"byteOffset":164,"byteLength":8}],
+          "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+                       {"bufferView":1,"componentType":5121,"normalized":true,"count":4,"type":"VEC3"},
+                       {"bufferView":2,"componentType":5123,"normalized":true,"count":4,"type":"VEC2"},
+                       {"componentType":5126,"count":4,"type":"VEC3",
+                        "sparse":{"count":1,"indices":{"bufferView":3,"componentType":5121},
+                                  "values":{"bufferView":4}}},
+                       {"bufferView":5,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]},
+                       {"bufferView":6,"componentType":5122,"normalized":true,"count":6,"type":"VEC4"}],
+          "animations":[{"channels":[{"sampler":0,"target":{"node":1,"path":"rotation"}}],
+                         "samplers":[{"input":4,"output":5,"interpolation":"CUBICSPLINE"}]}]}"#;
+        let (rig, warnings) = load_slice_with_warnings(&glb(json, &bin), None).unwrap();
+
+        let p = &rig.meshes[0].primitives[0];
+        let expected: Vec<Vec3> = positions.iter().map(|&a| Vec3::from_array(a)).collect();
+        assert_eq!(p.positions, expected, "byteStride skips the padding");
+        let colors = p.colors.as_ref().unwrap();
+        assert_eq!(
+            colors[0],
+            Vec4::new(1.0, 0.0, 0.2, 1.0),
+            "u8 normalised, alpha 1"
+        );
+        assert_eq!(p.uvs.as_ref().unwrap()[3], Vec2::ONE);
+        assert_eq!(p.indices, vec![0, 1, 2, 1, 3, 2], "strip → list");
+        let target = p.targets[0].positions.as_ref().unwrap();
+        assert_eq!(target[2], Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(
+            target[0],
+            Vec3::ZERO,
+            "sparse without a view starts from zeros"
+        );
+        assert_eq!(rig.meshes[0].weights, vec![0.0]);
+        assert_eq!(rig.nodes[0].weights, Some(vec![0.5]));
+
+        assert!(rig.nodes[0].rest_matrix.is_some(), "sheared matrix is kept");
+        assert!(rig.nodes[1].rest_matrix.is_none());
+        assert_eq!(rig.nodes[1].rest.translation, Vec3::new(1.0, 2.0, 3.0));
+        assert!(
+            (rig.nodes[1].rest.scale - Vec3::splat(2.0))
+                .abs()
+                .max_element()
+                < 1e-6
+        );
+
+        let ch = &rig.clips[0].channels[0];
+        assert_eq!(ch.interpolation, Interpolation::CubicSpline);
+        assert_eq!(
+            (ch.components, ch.values.len()),
+            (4, 24),
+            "in, value, out per key"
+        );
+        assert_eq!(ch.values[7], 1.0);
+        assert_eq!(ch.values[17], 23170.0 / 32767.0);
+        assert_eq!(ch.values[20], -1.0, "-32768 clamps to -1");
+
+        assert!(rig.images.is_empty());
+        assert_eq!(rig.materials[0].base_color_texture, None);
+        assert!(
+            matches!(
+                warnings.as_slice(),
+                [ImportWarning::ImageDropped { image: 0, .. }]
+            ),
+            "{warnings:?}"
+        );
+    }
+
+    #[test]
+    fn external_files_resolve_next_to_the_gltf() {
+        let dir = std::env::temp_dir().join(format!("rigblend-import-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bin = f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        std::fs::write(dir.join("tri angle.bin"), &bin).unwrap();
+        let json = r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":36,"uri":"tri%20angle.bin"}],
+            "bufferViews":[{"buffer":0,"byteLength":36}],
+            "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
+        std::fs::write(dir.join("tri.gltf"), json).unwrap();
+        let rig = load(&dir.join("tri.gltf"));
+        std::fs::remove_dir_all(&dir).unwrap();
+        let rig = rig.unwrap();
+        assert_eq!(rig.meshes[0].primitives[0].positions[1], Vec3::X);
+        assert_eq!(
+            rig.meshes[0].primitives[0].indices,
+            vec![0, 1, 2],
+            "generated"
+        );
+    }
+
+    #[test]
+    fn accessor_types_are_checked_against_their_use() {
+        // POSITION as normalised u8 is not core glTF (it needs KHR_mesh_quantization).
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}}],
+            "bufferViews":[{{"buffer":0,"byteLength":4}}],
+            "accessors":[{{"bufferView":0,"componentType":5121,"normalized":true,"count":1,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}]}}"#
+        );
+        let err = load_slice(json.as_bytes(), None).unwrap_err();
+        assert!(
+            matches!(err, ImportError::Accessor { accessor: 0, .. }),
+            "{err}"
+        );
     }
 
     #[test]

@@ -434,7 +434,7 @@ fn a_declared_count_beyond_the_view_is_an_error_not_an_allocation() {
         load_str(&triangle_with_count(3)).unwrap().meshes[0].primitives[0].vertex_count(),
         3
     );
-    for count in [4usize, 1 << 40, usize::MAX / 16] {
+    for count in [4usize, 1 << 40, usize::MAX / 16, usize::MAX] {
         let err = load_str(&triangle_with_count(count)).unwrap_err();
         assert!(
             matches!(
