@@ -1,9 +1,9 @@
 //! glTF import: the only module that touches the `gltf` crate.
 //!
 //! [`load`] and [`load_slice`] turn a `.glb` or `.gltf` file (external `.bin`/image files or
-//! data URIs) into a plain [`Rig`]. The `gltf` crate parses and validates the JSON (every
-//! index reference, enum value and required extension); everything that touches bytes is
-//! done here, because a declared size in the JSON must never turn into an allocation or a
+//! data URIs) into a plain [`Rig`]. The `gltf` crate deserialises and validates the JSON
+//! (index references, enum values, required extensions: none are supported, so a file that
+//! requires one is rejected); everything that touches bytes is done here, because a declared size in the JSON must never turn into an allocation or a
 //! read beyond what the file really holds:
 //!
 //! - the GLB container is split here (header length, chunk lengths checked against the data);
@@ -21,13 +21,31 @@
 //!   renormalise after interpolating); a zero-length STEP or LINEAR keyframe is an error.
 //! - A joint index out of range of the skin is an error when its weight is non-zero; with
 //!   weight zero it is replaced by 0 (the specification asks writers for 0 there).
-//! - Only buffers, images and accessors that the rig uses are read.
+//! - Only buffers, images and accessors that the rig uses are read, so a broken object
+//!   nothing refers to does not fail the load.
+//! - Memory is bounded by the input: besides the bounds checks, all accessor reads together
+//!   may produce at most [`DECODED_NUMBERS_PER_INPUT_BYTE`] numbers per input byte (plus
+//!   [`MAX_ZERO_FILLED_COMPONENTS`]), so aliasing accessors cannot multiply a small file.
+//!
+//! Where the `gltf` crate (1.4) is stricter than the specification, the JSON is adjusted
+//! before it sees it, or its complaint is ignored and the case handled here (each with a
+//! test in `tests/invalid_corpus.rs` via the validator corpus):
+//! - accessors without `bufferView` read as zeros (then sparse substitution), capped;
+//! - primitives without `POSITION` become empty primitives (nothing to draw);
+//! - textures without a core `source` (extension-only images) are treated as untextured;
+//! - integral numbers written as floats (`1.0`) are read as integers; `extras` are ignored;
+//! - scenes without `nodes` are empty; channels without a target node
+//!   (`KHR_animation_pointer`) and channels whose input has no data are skipped with a warning;
+//! - a buffer without `uri` in a `.gltf` (data "supplied by other means") reads as zeros with
+//!   a warning; in a GLB it must be buffer 0 and the BIN chunk must exist;
+//! - indices the crate's validation would use unchecked (a primitive's `POSITION`, channel
+//!   targets) are checked first, so validation itself cannot panic.
 
 use std::borrow::Cow;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::fmt;
-use std::io::{Cursor, Read};
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -275,7 +293,7 @@ pub enum ImportWarning {
         /// Why.
         reason: String,
     },
-    /// A buffer without `uri` outside a GLB was read as zeros.
+    /// A buffer without `uri` in a `.gltf` (no data in the file) was read as zeros.
     BufferZeroFilled {
         /// Buffer index.
         buffer: usize,
@@ -354,7 +372,8 @@ pub fn load_slice_with_warnings(
     bytes: &[u8],
     base_dir: Option<&Path>,
 ) -> Result<(Rig, Vec<ImportWarning>), ImportError> {
-    let (json, blob) = if bytes.starts_with(b"glTF") {
+    let is_glb = bytes.starts_with(b"glTF");
+    let (json, blob) = if is_glb {
         split_glb(bytes)?
     } else {
         (bytes, None)
@@ -372,6 +391,7 @@ pub fn load_slice_with_warnings(
     let document = gltf::Document::from_json_without_validation(root);
     let mut importer = Importer {
         doc: &document,
+        is_glb,
         blob,
         base_dir,
         buffers: HashMap::new(),
@@ -385,578 +405,16 @@ pub fn load_slice_with_warnings(
     Ok((rig, importer.warnings))
 }
 
-// ---------------------------------------------------------------------------------------
-// Container, JSON and files
+mod accessor;
+mod container;
 
-const GLB_HEADER: usize = 12;
-const CHUNK_JSON: u32 = 0x4E4F_534A;
-const CHUNK_BIN: u32 = 0x004E_4942;
-
-fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
-    let b = bytes.get(at..at.checked_add(4)?)?;
-    Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-}
-
-/// Splits a GLB into its JSON chunk and optional BIN chunk, checking every length against
-/// the bytes actually present.
-fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), ImportError> {
-    let glb = |reason: String| ImportError::Glb { reason };
-    let (Some(version), Some(length)) = (le_u32(bytes, 4), le_u32(bytes, 8)) else {
-        return Err(glb(format!("header truncated ({} bytes)", bytes.len())));
-    };
-    if version != 2 {
-        return Err(glb(format!("version {version}, expected 2")));
-    }
-    let length = length as usize;
-    if length < GLB_HEADER || length > bytes.len() {
-        return Err(glb(format!(
-            "header length {length} but the file has {} bytes",
-            bytes.len()
-        )));
-    }
-    let data = &bytes[..length];
-    let mut at = GLB_HEADER;
-    let mut json = None;
-    let mut bin = None;
-    let mut chunk_index = 0usize;
-    while at < data.len() {
-        let (Some(chunk_len), Some(kind)) = (le_u32(data, at), le_u32(data, at + 4)) else {
-            return Err(glb(format!(
-                "chunk {chunk_index}: header truncated at byte {at}"
-            )));
-        };
-        let start = at + 8;
-        let end = start
-            .checked_add(chunk_len as usize)
-            .filter(|&e| e <= data.len())
-            .ok_or_else(|| {
-                glb(format!(
-                    "chunk {chunk_index}: length {chunk_len} at byte {start} runs past the end ({})",
-                    data.len()
-                ))
-            })?;
-        let body = &data[start..end];
-        match kind {
-            CHUNK_JSON if chunk_index == 0 => json = Some(body),
-            CHUNK_JSON => return Err(glb(format!("chunk {chunk_index}: second JSON chunk"))),
-            CHUNK_BIN if chunk_index == 1 => bin = Some(body),
-            CHUNK_BIN => {
-                return Err(glb(format!(
-                    "chunk {chunk_index}: BIN chunk must be the second chunk, and only one"
-                )))
-            }
-            _ if chunk_index == 0 => {
-                return Err(glb("first chunk is not JSON".to_string()));
-            }
-            // Unknown chunk types are skipped, as the specification asks.
-            _ => {}
-        }
-        at = end;
-        chunk_index += 1;
-    }
-    let json = json.ok_or_else(|| glb("no JSON chunk".to_string()))?;
-    Ok((json, bin))
-}
-
-/// Runs the `gltf` crate's validation, ignoring what the specification allows and this
-/// importer handles itself: accessors without a buffer view (zeros, maybe sparse),
-/// primitives without `POSITION`, textures without a core `source`.
-///
-/// An accessor whose `type` or `componentType` is not in the specification's list is only
-/// an error when something reads it; those accessors are returned.
-fn validate(root: &gltf::json::Root) -> Result<Vec<usize>, ImportError> {
-    use gltf::json::validation::{Error as V, Validate};
-    let mut errors: Vec<(String, V)> = Vec::new();
-    root.validate(root, gltf::json::Path::new, &mut |path, error| {
-        errors.push((json_pointer(&path().0), error));
-    });
-    let mut unreadable = Vec::new();
-    errors.retain(|(pointer, error)| {
-        let parts: Vec<&str> = pointer.split('/').collect();
-        let tolerated = match (error, parts.as_slice()) {
-            (
-                V::Missing,
-                ["", "accessors", _, "bufferView"]
-                | ["", "meshes", _, "primitives", _, "attributes", "POSITION"]
-                | ["", "textures", _, "source"],
-            ) => true,
-            (V::Invalid, ["", "accessors", index, "type" | "componentType"]) => {
-                unreadable.extend(index.parse::<usize>().ok());
-                true
-            }
-            _ => false,
-        };
-        !tolerated
-    });
-    let more = errors.len().saturating_sub(1);
-    let Some((pointer, kind)) = errors.into_iter().next() else {
-        return Ok(unreadable);
-    };
-    if kind == V::Unsupported {
-        if let Some(index) = pointer
-            .strip_prefix("/extensionsRequired/")
-            .and_then(|s| s.parse::<usize>().ok())
-        {
-            return Err(ImportError::UnsupportedExtension {
-                name: root
-                    .extensions_required
-                    .get(index)
-                    .cloned()
-                    .unwrap_or_default(),
-                index,
-            });
-        }
-    }
-    let reason = match kind {
-        V::IndexOutOfBounds => "index out of bounds",
-        V::Invalid => "invalid value",
-        V::Missing => "missing required value",
-        V::Oversize => "size or offset too large",
-        V::Unsupported => "unsupported",
-    };
-    Err(ImportError::Validation {
-        pointer,
-        reason: reason.into(),
-        more,
-    })
-}
-
-/// Prepares the raw JSON for the `gltf` crate, whose schema is stricter than the
-/// specification in a few places, and checks what its validation would index unchecked.
-/// Returns the textures that have no core `source`.
-///
-/// - integral numbers written as floats (`1.0`) become integers (JSON does not distinguish);
-/// - `extras` are dropped (any JSON value is allowed there; rigblend does not use them);
-/// - a scene without `nodes` gets an empty list;
-/// - channels without a target node (`KHR_animation_pointer`) are dropped with a warning;
-/// - a primitive's `POSITION` must name an existing accessor.
-fn prepare_json(
-    value: &mut serde_json::Value,
-    warnings: &mut Vec<ImportWarning>,
-) -> Result<Vec<usize>, ImportError> {
-    use serde_json::Value;
-    fn normalise(v: &mut Value) {
-        match v {
-            Value::Number(n) => {
-                if let Some(f) = n.as_f64().filter(|_| !n.is_i64() && !n.is_u64()) {
-                    if f.fract() == 0.0 && f.abs() < 9.0e15 {
-                        *v = if f < 0.0 {
-                            Value::from(f as i64)
-                        } else {
-                            Value::from(f as u64)
-                        };
-                    }
-                }
-            }
-            Value::Array(a) => a.iter_mut().for_each(normalise),
-            Value::Object(o) => {
-                o.remove("extras");
-                o.values_mut().for_each(normalise);
-            }
-            _ => {}
-        }
-    }
-    normalise(value);
-    let Some(root) = value.as_object_mut() else {
-        return Err(ImportError::Json {
-            reason: "top level is not an object".into(),
-        });
-    };
-    if let Some(Value::Array(scenes)) = root.get_mut("scenes") {
-        for scene in scenes.iter_mut().filter_map(Value::as_object_mut) {
-            scene
-                .entry("nodes")
-                .or_insert_with(|| Value::Array(Vec::new()));
-        }
-    }
-    let node_count = root
-        .get("nodes")
-        .and_then(Value::as_array)
-        .map_or(0, Vec::len);
-    if let Some(Value::Array(animations)) = root.get_mut("animations") {
-        for (a, animation) in animations.iter_mut().enumerate() {
-            let sampler_count = animation
-                .get("samplers")
-                .and_then(Value::as_array)
-                .map_or(0, Vec::len);
-            if let Some(Value::Array(channels)) = animation.get("channels") {
-                for (c, channel) in channels.iter().enumerate() {
-                    let node = channel.get("target").and_then(|t| t.get("node"));
-                    let checks = [
-                        ("target/node", node, node_count),
-                        ("sampler", channel.get("sampler"), sampler_count),
-                    ];
-                    for (field, index, len) in checks {
-                        if index.is_some_and(|i| i.as_u64().is_none_or(|i| i as usize >= len)) {
-                            return Err(ImportError::Validation {
-                                pointer: format!("/animations/{a}/channels/{c}/{field}"),
-                                reason: "index out of bounds".into(),
-                                more: 0,
-                            });
-                        }
-                    }
-                }
-            }
-            if let Some(Value::Array(channels)) = animation.get_mut("channels") {
-                let before = channels.len();
-                channels.retain(|c| c.get("target").is_none_or(|t| t.get("node").is_some()));
-                if channels.len() < before {
-                    warnings.push(ImportWarning::ChannelsSkipped {
-                        animation: a,
-                        count: before - channels.len(),
-                    });
-                }
-            }
-        }
-    }
-    let accessor_count = root
-        .get("accessors")
-        .and_then(Value::as_array)
-        .map_or(0, Vec::len);
-    if let Some(Value::Array(meshes)) = root.get("meshes") {
-        for (m, mesh) in meshes.iter().enumerate() {
-            let Some(Value::Array(primitives)) = mesh.get("primitives") else {
-                continue;
-            };
-            for (p, primitive) in primitives.iter().enumerate() {
-                let Some(position) = primitive.get("attributes").and_then(|a| a.get("POSITION"))
-                else {
-                    continue;
-                };
-                if position
-                    .as_u64()
-                    .is_none_or(|i| i as usize >= accessor_count)
-                {
-                    return Err(ImportError::Validation {
-                        pointer: format!("/meshes/{m}/primitives/{p}/attributes/POSITION"),
-                        reason: "index out of bounds".into(),
-                        more: 0,
-                    });
-                }
-            }
-        }
-    }
-    let sourceless = match root.get("textures") {
-        Some(Value::Array(textures)) => textures
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.get("source").is_none())
-            .map(|(i, _)| i)
-            .collect(),
-        _ => Vec::new(),
-    };
-    Ok(sourceless)
-}
-
-/// Turns the `gltf` crate's path (`meshes[0].primitives[1].indices`) into a JSON pointer.
-fn json_pointer(path: &str) -> String {
-    let mut out = String::with_capacity(path.len() + 1);
-    for part in path.split('.') {
-        let mut rest = part;
-        if let Some(open) = rest.find('[') {
-            out.push('/');
-            out.push_str(&rest[..open]);
-            rest = &rest[open..];
-            while let Some(close) = rest.find(']') {
-                out.push('/');
-                out.push_str(rest[1..close].trim_matches('"'));
-                rest = &rest[close + 1..];
-            }
-        } else {
-            out.push('/');
-            out.push_str(rest);
-        }
-    }
-    if out.is_empty() {
-        out.push('/');
-    }
-    out
-}
-
-/// Reads a whole file, refusing files over `limit` (or [`MAX_FILE_BYTES`]) before reading.
-fn read_file(path: &Path, limit: Option<u64>) -> Result<Vec<u8>, ImportError> {
-    let io = |source| ImportError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let len = file.metadata().map_err(io)?.len();
-    let limit = limit.unwrap_or(MAX_FILE_BYTES).min(MAX_FILE_BYTES);
-    if len > MAX_FILE_BYTES {
-        return Err(io(std::io::Error::other(format!(
-            "file of {len} bytes exceeds the {MAX_FILE_BYTES}-byte limit"
-        ))));
-    }
-    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
-    file.take(limit).read_to_end(&mut bytes).map_err(io)?;
-    Ok(bytes)
-}
-
-fn short_uri(uri: &str) -> String {
-    if uri.len() <= 64 {
-        uri.to_string()
-    } else {
-        let cut = (0..=64)
-            .rev()
-            .find(|&i| uri.is_char_boundary(i))
-            .unwrap_or(0);
-        format!("{}…", &uri[..cut])
-    }
-}
-
-/// Decodes standard or URL-safe base64, ignoring ASCII whitespace; `None` when malformed.
-fn decode_base64(text: &str) -> Option<Vec<u8>> {
-    fn sextet(c: u8) -> Option<u32> {
-        Some(match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            _ => return None,
-        } as u32)
-    }
-    let body = text.trim_end_matches(|c: char| c == '=' || c.is_ascii_whitespace());
-    let mut out = Vec::with_capacity(body.len() / 4 * 3 + 3);
-    let mut acc = 0u32;
-    let mut bits = 0u32;
-    for &c in body.as_bytes() {
-        if c.is_ascii_whitespace() {
-            continue;
-        }
-        acc = (acc << 6) | sextet(c)?;
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            out.push((acc >> bits) as u8);
-            acc &= (1 << bits) - 1;
-        }
-    }
-    // A single leftover sextet cannot encode a byte.
-    (bits < 6).then_some(out)
-}
-
-/// Decodes `%XX` escapes of a relative URI into a path string.
-fn percent_decode(uri: &str) -> Option<String> {
-    let bytes = uri.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8(out).ok()
-}
-
-/// What a URI refers to.
-enum UriData {
-    /// Bytes decoded from a data URI.
-    Embedded(Vec<u8>),
-    /// A file relative to the base directory.
-    File(PathBuf),
-}
-
-fn resolve_uri(uri: &str, base_dir: Option<&Path>, pointer: &str) -> Result<UriData, ImportError> {
-    let err = |reason: &str| ImportError::Uri {
-        pointer: pointer.to_string(),
-        uri: short_uri(uri),
-        reason: reason.to_string(),
-    };
-    if let Some(rest) = uri.strip_prefix("data:") {
-        let comma = rest
-            .find(',')
-            .ok_or_else(|| err("data URI without a comma"))?;
-        let (meta, payload) = (&rest[..comma], &rest[comma + 1..]);
-        if !meta.ends_with(";base64") {
-            return Err(err("only base64 data URIs are supported"));
-        };
-        let bytes = decode_base64(payload).ok_or_else(|| err("malformed base64"))?;
-        return Ok(UriData::Embedded(bytes));
-    }
-    // Anything with a scheme (`http:`, `file:` …) is not a relative reference.
-    if let Some(colon) = uri.find(':') {
-        let scheme = &uri[..colon];
-        if !scheme.is_empty()
-            && scheme
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
-            && !uri[..colon].contains('/')
-        {
-            return Err(err("only data URIs and relative paths are supported"));
-        }
-    }
-    if uri.starts_with('/') || uri.starts_with('\\') {
-        return Err(err("absolute paths are not relative URIs"));
-    }
-    let base = base_dir.ok_or_else(|| err("external file but no base directory was given"))?;
-    let decoded = percent_decode(uri).ok_or_else(|| err("malformed percent-encoding"))?;
-    let decoded = decoded.split(['?', '#']).next().unwrap_or_default();
-    if decoded.is_empty() {
-        return Err(err("empty path"));
-    }
-    Ok(UriData::File(base.join(decoded)))
-}
-
-// ---------------------------------------------------------------------------------------
-// Accessors
-
-/// The component types (and normalisation) a use of an accessor allows.
-#[derive(Clone, Copy)]
-enum Allowed {
-    /// `FLOAT` only.
-    Float,
-    /// `FLOAT`, or normalised `UNSIGNED_BYTE`/`UNSIGNED_SHORT`.
-    FloatOrUnorm,
-    /// `FLOAT`, or normalised `BYTE`/`UNSIGNED_BYTE`/`SHORT`/`UNSIGNED_SHORT`.
-    FloatOrNorm,
-    /// Non-normalised `UNSIGNED_BYTE`/`UNSIGNED_SHORT`.
-    SmallUint,
-    /// Non-normalised `UNSIGNED_BYTE`/`UNSIGNED_SHORT`/`UNSIGNED_INT`.
-    Uint,
-}
-
-impl Allowed {
-    fn accepts(self, ty: DataType, normalized: bool) -> bool {
-        use DataType::{F32, I16, I8, U16, U32, U8};
-        match self {
-            Self::Float => ty == F32 && !normalized,
-            Self::FloatOrUnorm => {
-                (ty == F32 && !normalized) || (normalized && matches!(ty, U8 | U16))
-            }
-            Self::FloatOrNorm => {
-                (ty == F32 && !normalized) || (normalized && matches!(ty, I8 | U8 | I16 | U16))
-            }
-            Self::SmallUint => !normalized && matches!(ty, U8 | U16),
-            Self::Uint => !normalized && matches!(ty, U8 | U16 | U32),
-        }
-    }
-
-    fn describe(self) -> &'static str {
-        match self {
-            Self::Float => "FLOAT",
-            Self::FloatOrUnorm => "FLOAT or normalised UNSIGNED_BYTE/UNSIGNED_SHORT",
-            Self::FloatOrNorm => "FLOAT or a normalised 8/16-bit integer",
-            Self::SmallUint => "UNSIGNED_BYTE or UNSIGNED_SHORT (not normalised)",
-            Self::Uint => "UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT (not normalised)",
-        }
-    }
-}
-
-fn component_size(ty: DataType) -> usize {
-    match ty {
-        DataType::I8 | DataType::U8 => 1,
-        DataType::I16 | DataType::U16 => 2,
-        DataType::U32 | DataType::F32 => 4,
-    }
-}
-
-fn dimension_name(d: Dimensions) -> &'static str {
-    match d {
-        Dimensions::Scalar => "SCALAR",
-        Dimensions::Vec2 => "VEC2",
-        Dimensions::Vec3 => "VEC3",
-        Dimensions::Vec4 => "VEC4",
-        Dimensions::Mat2 => "MAT2",
-        Dimensions::Mat3 => "MAT3",
-        Dimensions::Mat4 => "MAT4",
-    }
-}
-
-/// Byte layout of one element: where each component starts. Matrix columns of 1- and 2-byte
-/// components start on 4-byte boundaries, as the specification requires.
-struct ElementLayout {
-    offsets: Vec<usize>,
-    size: usize,
-}
-
-fn element_layout(dims: Dimensions, ty: DataType) -> ElementLayout {
-    let cs = component_size(ty);
-    let (columns, rows) = match dims {
-        Dimensions::Scalar => (1, 1),
-        Dimensions::Vec2 => (1, 2),
-        Dimensions::Vec3 => (1, 3),
-        Dimensions::Vec4 => (1, 4),
-        Dimensions::Mat2 => (2, 2),
-        Dimensions::Mat3 => (3, 3),
-        Dimensions::Mat4 => (4, 4),
-    };
-    let column_bytes = if columns > 1 {
-        (rows * cs).next_multiple_of(4)
-    } else {
-        rows * cs
-    };
-    let offsets = (0..columns)
-        .flat_map(|c| (0..rows).map(move |r| c * column_bytes + r * cs))
-        .collect();
-    ElementLayout {
-        offsets,
-        size: columns * column_bytes,
-    }
-}
-
-/// Reads one component as a number: normalised integers per the specification
-/// (`max(c / 127, −1)` and so on), other integers as their value.
-fn decode_f32(bytes: &[u8], ty: DataType, normalized: bool) -> f32 {
-    match ty {
-        DataType::F32 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
-        DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f32,
-        DataType::I8 => {
-            let v = bytes[0] as i8 as f32;
-            if normalized {
-                (v / 127.0).max(-1.0)
-            } else {
-                v
-            }
-        }
-        DataType::U8 => {
-            let v = f32::from(bytes[0]);
-            if normalized {
-                v / 255.0
-            } else {
-                v
-            }
-        }
-        DataType::I16 => {
-            let v = f32::from(i16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized {
-                (v / 32767.0).max(-1.0)
-            } else {
-                v
-            }
-        }
-        DataType::U16 => {
-            let v = f32::from(u16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized {
-                v / 65535.0
-            } else {
-                v
-            }
-        }
-    }
-}
-
-fn decode_u32(bytes: &[u8], ty: DataType) -> u32 {
-    match ty {
-        DataType::U8 => u32::from(bytes[0]),
-        DataType::U16 => u32::from(u16::from_le_bytes([bytes[0], bytes[1]])),
-        DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
-        DataType::I8 => bytes[0] as i8 as u32,
-        DataType::I16 => i16::from_le_bytes([bytes[0], bytes[1]]) as u32,
-        DataType::F32 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as u32,
-    }
-}
-
-// ---------------------------------------------------------------------------------------
-// The importer
+use accessor::{component_size, decode_f32, decode_u32, dimension_name, element_layout, Allowed};
+use container::{prepare_json, read_file, resolve_uri, split_glb, validate, UriData};
 
 struct Importer<'a> {
     doc: &'a gltf::Document,
+    /// Whether the input was a GLB (then a buffer without uri is its BIN chunk).
+    is_glb: bool,
     blob: Option<&'a [u8]>,
     base_dir: Option<&'a Path>,
     /// Buffers read so far, truncated to their declared `byteLength`.
@@ -1097,31 +555,30 @@ impl<'a> Importer<'a> {
             reason: format!("byteLength is {declared} but only {actual} bytes are available"),
         };
         let data: Cow<'a, [u8]> = match buffer.source() {
-            gltf::buffer::Source::Bin => {
+            gltf::buffer::Source::Bin if self.is_glb => {
                 if index != 0 {
                     return Err(ImportError::Buffer {
                         buffer: index,
-                        reason: "only buffer 0 may refer to the GLB BIN chunk".into(),
+                        reason: "no uri, and only buffer 0 may refer to the GLB BIN chunk".into(),
                     });
                 }
-                match self.blob {
-                    Some(blob) => Cow::Borrowed(blob),
-                    None => {
-                        // Outside a GLB the data is "supplied by other means" that we do
-                        // not have; read it as zeros, as for an accessor without a view.
-                        if declared > MAX_ZERO_FILLED_COMPONENTS * 4 {
-                            return Err(ImportError::Buffer {
-                                buffer: index,
-                                reason: format!(
-                                    "no uri and no GLB BIN chunk, and {declared} bytes are too many to zero-fill"
-                                ),
-                            });
-                        }
-                        self.warnings
-                            .push(ImportWarning::BufferZeroFilled { buffer: index });
-                        return Ok(Cow::Owned(vec![0; declared]));
-                    }
+                Cow::Borrowed(self.blob.ok_or_else(|| ImportError::Buffer {
+                    buffer: index,
+                    reason: "no uri and the GLB has no BIN chunk".into(),
+                })?)
+            }
+            gltf::buffer::Source::Bin => {
+                // In a .gltf the data is "supplied by other means" that we do not have;
+                // read it as zeros, as for an accessor without a buffer view.
+                if declared > MAX_ZERO_FILLED_COMPONENTS * 4 {
+                    return Err(ImportError::Buffer {
+                        buffer: index,
+                        reason: format!("no uri, and {declared} bytes are too many to zero-fill"),
+                    });
                 }
+                self.warnings
+                    .push(ImportWarning::BufferZeroFilled { buffer: index });
+                return Ok(Cow::Owned(vec![0; declared]));
             }
             gltf::buffer::Source::Uri(uri) => {
                 let pointer = format!("/buffers/{index}");
@@ -2189,53 +1646,8 @@ fn check_joint_ranges(rig: &mut Rig) -> Result<(), ImportError> {
 
 #[cfg(test)]
 mod tests {
+    use super::container::{CHUNK_BIN, CHUNK_JSON};
     use super::*;
-
-    #[test]
-    fn base64_round_values() {
-        assert_eq!(decode_base64("AAECAw==").unwrap(), vec![0, 1, 2, 3]);
-        assert_eq!(decode_base64("AAEC").unwrap(), vec![0, 1, 2]);
-        assert_eq!(decode_base64("AAE").unwrap(), vec![0, 1]);
-        assert!(decode_base64("A").is_none(), "one sextet encodes no byte");
-        assert!(decode_base64("AA*A").is_none());
-    }
-
-    #[test]
-    fn pointer_from_gltf_path() {
-        assert_eq!(
-            json_pointer("meshes[0].primitives[1].indices"),
-            "/meshes/0/primitives/1/indices"
-        );
-        assert_eq!(
-            json_pointer("extensionsRequired[2]"),
-            "/extensionsRequired/2"
-        );
-        assert_eq!(json_pointer("asset"), "/asset");
-    }
-
-    #[test]
-    fn normalised_integers_follow_the_specification() {
-        assert_eq!(decode_f32(&[0x81], DataType::I8, true), -1.0);
-        assert_eq!(
-            decode_f32(&[0x80], DataType::I8, true),
-            -1.0,
-            "−128 clamps to −1"
-        );
-        assert_eq!(decode_f32(&[127], DataType::I8, true), 1.0);
-        assert_eq!(decode_f32(&[255], DataType::U8, true), 1.0);
-        assert_eq!(decode_f32(&[0xff, 0xff], DataType::U16, true), 1.0);
-        assert_eq!(decode_f32(&[0x01, 0x80], DataType::I16, true), -1.0);
-        assert_eq!(decode_f32(&[7], DataType::U8, false), 7.0);
-    }
-
-    #[test]
-    fn matrix_columns_are_padded_for_small_components() {
-        let l = element_layout(Dimensions::Mat3, DataType::U8);
-        assert_eq!(l.size, 12);
-        assert_eq!(l.offsets, vec![0, 1, 2, 4, 5, 6, 8, 9, 10]);
-        let l = element_layout(Dimensions::Vec3, DataType::F32);
-        assert_eq!((l.size, l.offsets.len()), (12, 3));
-    }
 
     #[test]
     fn strips_and_fans_follow_the_specification() {
@@ -2419,31 +1831,14 @@ mod tests {
     #[test]
     fn accessor_types_are_checked_against_their_use() {
         // POSITION as normalised u8 is not core glTF (it needs KHR_mesh_quantization).
-        let json = format!(
-            r#"{{"asset":{{"version":"2.0"}},"buffers":[{{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}}],
-            "bufferViews":[{{"buffer":0,"byteLength":4}}],
-            "accessors":[{{"bufferView":0,"componentType":5121,"normalized":true,"count":1,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}}],
-            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}]}}"#
-        );
+        let json = r#"{"asset":{"version":"2.0"},"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],
+            "bufferViews":[{"buffer":0,"byteLength":4}],
+            "accessors":[{"bufferView":0,"componentType":5121,"normalized":true,"count":1,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}],
+            "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
         let err = load_slice(json.as_bytes(), None).unwrap_err();
         assert!(
             matches!(err, ImportError::Accessor { accessor: 0, .. }),
             "{err}"
         );
-    }
-
-    #[test]
-    fn glb_lengths_are_checked() {
-        let mut glb = b"glTF".to_vec();
-        glb.extend_from_slice(&2u32.to_le_bytes());
-        glb.extend_from_slice(&8u32.to_le_bytes());
-        assert!(matches!(split_glb(&glb), Err(ImportError::Glb { .. })));
-        let mut glb = b"glTF".to_vec();
-        glb.extend_from_slice(&2u32.to_le_bytes());
-        glb.extend_from_slice(&24u32.to_le_bytes());
-        glb.extend_from_slice(&1000u32.to_le_bytes());
-        glb.extend_from_slice(&CHUNK_JSON.to_le_bytes());
-        glb.extend_from_slice(b"{}  ");
-        assert!(matches!(split_glb(&glb), Err(ImportError::Glb { .. })));
     }
 }
