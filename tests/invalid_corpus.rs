@@ -121,6 +121,9 @@ fn invalid_corpus_loads_or_rejects_cleanly() {
             Outcome::Loaded => loaded += 1,
             Outcome::Rejected(kind, message) => {
                 *tally.entry(kind).or_default() += 1;
+                if message.contains('\n') {
+                    failures.push(format!("{rel}: message is not one line: {message:?}"));
+                }
                 if should_load {
                     failures.push(format!(
                         "{rel}: clean per validator but rejected: {message}"
@@ -145,6 +148,134 @@ fn invalid_corpus_loads_or_rejects_cleanly() {
         failures.len(),
         failures.join("\n")
     );
+}
+
+/// Single-byte corruptions of small sample files (deterministic positions, JSON and BIN
+/// alike) must load or fail cleanly, never panic.
+#[test]
+fn corrupted_samples_never_panic() {
+    let Some(dir) = corpus() else { return };
+    let samples = dir.join("../samples");
+    for rel in [
+        "BoxAnimated/glTF-Binary/BoxAnimated.glb",
+        "RiggedSimple/glTF-Binary/RiggedSimple.glb",
+        "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
+        "SimpleSkin/glTF/SimpleSkin.gltf",
+    ] {
+        let path = samples.join(rel);
+        let base = path.parent().map(Path::to_path_buf);
+        let original = std::fs::read(&path).unwrap();
+        // A small linear congruential generator: reproducible positions and values.
+        let mut state = 0x2545_f491_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as usize
+        };
+        let mut outcomes = [0usize; 2];
+        for _ in 0..2000 {
+            let mut bytes = original.clone();
+            let at = next() % bytes.len();
+            bytes[at] = (next() % 256) as u8;
+            let result =
+                std::panic::catch_unwind(|| gltf_import::load_slice(&bytes, base.as_deref()));
+            match result {
+                Ok(r) => outcomes[usize::from(r.is_err())] += 1,
+                Err(_) => panic!("{rel}: panicked with byte {at} changed to {}", bytes[at]),
+            }
+        }
+        println!(
+            "{rel}: {} loaded, {} rejected after corruption",
+            outcomes[0], outcomes[1]
+        );
+        // Truncations at every 97th byte.
+        for len in (0..original.len()).step_by(97) {
+            let r = std::panic::catch_unwind(|| {
+                gltf_import::load_slice(&original[..len], base.as_deref())
+            });
+            assert!(r.is_ok(), "{rel}: panicked when truncated to {len} bytes");
+            assert!(
+                r.unwrap().is_err(),
+                "{rel}: truncated to {len} bytes but loaded"
+            );
+        }
+    }
+}
+
+/// Every number in the JSON of small samples replaced, one at a time, by values that break
+/// indices, counts and offsets: each variant must load or fail cleanly, never panic.
+#[test]
+fn json_number_mutations_never_panic() {
+    fn numbers(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Number(_) => out.push(format!("/{}", path.join("/"))),
+            serde_json::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    path.push(i.to_string());
+                    numbers(x, path, out);
+                    path.pop();
+                }
+            }
+            serde_json::Value::Object(o) => {
+                for (k, x) in o {
+                    path.push(k.clone());
+                    numbers(x, path, out);
+                    path.pop();
+                }
+            }
+            _ => {}
+        }
+    }
+    let Some(dir) = corpus() else { return };
+    let samples = dir.join("../samples");
+    for rel in [
+        "RiggedSimple/glTF-Binary/RiggedSimple.glb",
+        "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
+        "InterpolationTest/glTF-Binary/InterpolationTest.glb",
+    ] {
+        let original = std::fs::read(samples.join(rel)).unwrap();
+        let u32_at = |o: usize| u32::from_le_bytes(original[o..o + 4].try_into().unwrap()) as usize;
+        let json_len = u32_at(12);
+        let json: serde_json::Value = serde_json::from_slice(&original[20..20 + json_len]).unwrap();
+        let bin = &original[20 + json_len..];
+        let mut pointers = Vec::new();
+        numbers(&json, &mut Vec::new(), &mut pointers);
+        let mut rejected = 0usize;
+        let mut loads = 0usize;
+        for pointer in &pointers {
+            let old = json.pointer(pointer).unwrap().as_f64().unwrap();
+            for replacement in [
+                serde_json::json!(0),
+                serde_json::json!(old + 1.0),
+                serde_json::json!(u32::MAX),
+                serde_json::json!(u64::MAX),
+                serde_json::json!(-1),
+                serde_json::json!(0.5),
+            ] {
+                let mut mutated = json.clone();
+                *mutated.pointer_mut(pointer).unwrap() = replacement.clone();
+                let mut text = serde_json::to_vec(&mutated).unwrap();
+                while text.len() % 4 != 0 {
+                    text.push(b' ');
+                }
+                let mut glb = b"glTF".to_vec();
+                glb.extend_from_slice(&2u32.to_le_bytes());
+                glb.extend_from_slice(&((20 + text.len() + bin.len()) as u32).to_le_bytes());
+                glb.extend_from_slice(&(text.len() as u32).to_le_bytes());
+                glb.extend_from_slice(b"JSON");
+                glb.extend_from_slice(&text);
+                glb.extend_from_slice(bin);
+                let result = std::panic::catch_unwind(|| gltf_import::load_slice(&glb, None));
+                let Ok(result) = result else {
+                    panic!("{rel}: panicked with {pointer} = {replacement}");
+                };
+                loads += 1;
+                rejected += usize::from(result.is_err());
+            }
+        }
+        println!("{rel}: {loads} number mutations, {rejected} rejected");
+    }
 }
 
 // ---- hand-made files ---------------------------------------------------------------------

@@ -203,6 +203,19 @@ pub(super) fn prepare_json(
                         ("target/node", node, node_count),
                         ("sampler", channel.get("sampler"), sampler_count),
                     ];
+                    // gltf-json 1.4 does not validate channel targets: check the path
+                    // here, or the crate would panic on an unknown one.
+                    let path = channel.get("target").and_then(|t| t.get("path"));
+                    let known = path.and_then(Value::as_str).is_some_and(|p| {
+                        matches!(p, "translation" | "rotation" | "scale" | "weights")
+                    });
+                    if node.is_some() && !known {
+                        return Err(ImportError::Validation {
+                            pointer: format!("/animations/{a}/channels/{c}/target/path"),
+                            reason: "invalid value".into(),
+                            more: 0,
+                        });
+                    }
                     for (field, index, len) in checks {
                         if index.is_some_and(|i| i.as_u64().is_none_or(|i| i as usize >= len)) {
                             return Err(ImportError::Validation {
@@ -253,15 +266,27 @@ pub(super) fn prepare_json(
             }
         }
     }
-    let sourceless = match root.get("textures") {
-        Some(Value::Array(textures)) => textures
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.get("source").is_none())
-            .map(|(i, _)| i)
-            .collect(),
-        _ => Vec::new(),
-    };
+    let image_count = root
+        .get("images")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let mut sourceless = Vec::new();
+    if let Some(Value::Array(textures)) = root.get("textures") {
+        for (t, texture) in textures.iter().enumerate() {
+            match texture.get("source") {
+                None => sourceless.push(t),
+                // gltf-json reads u32::MAX as "no source" and would skip its check.
+                Some(s) if s.as_u64().is_none_or(|i| i as usize >= image_count) => {
+                    return Err(ImportError::Validation {
+                        pointer: format!("/textures/{t}/source"),
+                        reason: "index out of bounds".into(),
+                        more: 0,
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+    }
     Ok(sourceless)
 }
 
