@@ -203,13 +203,16 @@ fn corrupted_samples_never_panic() {
     }
 }
 
-/// Every number in the JSON of small samples replaced, one at a time, by values that break
-/// indices, counts and offsets: each variant must load or fail cleanly, never panic.
+/// Every member and element of the JSON of small samples removed, replaced by a string or
+/// an empty array, and every number replaced by values that break indices, counts and
+/// offsets, one at a time: each variant must load or fail cleanly, never panic.
 #[test]
-fn json_number_mutations_never_panic() {
+fn json_mutations_never_panic() {
     fn numbers(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<String>) {
+        if !path.is_empty() {
+            out.push(format!("/{}", path.join("/")));
+        }
         match v {
-            serde_json::Value::Number(_) => out.push(format!("/{}", path.join("/"))),
             serde_json::Value::Array(a) => {
                 for (i, x) in a.iter().enumerate() {
                     path.push(i.to_string());
@@ -244,17 +247,40 @@ fn json_number_mutations_never_panic() {
         let mut rejected = 0usize;
         let mut loads = 0usize;
         for pointer in &pointers {
-            let old = json.pointer(pointer).unwrap().as_f64().unwrap();
-            for replacement in [
-                serde_json::json!(0),
-                serde_json::json!(old + 1.0),
-                serde_json::json!(u32::MAX),
-                serde_json::json!(u64::MAX),
-                serde_json::json!(-1),
-                serde_json::json!(0.5),
-            ] {
+            let value = json.pointer(pointer).unwrap();
+            let old = value.as_f64().unwrap_or(0.0);
+            let mut replacements = vec![
+                serde_json::Value::Null,
+                serde_json::json!("x"),
+                serde_json::json!([]),
+            ];
+            if value.is_number() {
+                replacements.extend([
+                    serde_json::json!(0),
+                    serde_json::json!(old + 1.0),
+                    serde_json::json!(u32::MAX),
+                    serde_json::json!(u64::MAX),
+                    serde_json::json!(-1),
+                    serde_json::json!(0.5),
+                ]);
+            }
+            for replacement in replacements {
                 let mut mutated = json.clone();
-                *mutated.pointer_mut(pointer).unwrap() = replacement.clone();
+                let (parent, key) = pointer.rsplit_once('/').unwrap();
+                if replacement.is_null() {
+                    // Null stands for "remove this member or element".
+                    match mutated.pointer_mut(parent).unwrap() {
+                        serde_json::Value::Object(o) => {
+                            o.remove(key);
+                        }
+                        serde_json::Value::Array(a) => {
+                            a.remove(key.parse::<usize>().unwrap());
+                        }
+                        _ => unreachable!(),
+                    }
+                } else {
+                    *mutated.pointer_mut(pointer).unwrap() = replacement.clone();
+                }
                 let mut text = serde_json::to_vec(&mutated).unwrap();
                 while text.len() % 4 != 0 {
                     text.push(b' ');
@@ -274,7 +300,7 @@ fn json_number_mutations_never_panic() {
                 rejected += usize::from(result.is_err());
             }
         }
-        println!("{rel}: {loads} number mutations, {rejected} rejected");
+        println!("{rel}: {loads} JSON mutations, {rejected} rejected");
     }
 }
 

@@ -138,9 +138,17 @@ pub(super) fn validate(root: &gltf::json::Root) -> Result<Vec<usize>, ImportErro
     })
 }
 
+/// Objects the JSON pass found that the `gltf` crate must not be asked about.
+pub(super) struct Prepared {
+    /// Textures without a core `source` (extension-only images): treated as untextured.
+    pub(super) sourceless_textures: Vec<usize>,
+    /// Images with neither `uri` nor `bufferView`, or a `bufferView` without `mimeType`.
+    pub(super) malformed_images: Vec<usize>,
+}
+
 /// Prepares the raw JSON for the `gltf` crate, whose schema is stricter than the
 /// specification in a few places, and checks what its validation would index unchecked.
-/// Returns the textures that have no core `source`.
+/// Returns what the importer must steer around (see [`Prepared`]).
 ///
 /// - integral numbers written as floats (`1.0`) become integers (JSON does not distinguish);
 /// - `extras` are dropped (any JSON value is allowed there; rigblend does not use them);
@@ -150,7 +158,7 @@ pub(super) fn validate(root: &gltf::json::Root) -> Result<Vec<usize>, ImportErro
 pub(super) fn prepare_json(
     value: &mut serde_json::Value,
     warnings: &mut Vec<ImportWarning>,
-) -> Result<Vec<usize>, ImportError> {
+) -> Result<Prepared, ImportError> {
     use serde_json::Value;
     fn normalise(v: &mut Value) {
         match v {
@@ -287,7 +295,24 @@ pub(super) fn prepare_json(
             }
         }
     }
-    Ok(sourceless)
+    // gltf 1.4 unwraps these when asked for an image's source; such images are dropped
+    // like undecodable ones.
+    let mut malformed_images = Vec::new();
+    if let Some(Value::Array(images)) = root.get("images") {
+        for (i, image) in images.iter().enumerate() {
+            let usable = match (image.get("bufferView"), image.get("uri")) {
+                (Some(_), _) => image.get("mimeType").is_some(),
+                (None, uri) => uri.is_some(),
+            };
+            if !usable {
+                malformed_images.push(i);
+            }
+        }
+    }
+    Ok(Prepared {
+        sourceless_textures: sourceless,
+        malformed_images,
+    })
 }
 
 /// Turns the `gltf` crate's path (`meshes[0].primitives[1].indices`) into a JSON pointer.

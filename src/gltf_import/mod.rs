@@ -383,7 +383,7 @@ pub fn load_slice_with_warnings(
             reason: e.to_string(),
         })?;
     let mut warnings = Vec::new();
-    let sourceless_textures = prepare_json(&mut value, &mut warnings)?;
+    let prepared = prepare_json(&mut value, &mut warnings)?;
     let root: gltf::json::Root = serde_json::from_value(value).map_err(|e| ImportError::Json {
         reason: e.to_string(),
     })?;
@@ -395,7 +395,7 @@ pub fn load_slice_with_warnings(
         blob,
         base_dir,
         buffers: HashMap::new(),
-        sourceless_textures,
+        prepared,
         unreadable_accessors,
         decode_budget: MAX_ZERO_FILLED_COMPONENTS
             .saturating_add(bytes.len().saturating_mul(DECODED_NUMBERS_PER_INPUT_BYTE)),
@@ -409,7 +409,7 @@ mod accessor;
 mod container;
 
 use accessor::{component_size, decode_f32, decode_u32, dimension_name, element_layout, Allowed};
-use container::{prepare_json, read_file, resolve_uri, split_glb, validate, UriData};
+use container::{prepare_json, read_file, resolve_uri, split_glb, validate, Prepared, UriData};
 
 struct Importer<'a> {
     doc: &'a gltf::Document,
@@ -419,8 +419,8 @@ struct Importer<'a> {
     base_dir: Option<&'a Path>,
     /// Buffers read so far, truncated to their declared `byteLength`.
     buffers: HashMap<usize, Cow<'a, [u8]>>,
-    /// Textures without a core `source` (extension-only images): treated as untextured.
-    sourceless_textures: Vec<usize>,
+    /// Textures and images the `gltf` crate must not be asked about.
+    prepared: Prepared,
     /// Accessors with an invalid `type` or `componentType`: an error only when read.
     unreadable_accessors: Vec<usize>,
     /// Numbers accessor reads may still produce (see [`DECODED_NUMBERS_PER_INPUT_BYTE`]).
@@ -1136,10 +1136,12 @@ impl<'a> Importer<'a> {
             let pbr = m.pbr_metallic_roughness();
             let factor = Vec4::from_array(pbr.base_color_factor());
             let mut base_color_texture = None;
-            if let Some(info) = pbr
-                .base_color_texture()
-                .filter(|i| !self.sourceless_textures.contains(&i.texture().index()))
-            {
+            if let Some(info) = pbr.base_color_texture().filter(|i| {
+                !self
+                    .prepared
+                    .sourceless_textures
+                    .contains(&i.texture().index())
+            }) {
                 let texture = info.texture();
                 let image = texture.source();
                 let file_image = image.index();
@@ -1201,6 +1203,9 @@ impl<'a> Importer<'a> {
 
     /// Reads and decodes one image; the error is a reason for the warning.
     fn decode_image(&mut self, image: &gltf::Image) -> Result<Image, String> {
+        if self.prepared.malformed_images.contains(&image.index()) {
+            return Err("needs a uri, or a bufferView with a mimeType".into());
+        }
         let (bytes, name): (Cow<[u8]>, Option<String>) = match image.source() {
             gltf::image::Source::View { view, .. } => (
                 Cow::Owned(self.view_bytes(&view).map_err(|e| e.to_string())?.to_vec()),
