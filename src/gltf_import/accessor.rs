@@ -52,6 +52,18 @@ pub(super) fn component_size(ty: DataType) -> usize {
     }
 }
 
+/// The specification's name of a component type.
+pub(super) fn component_name(ty: DataType) -> &'static str {
+    match ty {
+        DataType::I8 => "BYTE",
+        DataType::U8 => "UNSIGNED_BYTE",
+        DataType::I16 => "SHORT",
+        DataType::U16 => "UNSIGNED_SHORT",
+        DataType::U32 => "UNSIGNED_INT",
+        DataType::F32 => "FLOAT",
+    }
+}
+
 pub(super) fn dimension_name(d: Dimensions) -> &'static str {
     match d {
         Dimensions::Scalar => "SCALAR",

@@ -38,8 +38,10 @@
 //!   (`KHR_animation_pointer`) and channels whose input has no data are skipped with a warning;
 //! - a buffer without `uri` in a `.gltf` (data "supplied by other means") reads as zeros with
 //!   a warning; in a GLB it must be buffer 0 and the BIN chunk must exist;
-//! - indices the crate's validation would use unchecked (a primitive's `POSITION`, channel
-//!   targets) are checked first, so validation itself cannot panic.
+//! - what the crate's validation skips or would index unchecked is checked first (a
+//!   primitive's `POSITION`, channel target nodes and paths, a texture `source` of
+//!   `u32::MAX`); images with neither `uri` nor `bufferView` + `mimeType` are dropped like
+//!   undecodable ones. Mutation tests in `tests/invalid_corpus.rs` found these.
 
 use std::borrow::Cow;
 use std::cmp::Reverse;
@@ -55,6 +57,14 @@ use crate::anim::rig::{
     AlphaMode, Camera, Channel, Clip, Filter, Image, Influences, Interpolation, Material, Mesh,
     MorphTarget, Node, Primitive, Property, Rig, Scene, Skin, TextureRef, Topology, Trs, Wrap,
 };
+
+mod accessor;
+mod container;
+
+use accessor::{
+    component_name, component_size, decode_f32, decode_u32, dimension_name, element_layout, Allowed,
+};
+use container::{prepare_json, read_file, resolve_uri, split_glb, validate, Prepared, UriData};
 
 /// Largest accepted image width or height in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
@@ -405,12 +415,6 @@ pub fn load_slice_with_warnings(
     Ok((rig, importer.warnings))
 }
 
-mod accessor;
-mod container;
-
-use accessor::{component_size, decode_f32, decode_u32, dimension_name, element_layout, Allowed};
-use container::{prepare_json, read_file, resolve_uri, split_glb, validate, Prepared, UriData};
-
 struct Importer<'a> {
     doc: &'a gltf::Document,
     /// Whether the input was a GLB (then a buffer without uri is its BIN chunk).
@@ -660,7 +664,8 @@ impl<'a> Importer<'a> {
         }
         if !allowed.accepts(ty, normalized) {
             return Err(bad(format!(
-                "component type {ty:?}{} but {} is required",
+                "component type {}{} but {} is required",
+                component_name(ty),
                 if normalized { " normalised" } else { "" },
                 allowed.describe()
             )));
