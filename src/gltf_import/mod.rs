@@ -13,6 +13,19 @@
 //!   length ≤ buffer length`, sparse indices and values likewise), and component types are
 //!   checked against what the specification allows for each use.
 //!
+//! ```
+//! # fn main() -> Result<(), rigblend::gltf_import::ImportError> {
+//! let json = br#"{"asset": {"version": "2.0"},
+//!     "nodes": [{"name": "hip", "children": [1]}, {"name": "knee", "translation": [0, -0.5, 0]}],
+//!     "scenes": [{"nodes": [0]}]}"#;
+//! let rig = rigblend::gltf_import::load_slice(json, None)?;
+//! assert_eq!(rig.nodes[1].name.as_deref(), Some("knee"));
+//! assert_eq!(rig.nodes[1].parent, Some(0));
+//! assert_eq!(rig.nodes[1].rest.translation.y, -0.5);
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! Choices worth knowing:
 //! - An image that cannot be read or decoded does not fail the load: the texture is dropped
 //!   (the material keeps its factor) and a [`ImportWarning`] says so ([`load_with_warnings`]).
