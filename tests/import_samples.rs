@@ -445,3 +445,65 @@ fn inverse_bind_matrices_equal_the_raw_buffer() {
         .collect();
     assert_eq!(imported, joints);
 }
+
+/// Reads a dense UNSIGNED_SHORT VEC4 accessor (JOINTS_0 of the samples).
+fn raw_u16x4(raw: &Raw, accessor: usize) -> Vec<[u16; 4]> {
+    let a = &raw.json["accessors"][accessor];
+    assert_eq!(a["componentType"], 5123);
+    assert_eq!(a["type"], "VEC4");
+    let v = &raw.json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let buf = &raw.buffers[v["buffer"].as_u64().unwrap() as usize];
+    let start = v["byteOffset"].as_u64().unwrap_or(0) as usize
+        + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let stride = v["byteStride"].as_u64().map_or(8, |s| s as usize);
+    (0..a["count"].as_u64().unwrap() as usize)
+        .map(|e| {
+            let o = start + e * stride;
+            std::array::from_fn(|c| u16::from_le_bytes([buf[o + 2 * c], buf[o + 2 * c + 1]]))
+        })
+        .collect()
+}
+
+#[test]
+fn skinned_vertices_equal_the_raw_buffers() {
+    let Some(dir) = corpus() else { return };
+    for rel in [
+        "SimpleSkin/glTF/SimpleSkin.gltf",
+        "RiggedSimple/glTF-Binary/RiggedSimple.glb",
+    ] {
+        let path = dir.join("samples").join(rel);
+        let raw = read_raw(&path);
+        let rig = gltf_import::load(&path).unwrap();
+        let attributes = &raw.json["meshes"][0]["primitives"][0]["attributes"];
+        let accessor = |name: &str| attributes[name].as_u64().unwrap() as usize;
+        let p = &rig.meshes[0].primitives[0];
+        let positions: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
+        assert_eq!(
+            positions,
+            raw_floats(&raw, accessor("POSITION")),
+            "{rel}: POSITION"
+        );
+        let inf = p.influences.as_ref().expect("skinned");
+        assert_eq!(inf.count, 4, "{rel}: one JOINTS/WEIGHTS set");
+        let joints: Vec<[u16; 4]> = inf
+            .joints
+            .iter()
+            .map(|j| [j[0], j[1], j[2], j[3]])
+            .collect();
+        assert_eq!(
+            joints,
+            raw_u16x4(&raw, accessor("JOINTS_0")),
+            "{rel}: JOINTS_0"
+        );
+        let weights: Vec<f32> = inf.weights.iter().flat_map(|w| w[..4].to_vec()).collect();
+        assert_eq!(
+            weights,
+            raw_floats(&raw, accessor("WEIGHTS_0")),
+            "{rel}: WEIGHTS_0"
+        );
+        assert!(
+            inf.joints.iter().all(|j| j[4..] == [0; 4]),
+            "{rel}: unused slots are 0"
+        );
+    }
+}
