@@ -446,7 +446,7 @@ fn inverse_bind_matrices_equal_the_raw_buffer() {
     assert_eq!(imported, joints);
 }
 
-/// Reads a dense UNSIGNED_SHORT VEC4 accessor (JOINTS_0 of the samples).
+/// Reads a dense `UNSIGNED_SHORT` `VEC4` accessor (`JOINTS_0` of the samples).
 fn raw_u16x4(raw: &Raw, accessor: usize) -> Vec<[u16; 4]> {
     let a = &raw.json["accessors"][accessor];
     assert_eq!(a["componentType"], 5123);
