@@ -131,7 +131,11 @@ fn parse_frames(s: &str) -> Result<(u32, u32), String> {
     };
     let a: u32 = a.trim().parse().map_err(|_| bad())?;
     let b: u32 = b.trim().parse().map_err(|_| bad())?;
-    let end = if inclusive { b.checked_add(1).ok_or_else(bad)? } else { b };
+    let end = if inclusive {
+        b.checked_add(1).ok_or_else(bad)?
+    } else {
+        b
+    };
     if end <= a {
         return Err(format!("the frame range {s:?} is empty"));
     }
@@ -174,6 +178,7 @@ fn parse_background(s: &str) -> Result<Background, String> {
 /// What to render: the frame times and where they go.
 struct Plan {
     times: Vec<f32>,
+    fps: u32,
     output: String,
     format: Option<AnimationFormat>,
 }
@@ -225,6 +230,7 @@ fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Pl
         }
         return Ok(Plan {
             times: vec![check_time("--time", args.time)?],
+            fps: args.fps,
             output,
             format: None,
         });
@@ -234,6 +240,7 @@ fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Pl
     })?;
     Ok(Plan {
         times: (a..b).map(|k| k as f32 / fps).collect(),
+        fps: args.fps,
         output,
         format: Some(format),
     })
@@ -451,7 +458,7 @@ enum Sink {
 }
 
 impl Sink {
-    fn open(plan: &Plan, width: u32, height: u32, fps: u32) -> anyhow::Result<Self> {
+    fn open(plan: &Plan, width: u32, height: u32) -> anyhow::Result<Self> {
         Ok(match plan.format {
             None => Sink::Single(plan.output.clone()),
             Some(format) => Sink::Animation(AnimationWriter::create(
@@ -459,7 +466,7 @@ impl Sink {
                 format,
                 width,
                 height,
-                fps,
+                plan.fps,
                 plan.times.len(),
             )?),
         })
@@ -498,7 +505,7 @@ fn progress_bar(frames: usize) -> indicatif::ProgressBar {
 /// with its own evaluator, poser and renderer), written in order as they complete.
 fn render_cpu_frames(job: &Job, plan: &Plan, methods: &[SkinningMethod]) -> anyhow::Result<usize> {
     let width = job.settings.width * methods.len() as u32;
-    let mut sink = Sink::open(plan, width, job.settings.height, 24.max(1))?;
+    let mut sink = Sink::open(plan, width, job.settings.height)?;
     let bar = progress_bar(plan.times.len());
     let chunk = rayon::current_num_threads().max(1) * 2;
     for times in plan.times.chunks(chunk) {
