@@ -1,9 +1,9 @@
 //! Rendering cost of one frame on the CPU path: a synthetic 50k-triangle textured sphere
 //! (needs nothing else) and the Fox sample model at its bind pose, 512 × 512, ssaa 1 and 2.
 //!
-//! Fox is read here with the `gltf` crate directly and placed by its node world matrices
-//! (bind-pose vertices, no skinning): this measures raster and shading, not the importer or
-//! the skinner. When `../shared/gltf` is absent the Fox benchmarks are skipped with a note.
+//! Fox is imported, posed and skinned once before timing, so this measures raster and
+//! shading, not the importer or the skinner. When `../shared/gltf` is absent the Fox
+//! benchmarks are skipped with a note.
 
 // `criterion_group!` generates an undocumented public function.
 #![allow(missing_docs)]
@@ -11,11 +11,14 @@
 use std::path::Path;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use glam::{Mat4, Vec2, Vec3, Vec4};
-use rigblend::anim::{Filter, Image, Material, TextureRef, Wrap};
+use glam::{Vec2, Vec3};
+use rigblend::anim::{
+    ClipWeight, Evaluator, Filter, Image, Material, PoseRequest, TextureRef, Wrap,
+};
 use rigblend::render::{
     Aabb, Background, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput,
 };
+use rigblend::skin::{ScenePoser, SkinningMethod};
 
 /// Owned geometry of one draw item.
 struct Mesh {
@@ -106,104 +109,33 @@ fn sphere(stacks: u32, slices: u32) -> Mesh {
     }
 }
 
-fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
-    match mode {
-        gltf::texture::WrappingMode::ClampToEdge => Wrap::ClampToEdge,
-        gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
-        gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
-    }
-}
-
-fn rgba8(image: &gltf::image::Data) -> Option<Image> {
-    use gltf::image::Format;
-    let rgba8 = match image.format {
-        Format::R8G8B8A8 => image.pixels.clone(),
-        Format::R8G8B8 => image
-            .pixels
-            .chunks_exact(3)
-            .flat_map(|p| [p[0], p[1], p[2], 255])
-            .collect(),
-        _ => return None,
-    };
-    Some(Image {
-        name: None,
-        width: image.width,
-        height: image.height,
-        rgba8,
-    })
-}
-
-/// Every triangle primitive of the default scene, bind-pose positions through the node
-/// world matrix.
-fn load_bind_pose(path: &Path) -> Result<Vec<Mesh>, gltf::Error> {
-    let (doc, buffers, images) = gltf::import(path)?;
-    let mut meshes = Vec::new();
-    let mut stack: Vec<(gltf::Node, Mat4)> = doc
-        .default_scene()
-        .or_else(|| doc.scenes().next())
-        .map(|s| s.nodes().map(|n| (n, Mat4::IDENTITY)).collect())
-        .unwrap_or_default();
-    while let Some((node, parent)) = stack.pop() {
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        stack.extend(node.children().map(|c| (c, world)));
-        let Some(mesh) = node.mesh() else { continue };
-        for primitive in mesh.primitives() {
-            if primitive.mode() != gltf::mesh::Mode::Triangles {
-                continue;
-            }
-            let reader = primitive.reader(|b| Some(&buffers[b.index()].0[..]));
-            let Some(positions) = reader.read_positions() else {
-                continue;
-            };
-            let positions: Vec<Vec3> = positions
-                .map(|p| world.transform_point3(Vec3::from(p)))
-                .collect();
-            let normal_matrix = world.inverse().transpose();
-            let normals = reader.read_normals().map(|n| {
-                n.map(|n| normal_matrix.transform_vector3(Vec3::from(n)))
-                    .collect()
-            });
-            let uvs = reader
-                .read_tex_coords(0)
-                .map(|t| t.into_f32().map(Vec2::from).collect());
-            let indices = match reader.read_indices() {
-                Some(i) => i.into_u32().collect(),
-                None => (0..positions.len() as u32).collect(),
-            };
-            let pbr = primitive.material().pbr_metallic_roughness();
-            let (texture_ref, texture) = match pbr.base_color_texture() {
-                Some(info) => {
-                    let sampler = info.texture().sampler();
-                    let image = info.texture().source().index();
-                    (
-                        Some(TextureRef {
-                            image,
-                            texcoord: 0,
-                            wrap_u: wrap(sampler.wrap_s()),
-                            wrap_v: wrap(sampler.wrap_t()),
-                            filter: Filter::Linear,
-                        }),
-                        images.get(image).and_then(rgba8),
-                    )
-                }
-                None => (None, None),
-            };
-            meshes.push(Mesh {
-                positions,
-                normals,
-                uvs,
-                indices,
-                material: Material {
-                    base_color_factor: Vec4::from(pbr.base_color_factor()),
-                    base_color_texture: texture_ref,
-                    double_sided: primitive.material().double_sided(),
-                    ..Material::default()
-                },
-                texture,
-            });
-        }
-    }
-    Ok(meshes)
+/// Fox posed by rigblend itself: imported, its first clip evaluated at t = 1 s and skinned
+/// with DQS, copied into owned meshes so the bench times only raster and shading.
+fn posed_fox(path: &Path) -> Result<Vec<Mesh>, String> {
+    let rig = rigblend::gltf_import::load(path).map_err(|e| e.to_string())?;
+    let clips = [ClipWeight {
+        clip: 0,
+        weight: 1.0,
+    }];
+    let mut evaluator = Evaluator::new(&rig);
+    let frame = evaluator
+        .evaluate(&rig, &PoseRequest::new(&clips, 1.0))
+        .map_err(|e| e.to_string())?;
+    let mut poser = ScenePoser::new();
+    let posed = poser
+        .pose(&rig, frame, SkinningMethod::Dqs)
+        .map_err(|e| e.to_string())?;
+    Ok(rigblend::render::draw_items(&rig, posed)
+        .iter()
+        .map(|item| Mesh {
+            positions: item.positions.to_vec(),
+            normals: item.normals.map(<[Vec3]>::to_vec),
+            uvs: item.uvs.map(<[Vec2]>::to_vec),
+            indices: item.indices.to_vec(),
+            material: item.material.clone(),
+            texture: item.texture.cloned(),
+        })
+        .collect())
 }
 
 fn bench_scene(c: &mut Criterion, name: &str, meshes: &[Mesh]) {
@@ -246,7 +178,7 @@ fn render_benches(c: &mut Criterion) {
         eprintln!("skipping the Fox benchmarks: {} not found", fox.display());
         return;
     }
-    match load_bind_pose(&fox) {
+    match posed_fox(&fox) {
         Ok(meshes) => bench_scene(c, "fox", &meshes),
         Err(e) => eprintln!("skipping the Fox benchmarks: {e}"),
     }
