@@ -61,6 +61,9 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// The frame input is invalid (the rules of the CPU renderer).
+    #[error("invalid frame input: {0}")]
+    Input(#[from] crate::render::RenderError),
     /// Mapping a buffer for readback failed.
     #[error("GPU readback of {what} failed: {message}")]
     Readback {

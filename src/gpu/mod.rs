@@ -1,5 +1,6 @@
 //! The wgpu compute path: skinning, raster and shading as compute shaders.
 
 pub mod context;
+pub mod raster;
 
 pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};

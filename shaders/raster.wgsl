@@ -1,0 +1,106 @@
+// Clear, projection + snap, and the 32-bit two-pass visibility fallback.
+// Prepended with raster_common.wgsl. Needs SHADER_INT64 (i64 arithmetic), not 64-bit atomics.
+//
+// The visibility buffer holds one little-endian u64 key per sample, seen here as two u32
+// words: word 2s is the triangle id (low half), word 2s + 1 the depth (high half). The
+// fallback keeps the depth minimum in the high word and then the id minimum at that depth in
+// the low word, which is exactly the u64 minimum the 64-bit path computes.
+
+@group(0) @binding(5) var<storage, read_write> visibility: array<atomic<u32>>;
+
+// Every word to u32::MAX, so every key reads u64::MAX (no triangle).
+@compute @workgroup_size(256)
+fn clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = linear_index(gid, groups);
+    if k >= 2u * frame.sample_count {
+        return;
+    }
+    atomicStore(&visibility[k], EMPTY);
+}
+
+// Projection and snap of one vertex, in the spec's order of f32 operations (the matrix
+// product is spelled out column by column as glam's CPU code evaluates it).
+@compute @workgroup_size(256)
+fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let v = linear_index(gid, groups);
+    if v >= frame.vertex_count {
+        return;
+    }
+    let p = vertices[v].position;
+    let m = frame.view_proj;
+    var c = m[0] * p.x;
+    c = c + m[1] * p.y;
+    c = c + m[2] * p.z;
+    c = c + m[3];
+    var out: Projected;
+    out.x = 0;
+    out.y = 0;
+    out.z = 0u;
+    out.valid = 0u;
+    out.clip_w = c.w;
+    let ndc_x = c.x / c.w;
+    let ndc_y = c.y / c.w;
+    let ndc_z = c.z / c.w;
+    let sx = (ndc_x * 0.5 + 0.5) * f32(frame.sample_width);
+    let sy = (0.5 - ndc_y * 0.5) * f32(frame.sample_height);
+    let fx = floor(sx * 256.0 + 0.5);
+    let fy = floor(sy * 256.0 + 0.5);
+    // The guard band |X|, |Y| <= 2^22 is tested on the (integral) floats, which also rejects
+    // NaN and keeps the i32 conversion exact.
+    let guard = 4194304.0;
+    if c.w > 0.0 && ndc_z >= 0.0 && ndc_z <= 1.0 && abs(fx) <= guard && abs(fy) <= guard {
+        out.x = i32(fx);
+        out.y = i32(fy);
+        out.z = u32(floor(ndc_z * 16777215.0 + 0.5));
+        out.valid = 1u;
+    }
+    projected[v] = out;
+}
+
+// Fallback pass 1: the minimum depth per sample.
+@compute @workgroup_size(256)
+fn raster_depth(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let tri = linear_index(gid, groups);
+    if tri >= frame.triangle_count {
+        return;
+    }
+    let s = setup_triangle(tri, items[item_of(tri)]);
+    if !s.keep {
+        return;
+    }
+    let bb = sample_box(s);
+    for (var j = bb.y; j <= bb.w; j++) {
+        for (var i = bb.x; i <= bb.z; i++) {
+            let w = weights_at(s, u32(i), u32(j));
+            if w.covered {
+                let sample = u32(j) * frame.sample_width + u32(i);
+                atomicMin(&visibility[2u * sample + 1u], depth_at(s, w));
+            }
+        }
+    }
+}
+
+// Fallback pass 2: the lowest triangle id among the fragments at the minimum depth.
+@compute @workgroup_size(256)
+fn raster_id(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let tri = linear_index(gid, groups);
+    if tri >= frame.triangle_count {
+        return;
+    }
+    let s = setup_triangle(tri, items[item_of(tri)]);
+    if !s.keep {
+        return;
+    }
+    let bb = sample_box(s);
+    for (var j = bb.y; j <= bb.w; j++) {
+        for (var i = bb.x; i <= bb.z; i++) {
+            let w = weights_at(s, u32(i), u32(j));
+            if w.covered {
+                let sample = u32(j) * frame.sample_width + u32(i);
+                if atomicLoad(&visibility[2u * sample + 1u]) == depth_at(s, w) {
+                    atomicMin(&visibility[2u * sample], tri);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,222 @@
+// Shared declarations of the raster and shade modules (docs/render-spec.md is the contract).
+// This text is prepended to raster.wgsl, raster_atomic64.wgsl and shade.wgsl at pipeline
+// creation, so every pass sees the same structs, bindings and triangle setup.
+
+// Per-frame constants. Mirrors `FrameUniform` in src/gpu/raster.rs.
+struct Frame {
+    view_proj: mat4x4<f32>,
+    light1: vec4<f32>,
+    light2: vec4<f32>,
+    // Quantised background channels (the spec's `L`), alpha last.
+    background: vec4<u32>,
+    sample_width: u32,
+    sample_height: u32,
+    width: u32,
+    height: u32,
+    ssaa: u32,
+    vertex_count: u32,
+    triangle_count: u32,
+    item_count: u32,
+    transparent: u32,
+    sample_count: u32,
+    pixel_count: u32,
+    _pad: u32,
+}
+
+// The GPU skinner's vertex layout: position (w = 1) and normal (w = 0).
+struct Vertex {
+    position: vec4<f32>,
+    normal: vec4<f32>,
+}
+
+// A snapped vertex: 24.8 fixed-point screen position, 24-bit depth, validity, clip w.
+struct Projected {
+    x: i32,
+    y: i32,
+    z: u32,
+    valid: u32,
+    clip_w: f32,
+}
+
+// One draw item. Mirrors `ItemUniform` in src/gpu/raster.rs.
+struct Item {
+    factor: vec4<f32>,
+    tri_start: u32,
+    tri_count: u32,
+    flags: u32,
+    vertex_base: u32,
+    uv_base: u32,
+    color_base: u32,
+    tex_base: u32,
+    tex_width: u32,
+    tex_height: u32,
+    wrap_u: u32,
+    wrap_v: u32,
+    _pad: u32,
+}
+
+const FLAG_DOUBLE_SIDED: u32 = 1u;
+const FLAG_FLIP_WINDING: u32 = 2u;
+const FLAG_NORMALS: u32 = 4u;
+const FLAG_UVS: u32 = 8u;
+const FLAG_COLORS: u32 = 16u;
+const FLAG_TEXTURE: u32 = 32u;
+const FLAG_NEAREST: u32 = 64u;
+
+const EMPTY: u32 = 0xffffffffu;
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<storage, read> vertices: array<Vertex>;
+@group(0) @binding(2) var<storage, read_write> projected: array<Projected>;
+@group(0) @binding(3) var<storage, read> indices: array<u32>;
+@group(0) @binding(4) var<storage, read> items: array<Item>;
+
+// Flattens a 2D dispatch (x up to 32768 groups, then rows) of 256-wide workgroups.
+fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.y * groups.x * 256u + gid.x;
+}
+
+// The draw item a global triangle id belongs to: the last item whose range starts at or
+// before it (binary search; items are in frame order).
+fn item_of(tri: u32) -> u32 {
+    var lo = 0u;
+    var hi = frame.item_count;
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if items[mid].tri_start <= tri {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+// A triangle after setup, in rasterisation order (area > 0).
+struct Setup {
+    keep: bool,
+    front: bool,
+    swapped: bool,
+    x0: i64, y0: i64, z0: i64,
+    x1: i64, y1: i64, z1: i64,
+    x2: i64, y2: i64, z2: i64,
+    area: i64,
+    // Original vertex indices (before any swap).
+    i0: u32, i1: u32, i2: u32,
+}
+
+// Triangle setup of the spec: drop invalid, degenerate and culled triangles, then swap
+// vertices 1 and 2 when the signed area is negative.
+fn setup_triangle(tri: u32, item: Item) -> Setup {
+    var s: Setup;
+    s.keep = false;
+    s.i0 = indices[3u * tri];
+    s.i1 = indices[3u * tri + 1u];
+    s.i2 = indices[3u * tri + 2u];
+    let p0 = projected[s.i0];
+    let p1 = projected[s.i1];
+    let p2 = projected[s.i2];
+    if (p0.valid & p1.valid & p2.valid) == 0u {
+        return s;
+    }
+    var x0 = i64(p0.x);
+    var y0 = i64(p0.y);
+    var x1 = i64(p1.x);
+    var y1 = i64(p1.y);
+    var x2 = i64(p2.x);
+    var y2 = i64(p2.y);
+    let area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0);
+    if area == 0li {
+        return s;
+    }
+    let flip = (item.flags & FLAG_FLIP_WINDING) != 0u;
+    s.front = (area < 0li) != flip;
+    if !s.front && (item.flags & FLAG_DOUBLE_SIDED) == 0u {
+        return s;
+    }
+    s.keep = true;
+    s.x0 = x0;
+    s.y0 = y0;
+    s.z0 = i64(p0.z);
+    if area < 0li {
+        s.swapped = true;
+        s.area = -area;
+        s.x1 = x2;
+        s.y1 = y2;
+        s.z1 = i64(p2.z);
+        s.x2 = x1;
+        s.y2 = y1;
+        s.z2 = i64(p1.z);
+    } else {
+        s.swapped = false;
+        s.area = area;
+        s.x1 = x1;
+        s.y1 = y1;
+        s.z1 = i64(p1.z);
+        s.x2 = x2;
+        s.y2 = y2;
+        s.z2 = i64(p2.z);
+    }
+    return s;
+}
+
+// The spec's edge function E_ij(P).
+fn edge(xi: i64, yi: i64, xj: i64, yj: i64, px: i64, py: i64) -> i64 {
+    return (xj - xi) * (py - yi) - (yj - yi) * (px - xi);
+}
+
+// The top-left rule for the edge i -> j in rasterisation orientation.
+fn top_left(xi: i64, yi: i64, xj: i64, yj: i64) -> bool {
+    let dx = xj - xi;
+    let dy = yj - yi;
+    return dy < 0li || (dy == 0li && dx > 0li);
+}
+
+fn inside(w: i64, tl: bool) -> bool {
+    return w > 0li || (w == 0li && tl);
+}
+
+// Edge weights (w0, w1, w2) of the sample (i, j), in rasterisation order.
+struct Weights {
+    covered: bool,
+    w0: i64,
+    w1: i64,
+    w2: i64,
+}
+
+fn weights_at(s: Setup, i: u32, j: u32) -> Weights {
+    let px = i64(i) * 256li + 128li;
+    let py = i64(j) * 256li + 128li;
+    var w: Weights;
+    w.w0 = edge(s.x1, s.y1, s.x2, s.y2, px, py);
+    w.w1 = edge(s.x2, s.y2, s.x0, s.y0, px, py);
+    w.w2 = edge(s.x0, s.y0, s.x1, s.y1, px, py);
+    w.covered = inside(w.w0, top_left(s.x1, s.y1, s.x2, s.y2))
+        && inside(w.w1, top_left(s.x2, s.y2, s.x0, s.y0))
+        && inside(w.w2, top_left(s.x0, s.y0, s.x1, s.y1));
+    return w;
+}
+
+// The spec's integer depth of a covered sample.
+fn depth_at(s: Setup, w: Weights) -> u32 {
+    let b1 = (w.w1 << 16u) / s.area;
+    let b2 = (w.w2 << 16u) / s.area;
+    var z = s.z0 + ((b1 * (s.z1 - s.z0) + b2 * (s.z2 - s.z0)) >> 16u);
+    z = clamp(z, 0li, 16777215li);
+    return u32(z);
+}
+
+// Sample-space bounding box of the triangle's sample centres, clamped to the frame:
+// (i_min, j_min, i_max, j_max); empty when min > max.
+fn sample_box(s: Setup) -> vec4<i32> {
+    let min_x = i32(min(s.x0, min(s.x1, s.x2)));
+    let max_x = i32(max(s.x0, max(s.x1, s.x2)));
+    let min_y = i32(min(s.y0, min(s.y1, s.y2)));
+    let max_y = i32(max(s.y0, max(s.y1, s.y2)));
+    // Centre 256 i + 128 >= min_x  <=>  i >= ceil((min_x - 128) / 256).
+    let i_min = max((min_x - 128 + 255) >> 8u, 0);
+    let j_min = max((min_y - 128 + 255) >> 8u, 0);
+    let i_max = min((max_x - 128) >> 8u, i32(frame.sample_width) - 1);
+    let j_max = min((max_y - 128) >> 8u, i32(frame.sample_height) - 1);
+    return vec4<i32>(i_min, j_min, i_max, j_max);
+}

@@ -1,0 +1,209 @@
+// Shading per sample and the box downsample + sRGB encode per output pixel.
+// Prepended with raster_common.wgsl. The f32 expressions follow docs/render-spec.md term by
+// term and in glam's evaluation order (dot = (x x + y y) + z z, normalize = v * (1 / |v|)),
+// so the CPU and GPU results differ only where the hardware rounds differently.
+
+// The key per sample as (low word = triangle id, high word = depth).
+@group(0) @binding(5) var<storage, read> visibility: array<vec2<u32>>;
+// Vertex attributes as f32: UVs (2 per vertex) and colours (4 per vertex) per item.
+@group(0) @binding(6) var<storage, read> attributes: array<f32>;
+// Lookup tables then texels: [0, 256) sRGB decode (f32 bits), [256, 4352) sRGB encode,
+// then every texture's RGBA8 texels, one u32 each.
+@group(0) @binding(7) var<storage, read> texels: array<u32>;
+// Per sample: (R | G << 16, B | covered << 16), R, G, B the spec's 16-bit linear `L`.
+@group(0) @binding(8) var<storage, read_write> samples: array<vec2<u32>>;
+// Per output pixel: RGBA8 packed little-endian (R in the low byte).
+@group(0) @binding(9) var<storage, read_write> pixels: array<u32>;
+
+const ENCODE_BASE: u32 = 256u;
+
+fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+fn normalize3(v: vec3<f32>) -> vec3<f32> {
+    let len = sqrt(dot3(v, v));
+    return v * (1.0 / len);
+}
+
+fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(
+        a.y * b.z - b.y * a.z,
+        a.z * b.x - b.z * a.x,
+        a.x * b.y - b.x * a.y,
+    );
+}
+
+fn quantise(c: f32) -> u32 {
+    // NaN maps to 0 as Rust's `as u32` does.
+    if !(c > 0.0) {
+        return 0u;
+    }
+    return u32(floor(min(c, 1.0) * 65535.0 + 0.5));
+}
+
+// 0 repeat, 1 mirrored repeat, 2 clamp to edge (as `wrap_code` in src/gpu/raster.rs).
+fn wrap(i: i32, n: i32, mode: u32) -> i32 {
+    if mode == 2u {
+        return clamp(i, 0, n - 1);
+    }
+    if mode == 1u {
+        let m = ((i % (2 * n)) + 2 * n) % (2 * n);
+        return select(2 * n - 1 - m, m, m < n);
+    }
+    return ((i % n) + n) % n;
+}
+
+fn texel(item: Item, x: i32, y: i32) -> vec4<f32> {
+    let w = i32(item.tex_width);
+    let h = i32(item.tex_height);
+    let ix = wrap(x, w, item.wrap_u);
+    let iy = wrap(y, h, item.wrap_v);
+    let t = texels[item.tex_base + u32(iy) * item.tex_width + u32(ix)];
+    return vec4<f32>(
+        bitcast<f32>(texels[t & 0xffu]),
+        bitcast<f32>(texels[(t >> 8u) & 0xffu]),
+        bitcast<f32>(texels[(t >> 16u) & 0xffu]),
+        bitcast<f32>(texels[t >> 24u]),
+    );
+}
+
+fn sample_texture(item: Item, uv: vec2<f32>) -> vec4<f32> {
+    let w = f32(item.tex_width);
+    let h = f32(item.tex_height);
+    if (item.flags & FLAG_NEAREST) != 0u {
+        return texel(item, i32(floor(uv.x * w)), i32(floor(uv.y * h)));
+    }
+    let x = uv.x * w - 0.5;
+    let y = uv.y * h - 0.5;
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let ix = i32(x0);
+    let iy = i32(y0);
+    let t00 = texel(item, ix, iy);
+    let t10 = texel(item, ix + 1, iy);
+    let t01 = texel(item, ix, iy + 1);
+    let t11 = texel(item, ix + 1, iy + 1);
+    return (t00 * (1.0 - fx) + t10 * fx) * (1.0 - fy) + (t01 * (1.0 - fx) + t11 * fx) * fy;
+}
+
+fn uv_of(item: Item, v: u32) -> vec2<f32> {
+    let k = item.uv_base + 2u * (v - item.vertex_base);
+    return vec2<f32>(attributes[k], attributes[k + 1u]);
+}
+
+fn color_of(item: Item, v: u32) -> vec4<f32> {
+    let k = item.color_base + 4u * (v - item.vertex_base);
+    return vec4<f32>(attributes[k], attributes[k + 1u], attributes[k + 2u], attributes[k + 3u]);
+}
+
+@compute @workgroup_size(256)
+fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let sample = linear_index(gid, groups);
+    if sample >= frame.sample_count {
+        return;
+    }
+    let key = visibility[sample];
+    if key.x == EMPTY {
+        let bg = frame.background;
+        samples[sample] = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
+        return;
+    }
+    let tri = key.x;
+    let item = items[item_of(tri)];
+    let s = setup_triangle(tri, item);
+    let i = sample % frame.sample_width;
+    let j = sample / frame.sample_width;
+    let w = weights_at(s, i, j);
+    // Back to the original vertex order: the swap exchanged vertices 1 and 2.
+    var w1 = w.w1;
+    var w2 = w.w2;
+    if s.swapped {
+        w1 = w.w2;
+        w2 = w.w1;
+    }
+    let area = f32(s.area);
+    let b0 = f32(w.w0) / area;
+    let b1 = f32(w1) / area;
+    let b2 = f32(w2) / area;
+    var bp0 = b0 / projected[s.i0].clip_w;
+    var bp1 = b1 / projected[s.i1].clip_w;
+    var bp2 = b2 / projected[s.i2].clip_w;
+    let sum = bp0 + bp1 + bp2;
+    bp0 = bp0 / sum;
+    bp1 = bp1 / sum;
+    bp2 = bp2 / sum;
+
+    let v0 = vertices[s.i0];
+    let v1 = vertices[s.i1];
+    let v2 = vertices[s.i2];
+    var n: vec3<f32>;
+    if (item.flags & FLAG_NORMALS) != 0u {
+        n = normalize3(v0.normal.xyz * bp0 + v1.normal.xyz * bp1 + v2.normal.xyz * bp2);
+    } else {
+        n = normalize3(cross3(v1.position.xyz - v0.position.xyz, v2.position.xyz - v0.position.xyz));
+    }
+    if !s.front {
+        n = -n;
+    }
+    let light = 0.30 + 0.75 * max(dot3(n, frame.light1.xyz), 0.0)
+        + 0.25 * max(dot3(n, frame.light2.xyz), 0.0);
+
+    var base = item.factor;
+    if (item.flags & FLAG_TEXTURE) != 0u {
+        var uv = vec2<f32>(0.0, 0.0);
+        if (item.flags & FLAG_UVS) != 0u {
+            uv = uv_of(item, s.i0) * bp0 + uv_of(item, s.i1) * bp1 + uv_of(item, s.i2) * bp2;
+        }
+        base = base * sample_texture(item, uv);
+    }
+    if (item.flags & FLAG_COLORS) != 0u {
+        base = base * (color_of(item, s.i0) * bp0 + color_of(item, s.i1) * bp1
+            + color_of(item, s.i2) * bp2);
+    }
+    let rgb = base.xyz * light;
+    samples[sample] = vec2<u32>(
+        quantise(rgb.x) | (quantise(rgb.y) << 16u),
+        quantise(rgb.z) | (1u << 16u),
+    );
+}
+
+@compute @workgroup_size(256)
+fn downsample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let pixel = linear_index(gid, groups);
+    if pixel >= frame.pixel_count {
+        return;
+    }
+    let px = pixel % frame.width;
+    let py = pixel / frame.width;
+    let ssaa = frame.ssaa;
+    let n = ssaa * ssaa;
+    var sum = vec3<u32>(0u, 0u, 0u);
+    var covered = 0u;
+    for (var sy = 0u; sy < ssaa; sy++) {
+        for (var sx = 0u; sx < ssaa; sx++) {
+            let s = samples[(py * ssaa + sy) * frame.sample_width + px * ssaa + sx];
+            let is_covered = (s.y >> 16u) != 0u;
+            if frame.transparent == 0u || is_covered {
+                sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
+            }
+            covered += select(0u, 1u, is_covered);
+        }
+    }
+    var avg = vec3<u32>(0u, 0u, 0u);
+    var alpha = 255u;
+    if frame.transparent == 0u {
+        avg = (sum + vec3<u32>(n / 2u)) / n;
+    } else {
+        if covered > 0u {
+            avg = (sum + vec3<u32>(covered / 2u)) / covered;
+        }
+        alpha = (covered * 255u + n / 2u) / n;
+    }
+    let r = texels[ENCODE_BASE + (avg.x >> 4u)];
+    let g = texels[ENCODE_BASE + (avg.y >> 4u)];
+    let b = texels[ENCODE_BASE + (avg.z >> 4u)];
+    pixels[pixel] = r | (g << 8u) | (b << 16u) | (alpha << 24u);
+}

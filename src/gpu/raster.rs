@@ -1,0 +1,1045 @@
+//! The GPU render path: raster, shading and downsampling as wgpu compute passes.
+//!
+//! [`GpuRenderer`] implements `docs/render-spec.md`, the same rules as
+//! [`crate::render::render_cpu`], so the two agree pixel for pixel wherever the f32 rounding
+//! before the snap and in shading agrees. One frame is one submission of these passes:
+//!
+//! ```text
+//!  upload (vertices, indices, items, UVs/colours, texels) ─┐   GPU-skinned vertex buffers
+//!                                                         ▼   (copied in the same encoder)
+//!  clear ─▶ project + snap ─▶ raster ─▶ shade ─▶ downsample ─▶ copy to a MAP_READ buffer
+//!  (vis = u64::MAX)  per vertex   per triangle  per sample  per pixel
+//! ```
+//!
+//! The raster runs one invocation per triangle over its clamped sample bounding box and keeps
+//! the minimum `(depth << 32) | triangle_id` per sample: one 64-bit `atomicMin` where the
+//! device has `SHADER_INT64_ATOMIC_MIN_MAX`, otherwise (or when forced with
+//! [`GpuRenderer::set_force_two_pass`]) two 32-bit passes over the same buffer (the minimum
+//! depth in each key's high word, then the minimum id at that depth in its low word).
+//!
+//! Readback goes through storage buffers, not textures: the image is a tightly packed
+//! `array<u32>` of RGBA8 pixels and the visibility buffer an array of u64, so there is no
+//! `bytes_per_row` padding to strip (texture copies would need rows padded to
+//! `COPY_BYTES_PER_ROW_ALIGNMENT`).
+//!
+//! Buffers grow to the largest frame seen and are reused; bind groups are rebuilt only when a
+//! buffer grows. Textures are uploaded every frame (they are small next to the vertex data of
+//! an animated frame and it keeps no stale cache keyed by host addresses).
+
+use glam::{Vec2, Vec3, Vec4};
+
+use crate::anim::{Filter, Image, Material, Wrap};
+use crate::gpu::{GpuContext, GpuError};
+use crate::render::{srgb, Background, DrawItem, FrameSettings, RenderError, RenderOutput, View};
+
+/// Invocations per workgroup of every pass (the WGSL `@workgroup_size`).
+const WORKGROUP: u32 = 256;
+/// Largest x dimension of a dispatch; larger jobs use rows of this many workgroups.
+const DISPATCH_ROW: u32 = 32768;
+/// Words of lookup tables at the start of the texel buffer: decode (256) + encode (4096).
+const LUT_WORDS: usize = 256 + srgb::ENCODE_TABLE_LEN;
+/// Bytes of one vertex in the GPU skinner's layout (`SkinnedVertex`).
+pub const SKINNED_VERTEX_BYTES: u64 = 32;
+/// Bytes of one snapped vertex (WGSL `Projected`).
+const PROJECTED_BYTES: u64 = 20;
+
+const FLAG_DOUBLE_SIDED: u32 = 1;
+const FLAG_FLIP_WINDING: u32 = 2;
+const FLAG_NORMALS: u32 = 4;
+const FLAG_UVS: u32 = 8;
+const FLAG_COLORS: u32 = 16;
+const FLAG_TEXTURE: u32 = 32;
+const FLAG_NEAREST: u32 = 64;
+
+/// Where a GPU draw item's world-space vertices come from.
+#[derive(Clone, Copy, Debug)]
+pub enum GpuVertices<'a> {
+    /// Host data, uploaded each frame.
+    Host {
+        /// World-space positions.
+        positions: &'a [Vec3],
+        /// World-space normals (any length), or the face normal is used.
+        normals: Option<&'a [Vec3]>,
+    },
+    /// A buffer of `SkinnedVertex { position: [f32; 4], normal: [f32; 4] }` written by the GPU
+    /// skinner (usage must include `COPY_SRC`); copied on the GPU, never read back.
+    Skinned {
+        /// The skinner's output buffer.
+        buffer: &'a wgpu::Buffer,
+        /// Number of vertices in it.
+        vertex_count: u32,
+        /// Whether its normals are meaningful (the primitive has normals); otherwise the
+        /// face normal is used, as on the CPU path.
+        has_normals: bool,
+    },
+}
+
+impl GpuVertices<'_> {
+    fn count(&self) -> usize {
+        match self {
+            GpuVertices::Host { positions, .. } => positions.len(),
+            GpuVertices::Skinned { vertex_count, .. } => *vertex_count as usize,
+        }
+    }
+}
+
+/// One draw item of a GPU frame: [`DrawItem`] with the vertices possibly on the GPU.
+#[derive(Clone, Copy, Debug)]
+pub struct GpuDrawItem<'a> {
+    /// World-space positions and normals.
+    pub vertices: GpuVertices<'a>,
+    /// `TEXCOORD_0`, one per vertex.
+    pub uvs: Option<&'a [Vec2]>,
+    /// Linear RGBA vertex colours, one per vertex.
+    pub colors: Option<&'a [Vec4]>,
+    /// Triangle list, 3 indices per triangle.
+    pub indices: &'a [u32],
+    /// Base colour factor, texture sampler, double-sided flag.
+    pub material: &'a Material,
+    /// The base colour texture's sRGB image.
+    pub texture: Option<&'a Image>,
+    /// Reverses which winding is front-facing.
+    pub flip_winding: bool,
+}
+
+impl<'a> From<&DrawItem<'a>> for GpuDrawItem<'a> {
+    /// The same item with its vertices uploaded from the host.
+    fn from(item: &DrawItem<'a>) -> Self {
+        Self {
+            vertices: GpuVertices::Host {
+                positions: item.positions,
+                normals: item.normals,
+            },
+            uvs: item.uvs,
+            colors: item.colors,
+            indices: item.indices,
+            material: item.material,
+            texture: item.texture,
+            flip_winding: item.flip_winding,
+        }
+    }
+}
+
+/// How the raster keeps the per-sample minimum key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VisibilityPath {
+    /// One 64-bit `atomicMin` per covered sample (`SHADER_INT64_ATOMIC_MIN_MAX`).
+    Atomic64,
+    /// Two 32-bit passes: minimum depth, then minimum id at that depth.
+    TwoPass32,
+}
+
+/// Per-frame constants, mirrored by WGSL `Frame`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FrameUniform {
+    view_proj: [f32; 16],
+    light1: [f32; 4],
+    light2: [f32; 4],
+    background: [u32; 4],
+    sample_width: u32,
+    sample_height: u32,
+    width: u32,
+    height: u32,
+    ssaa: u32,
+    vertex_count: u32,
+    triangle_count: u32,
+    item_count: u32,
+    transparent: u32,
+    sample_count: u32,
+    pixel_count: u32,
+    pad: u32,
+}
+
+/// One draw item's metadata, mirrored by WGSL `Item`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ItemUniform {
+    factor: [f32; 4],
+    tri_start: u32,
+    tri_count: u32,
+    flags: u32,
+    vertex_base: u32,
+    uv_base: u32,
+    color_base: u32,
+    tex_base: u32,
+    tex_width: u32,
+    tex_height: u32,
+    wrap_u: u32,
+    wrap_v: u32,
+    pad: u32,
+}
+
+/// The WGSL `wrap` mode code.
+fn wrap_code(wrap: Wrap) -> u32 {
+    match wrap {
+        Wrap::Repeat => 0,
+        Wrap::MirroredRepeat => 1,
+        Wrap::ClampToEdge => 2,
+    }
+}
+
+/// The spec's 16-bit linear quantisation `u32(floor(clamp(c, 0, 1) * 65535 + 0.5))`.
+fn quantise(c: f32) -> u32 {
+    (c.clamp(0.0, 1.0) * 65535.0 + 0.5).floor() as u32
+}
+
+/// A storage buffer that grows (never shrinks) and remembers its capacity.
+struct GrowBuffer {
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+    buffer: wgpu::Buffer,
+    capacity: u64,
+}
+
+impl GrowBuffer {
+    fn new(device: &wgpu::Device, label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        let capacity = 256;
+        Self {
+            label,
+            usage,
+            buffer: Self::create(device, label, usage, capacity),
+            capacity,
+        }
+    }
+
+    fn create(
+        device: &wgpu::Device,
+        label: &'static str,
+        usage: wgpu::BufferUsages,
+        size: u64,
+    ) -> wgpu::Buffer {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Makes room for `bytes`; `true` when the buffer was replaced (bind groups are stale).
+    fn ensure(&mut self, ctx: &GpuContext, bytes: u64) -> Result<bool, GpuError> {
+        let bytes = bytes.max(16).next_multiple_of(16);
+        if bytes <= self.capacity {
+            return Ok(false);
+        }
+        ctx.check_storage_size(self.label, bytes)?;
+        // Grow geometrically so a slowly growing animation does not reallocate every frame.
+        let limit = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        let size = bytes.max(self.capacity.saturating_mul(3) / 2).min(limit);
+        let size = size.max(bytes) & !15;
+        self.buffer = Self::create(&ctx.device, self.label, self.usage, size.max(bytes));
+        self.capacity = self.buffer.size();
+        Ok(true)
+    }
+}
+
+/// The binding kinds of the shaders' `@group(0)`.
+#[derive(Clone, Copy)]
+enum Slot {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+/// A compute pipeline with its explicit bind group layout and binding numbers.
+struct Pass {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    bindings: &'static [(u32, Slot)],
+    bind_group: Option<wgpu::BindGroup>,
+}
+
+const CLEAR_BINDINGS: &[(u32, Slot)] = &[(0, Slot::Uniform), (5, Slot::ReadWrite)];
+const PROJECT_BINDINGS: &[(u32, Slot)] =
+    &[(0, Slot::Uniform), (1, Slot::Read), (2, Slot::ReadWrite)];
+const RASTER_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (2, Slot::ReadWrite),
+    (3, Slot::Read),
+    (4, Slot::Read),
+    (5, Slot::ReadWrite),
+];
+const SHADE_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (1, Slot::Read),
+    (2, Slot::ReadWrite),
+    (3, Slot::Read),
+    (4, Slot::Read),
+    (5, Slot::Read),
+    (6, Slot::Read),
+    (7, Slot::Read),
+    (8, Slot::ReadWrite),
+];
+const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (7, Slot::Read),
+    (8, Slot::ReadWrite),
+    (9, Slot::ReadWrite),
+];
+
+impl Pass {
+    fn new(
+        device: &wgpu::Device,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        bindings: &'static [(u32, Slot)],
+    ) -> Self {
+        let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .map(|&(binding, slot)| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: match slot {
+                        Slot::Uniform => wgpu::BufferBindingType::Uniform,
+                        Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        Slot::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(entry),
+            entries: &entries,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(entry),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: Some(&pipeline_layout),
+            module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            cache: None,
+        });
+        Self {
+            pipeline,
+            layout,
+            bindings,
+            bind_group: None,
+        }
+    }
+
+    fn bind(&mut self, device: &wgpu::Device, buffers: &FrameBuffers) {
+        let entries: Vec<wgpu::BindGroupEntry> = self
+            .bindings
+            .iter()
+            .map(|&(binding, _)| wgpu::BindGroupEntry {
+                binding,
+                resource: buffers.by_binding(binding).as_entire_binding(),
+            })
+            .collect();
+        self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &self.layout,
+            entries: &entries,
+        }));
+    }
+
+    fn dispatch(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        what: &str,
+        invocations: u32,
+    ) -> Result<(), GpuError> {
+        if invocations == 0 {
+            return Ok(());
+        }
+        let groups = invocations.div_ceil(WORKGROUP);
+        let x = groups.min(DISPATCH_ROW);
+        let y = groups.div_ceil(x);
+        let limit = ctx.limits.max_compute_workgroups_per_dimension;
+        if x > limit || y > limit {
+            return Err(GpuError::OverLimit {
+                what: what.to_string(),
+                requested: u64::from(x.max(y)),
+                limit: u64::from(limit),
+            });
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        Ok(())
+    }
+}
+
+/// Every buffer of a frame, grown on demand.
+struct FrameBuffers {
+    frame: wgpu::Buffer,
+    vertices: GrowBuffer,
+    projected: GrowBuffer,
+    indices: GrowBuffer,
+    items: GrowBuffer,
+    visibility: GrowBuffer,
+    attributes: GrowBuffer,
+    texels: GrowBuffer,
+    samples: GrowBuffer,
+    pixels: GrowBuffer,
+    readback: GrowBuffer,
+}
+
+impl FrameBuffers {
+    fn new(device: &wgpu::Device) -> Self {
+        use wgpu::BufferUsages as U;
+        let storage_in = U::STORAGE | U::COPY_DST;
+        Self {
+            frame: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gpu raster frame"),
+                size: std::mem::size_of::<FrameUniform>() as u64,
+                usage: U::UNIFORM | U::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            vertices: GrowBuffer::new(device, "gpu raster vertices", storage_in),
+            projected: GrowBuffer::new(device, "gpu raster projected", U::STORAGE),
+            indices: GrowBuffer::new(device, "gpu raster indices", storage_in),
+            items: GrowBuffer::new(device, "gpu raster items", storage_in),
+            visibility: GrowBuffer::new(device, "gpu raster visibility", U::STORAGE | U::COPY_SRC),
+            attributes: GrowBuffer::new(device, "gpu raster attributes", storage_in),
+            texels: GrowBuffer::new(device, "gpu raster texels", storage_in),
+            samples: GrowBuffer::new(device, "gpu raster samples", U::STORAGE),
+            pixels: GrowBuffer::new(device, "gpu raster pixels", U::STORAGE | U::COPY_SRC),
+            readback: GrowBuffer::new(device, "gpu raster readback", U::MAP_READ | U::COPY_DST),
+        }
+    }
+
+    fn by_binding(&self, binding: u32) -> &wgpu::Buffer {
+        match binding {
+            0 => &self.frame,
+            1 => &self.vertices.buffer,
+            2 => &self.projected.buffer,
+            3 => &self.indices.buffer,
+            4 => &self.items.buffer,
+            5 => &self.visibility.buffer,
+            6 => &self.attributes.buffer,
+            7 => &self.texels.buffer,
+            8 => &self.samples.buffer,
+            _ => &self.pixels.buffer,
+        }
+    }
+}
+
+/// Host-side staging reused across frames (no per-frame allocation once warm).
+#[derive(Default)]
+struct Staging {
+    vertices: Vec<[f32; 8]>,
+    indices: Vec<u32>,
+    items: Vec<ItemUniform>,
+    attributes: Vec<f32>,
+    /// Per texture of this frame: (image address, first texel word) to upload each image once.
+    textures: Vec<(usize, u32)>,
+    texel_words: usize,
+}
+
+/// The GPU renderer: pipelines built once, buffers reused across frames.
+pub struct GpuRenderer {
+    clear: Pass,
+    project: Pass,
+    raster_depth: Pass,
+    raster_id: Pass,
+    raster_key: Option<Pass>,
+    shade: Pass,
+    downsample: Pass,
+    buffers: FrameBuffers,
+    staging: Staging,
+    force_two_pass: bool,
+    luts_uploaded: bool,
+}
+
+impl GpuRenderer {
+    /// Builds every pipeline for `ctx`'s device.
+    ///
+    /// # Errors
+    /// [`GpuError::MissingFeature`] without `SHADER_INT64`; [`GpuError::Wgpu`] when a shader
+    /// or pipeline fails validation on this device.
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        if !ctx.features.contains(wgpu::Features::SHADER_INT64) {
+            return Err(GpuError::MissingFeature {
+                adapter: ctx.adapter.name.clone(),
+                feature: "SHADER_INT64",
+            });
+        }
+        ctx.check("before building the raster pipelines")?;
+        let device = &ctx.device;
+        let common = include_str!("../../shaders/raster_common.wgsl");
+        let module = |label: &str, body: &str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(format!("{common}\n{body}").into()),
+            })
+        };
+        let raster = module("raster.wgsl", include_str!("../../shaders/raster.wgsl"));
+        let shade = module("shade.wgsl", include_str!("../../shaders/shade.wgsl"));
+        let raster_key = if ctx.has_int64_atomics() {
+            let atomic = module(
+                "raster_atomic64.wgsl",
+                include_str!("../../shaders/raster_atomic64.wgsl"),
+            );
+            Some(Pass::new(device, &atomic, "raster_key", RASTER_BINDINGS))
+        } else {
+            None
+        };
+        let renderer = Self {
+            clear: Pass::new(device, &raster, "clear", CLEAR_BINDINGS),
+            project: Pass::new(device, &raster, "project", PROJECT_BINDINGS),
+            raster_depth: Pass::new(device, &raster, "raster_depth", RASTER_BINDINGS),
+            raster_id: Pass::new(device, &raster, "raster_id", RASTER_BINDINGS),
+            raster_key,
+            shade: Pass::new(device, &shade, "shade", SHADE_BINDINGS),
+            downsample: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
+            buffers: FrameBuffers::new(device),
+            staging: Staging::default(),
+            force_two_pass: false,
+            luts_uploaded: false,
+        };
+        ctx.check("building the raster pipelines")?;
+        let mut renderer = renderer;
+        renderer.rebind(device);
+        Ok(renderer)
+    }
+
+    /// Forces the two-pass 32-bit visibility path even where 64-bit atomics exist (tests
+    /// compare both paths on one adapter).
+    pub fn set_force_two_pass(&mut self, force: bool) {
+        self.force_two_pass = force;
+    }
+
+    /// The visibility path the next frame uses.
+    #[must_use]
+    pub fn visibility_path(&self) -> VisibilityPath {
+        if self.raster_key.is_some() && !self.force_two_pass {
+            VisibilityPath::Atomic64
+        } else {
+            VisibilityPath::TwoPass32
+        }
+    }
+
+    fn rebind(&mut self, device: &wgpu::Device) {
+        let buffers = &self.buffers;
+        for pass in [
+            &mut self.clear,
+            &mut self.project,
+            &mut self.raster_depth,
+            &mut self.raster_id,
+            &mut self.shade,
+            &mut self.downsample,
+        ] {
+            pass.bind(device, buffers);
+        }
+        if let Some(pass) = self.raster_key.as_mut() {
+            pass.bind(device, buffers);
+        }
+    }
+
+    /// Renders one frame and reads back the image and the sample-level visibility buffer.
+    ///
+    /// # Errors
+    /// [`GpuError::Input`] for invalid items or settings (the CPU renderer's rules),
+    /// [`GpuError::OverLimit`] when a buffer or dispatch exceeds the device's limits,
+    /// [`GpuError::DeviceLost`], [`GpuError::Wgpu`] or [`GpuError::Readback`] from the device.
+    pub fn render(
+        &mut self,
+        ctx: &GpuContext,
+        items: &[GpuDrawItem],
+        view: &View,
+        settings: &FrameSettings,
+    ) -> Result<RenderOutput, GpuError> {
+        let sizes = self.encode_and_submit(ctx, items, view, settings, true)?;
+        self.read_back(ctx, settings, sizes)
+    }
+
+    /// Renders one frame and waits for it without reading anything back (the image stays in
+    /// GPU memory; for benchmarks and for measuring the readback's share).
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`], without the readback errors.
+    pub fn render_without_readback(
+        &mut self,
+        ctx: &GpuContext,
+        items: &[GpuDrawItem],
+        view: &View,
+        settings: &FrameSettings,
+    ) -> Result<(), GpuError> {
+        self.encode_and_submit(ctx, items, view, settings, false)?;
+        ctx.wait("GPU render")
+    }
+
+    /// Validates, uploads, records all passes (and the readback copy when `copy_out`) and
+    /// submits them. Returns (visibility bytes, pixel bytes).
+    fn encode_and_submit(
+        &mut self,
+        ctx: &GpuContext,
+        items: &[GpuDrawItem],
+        view: &View,
+        settings: &FrameSettings,
+        copy_out: bool,
+    ) -> Result<(u64, u64), GpuError> {
+        validate_settings(settings)?;
+        ctx.check("before a GPU render")?;
+        self.stage(items)?;
+        let sample_width = settings.sample_width();
+        let sample_height = settings.sample_height();
+        let sample_count = u64::from(sample_width) * u64::from(sample_height);
+        let pixel_count = u64::from(settings.width) * u64::from(settings.height);
+        let vertex_count = self.staging.vertices.len() as u64;
+        let triangle_count = self.staging.indices.len() as u64 / 3;
+        let to_u32 = |what: &str, n: u64| {
+            u32::try_from(n).map_err(|_| GpuError::OverLimit {
+                what: what.to_string(),
+                requested: n,
+                limit: u64::from(u32::MAX),
+            })
+        };
+        let sample_count32 = to_u32("samples per frame", sample_count)?;
+        let vis_bytes = sample_count * 8;
+        let pixel_bytes = pixel_count * 4;
+
+        let staging = &self.staging;
+        let b = &mut self.buffers;
+        let mut grown = false;
+        grown |= b
+            .vertices
+            .ensure(ctx, vertex_count * SKINNED_VERTEX_BYTES)?;
+        grown |= b.projected.ensure(ctx, vertex_count * PROJECTED_BYTES)?;
+        grown |= b.indices.ensure(ctx, staging.indices.len() as u64 * 4)?;
+        grown |= b.items.ensure(
+            ctx,
+            (staging.items.len() * std::mem::size_of::<ItemUniform>()) as u64,
+        )?;
+        grown |= b.visibility.ensure(ctx, vis_bytes)?;
+        grown |= b
+            .attributes
+            .ensure(ctx, staging.attributes.len() as u64 * 4)?;
+        let texel_grown = b.texels.ensure(ctx, staging.texel_words as u64 * 4)?;
+        grown |= texel_grown;
+        grown |= b.samples.ensure(ctx, sample_count * 8)?;
+        grown |= b.pixels.ensure(ctx, pixel_bytes)?;
+        if copy_out {
+            b.readback.ensure(ctx, vis_bytes + pixel_bytes)?;
+        }
+        if texel_grown || !self.luts_uploaded {
+            let mut luts = [0u32; LUT_WORDS];
+            for (word, value) in luts.iter_mut().zip(srgb::decode_table()) {
+                *word = value.to_bits();
+            }
+            for (word, value) in luts[256..].iter_mut().zip(srgb::encode_table()) {
+                *word = u32::from(value);
+            }
+            ctx.queue
+                .write_buffer(&b.texels.buffer, 0, bytemuck::cast_slice(&luts));
+            self.luts_uploaded = true;
+        }
+
+        let (background, transparent) = match settings.background {
+            Background::Opaque(c) => ([quantise(c.x), quantise(c.y), quantise(c.z), 65535], 0),
+            Background::Transparent => ([0; 4], 1),
+        };
+        let frame = FrameUniform {
+            view_proj: view.view_proj.to_cols_array(),
+            light1: view.light_dirs[0].extend(0.0).to_array(),
+            light2: view.light_dirs[1].extend(0.0).to_array(),
+            background,
+            sample_width,
+            sample_height,
+            width: settings.width,
+            height: settings.height,
+            ssaa: settings.ssaa,
+            vertex_count: to_u32("vertices per frame", vertex_count)?,
+            triangle_count: to_u32("triangles per frame", triangle_count)?,
+            item_count: staging.items.len() as u32,
+            transparent,
+            sample_count: sample_count32,
+            pixel_count: to_u32("pixels per frame", pixel_count)?,
+            pad: 0,
+        };
+        let queue = &ctx.queue;
+        queue.write_buffer(&b.frame, 0, bytemuck::bytes_of(&frame));
+        if !staging.vertices.is_empty() {
+            queue.write_buffer(
+                &b.vertices.buffer,
+                0,
+                bytemuck::cast_slice(&staging.vertices),
+            );
+        }
+        if !staging.indices.is_empty() {
+            queue.write_buffer(&b.indices.buffer, 0, bytemuck::cast_slice(&staging.indices));
+        }
+        if !staging.items.is_empty() {
+            queue.write_buffer(&b.items.buffer, 0, bytemuck::cast_slice(&staging.items));
+        }
+        if !staging.attributes.is_empty() {
+            queue.write_buffer(
+                &b.attributes.buffer,
+                0,
+                bytemuck::cast_slice(&staging.attributes),
+            );
+        }
+        // Texels: each distinct image once, its RGBA8 bytes as u32 words (R in the low byte,
+        // as the shader unpacks them).
+        // `textures` lists the images in order of first appearance, so walking the items
+        // again meets each one first exactly when it is the next entry.
+        let mut uploaded = 0;
+        for image in items.iter().filter_map(|item| item.texture) {
+            let address = std::ptr::from_ref(image) as usize;
+            if let Some(&(first, base)) = staging.textures.get(uploaded) {
+                if first == address {
+                    queue.write_buffer(&b.texels.buffer, u64::from(base) * 4, &image.rgba8);
+                    uploaded += 1;
+                }
+            }
+        }
+
+        if grown {
+            self.rebind(&ctx.device);
+        }
+
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("gpu render frame"),
+            });
+        // GPU-skinned vertices: copied into the frame's vertex buffer after the host upload
+        // above (queue writes land before the submission's commands).
+        let mut vertex_base = 0u64;
+        for item in items {
+            if let GpuVertices::Skinned {
+                buffer,
+                vertex_count,
+                ..
+            } = item.vertices
+            {
+                let bytes = u64::from(vertex_count) * SKINNED_VERTEX_BYTES;
+                if bytes > 0 {
+                    encoder.copy_buffer_to_buffer(
+                        buffer,
+                        0,
+                        &self.buffers.vertices.buffer,
+                        vertex_base * SKINNED_VERTEX_BYTES,
+                        bytes,
+                    );
+                }
+            }
+            vertex_base += item.vertices.count() as u64;
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("gpu render passes"),
+                timestamp_writes: None,
+            });
+            // wgpu makes each dispatch its own usage scope and orders the passes' buffer
+            // accesses with barriers, so one compute pass holds the whole chain.
+            self.clear
+                .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32)?;
+            self.project
+                .dispatch(ctx, &mut pass, "vertex projection", frame.vertex_count)?;
+            match (&self.raster_key, self.force_two_pass) {
+                (Some(key), false) => {
+                    key.dispatch(ctx, &mut pass, "raster", frame.triangle_count)?;
+                }
+                _ => {
+                    self.raster_depth.dispatch(
+                        ctx,
+                        &mut pass,
+                        "raster depth",
+                        frame.triangle_count,
+                    )?;
+                    self.raster_id
+                        .dispatch(ctx, &mut pass, "raster id", frame.triangle_count)?;
+                }
+            }
+            self.shade
+                .dispatch(ctx, &mut pass, "shading", sample_count32)?;
+            self.downsample
+                .dispatch(ctx, &mut pass, "downsample", frame.pixel_count)?;
+        }
+        if copy_out {
+            let b = &self.buffers;
+            encoder.copy_buffer_to_buffer(
+                &b.visibility.buffer,
+                0,
+                &b.readback.buffer,
+                0,
+                vis_bytes,
+            );
+            encoder.copy_buffer_to_buffer(
+                &b.pixels.buffer,
+                0,
+                &b.readback.buffer,
+                vis_bytes,
+                pixel_bytes,
+            );
+        }
+        ctx.queue.submit([encoder.finish()]);
+        Ok((vis_bytes, pixel_bytes))
+    }
+
+    /// Maps the readback buffer and splits it into the output image and visibility.
+    fn read_back(
+        &mut self,
+        ctx: &GpuContext,
+        settings: &FrameSettings,
+        (vis_bytes, pixel_bytes): (u64, u64),
+    ) -> Result<RenderOutput, GpuError> {
+        let readback = &self.buffers.readback.buffer;
+        let slice = readback.slice(..vis_bytes + pixel_bytes);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        ctx.wait("GPU render")?;
+        let mapped = match rx.recv() {
+            Ok(Ok(())) => slice.get_mapped_range().map_err(|e| GpuError::Readback {
+                what: "GPU render output".to_string(),
+                message: e.to_string(),
+            }),
+            Ok(Err(e)) => Err(GpuError::Readback {
+                what: "GPU render output".to_string(),
+                message: e.to_string(),
+            }),
+            Err(_) => Err(GpuError::Readback {
+                what: "GPU render output".to_string(),
+                message: "the map callback never ran".to_string(),
+            }),
+        };
+        let output = mapped.map(|view| {
+            let (vis, pixels) = view.split_at(vis_bytes as usize);
+            RenderOutput {
+                width: settings.width,
+                height: settings.height,
+                rgba8: pixels.to_vec(),
+                visibility: bytemuck::pod_collect_to_vec::<u8, u64>(vis),
+            }
+        });
+        readback.unmap();
+        output
+    }
+
+    /// Validates the items and fills the host staging buffers.
+    fn stage(&mut self, items: &[GpuDrawItem]) -> Result<(), GpuError> {
+        let s = &mut self.staging;
+        s.vertices.clear();
+        s.indices.clear();
+        s.items.clear();
+        s.attributes.clear();
+        s.textures.clear();
+        s.texel_words = LUT_WORDS;
+        let mut tri_start: u64 = 0;
+        for (index, item) in items.iter().enumerate() {
+            let vertex_count = item.vertices.count();
+            validate_item(index, item, vertex_count)?;
+            let vertex_base = s.vertices.len() as u32;
+            let mut flags = 0;
+            match item.vertices {
+                GpuVertices::Host { positions, normals } => {
+                    if let Some(normals) = normals {
+                        flags |= FLAG_NORMALS;
+                        s.vertices.extend(
+                            positions
+                                .iter()
+                                .zip(normals)
+                                .map(|(p, n)| [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, 0.0]),
+                        );
+                    } else {
+                        s.vertices.extend(
+                            positions
+                                .iter()
+                                .map(|p| [p.x, p.y, p.z, 1.0, 0.0, 0.0, 0.0, 0.0]),
+                        );
+                    }
+                }
+                GpuVertices::Skinned {
+                    vertex_count,
+                    has_normals,
+                    ..
+                } => {
+                    if has_normals {
+                        flags |= FLAG_NORMALS;
+                    }
+                    // Placeholder range, overwritten on the GPU by the skinned buffer's copy.
+                    s.vertices
+                        .extend(std::iter::repeat_n([0.0; 8], vertex_count as usize));
+                }
+            }
+            let tri_count = item.indices.len() as u64 / 3;
+            s.indices
+                .extend(item.indices.iter().map(|&i| i + vertex_base));
+            let mut uv_base = 0;
+            if let Some(uvs) = item.uvs {
+                flags |= FLAG_UVS;
+                uv_base = s.attributes.len() as u32;
+                s.attributes.extend(uvs.iter().flat_map(|uv| uv.to_array()));
+            }
+            let mut color_base = 0;
+            if let Some(colors) = item.colors {
+                flags |= FLAG_COLORS;
+                color_base = s.attributes.len() as u32;
+                s.attributes
+                    .extend(colors.iter().flat_map(|c| c.to_array()));
+            }
+            let sampler = item.material.base_color_texture;
+            let (wrap_u, wrap_v) =
+                sampler.map_or((Wrap::Repeat, Wrap::Repeat), |t| (t.wrap_u, t.wrap_v));
+            if sampler.is_some_and(|t| t.filter == Filter::Nearest) {
+                flags |= FLAG_NEAREST;
+            }
+            let (mut tex_base, mut tex_width, mut tex_height) = (0, 0, 0);
+            if let Some(image) = item.texture {
+                flags |= FLAG_TEXTURE;
+                let address = std::ptr::from_ref(image) as usize;
+                tex_base = match s.textures.iter().find(|&&(a, _)| a == address) {
+                    Some(&(_, base)) => base,
+                    None => {
+                        let base = s.texel_words as u32;
+                        s.textures.push((address, base));
+                        s.texel_words += image.rgba8.len() / 4;
+                        base
+                    }
+                };
+                tex_width = image.width;
+                tex_height = image.height;
+            }
+            if item.material.double_sided {
+                flags |= FLAG_DOUBLE_SIDED;
+            }
+            if item.flip_winding {
+                flags |= FLAG_FLIP_WINDING;
+            }
+            s.items.push(ItemUniform {
+                factor: item.material.base_color_factor.to_array(),
+                tri_start: tri_start as u32,
+                tri_count: tri_count as u32,
+                flags,
+                vertex_base,
+                uv_base,
+                color_base,
+                tex_base,
+                tex_width,
+                tex_height,
+                wrap_u: wrap_code(wrap_u),
+                wrap_v: wrap_code(wrap_v),
+                pad: 0,
+            });
+            tri_start += tri_count;
+            // u32::MAX is the empty key's id, so ids stay below it.
+            if tri_start >= u64::from(u32::MAX) || s.vertices.len() as u64 >= u64::from(u32::MAX) {
+                return Err(RenderError::TooManyTriangles {
+                    count: tri_start,
+                    max: u64::from(u32::MAX) - 1,
+                }
+                .into());
+            }
+        }
+        Ok(())
+    }
+}
+
+fn validate_settings(settings: &FrameSettings) -> Result<(), GpuError> {
+    let invalid = |reason| {
+        GpuError::from(RenderError::InvalidSettings {
+            width: settings.width,
+            height: settings.height,
+            ssaa: settings.ssaa,
+            reason,
+        })
+    };
+    if settings.width == 0 || settings.height == 0 {
+        return Err(invalid("width and height must be positive"));
+    }
+    if !matches!(settings.ssaa, 1 | 2 | 4) {
+        return Err(invalid("ssaa must be 1, 2 or 4"));
+    }
+    if settings.sample_width() > FrameSettings::MAX_SAMPLE_SIDE
+        || settings.sample_height() > FrameSettings::MAX_SAMPLE_SIDE
+    {
+        return Err(invalid(
+            "width * ssaa and height * ssaa must be at most 16384",
+        ));
+    }
+    Ok(())
+}
+
+fn validate_item(index: usize, item: &GpuDrawItem, vertex_count: usize) -> Result<(), GpuError> {
+    let length = |attribute, actual: usize| {
+        if actual == vertex_count {
+            Ok(())
+        } else {
+            Err(RenderError::AttributeLength {
+                item: index,
+                attribute,
+                expected: vertex_count,
+                actual,
+            })
+        }
+    };
+    match item.vertices {
+        GpuVertices::Host { normals, .. } => {
+            if let Some(normals) = normals {
+                length("normals", normals.len())?;
+            }
+        }
+        GpuVertices::Skinned {
+            buffer,
+            vertex_count,
+            ..
+        } => {
+            let needed = u64::from(vertex_count) * SKINNED_VERTEX_BYTES;
+            if buffer.size() < needed {
+                return Err(GpuError::OverLimit {
+                    what: format!("draw item {index}: skinned vertex buffer read"),
+                    requested: needed,
+                    limit: buffer.size(),
+                });
+            }
+        }
+    }
+    if let Some(uvs) = item.uvs {
+        length("uvs", uvs.len())?;
+    }
+    if let Some(colors) = item.colors {
+        length("colors", colors.len())?;
+    }
+    if item.indices.len() % 3 != 0 {
+        return Err(RenderError::IndexCount {
+            item: index,
+            len: item.indices.len(),
+        }
+        .into());
+    }
+    if let Some((position, &bad)) = item
+        .indices
+        .iter()
+        .enumerate()
+        .find(|&(_, &i)| i as usize >= vertex_count)
+    {
+        return Err(RenderError::IndexOutOfRange {
+            item: index,
+            position,
+            index: bad,
+            vertex_count,
+        }
+        .into());
+    }
+    if let Some(image) = item.texture {
+        let expected = u64::from(image.width) * u64::from(image.height) * 4;
+        if image.width == 0 || image.height == 0 || image.rgba8.len() as u64 != expected {
+            return Err(RenderError::TextureSize {
+                item: index,
+                width: image.width,
+                height: image.height,
+                actual: image.rgba8.len(),
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
