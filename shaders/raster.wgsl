@@ -51,7 +51,8 @@ fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     if c.w > 0.0 && ndc_z >= 0.0 && ndc_z <= 1.0 && abs(fx) <= guard && abs(fy) <= guard {
         out.x = i32(fx);
         out.y = i32(fy);
-        out.z = u32(floor(ndc_z * 16777215.0 + 0.5));
+        // ndc.z = 1 rounds (a tie to even) to 2^24: keep Z within 24 bits.
+        out.z = min(u32(floor(ndc_z * 16777215.0 + 0.5)), 16777215u);
         out.valid = 1u;
     }
     projected[v] = out;

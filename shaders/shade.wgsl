@@ -1,6 +1,6 @@
 // Shading per sample and the box downsample + sRGB encode per output pixel.
 // Prepended with raster_common.wgsl. The f32 expressions follow docs/render-spec.md term by
-// term and in glam's evaluation order (dot = (x x + y y) + z z, normalize = v * (1 / |v|)),
+// term and in glam's evaluation order (dot = (x x + y y) + z z, normalize = v / |v|),
 // so the CPU and GPU results differ only where the hardware rounds differently.
 
 // The key per sample as (low word = triangle id, high word = depth).
@@ -21,9 +21,13 @@ fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
     return a.x * b.x + a.y * b.y + a.z * b.z;
 }
 
+// The spec's normalize: 0 for a zero-length or non-finite vector (NaN fails both tests).
 fn normalize3(v: vec3<f32>) -> vec3<f32> {
     let len = sqrt(dot3(v, v));
-    return v * (1.0 / len);
+    if len > 0.0 && len <= 3.40282347e38 {
+        return v / len;
+    }
+    return vec3<f32>(0.0, 0.0, 0.0);
 }
 
 fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
@@ -64,7 +68,7 @@ fn texel(item: Item, x: i32, y: i32) -> vec4<f32> {
         bitcast<f32>(texels[t & 0xffu]),
         bitcast<f32>(texels[(t >> 8u) & 0xffu]),
         bitcast<f32>(texels[(t >> 16u) & 0xffu]),
-        bitcast<f32>(texels[t >> 24u]),
+        f32(t >> 24u) / 255.0,
     );
 }
 
@@ -144,6 +148,9 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         n = normalize3(v0.normal.xyz * bp0 + v1.normal.xyz * bp1 + v2.normal.xyz * bp2);
     } else {
         n = normalize3(cross3(v1.position.xyz - v0.position.xyz, v2.position.xyz - v0.position.xyz));
+        if (item.flags & FLAG_FLIP_WINDING) != 0u {
+            n = -n;
+        }
     }
     if !s.front {
         n = -n;
@@ -152,11 +159,9 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         + 0.25 * max(dot3(n, frame.light2.xyz), 0.0);
 
     var base = item.factor;
-    if (item.flags & FLAG_TEXTURE) != 0u {
-        var uv = vec2<f32>(0.0, 0.0);
-        if (item.flags & FLAG_UVS) != 0u {
-            uv = uv_of(item, s.i0) * bp0 + uv_of(item, s.i1) * bp1 + uv_of(item, s.i2) * bp2;
-        }
+    // Without TEXCOORD_0 the texture term is 1.
+    if (item.flags & (FLAG_TEXTURE | FLAG_UVS)) == (FLAG_TEXTURE | FLAG_UVS) {
+        let uv = uv_of(item, s.i0) * bp0 + uv_of(item, s.i1) * bp1 + uv_of(item, s.i2) * bp2;
         base = base * sample_texture(item, uv);
     }
     if (item.flags & FLAG_COLORS) != 0u {

@@ -1,0 +1,788 @@
+//! GPU render path against the CPU render path, pixel for pixel, on synthetic scenes.
+//!
+//! Every case renders on both paths and on both GPU visibility paths (64-bit `atomicMin`
+//! where the adapter has it, and the forced two-pass 32-bit fallback), reports the fraction
+//! of identical pixels, the fraction of identical visibility entries and the largest channel
+//! difference, and asserts visibility identical on at least 99.99% of the samples and no
+//! channel off by more than 1. A failing case writes `cpu`, `gpu` and `diff` PNGs under
+//! `target/gpu-pixels/` and names them.
+//!
+//! Without a usable adapter the tests print why and pass, unless `RIGBLEND_REQUIRE_GPU=1`.
+
+use std::path::PathBuf;
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use rigblend::anim::{Filter, Image, Material, TextureRef, Wrap};
+use rigblend::gpu::raster::{GpuDrawItem, GpuRenderer, GpuVertices, VisibilityPath};
+use rigblend::gpu::{gpu_required, GpuContext, GpuError};
+use rigblend::render::{render_cpu, Background, DrawItem, FrameSettings, RenderOutput, View};
+
+/// The device, or `None` (after saying why) when the tests should skip.
+fn context() -> Option<GpuContext> {
+    match GpuContext::new_blocking() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if !gpu_required() => {
+            eprintln!("skipping GPU pixel tests: {e}");
+            None
+        }
+        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
+    }
+}
+
+/// `perspective_rh(fov_y, aspect, near, far) * look_at_rh(eye, target, +Y)` with depth
+/// range [0, 1], written out (both paths receive the same matrix; only it matters).
+fn view_proj(eye: Vec3, target: Vec3, fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
+    let f = (target - eye).normalize();
+    let s = f.cross(Vec3::Y).normalize();
+    let u = s.cross(f);
+    let view = Mat4::from_cols(
+        Vec4::new(s.x, u.x, -f.x, 0.0),
+        Vec4::new(s.y, u.y, -f.y, 0.0),
+        Vec4::new(s.z, u.z, -f.z, 0.0),
+        Vec4::new(-s.dot(eye), -u.dot(eye), f.dot(eye), 1.0),
+    );
+    let h = 1.0 / (0.5 * fov_y).tan();
+    let r = far / (near - far);
+    let proj = Mat4::from_cols(
+        Vec4::new(h / aspect, 0.0, 0.0, 0.0),
+        Vec4::new(0.0, h, 0.0, 0.0),
+        Vec4::new(0.0, 0.0, r, -1.0),
+        Vec4::new(0.0, 0.0, r * near, 0.0),
+    );
+    proj * view
+}
+
+/// A view from `eye` towards the origin with the spec's two lights turned into world space.
+fn view_from(eye: Vec3, aspect: f32) -> View {
+    let f = (-eye).normalize();
+    let s = f.cross(Vec3::Y).normalize();
+    let u = s.cross(f);
+    let to_world = |c: Vec3| (s * c.x + u * c.y - f * c.z).normalize();
+    View {
+        view_proj: view_proj(eye, Vec3::ZERO, 0.9, aspect, 0.1, 50.0),
+        light_dirs: [
+            to_world(Vec3::new(0.4, 0.7, 0.6).normalize()),
+            to_world(Vec3::new(-0.6, -0.2, 0.5).normalize()),
+        ],
+    }
+}
+
+/// Owned geometry of one draw item.
+struct Mesh {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    colors: Option<Vec<Vec4>>,
+    indices: Vec<u32>,
+    material: Material,
+    texture: Option<Image>,
+    flip_winding: bool,
+}
+
+impl Mesh {
+    fn plain(positions: Vec<Vec3>, indices: Vec<u32>) -> Self {
+        Self {
+            positions,
+            normals: None,
+            uvs: None,
+            colors: None,
+            indices,
+            material: Material::default(),
+            texture: None,
+            flip_winding: false,
+        }
+    }
+
+    fn item(&self) -> DrawItem<'_> {
+        DrawItem {
+            positions: &self.positions,
+            normals: self.normals.as_deref(),
+            uvs: self.uvs.as_deref(),
+            colors: self.colors.as_deref(),
+            indices: &self.indices,
+            material: &self.material,
+            texture: self.texture.as_ref(),
+            flip_winding: self.flip_winding,
+        }
+    }
+}
+
+/// A UV sphere of `rings × segments` quads (two triangles each), with normals and UVs.
+fn sphere(radius: f32, rings: u32, segments: u32, center: Vec3) -> Mesh {
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    let mut uvs = Vec::new();
+    for r in 0..=rings {
+        let v = r as f32 / rings as f32;
+        let theta = v * std::f32::consts::PI;
+        for s in 0..=segments {
+            let u = s as f32 / segments as f32;
+            let phi = u * std::f32::consts::TAU;
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
+            positions.push(center + n * radius);
+            // Not unit length on purpose: the shader normalises after interpolation.
+            normals.push(n * 1.7);
+            uvs.push(Vec2::new(u, v));
+        }
+    }
+    let mut indices = Vec::new();
+    let row = segments + 1;
+    for r in 0..rings {
+        for s in 0..segments {
+            let a = r * row + s;
+            let b = a + row;
+            // Counter-clockwise seen from outside.
+            indices.extend([a, a + 1, b, b, a + 1, b + 1]);
+        }
+    }
+    let mut mesh = Mesh::plain(positions, indices);
+    mesh.normals = Some(normals);
+    mesh.uvs = Some(uvs);
+    mesh.material.base_color_factor = Vec4::new(0.8, 0.55, 0.3, 1.0);
+    mesh
+}
+
+/// A quad in the plane z = `z`, counter-clockwise towards +z.
+fn quad(min: Vec2, max: Vec2, z: f32, color: Vec4) -> Mesh {
+    let mut mesh = Mesh::plain(
+        vec![
+            Vec3::new(min.x, min.y, z),
+            Vec3::new(max.x, min.y, z),
+            Vec3::new(max.x, max.y, z),
+            Vec3::new(min.x, max.y, z),
+        ],
+        vec![0, 1, 2, 0, 2, 3],
+    );
+    mesh.colors = Some(vec![
+        color,
+        color * Vec4::new(0.5, 1.0, 1.0, 1.0),
+        color * Vec4::new(1.0, 0.5, 1.0, 1.0),
+        color * Vec4::new(1.0, 1.0, 0.5, 1.0),
+    ]);
+    mesh
+}
+
+/// A `cells × cells` grid of triangles sharing every edge (fans of 4 per cell around a
+/// centre vertex, so edges run in many directions), slightly tilted.
+fn shared_edge_grid(cells: u32) -> Mesh {
+    let mut positions = Vec::new();
+    let mut indices = Vec::new();
+    let step = 2.0 / cells as f32;
+    let corner = |i: u32, j: u32| (i * (cells + 1) + j) as usize;
+    for i in 0..=cells {
+        for j in 0..=cells {
+            let x = -1.0 + j as f32 * step;
+            let y = -1.0 + i as f32 * step;
+            positions.push(Vec3::new(x, y, 0.15 * x));
+        }
+    }
+    for i in 0..cells {
+        for j in 0..cells {
+            let c = positions.len() as u32;
+            let a = positions[corner(i, j)];
+            let d = positions[corner(i + 1, j + 1)];
+            positions.push((a + d) * 0.5);
+            let v = [
+                corner(i, j) as u32,
+                corner(i, j + 1) as u32,
+                corner(i + 1, j + 1) as u32,
+                corner(i + 1, j) as u32,
+            ];
+            for k in 0..4 {
+                indices.extend([v[k], v[(k + 1) % 4], c]);
+            }
+        }
+    }
+    let mut mesh = Mesh::plain(positions, indices);
+    mesh.material.base_color_factor = Vec4::new(0.3, 0.7, 0.9, 1.0);
+    mesh
+}
+
+/// A small checkerboard-ish texture with distinct texels (sRGB bytes).
+fn test_image(width: u32, height: u32) -> Image {
+    let mut rgba8 = Vec::new();
+    for y in 0..height {
+        for x in 0..width {
+            rgba8.extend([
+                (x * 255 / (width - 1)) as u8,
+                (y * 255 / (height - 1)) as u8,
+                if (x + y) % 2 == 0 { 230 } else { 40 },
+                255,
+            ]);
+        }
+    }
+    Image {
+        name: Some("test".into()),
+        width,
+        height,
+        rgba8,
+    }
+}
+
+/// A textured quad facing the camera with UVs from -1.25 to 2.25 (every wrap mode shows).
+fn textured_quad(wrap_u: Wrap, wrap_v: Wrap, filter: Filter) -> Mesh {
+    let mut mesh = quad(Vec2::splat(-1.0), Vec2::splat(1.0), 0.0, Vec4::ONE);
+    mesh.colors = None;
+    mesh.uvs = Some(vec![
+        Vec2::new(-1.25, 2.25),
+        Vec2::new(2.25, 2.25),
+        Vec2::new(2.25, -1.25),
+        Vec2::new(-1.25, -1.25),
+    ]);
+    mesh.material.base_color_texture = Some(TextureRef {
+        image: 0,
+        texcoord: 0,
+        wrap_u,
+        wrap_v,
+        filter,
+    });
+    mesh.texture = Some(test_image(5, 4));
+    mesh
+}
+
+/// The comparison figures of one case.
+struct Figures {
+    identical_pixels: f64,
+    identical_visibility: f64,
+    max_channel_diff: u8,
+}
+
+fn compare(cpu: &RenderOutput, gpu: &RenderOutput) -> Figures {
+    assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
+    assert_eq!(cpu.rgba8.len(), gpu.rgba8.len(), "image sizes");
+    assert_eq!(
+        cpu.visibility.len(),
+        gpu.visibility.len(),
+        "visibility sizes"
+    );
+    let pixels = cpu.rgba8.len() / 4;
+    let same_pixels = cpu
+        .rgba8
+        .chunks_exact(4)
+        .zip(gpu.rgba8.chunks_exact(4))
+        .filter(|(a, b)| a == b)
+        .count();
+    let same_vis = cpu
+        .visibility
+        .iter()
+        .zip(&gpu.visibility)
+        .filter(|(a, b)| a == b)
+        .count();
+    let max_channel_diff = cpu
+        .rgba8
+        .iter()
+        .zip(&gpu.rgba8)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .unwrap_or(0);
+    Figures {
+        identical_pixels: same_pixels as f64 / pixels.max(1) as f64,
+        identical_visibility: same_vis as f64 / cpu.visibility.len().max(1) as f64,
+        max_channel_diff,
+    }
+}
+
+fn out_dir() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/target")));
+    target.join("gpu-pixels")
+}
+
+/// Writes cpu, gpu and an amplified diff PNG; returns their paths for the failure message.
+fn write_failure_images(case: &str, cpu: &RenderOutput, gpu: &RenderOutput) -> String {
+    let dir = out_dir();
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        return format!("(could not create {}: {e})", dir.display());
+    }
+    let diff: Vec<u8> = cpu
+        .rgba8
+        .chunks_exact(4)
+        .zip(gpu.rgba8.chunks_exact(4))
+        .flat_map(|(a, b)| {
+            let d = |k: usize| a[k].abs_diff(b[k]).saturating_mul(64);
+            [
+                d(0),
+                d(1),
+                d(2).max(a[3].abs_diff(b[3]).saturating_mul(64)),
+                255,
+            ]
+        })
+        .collect();
+    let mut names = Vec::new();
+    for (suffix, rgba) in [("cpu", &cpu.rgba8), ("gpu", &gpu.rgba8), ("diff", &diff)] {
+        let path = dir.join(format!("{case}-{suffix}.png"));
+        match image::save_buffer(&path, rgba, cpu.width, cpu.height, image::ColorType::Rgba8) {
+            Ok(()) => names.push(path.display().to_string()),
+            Err(e) => names.push(format!("({} not written: {e})", path.display())),
+        }
+    }
+    names.join(", ")
+}
+
+/// Renders `meshes` on the CPU and on every GPU visibility path at ssaa 1 and 2 and checks
+/// the figures.
+fn check_case(
+    ctx: &GpuContext,
+    renderer: &mut GpuRenderer,
+    case: &str,
+    meshes: &[Mesh],
+    eye: Vec3,
+    background: Background,
+) {
+    for ssaa in [1, 2] {
+        let settings = FrameSettings {
+            width: 96,
+            height: 72,
+            ssaa,
+            background,
+        };
+        let view = view_from(eye, 96.0 / 72.0);
+        check_frame(
+            ctx,
+            renderer,
+            &format!("{case}-ssaa{ssaa}"),
+            meshes,
+            &view,
+            &settings,
+        );
+    }
+}
+
+/// One frame on the CPU and on every GPU visibility path: prints the figures, asserts the
+/// thresholds (writing PNGs on failure) and that the GPU paths agree with each other exactly.
+fn check_frame(
+    ctx: &GpuContext,
+    renderer: &mut GpuRenderer,
+    case: &str,
+    meshes: &[Mesh],
+    view: &View,
+    settings: &FrameSettings,
+) {
+    let items: Vec<DrawItem> = meshes.iter().map(Mesh::item).collect();
+    let gpu_items: Vec<GpuDrawItem> = items.iter().map(GpuDrawItem::from).collect();
+    let cpu = render_cpu(&items, view, settings).expect("CPU render");
+    let mut paths = vec![VisibilityPath::TwoPass32];
+    renderer.set_force_two_pass(false);
+    if renderer.visibility_path() == VisibilityPath::Atomic64 {
+        paths.insert(0, VisibilityPath::Atomic64);
+    } else {
+        eprintln!("{case}: the adapter has no 64-bit atomics; only the two-pass path runs");
+    }
+    let mut first_gpu: Option<RenderOutput> = None;
+    for path in paths {
+        renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
+        assert_eq!(renderer.visibility_path(), path);
+        let gpu = renderer
+            .render(ctx, &gpu_items, view, settings)
+            .expect("GPU render");
+        let f = compare(&cpu, &gpu);
+        let label = format!("{case}-{path:?}");
+        let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
+        eprintln!(
+            "{label}: identical pixels {:.4}%, identical visibility {:.4}% ({covered} covered samples), largest channel difference {}",
+            100.0 * f.identical_pixels,
+            100.0 * f.identical_visibility,
+            f.max_channel_diff
+        );
+        assert!(
+            covered > 0,
+            "{label}: the scene covers nothing, so it tests nothing"
+        );
+        if f.identical_visibility < 0.9999 || f.max_channel_diff > 1 {
+            let files = write_failure_images(&label, &cpu, &gpu);
+            panic!(
+                "{label}: visibility identical on {:.4}% (need 99.99%), largest channel difference {} (allowed 1); images: {files}",
+                100.0 * f.identical_visibility,
+                f.max_channel_diff
+            );
+        }
+        if let Some(first) = &first_gpu {
+            assert!(
+                first == &gpu,
+                "{label}: the two GPU visibility paths disagree"
+            );
+        } else {
+            first_gpu = Some(gpu);
+        }
+    }
+    renderer.set_force_two_pass(false);
+}
+
+fn opaque() -> Background {
+    Background::Opaque(Vec4::new(0.05, 0.1, 0.2, 1.0))
+}
+
+#[test]
+fn sphere_matches_cpu() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let meshes = [sphere(1.0, 24, 40, Vec3::ZERO)];
+    check_case(
+        &ctx,
+        &mut renderer,
+        "sphere",
+        &meshes,
+        Vec3::new(0.7, 0.9, 3.2),
+        opaque(),
+    );
+}
+
+#[test]
+fn overlapping_and_intersecting_quads_match_cpu() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let mut tilted = quad(
+        Vec2::new(-0.9, -0.6),
+        Vec2::new(0.9, 0.6),
+        0.0,
+        Vec4::new(0.2, 0.9, 0.3, 1.0),
+    );
+    for p in &mut tilted.positions {
+        p.z = 0.4 * p.x;
+    }
+    let meshes = [
+        quad(
+            Vec2::new(-1.0, -1.0),
+            Vec2::new(0.5, 0.5),
+            0.0,
+            Vec4::new(0.9, 0.2, 0.2, 1.0),
+        ),
+        quad(
+            Vec2::new(-0.5, -0.5),
+            Vec2::new(1.0, 1.0),
+            0.3,
+            Vec4::new(0.2, 0.3, 0.9, 1.0),
+        ),
+        tilted,
+        // The same quad twice at the same depth: the lower triangle id must win everywhere.
+        quad(
+            Vec2::new(-0.2, -1.1),
+            Vec2::new(0.2, -0.7),
+            0.5,
+            Vec4::new(1.0, 1.0, 0.1, 1.0),
+        ),
+        quad(
+            Vec2::new(-0.2, -1.1),
+            Vec2::new(0.2, -0.7),
+            0.5,
+            Vec4::new(0.1, 1.0, 1.0, 1.0),
+        ),
+    ];
+    check_case(
+        &ctx,
+        &mut renderer,
+        "quads",
+        &meshes,
+        Vec3::new(0.3, 0.4, 3.0),
+        opaque(),
+    );
+}
+
+#[test]
+fn shared_edges_match_cpu() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let meshes = [shared_edge_grid(9)];
+    check_case(
+        &ctx,
+        &mut renderer,
+        "grid",
+        &meshes,
+        Vec3::new(0.2, 0.1, 2.6),
+        Background::Transparent,
+    );
+}
+
+/// Vertices exactly on sample centres (identity view-projection, a power-of-two grid), so
+/// edges in every direction pass through sample centres: the top-left rule decides them.
+fn centred_fan_grid(sample_side: u32, cells: u32, step: u32) -> Mesh {
+    let ndc = |sample: u32| (2 * sample + 1) as f32 / sample_side as f32 - 1.0;
+    let mut grid = shared_edge_grid(cells);
+    let origin = sample_side / 2 - cells * step / 2;
+    let side = cells + 1;
+    for (k, p) in grid.positions.iter_mut().enumerate() {
+        let k = k as u32;
+        let (i, j) = if k < side * side {
+            (k / side, k % side)
+        } else {
+            // Cell centres: keep them on a sample centre too (step is even).
+            let c = k - side * side;
+            (c / cells, c % cells)
+        };
+        let half = if k < side * side { 0 } else { step / 2 };
+        let x = origin + j * step + half;
+        let y = origin + i * step + half;
+        *p = Vec3::new(ndc(x), -ndc(y), 0.25 + 0.01 * (i + j) as f32);
+    }
+    grid
+}
+
+#[test]
+fn exact_sample_centre_ties_match_cpu() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let view = View {
+        view_proj: Mat4::IDENTITY,
+        light_dirs: [Vec3::Z, Vec3::new(0.0, 0.6, 0.8)],
+    };
+    for ssaa in [1, 2] {
+        let settings = FrameSettings {
+            width: 64,
+            height: 64,
+            ssaa,
+            background: Background::Transparent,
+        };
+        let mut front = centred_fan_grid(64 * ssaa, 6, 8 * ssaa);
+        front.material.double_sided = true;
+        check_frame(
+            &ctx,
+            &mut renderer,
+            &format!("ties-ssaa{ssaa}"),
+            &[front],
+            &view,
+            &settings,
+        );
+    }
+}
+
+#[test]
+fn textured_quads_match_cpu_for_each_wrap_mode() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    for (wrap, name) in [
+        (Wrap::Repeat, "repeat"),
+        (Wrap::MirroredRepeat, "mirrored"),
+        (Wrap::ClampToEdge, "clamp"),
+    ] {
+        for (filter, fname) in [(Filter::Linear, "linear"), (Filter::Nearest, "nearest")] {
+            let meshes = [textured_quad(wrap, wrap, filter)];
+            let case = format!("texture-{name}-{fname}");
+            check_case(
+                &ctx,
+                &mut renderer,
+                &case,
+                &meshes,
+                Vec3::new(0.4, -0.3, 2.8),
+                opaque(),
+            );
+        }
+    }
+    // Mixed axes and a vertex-coloured texture.
+    let mut mixed = textured_quad(Wrap::MirroredRepeat, Wrap::ClampToEdge, Filter::Linear);
+    mixed.colors = Some(vec![
+        Vec4::ONE,
+        Vec4::new(1.0, 0.4, 0.4, 1.0),
+        Vec4::ONE,
+        Vec4::new(0.4, 0.4, 1.0, 1.0),
+    ]);
+    check_case(
+        &ctx,
+        &mut renderer,
+        "texture-mixed",
+        &[mixed],
+        Vec3::new(-0.2, 0.5, 2.5),
+        Background::Transparent,
+    );
+}
+
+#[test]
+fn double_sided_and_flipped_winding_match_cpu() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    // Seen from behind (eye at -z): single-sided quads are culled, double-sided ones show
+    // their back face with the flipped normal; flip_winding makes the back the front.
+    let mut double = quad(
+        Vec2::new(-1.0, -1.0),
+        Vec2::new(0.0, 1.0),
+        0.0,
+        Vec4::new(0.9, 0.5, 0.2, 1.0),
+    );
+    double.material.double_sided = true;
+    let culled = quad(Vec2::new(0.0, -1.0), Vec2::new(1.0, 0.0), 0.0, Vec4::ONE);
+    let mut flipped = quad(
+        Vec2::new(0.0, 0.0),
+        Vec2::new(1.0, 1.0),
+        0.0,
+        Vec4::new(0.3, 0.9, 0.5, 1.0),
+    );
+    flipped.flip_winding = true;
+    let mut open_sphere = sphere(0.5, 10, 16, Vec3::new(0.0, 0.0, 0.8));
+    open_sphere.indices.truncate(open_sphere.indices.len() / 2);
+    open_sphere.material.double_sided = true;
+    let meshes = [double, culled, flipped, open_sphere];
+    check_case(
+        &ctx,
+        &mut renderer,
+        "double-sided",
+        &meshes,
+        Vec3::new(0.5, 0.6, -3.0),
+        opaque(),
+    );
+}
+
+#[test]
+fn buffers_are_reused_across_frame_sizes() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let big = [sphere(1.0, 16, 24, Vec3::ZERO), shared_edge_grid(4)];
+    let small = [quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE)];
+    let big_items: Vec<GpuDrawItem> = big.iter().map(|m| GpuDrawItem::from(&m.item())).collect();
+    let small_items: Vec<GpuDrawItem> =
+        small.iter().map(|m| GpuDrawItem::from(&m.item())).collect();
+    let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
+    let large = FrameSettings {
+        width: 64,
+        height: 64,
+        ssaa: 2,
+        background: opaque(),
+    };
+    let tiny = FrameSettings {
+        width: 8,
+        height: 8,
+        ssaa: 1,
+        background: Background::Transparent,
+    };
+    let first = renderer
+        .render(&ctx, &big_items, &view, &large)
+        .expect("big frame");
+    let small_out = renderer
+        .render(&ctx, &small_items, &view, &tiny)
+        .expect("small frame");
+    assert_eq!(small_out.rgba8.len(), 8 * 8 * 4);
+    assert_eq!(small_out.visibility.len(), 8 * 8);
+    let small_cpu = render_cpu(&[small[0].item()], &view, &tiny).expect("CPU small");
+    assert_eq!(
+        small_out.visibility, small_cpu.visibility,
+        "a smaller frame after a bigger one"
+    );
+    let again = renderer
+        .render(&ctx, &big_items, &view, &large)
+        .expect("big frame again");
+    assert!(
+        first == again,
+        "the same frame twice must give the same output"
+    );
+}
+
+#[test]
+fn invalid_input_is_an_error_not_a_panic() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
+    let settings = FrameSettings {
+        width: 8,
+        height: 8,
+        ssaa: 1,
+        background: opaque(),
+    };
+    let mut bad = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
+    bad.indices[4] = 9;
+    let err = renderer
+        .render(&ctx, &[GpuDrawItem::from(&bad.item())], &view, &settings)
+        .expect_err("index out of range");
+    assert!(matches!(err, GpuError::Input(_)), "got {err}");
+    let mut short = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
+    short.indices.pop();
+    let err = renderer
+        .render(&ctx, &[GpuDrawItem::from(&short.item())], &view, &settings)
+        .expect_err("index count");
+    assert!(matches!(err, GpuError::Input(_)), "got {err}");
+    let zero = FrameSettings {
+        width: 0,
+        ..settings
+    };
+    let err = renderer
+        .render(&ctx, &[], &view, &zero)
+        .expect_err("empty frame");
+    assert!(matches!(err, GpuError::Input(_)), "got {err}");
+    // An undersized skinned buffer is refused before any GPU copy.
+    let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("too small"),
+        size: 64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let good = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
+    let mut item = GpuDrawItem::from(&good.item());
+    item.vertices = GpuVertices::Skinned {
+        buffer: &buffer,
+        vertex_count: 4,
+        has_normals: false,
+    };
+    let err = renderer
+        .render(&ctx, &[item], &view, &settings)
+        .expect_err("small buffer");
+    assert!(matches!(err, GpuError::OverLimit { .. }), "got {err}");
+    // The renderer still works afterwards.
+    renderer
+        .render(&ctx, &[GpuDrawItem::from(&good.item())], &view, &settings)
+        .expect("a valid frame after errors");
+}
+
+#[test]
+fn skinned_buffer_items_render_like_host_items() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let mesh = sphere(1.0, 12, 20, Vec3::ZERO);
+    let normals = mesh.normals.as_ref().expect("sphere normals");
+    // The GPU skinner's layout: position (w = 1), normal (w = 0).
+    let words: Vec<f32> = mesh
+        .positions
+        .iter()
+        .zip(normals)
+        .flat_map(|(p, n)| [p.x, p.y, p.z, 1.0, n.x, n.y, n.z, 0.0])
+        .collect();
+    let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("skinned vertices"),
+        size: (words.len() * 4) as u64,
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::VERTEX
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    ctx.queue
+        .write_buffer(&buffer, 0, bytemuck::cast_slice(&words));
+    let host = GpuDrawItem::from(&mesh.item());
+    let mut skinned = host;
+    skinned.vertices = GpuVertices::Skinned {
+        buffer: &buffer,
+        vertex_count: mesh.positions.len() as u32,
+        has_normals: true,
+    };
+    // A host item before the skinned one, so the copy lands at a non-zero vertex offset.
+    let other = quad(Vec2::new(-2.0, -2.0), Vec2::new(-1.0, -1.0), 0.0, Vec4::ONE);
+    let view = view_from(Vec3::new(0.5, 0.5, 3.0), 1.0);
+    let settings = FrameSettings {
+        width: 48,
+        height: 48,
+        ssaa: 2,
+        background: opaque(),
+    };
+    let a = renderer
+        .render(
+            &ctx,
+            &[GpuDrawItem::from(&other.item()), host],
+            &view,
+            &settings,
+        )
+        .expect("host");
+    let b = renderer
+        .render(
+            &ctx,
+            &[GpuDrawItem::from(&other.item()), skinned],
+            &view,
+            &settings,
+        )
+        .expect("skinned");
+    assert!(a.visibility.iter().any(|&k| k != u64::MAX));
+    assert!(
+        a == b,
+        "a skinned-buffer item renders exactly as the same host item"
+    );
+}
