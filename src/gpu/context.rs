@@ -64,6 +64,9 @@ pub enum GpuError {
     /// The frame input is invalid (the rules of the CPU renderer).
     #[error("invalid frame input: {0}")]
     Input(#[from] crate::render::RenderError),
+    /// The rig or frame handed to a GPU job is inconsistent (the CPU skinning rules).
+    #[error("GPU skinning input: {0}")]
+    Skin(#[from] crate::skin::SkinError),
     /// Mapping a buffer for readback failed.
     #[error("GPU readback of {what} failed: {message}")]
     Readback {

@@ -2,5 +2,7 @@
 
 pub mod context;
 pub mod raster;
+pub mod skin;
 
 pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};
+pub use skin::{GpuSkinner, SkinnedVertex};
