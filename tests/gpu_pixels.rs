@@ -248,6 +248,10 @@ fn textured_quad(wrap_u: Wrap, wrap_v: Wrap, filter: Filter) -> Mesh {
 struct Figures {
     identical_pixels: f64,
     identical_visibility: f64,
+    /// Fraction of samples with the same triangle id (or both empty), depth ignored.
+    identical_ids: f64,
+    /// Largest depth difference where both keys name a triangle.
+    max_depth_diff: u64,
     max_channel_diff: u8,
 }
 
@@ -279,7 +283,23 @@ fn compare(cpu: &RenderOutput, gpu: &RenderOutput) -> Figures {
         .map(|(a, b)| a.abs_diff(*b))
         .max()
         .unwrap_or(0);
+    let same_ids = cpu
+        .visibility
+        .iter()
+        .zip(&gpu.visibility)
+        .filter(|(a, b)| (*a & 0xFFFF_FFFF) == (*b & 0xFFFF_FFFF))
+        .count();
+    let max_depth_diff = cpu
+        .visibility
+        .iter()
+        .zip(&gpu.visibility)
+        .filter(|(a, b)| **a != u64::MAX && **b != u64::MAX)
+        .map(|(a, b)| (a >> 32).abs_diff(b >> 32))
+        .max()
+        .unwrap_or(0);
     Figures {
+        identical_ids: same_ids as f64 / cpu.visibility.len().max(1) as f64,
+        max_depth_diff,
         identical_pixels: same_pixels as f64 / pixels.max(1) as f64,
         identical_visibility: same_vis as f64 / cpu.visibility.len().max(1) as f64,
         max_channel_diff,
@@ -365,7 +385,45 @@ fn check_frame(
 ) {
     let items: Vec<DrawItem> = meshes.iter().map(Mesh::item).collect();
     let gpu_items: Vec<GpuDrawItem> = items.iter().map(GpuDrawItem::from).collect();
-    let cpu = render_cpu(&items, view, settings).expect("CPU render");
+    let covered = check_items(
+        ctx,
+        renderer,
+        case,
+        &items,
+        &gpu_items,
+        view,
+        settings,
+        Keys::Exact,
+    );
+    assert!(
+        covered > 0,
+        "{case}: the scene covers nothing, so it tests nothing"
+    );
+}
+
+/// How strictly the visibility buffers must agree.
+#[derive(Clone, Copy, PartialEq)]
+enum Keys {
+    /// Whole keys (depth and id): both paths received the same vertices.
+    Exact,
+    /// Triangle ids only: the GPU side drew GPU-skinned vertices, whose f32 rounding moves
+    /// the 24-bit depth by a few units without changing what is visible.
+    Ids,
+}
+
+/// [`check_frame`] on prepared items (the GPU items may draw GPU-skinned buffers); returns
+/// the number of covered samples.
+fn check_items(
+    ctx: &GpuContext,
+    renderer: &mut GpuRenderer,
+    case: &str,
+    items: &[DrawItem],
+    gpu_items: &[GpuDrawItem],
+    view: &View,
+    settings: &FrameSettings,
+    keys: Keys,
+) -> usize {
+    let cpu = render_cpu(items, view, settings).expect("CPU render");
     let mut paths = vec![VisibilityPath::TwoPass32];
     renderer.set_force_two_pass(false);
     if renderer.visibility_path() == VisibilityPath::Atomic64 {
@@ -378,26 +436,29 @@ fn check_frame(
         renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
         assert_eq!(renderer.visibility_path(), path);
         let gpu = renderer
-            .render(ctx, &gpu_items, view, settings)
+            .render(ctx, gpu_items, view, settings)
             .expect("GPU render");
         let f = compare(&cpu, &gpu);
         let label = format!("{case}-{path:?}");
         let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
         eprintln!(
-            "{label}: identical pixels {:.4}%, identical visibility {:.4}% ({covered} covered samples), largest channel difference {}",
+            "{label}: identical pixels {:.4}%, identical visibility {:.4}% (ids {:.4}%, largest depth difference {}; {covered} covered samples), largest channel difference {}",
             100.0 * f.identical_pixels,
             100.0 * f.identical_visibility,
+            100.0 * f.identical_ids,
+            f.max_depth_diff,
             f.max_channel_diff
         );
-        assert!(
-            covered > 0,
-            "{label}: the scene covers nothing, so it tests nothing"
-        );
-        if f.identical_visibility < 0.9999 || f.max_channel_diff > 1 {
+        let agreeing = match keys {
+            Keys::Exact => f.identical_visibility,
+            Keys::Ids => f.identical_ids,
+        };
+        if agreeing < 0.9999 || f.max_channel_diff > 1 {
             let files = write_failure_images(&label, &cpu, &gpu);
             panic!(
-                "{label}: visibility identical on {:.4}% (need 99.99%), largest channel difference {} (allowed 1); images: {files}",
-                100.0 * f.identical_visibility,
+                "{label}: visibility ({}) identical on {:.4}% (need 99.99%), largest channel difference {} (allowed 1); images: {files}",
+                if keys == Keys::Exact { "whole keys" } else { "triangle ids" },
+                100.0 * agreeing,
                 f.max_channel_diff
             );
         }
@@ -411,6 +472,7 @@ fn check_frame(
         }
     }
     renderer.set_force_two_pass(false);
+    cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
 }
 
 fn opaque() -> Background {
@@ -785,4 +847,223 @@ fn skinned_buffer_items_render_like_host_items() {
         a == b,
         "a skinned-buffer item renders exactly as the same host item"
     );
+}
+
+/// The sample models: every skinned or animated model of `../shared/gltf/samples`, posed by
+/// the CPU (`skin::ScenePoser`) for the CPU renderer and by `gpu::GpuSkinner` for the GPU
+/// renderer (its output buffers are drawn directly), at three times, with DQS and LBS, at
+/// ssaa 1 and 2, on both GPU visibility paths.
+mod models {
+    use super::*;
+    use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig, Topology};
+    use rigblend::gpu::GpuSkinner;
+    use rigblend::render::{draw_items, Aabb, Camera, Framing};
+    use rigblend::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
+    use std::path::Path;
+
+    /// Every `.gltf`/`.glb` under `samples/<Name>/<variant>/`, one per model (the first
+    /// variant found), or `None` when the corpus is absent and CI is not set.
+    fn sample_models() -> Option<Vec<PathBuf>> {
+        let dir = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/gltf/samples"
+        ));
+        let Ok(models) = std::fs::read_dir(&dir) else {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI is set but {} is missing",
+                dir.display()
+            );
+            eprintln!("skipping model pixel tests: {} is absent", dir.display());
+            return None;
+        };
+        let mut found = Vec::new();
+        let mut names: Vec<PathBuf> = models.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        names.sort();
+        for model in names {
+            let mut variants: Vec<PathBuf> = std::fs::read_dir(&model)
+                .into_iter()
+                .flatten()
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_dir())
+                .collect();
+            variants.sort();
+            let file = variants.iter().find_map(|v| {
+                let mut files: Vec<PathBuf> = std::fs::read_dir(v)
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|x| x == "gltf" || x == "glb"))
+                    .collect();
+                files.sort();
+                files.into_iter().next()
+            });
+            if let Some(file) = file {
+                found.push(file);
+            }
+        }
+        Some(found)
+    }
+
+    /// GPU items in the CPU poser's order, each drawing the skinner's buffer for the same
+    /// (node, mesh, primitive); materials and attributes as `render::draw_items`.
+    fn gpu_items<'a>(
+        rig: &'a Rig,
+        posed: &'a [PosedPrimitive],
+        skinner: &'a GpuSkinner,
+    ) -> Vec<GpuDrawItem<'a>> {
+        assert_eq!(
+            posed.len(),
+            skinner.outputs().len(),
+            "poser and skinner instances"
+        );
+        posed
+            .iter()
+            .zip(skinner.outputs())
+            .filter_map(|(p, (node, mesh, primitive, buffer, vertex_count))| {
+                assert_eq!((p.node, p.mesh, p.primitive), (node, mesh, primitive));
+                let topology = rig.meshes[mesh].primitives[primitive].topology;
+                if topology != Topology::Triangles {
+                    return None;
+                }
+                let cpu = draw_items(rig, std::slice::from_ref(p));
+                let mut item = GpuDrawItem::from(cpu.first()?);
+                item.vertices = GpuVertices::Skinned {
+                    buffer,
+                    vertex_count,
+                    has_normals: p.normals.is_some(),
+                };
+                Some(item)
+            })
+            .collect()
+    }
+
+    fn check_model(
+        ctx: &GpuContext,
+        renderer: &mut GpuRenderer,
+        path: &Path,
+    ) -> Result<(), String> {
+        let name = path
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        let rig = rigblend::gltf_import::load(path).map_err(|e| format!("{name}: {e}"))?;
+        let animated = !rig.clips.is_empty();
+        let skinned = !rig.skins.is_empty();
+        if !animated && !skinned {
+            eprintln!("{name}: neither skinned nor animated, not a case here");
+            return Ok(());
+        }
+        let mut evaluator = Evaluator::new(&rig);
+        let mut poser = ScenePoser::new();
+        let mut skinner = GpuSkinner::new(ctx, &rig).map_err(|e| format!("{name}: {e}"))?;
+        let clips: Vec<ClipWeight> = if animated {
+            vec![ClipWeight {
+                clip: 0,
+                weight: 1.0,
+            }]
+        } else {
+            Vec::new()
+        };
+        let (start, end) = rig.clips.first().map_or((0.0, 0.0), |c| (c.start, c.end));
+        let (width, height) = (128, 96);
+        let mut view: Option<View> = None;
+        let mut covered = 0;
+        for fraction in [0.0, 0.37, 0.81] {
+            let time = start + (end - start) * fraction;
+            let frame = evaluator
+                .evaluate(&rig, &PoseRequest::new(&clips, time))
+                .map_err(|e| format!("{name} at {time}: {e}"))?
+                .clone();
+            for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+                let posed = poser
+                    .pose(&rig, &frame, method)
+                    .map_err(|e| format!("{name}: {e}"))?;
+                if view.is_none() {
+                    // Framed once on the first pose so every time shares the camera.
+                    let points: Vec<Vec3> = posed
+                        .iter()
+                        .flat_map(|p| p.positions.iter().copied())
+                        .collect();
+                    let bounds = Aabb::from_points(&points);
+                    let camera = Camera::frame(&bounds, &Framing::default(), width, height)
+                        .and_then(|c| c.view(width, height))
+                        .map_err(|e| format!("{name}: camera: {e}"))?;
+                    view = Some(camera);
+                }
+                let view = view.ok_or_else(|| format!("{name}: no view"))?;
+                skinner
+                    .skin(ctx, &frame, method)
+                    .map_err(|e| format!("{name}: GPU skinning: {e}"))?;
+                let posed = poser.posed();
+                let cpu_items = draw_items(&rig, posed);
+                let gpu = gpu_items(&rig, posed, &skinner);
+                assert_eq!(cpu_items.len(), gpu.len());
+                for ssaa in [1, 2] {
+                    let settings = FrameSettings {
+                        width,
+                        height,
+                        ssaa,
+                        background: opaque(),
+                    };
+                    let label = format!("{name}-t{time:.3}-{method:?}-ssaa{ssaa}");
+                    // The raster alone: the GPU renderer on the CPU-posed vertices.
+                    let host: Vec<GpuDrawItem> = cpu_items.iter().map(GpuDrawItem::from).collect();
+                    let raster_label = format!("{label}-cpu-skinned");
+                    covered += check_items(
+                        ctx,
+                        renderer,
+                        &raster_label,
+                        &cpu_items,
+                        &host,
+                        &view,
+                        &settings,
+                        Keys::Exact,
+                    );
+                    // End to end: GPU skinning feeding the GPU renderer.
+                    check_items(
+                        ctx,
+                        renderer,
+                        &format!("{label}-gpu-skinned"),
+                        &cpu_items,
+                        &gpu,
+                        &view,
+                        &settings,
+                        Keys::Ids,
+                    );
+                }
+            }
+        }
+        if covered == 0 {
+            return Err(format!(
+                "{name}: no frame covers a sample (camera framing?)"
+            ));
+        }
+        eprintln!("{name}: {covered} covered samples over all its frames");
+        Ok(())
+    }
+
+    #[test]
+    fn sample_models_match_cpu() {
+        let Some(ctx) = context() else { return };
+        let Some(models) = sample_models() else {
+            return;
+        };
+        assert!(!models.is_empty(), "no sample models found");
+        let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+        // Errors of the other stages (import, animation, CPU or GPU skinning) are collected
+        // so that one model's failure does not hide the raster figures of the others; a
+        // raster mismatch panics at once with its images.
+        let mut failures = Vec::new();
+        for path in &models {
+            if let Err(e) = check_model(&ctx, &mut renderer, path) {
+                eprintln!("FAILED before the comparison: {e}");
+                failures.push(e);
+            }
+        }
+        assert!(
+            failures.is_empty(),
+            "{} model(s) failed: {failures:#?}",
+            failures.len()
+        );
+    }
 }

@@ -165,7 +165,7 @@ fn buffer_with(
     min_bytes: usize,
     usage: wgpu::BufferUsages,
 ) -> Result<wgpu::Buffer, GpuError> {
-    let len = contents.len().max(min_bytes).next_multiple_of(16);
+    let len = contents.len().max(min_bytes).max(16).next_multiple_of(16);
     ctx.check_storage_size(label, len as u64)?;
     if contents.len() == len {
         return Ok(ctx
