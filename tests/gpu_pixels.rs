@@ -391,8 +391,7 @@ fn check_frame(
         case,
         &items,
         &gpu_items,
-        view,
-        settings,
+        (view, settings),
         Keys::Exact,
     );
     assert!(
@@ -419,8 +418,7 @@ fn check_items(
     case: &str,
     items: &[DrawItem],
     gpu_items: &[GpuDrawItem],
-    view: &View,
-    settings: &FrameSettings,
+    (view, settings): (&View, &FrameSettings),
     keys: Keys,
 ) -> usize {
     let cpu = render_cpu(items, view, settings).expect("CPU render");
@@ -1015,8 +1013,7 @@ mod models {
                         &raster_label,
                         &cpu_items,
                         &host,
-                        &view,
-                        &settings,
+                        (&view, &settings),
                         Keys::Exact,
                     );
                     // End to end: GPU skinning feeding the GPU renderer.
@@ -1026,8 +1023,7 @@ mod models {
                         &format!("{label}-gpu-skinned"),
                         &cpu_items,
                         &gpu,
-                        &view,
-                        &settings,
+                        (&view, &settings),
                         Keys::Ids,
                     );
                 }

@@ -224,14 +224,15 @@ impl GrowBuffer {
             return Ok(false);
         }
         ctx.check_storage_size(self.label, bytes)?;
-        // Grow geometrically so a slowly growing animation does not reallocate every frame.
+        // Grow geometrically so a slowly growing animation does not reallocate every frame
+        // (but never past the device limit that `bytes` already fits in).
         let limit = ctx
             .limits
             .max_storage_buffer_binding_size
             .min(ctx.limits.max_buffer_size);
-        let size = bytes.max(self.capacity.saturating_mul(3) / 2).min(limit);
-        let size = size.max(bytes) & !15;
-        self.buffer = Self::create(&ctx.device, self.label, self.usage, size.max(bytes));
+        let grown = (self.capacity.saturating_mul(3) / 2).next_multiple_of(16);
+        let size = bytes.max(grown.min(limit));
+        self.buffer = Self::create(&ctx.device, self.label, self.usage, size);
         self.capacity = self.buffer.size();
         Ok(true)
     }
@@ -554,8 +555,26 @@ impl GpuRenderer {
         view: &View,
         settings: &FrameSettings,
     ) -> Result<RenderOutput, GpuError> {
+        let mut out = RenderOutput::default();
+        self.render_into(ctx, items, view, settings, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`GpuRenderer::render`] into a caller-owned output whose vectors are reused (no
+    /// allocation once they have reached the frame's size).
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`]; on error `out` is left unspecified.
+    pub fn render_into(
+        &mut self,
+        ctx: &GpuContext,
+        items: &[GpuDrawItem],
+        view: &View,
+        settings: &FrameSettings,
+        out: &mut RenderOutput,
+    ) -> Result<(), GpuError> {
         let sizes = self.encode_and_submit(ctx, items, view, settings, true)?;
-        self.read_back(ctx, settings, sizes)
+        self.read_back(ctx, settings, sizes, out)
     }
 
     /// Renders one frame and waits for it without reading anything back (the image stays in
@@ -789,39 +808,43 @@ impl GpuRenderer {
         ctx: &GpuContext,
         settings: &FrameSettings,
         (vis_bytes, pixel_bytes): (u64, u64),
-    ) -> Result<RenderOutput, GpuError> {
+        out: &mut RenderOutput,
+    ) -> Result<(), GpuError> {
         let readback = &self.buffers.readback.buffer;
         let slice = readback.slice(..vis_bytes + pixel_bytes);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        ctx.wait("GPU render")?;
-        let mapped = match rx.recv() {
-            Ok(Ok(())) => slice.get_mapped_range().map_err(|e| GpuError::Readback {
-                what: "GPU render output".to_string(),
-                message: e.to_string(),
-            }),
-            Ok(Err(e)) => Err(GpuError::Readback {
-                what: "GPU render output".to_string(),
-                message: e.to_string(),
-            }),
-            Err(_) => Err(GpuError::Readback {
-                what: "GPU render output".to_string(),
-                message: "the map callback never ran".to_string(),
-            }),
+        let failed = |message: String| GpuError::Readback {
+            what: "GPU render output".to_string(),
+            message,
         };
-        let output = mapped.map(|view| {
-            let (vis, pixels) = view.split_at(vis_bytes as usize);
-            RenderOutput {
-                width: settings.width,
-                height: settings.height,
-                rgba8: pixels.to_vec(),
-                visibility: bytemuck::pod_collect_to_vec::<u8, u64>(vis),
-            }
-        });
+        let result =
+            ctx.wait("GPU render").and_then(|()| match rx.recv() {
+                Ok(Ok(())) => {
+                    let view = slice
+                        .get_mapped_range()
+                        .map_err(|e| failed(e.to_string()))?;
+                    let (vis, pixels) = view.split_at(vis_bytes as usize);
+                    out.width = settings.width;
+                    out.height = settings.height;
+                    out.rgba8.clear();
+                    out.rgba8.extend_from_slice(pixels);
+                    // The mapping need not be 8-byte aligned: assemble the keys bytewise.
+                    out.visibility.clear();
+                    out.visibility.extend(vis.chunks_exact(8).map(|b| {
+                        u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]])
+                    }));
+                    Ok(())
+                }
+                Ok(Err(e)) => Err(failed(e.to_string())),
+                Err(_) => Err(failed("the map callback never ran".to_string())),
+            });
+        // Unmapped on every path (this also cancels a pending map after an error), so the
+        // next frame can copy into the buffer again.
         readback.unmap();
-        output
+        result
     }
 
     /// Validates the items and fills the host staging buffers.
@@ -992,6 +1015,12 @@ fn validate_item(index: usize, item: &GpuDrawItem, vertex_count: usize) -> Resul
             vertex_count,
             ..
         } => {
+            if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+                return Err(GpuError::Wgpu {
+                    during: format!("draw item {index}: reading its skinned vertex buffer"),
+                    message: "the buffer lacks COPY_SRC usage".to_string(),
+                });
+            }
             let needed = u64::from(vertex_count) * SKINNED_VERTEX_BYTES;
             if buffer.size() < needed {
                 return Err(GpuError::OverLimit {
