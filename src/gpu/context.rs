@@ -61,6 +61,9 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// The frame input is invalid (the rules of the CPU renderer).
+    #[error("invalid frame input: {0}")]
+    Input(#[from] crate::render::RenderError),
     /// The rig or frame handed to a GPU job is inconsistent (the CPU skinning rules).
     #[error("GPU skinning input: {0}")]
     Skin(#[from] crate::skin::SkinError),

@@ -1,6 +1,7 @@
 //! The wgpu compute path: skinning, raster and shading as compute shaders.
 
 pub mod context;
+pub mod raster;
 pub mod skin;
 
 pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};
