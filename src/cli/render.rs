@@ -23,6 +23,7 @@ use glam::Vec4;
 use rayon::prelude::*;
 
 use rigblend::anim::{ClipWeight, Evaluator, Rig};
+use rigblend::gpu::{skinned_draw_items, GpuContext, GpuError, GpuRenderer, GpuSkinner};
 use rigblend::render::{
     self, posed_bounds, Aabb, AnimationFormat, AnimationWriter, Background, Camera, CpuRenderer,
     FrameSettings, Framing, RenderOutput, View,
@@ -427,9 +428,9 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         gltf_camera,
     };
 
-    let backend = choose_backend(args.backend)?;
-    let frames = match backend {
-        Backend::Cpu => render_cpu_frames(&job, &plan, &methods)?,
+    let frames = match choose_backend(args.backend)? {
+        Backend::Cpu => render_cpu_frames(&job, &plan, &methods, 0, None)?,
+        Backend::Gpu { ctx, fallback } => render_gpu_frames(&job, &plan, &methods, ctx, fallback)?,
     };
     eprintln!(
         "rigblend: wrote {} frame{} to {}",
@@ -442,13 +443,141 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
 
 enum Backend {
     Cpu,
+    /// `fallback`: go on on the CPU if the GPU fails (`--backend auto`).
+    Gpu {
+        ctx: Box<GpuContext>,
+        fallback: bool,
+    },
 }
 
 fn choose_backend(arg: BackendArg) -> anyhow::Result<Backend> {
     match arg {
-        BackendArg::Cpu | BackendArg::Auto => Ok(Backend::Cpu),
-        BackendArg::Gpu => bail!("--backend gpu is not available in this build"),
+        BackendArg::Cpu => Ok(Backend::Cpu),
+        BackendArg::Gpu => {
+            let ctx = GpuContext::new_blocking().context("--backend gpu")?;
+            eprintln!("rigblend: rendering on the GPU ({})", ctx.adapter.name);
+            Ok(Backend::Gpu {
+                ctx: Box::new(ctx),
+                fallback: false,
+            })
+        }
+        BackendArg::Auto => match GpuContext::new_blocking() {
+            Ok(ctx) if ctx.adapter.device_type != wgpu::DeviceType::Cpu => {
+                eprintln!("rigblend: rendering on the GPU ({})", ctx.adapter.name);
+                Ok(Backend::Gpu {
+                    ctx: Box::new(ctx),
+                    fallback: true,
+                })
+            }
+            Ok(ctx) => {
+                eprintln!(
+                    "rigblend: rendering on the CPU ({} is a software adapter, slower than \
+                     the CPU path; --backend gpu uses it anyway)",
+                    ctx.adapter.name
+                );
+                Ok(Backend::Cpu)
+            }
+            Err(e) => {
+                eprintln!("rigblend: rendering on the CPU ({e})");
+                Ok(Backend::Cpu)
+            }
+        },
     }
+}
+
+/// The GPU path's state: pose on the CPU, skin, raster and shade on the device.
+struct GpuFrame {
+    ctx: Box<GpuContext>,
+    evaluator: Evaluator,
+    skinner: GpuSkinner,
+    renderer: GpuRenderer,
+}
+
+impl GpuFrame {
+    fn render(
+        &mut self,
+        job: &Job,
+        time: f32,
+        method: SkinningMethod,
+        out: &mut RenderOutput,
+    ) -> anyhow::Result<()> {
+        let request = job.anim.request(&job.clips, time);
+        let frame = self
+            .evaluator
+            .evaluate(job.rig, &request)
+            .with_context(|| format!("evaluating the pose at t = {time}"))?;
+        let view = job.view_at(frame)?;
+        self.skinner
+            .skin(&self.ctx, frame, method)
+            .with_context(|| format!("GPU skinning at t = {time}"))?;
+        let items = skinned_draw_items(job.rig, &self.skinner, frame);
+        self.renderer
+            .render_into(&self.ctx, &items, &view, &job.settings, out)
+            .with_context(|| format!("GPU rendering t = {time}"))?;
+        Ok(())
+    }
+}
+
+/// Renders every planned frame on the GPU, one after the other. With `fallback`, a GPU
+/// failure (a lost device, a buffer over the adapter's limits) is reported and the
+/// remaining frames render on the CPU.
+fn render_gpu_frames(
+    job: &Job,
+    plan: &Plan,
+    methods: &[SkinningMethod],
+    ctx: Box<GpuContext>,
+    fallback: bool,
+) -> anyhow::Result<usize> {
+    let setup = (|| -> Result<_, GpuError> {
+        let skinner = GpuSkinner::new(&ctx, job.rig)?;
+        let renderer = GpuRenderer::new(&ctx)?;
+        Ok((skinner, renderer))
+    })();
+    let (skinner, renderer) = match setup {
+        Ok(parts) => parts,
+        Err(e) if fallback => {
+            eprintln!("rigblend: the GPU path failed ({e}); rendering on the CPU");
+            return render_cpu_frames(job, plan, methods, 0, None);
+        }
+        Err(e) => return Err(e).context("setting up the GPU path"),
+    };
+    let mut gpu = GpuFrame {
+        ctx,
+        evaluator: Evaluator::new(job.rig),
+        skinner,
+        renderer,
+    };
+    let width = job.settings.width * methods.len() as u32;
+    let mut sink = Sink::open(plan, width, job.settings.height)?;
+    let bar = progress_bar(plan.times.len());
+    let mut outs = vec![RenderOutput::default(); methods.len()];
+    for (k, &t) in plan.times.iter().enumerate() {
+        let mut result = Ok(());
+        for (out, &m) in outs.iter_mut().zip(methods) {
+            result = gpu.render(job, t, m, out);
+            if result.is_err() {
+                break;
+            }
+        }
+        if let Err(e) = result {
+            if fallback && e.downcast_ref::<GpuError>().is_some() {
+                eprintln!("rigblend: the GPU path failed ({e:#}); rendering the rest on the CPU");
+                bar.finish_and_clear();
+                return render_cpu_frames(job, plan, methods, k, Some(sink));
+            }
+            return Err(e);
+        }
+        let frame = if outs.len() == 2 {
+            side_by_side(&outs[0], &outs[1])
+        } else {
+            std::mem::take(&mut outs[0])
+        };
+        sink.push(&frame)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    sink.finish()?;
+    Ok(plan.times.len())
 }
 
 /// Sink for finished frames, in order.
@@ -503,12 +632,23 @@ fn progress_bar(frames: usize) -> indicatif::ProgressBar {
 
 /// Renders every planned frame on the CPU, frames in parallel on all cores (each thread
 /// with its own evaluator, poser and renderer), written in order as they complete.
-fn render_cpu_frames(job: &Job, plan: &Plan, methods: &[SkinningMethod]) -> anyhow::Result<usize> {
+///
+/// Starts at frame `first`, into `sink` when the GPU path hands over part-way.
+fn render_cpu_frames(
+    job: &Job,
+    plan: &Plan,
+    methods: &[SkinningMethod],
+    first: usize,
+    sink: Option<Sink>,
+) -> anyhow::Result<usize> {
     let width = job.settings.width * methods.len() as u32;
-    let mut sink = Sink::open(plan, width, job.settings.height)?;
-    let bar = progress_bar(plan.times.len());
+    let mut sink = match sink {
+        Some(s) => s,
+        None => Sink::open(plan, width, job.settings.height)?,
+    };
+    let bar = progress_bar(plan.times.len() - first);
     let chunk = rayon::current_num_threads().max(1) * 2;
-    for times in plan.times.chunks(chunk) {
+    for times in plan.times[first..].chunks(chunk) {
         let rendered: Vec<anyhow::Result<RenderOutput>> = times
             .par_iter()
             .map_init(

@@ -2,7 +2,7 @@
 
 use glam::Vec4;
 
-use crate::anim::{AlphaMode, Material, Rig, Topology};
+use crate::anim::{AlphaMode, Image, Material, Primitive, Rig, Topology};
 use crate::skin::PosedPrimitive;
 
 use super::{Aabb, DrawItem};
@@ -43,13 +43,7 @@ pub fn draw_items<'a>(rig: &'a Rig, posed: &'a [PosedPrimitive]) -> Vec<DrawItem
             if primitive.topology != Topology::Triangles {
                 return None;
             }
-            let material = match primitive.material {
-                Some(m) => rig.materials.get(m)?,
-                None => &DEFAULT_MATERIAL,
-            };
-            let texture = material
-                .base_color_texture
-                .and_then(|t| rig.images.get(t.image));
+            let (material, texture) = primitive_material(rig, primitive)?;
             Some(DrawItem {
                 positions: &p.positions,
                 normals: p.normals.as_deref(),
@@ -62,6 +56,23 @@ pub fn draw_items<'a>(rig: &'a Rig, posed: &'a [PosedPrimitive]) -> Vec<DrawItem
             })
         })
         .collect()
+}
+
+/// A primitive's material (the glTF default material when it has none) and the image of
+/// its base colour texture; `None` when the material index does not resolve in `rig`.
+#[must_use]
+pub fn primitive_material<'a>(
+    rig: &'a Rig,
+    primitive: &Primitive,
+) -> Option<(&'a Material, Option<&'a Image>)> {
+    let material = match primitive.material {
+        Some(m) => rig.materials.get(m)?,
+        None => &DEFAULT_MATERIAL,
+    };
+    let texture = material
+        .base_color_texture
+        .and_then(|t| rig.images.get(t.image));
+    Some((material, texture))
 }
 
 #[cfg(test)]

@@ -99,7 +99,7 @@ pub use diff::{diff_image, DiffStats};
 pub use encode::{
     frame_path, write_animation, write_png, write_png_rgba, AnimationFormat, AnimationWriter,
 };
-pub use items::{draw_items, posed_bounds};
+pub use items::{draw_items, posed_bounds, primitive_material};
 
 /// One drawable triangle list of a frame: world-space vertices plus what shading needs.
 ///
