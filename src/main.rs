@@ -29,7 +29,28 @@ enum Command {
     GpuInfo(cli::gpu_info::GpuInfoArgs),
 }
 
+/// Mesa's Vulkan drivers print an alarming "XDG_RUNTIME_DIR is invalid" on every adapter
+/// query when the variable is unset (typical headless and in containers). Give them a
+/// private directory instead, before any thread exists.
+fn provide_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let user = std::env::var("USER").unwrap_or_else(|_| "user".to_owned());
+    let dir = std::env::temp_dir().join(format!("rigblend-runtime-{user}"));
+    if std::fs::create_dir_all(&dir).is_err() {
+        return;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+    }
+    std::env::set_var("XDG_RUNTIME_DIR", dir);
+}
+
 fn main() -> ExitCode {
+    provide_runtime_dir();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Convert(args) => cli::convert::run(args),
