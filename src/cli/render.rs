@@ -471,8 +471,8 @@ fn choose_backend(arg: BackendArg) -> anyhow::Result<Backend> {
             }
             Ok(ctx) => {
                 eprintln!(
-                    "rigblend: rendering on the CPU ({} is a software adapter, slower than \
-                     the CPU path; --backend gpu uses it anyway)",
+                    "rigblend: rendering on the CPU (the GPU adapter {} is software; \
+                     --backend gpu uses it)",
                     ctx.adapter.name
                 );
                 Ok(Backend::Cpu)
