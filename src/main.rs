@@ -30,7 +30,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) => return argument_error(&err),
+    };
     let result = match cli.command {
         Command::Convert(args) => cli::convert::run(args),
         Command::Info(args) => cli::info::run(args),
@@ -46,4 +49,23 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// Reports a command-line parse error. `--help` and `--version` print as clap renders them;
+/// a real error becomes one line (clap's message without its usage block and hint, so the
+/// one-line error rule of every subcommand also holds for bad flags) and exit status 2.
+fn argument_error(err: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if !err.use_stderr() || err.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        // Help and version output, or help shown because nothing was given: clap knows best.
+        err.exit();
+    }
+    let text = err.render().to_string();
+    let message: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|line| !line.is_empty())
+        .collect();
+    eprintln!("{}", message.join(" "));
+    ExitCode::from(2)
 }
