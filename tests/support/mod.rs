@@ -1,0 +1,164 @@
+//! Helpers shared by the render tests (`golden`, `render_samples`, `render_cli`): where the
+//! assets and sample models live, and a one-frame CPU renderer built on the public library
+//! API only (evaluator, scene poser, draw items, framed camera, CPU renderer).
+//!
+//! Each test file includes this with `mod support;` and uses a subset, hence the
+//! `dead_code` allowance.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig};
+use rigblend::render::{
+    self, posed_bounds, Aabb, Background, Camera, CpuRenderer, FrameSettings, Framing, RenderOutput,
+};
+use rigblend::skin::{ScenePoser, SkinningMethod};
+
+/// Number of evenly spaced times (plus both ends) at which the framing bounds are sampled
+/// over a clip, as `rigblend render` does for a single frame.
+const FRAMING_STEPS: usize = 32;
+
+/// `assets/<name>`, rigblend's own committed rigs.
+pub fn asset(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(name)
+}
+
+/// `../shared/gltf/samples`, or `None` (with a printed reason) when it is absent.
+///
+/// # Panics
+/// When it is absent and `CI` is set: CI must run these tests, not skip them.
+pub fn samples_dir() -> Option<PathBuf> {
+    let dir = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/samples"
+    ));
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI is set but {} is missing",
+        dir.display()
+    );
+    eprintln!("skipping: {} not found", dir.display());
+    None
+}
+
+/// Loads a glTF file, panicking with the path and the import error.
+pub fn load(path: &Path) -> Rig {
+    rigblend::gltf_import::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A scratch directory `<target>/tmp/<name>`, emptied first, for files a test writes.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    }
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    dir
+}
+
+/// The index of the clip called `name`, panicking with the rig's clip names otherwise.
+pub fn clip(rig: &Rig, name: &str) -> usize {
+    rig.find_clip(name).unwrap_or_else(|| {
+        let names: Vec<_> = rig.clips.iter().map(|c| c.name.clone()).collect();
+        panic!("no clip {name:?}; clips are {names:?}")
+    })
+}
+
+/// The latest key time of the clips in play (0 for none).
+pub fn clips_end(rig: &Rig, clips: &[ClipWeight]) -> f32 {
+    clips
+        .iter()
+        .map(|c| rig.clips[c.clip].end)
+        .fold(0.0, f32::max)
+}
+
+/// Renders one frame of `rig` on the CPU: `clips` at `time` (default play, interpolation
+/// and blend modes), skinned with `method`, `size` pixels at `ssaa`, on the default
+/// background.
+///
+/// The camera is [`Camera::frame`] with the default [`Framing`], fitted to the posed bounds
+/// over the whole clip (33 evenly spaced times and `time` itself) under both DQS and LBS,
+/// so frames of one clip and the two skinning methods share one camera and compare
+/// directly.
+///
+/// # Panics
+/// On any library error, naming the step.
+pub fn render_rig(
+    rig: &Rig,
+    clips: &[ClipWeight],
+    time: f32,
+    method: SkinningMethod,
+    size: (u32, u32),
+    ssaa: u32,
+) -> RenderOutput {
+    let (width, height) = size;
+    let mut evaluator = Evaluator::new(rig);
+    let mut poser = ScenePoser::new();
+
+    let end = clips_end(rig, clips);
+    let mut bounds = Aabb::EMPTY;
+    let framing_times = (0..=FRAMING_STEPS)
+        .map(|k| end * k as f32 / FRAMING_STEPS as f32)
+        .chain(std::iter::once(time));
+    for t in framing_times {
+        let frame = evaluator
+            .evaluate(rig, &PoseRequest::new(clips, t))
+            .unwrap_or_else(|e| panic!("evaluating t = {t}: {e}"));
+        for m in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+            let posed = poser
+                .pose(rig, frame, m)
+                .unwrap_or_else(|e| panic!("skinning t = {t} ({m:?}): {e}"));
+            bounds = bounds.union(posed_bounds(posed));
+        }
+    }
+    let camera = Camera::frame(&bounds, &Framing::default(), width, height)
+        .unwrap_or_else(|e| panic!("framing {bounds:?}: {e}"));
+    let view = camera
+        .view(width, height)
+        .unwrap_or_else(|e| panic!("view of {camera:?}: {e}"));
+
+    let frame = evaluator
+        .evaluate(rig, &PoseRequest::new(clips, time))
+        .unwrap_or_else(|e| panic!("evaluating t = {time}: {e}"));
+    let posed = poser
+        .pose(rig, frame, method)
+        .unwrap_or_else(|e| panic!("skinning t = {time} ({method:?}): {e}"));
+    let items = render::draw_items(rig, posed);
+    let settings = FrameSettings {
+        width,
+        height,
+        ssaa,
+        background: Background::default(),
+    };
+    let mut out = RenderOutput::default();
+    CpuRenderer::new()
+        .render(&items, &view, &settings, &mut out)
+        .unwrap_or_else(|e| panic!("rendering t = {time}: {e}"));
+    out
+}
+
+/// Fraction of samples of the visibility buffer that some triangle covers.
+pub fn coverage(out: &RenderOutput) -> f64 {
+    let covered = out.visibility.iter().filter(|&&k| k != u64::MAX).count();
+    covered as f64 / out.visibility.len().max(1) as f64
+}
+
+/// The sRGB bytes an uncovered pixel of the default opaque background gets, derived from
+/// the resolve rule of the render spec (`L = round(c · 65535)`, `SRGB_ENCODE[L >> 4]`) with
+/// the library's encode table.
+pub fn default_background_rgba() -> [u8; 4] {
+    let Background::Opaque(colour) = Background::default() else {
+        panic!("the default background is expected to be opaque");
+    };
+    let table = render::srgb::encode_table();
+    let encode = |c: f32| {
+        let level = (c.clamp(0.0, 1.0) * 65535.0 + 0.5).floor() as usize;
+        table[level >> 4]
+    };
+    [encode(colour.x), encode(colour.y), encode(colour.z), 255]
+}
