@@ -197,7 +197,7 @@ pub enum AuthoringError {
         bytes: usize,
     },
     /// JSON serialisation failed.
-    #[error("JSON serialisation failed: {0}")]
+    #[error("JSON serialisation failed")]
     Json(#[from] serde_json::Error),
 }
 

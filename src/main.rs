@@ -29,7 +29,7 @@ enum Command {
     GpuInfo(cli::gpu_info::GpuInfoArgs),
 }
 
-/// Mesa's Vulkan drivers print an alarming "XDG_RUNTIME_DIR is invalid" on every adapter
+/// Mesa's Vulkan drivers print an alarming "`XDG_RUNTIME_DIR` is invalid" on every adapter
 /// query when the variable is unset (typical headless and in containers). Give them a
 /// private directory instead, before any thread exists.
 fn provide_runtime_dir() {

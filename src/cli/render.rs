@@ -199,6 +199,7 @@ fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Pl
         (None, Some(_)) => format!("{stem}_%04d.png"),
         (None, None) => format!("{stem}.png"),
     };
+    check_output_dir(&output)?;
     let animated_path = output.contains('%')
         || matches!(
             Path::new(&output)
@@ -245,6 +246,21 @@ fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Pl
         output,
         format: Some(format),
     })
+}
+
+/// Fails early, before any rendering, when the output's directory does not exist.
+fn check_output_dir(output: &str) -> anyhow::Result<()> {
+    let dir = match Path::new(output).parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => return Ok(()),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "cannot write {output}: {} is not a directory",
+            dir.display()
+        );
+    }
+    Ok(())
 }
 
 /// Per-thread state of the CPU path: nothing is allocated per frame once warm.

@@ -347,7 +347,7 @@ pub enum RenderError {
         actual: usize,
     },
     /// A file could not be created or written.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         /// The file.
         path: std::path::PathBuf,
@@ -356,7 +356,7 @@ pub enum RenderError {
         source: std::io::Error,
     },
     /// The PNG/APNG encoder failed.
-    #[error("PNG encoding of {path} failed: {source}")]
+    #[error("PNG encoding of {path} failed")]
     Png {
         /// The file.
         path: std::path::PathBuf,
@@ -365,7 +365,7 @@ pub enum RenderError {
         source: png::EncodingError,
     },
     /// The GIF encoder failed.
-    #[error("GIF encoding of {path} failed: {source}")]
+    #[error("GIF encoding of {path} failed")]
     Gif {
         /// The file.
         path: std::path::PathBuf,

@@ -178,7 +178,7 @@ pub enum SkinError {
         actual: usize,
     },
     /// An error while skinning one primitive of one mesh instance.
-    #[error("node {node}, mesh {mesh}, primitive {primitive}: {source}")]
+    #[error("node {node}, mesh {mesh}, primitive {primitive}")]
     InPrimitive {
         /// Node index.
         node: usize,
