@@ -90,11 +90,20 @@ fn normalize_or_zero(v: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
-// Rotates v by the unit quaternion q = (x, y, z, w).
+// a . b summed strictly left to right, ((xx + yy) + zz) + ww, as dot4 in src/skin/job.rs:
+// the builtin dot's summation order is the driver's choice (and glam's SIMD Vec4::dot pairs
+// (xx + zz) + (yy + ww)), which made DQS round differently on the two paths.
+fn dot4(a: vec4<f32>, b: vec4<f32>) -> f32 {
+    return a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
+}
+
+// Rotates v by the unit quaternion q = (x, y, z, w): v + 2 (w t + u x t), t = u x v. The 2
+// multiplies the sum once (see rotate in job.rs: NIR would factor a 2 out of 2a + 2b and
+// regroup the additions).
 fn rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let u = q.xyz;
-    let t = cross(u, v) * 2.0;
-    return v + t * q.w + cross(u, t);
+    let t = cross(u, v);
+    return v + (t * q.w + cross(u, t)) * 2.0;
 }
 
 fn affine_of_matrix(m: mat4x4<f32>, w: f32, a: Affine) -> Affine {
@@ -191,7 +200,7 @@ fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     a.c1 = a.c1 + e.s1.xyz * wn;
                     a.c2 = a.c2 + e.s2.xyz * wn;
                     var s = wn;
-                    if dot(pivot_real, e.real) < 0.0 {
+                    if dot4(pivot_real, e.real) < 0.0 {
                         s = -wn;
                     }
                     real = real + e.real * s;
@@ -201,7 +210,7 @@ fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 let ps = apply_linear(a, p);
                 let ns = cofactor_normal(a, n);
                 // Phase 2: the blended rigid motion, normalised (|r| = 1, r.d = 0).
-                let len = sqrt(dot(real, real));
+                let len = sqrt(dot4(real, real));
                 if !(len > 0.0) {
                     out_p = ps;
                     out_n = normalize_or_zero(ns);
@@ -209,10 +218,12 @@ fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let inv_len = 1.0 / len;
                     let r = real * inv_len;
                     let d0 = dual * inv_len;
-                    let d = d0 - r * dot(r, d0);
+                    let d = d0 - r * dot4(r, d0);
                     let rv = r.xyz;
                     let dv = d.xyz;
-                    let tr = (dv * r.w - rv * d.w + cross(rv, dv)) * 2.0;
+                    // Keep this order (see job.rs): NIR would reorder the sum if it
+                    // started with two products and ended with a non-product.
+                    let tr = (cross(rv, dv) + dv * r.w - rv * d.w) * 2.0;
                     out_p = rotate(r, ps) + tr;
                     out_n = normalize_or_zero(rotate(r, ns));
                 }

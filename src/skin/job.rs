@@ -383,13 +383,27 @@ fn normalize_or_zero(v: Vec3) -> Vec3 {
     }
 }
 
+/// `a · b` over four components, summed strictly left to right: `((xx + yy) + zz) + ww`.
+///
+/// Written out because glam's SIMD `Vec4::dot` sums the pairs as `(xx + zz) + (yy + ww)`,
+/// while a shader's builtin `dot` may use yet another order; the shader calls the same
+/// explicit sum, so both round identically.
+#[inline]
+fn dot4(a: Vec4, b: Vec4) -> f32 {
+    a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w
+}
+
 /// Rotates `v` by the unit quaternion `q = (x, y, z, w)`:
-/// `t = 2 u × v`, `v' = v + w t + u × t`.
+/// `t = u × v`, `v' = v + 2 (w t + u × t)`.
+///
+/// The factor 2 is applied once, to the sum: written as `v + w (2t) + u × (2t)`, Mesa's NIR
+/// factors the common 2 out of the two last terms (`2a + 2b → 2(a + b)`), which regroups the
+/// additions and rounds differently from this CPU code.
 #[inline]
 fn rotate(q: Vec4, v: Vec3) -> Vec3 {
     let u = q.truncate();
-    let t = u.cross(v) * 2.0;
-    v + t * q.w + u.cross(t)
+    let t = u.cross(v);
+    v + (t * q.w + u.cross(t)) * 2.0
 }
 
 /// Skins one morphed vertex (position, normal) by its influences.
@@ -440,7 +454,7 @@ fn skin_vertex(
                 let wn = w * inv_total;
                 scale_shear.add_mat3(&entry.scale_shear, wn);
                 let r = Vec4::from(entry.rigid.real);
-                let s = if pivot_real.dot(r) < 0.0 { -wn } else { wn };
+                let s = if dot4(pivot_real, r) < 0.0 { -wn } else { wn };
                 real += r * s;
                 dual += Vec4::from(entry.rigid.dual) * s;
             }
@@ -448,17 +462,21 @@ fn skin_vertex(
             let ps = scale_shear.apply_linear(p);
             let ns = scale_shear.cofactor_normal(n);
             // Phase 2: the blended rigid motion, normalised (|r| = 1, r·d = 0).
-            let len = real.dot(real).sqrt();
+            let len = dot4(real, real).sqrt();
             if len.is_nan() || len == 0.0 {
                 return (ps, normalize_or_zero(ns));
             }
             let inv_len = 1.0 / len;
             let r = real * inv_len;
             let d = dual * inv_len;
-            let d = d - r * r.dot(d);
+            let d = d - r * dot4(r, d);
             let rv = r.truncate();
             let dv = d.truncate();
-            let t = (dv * r.w - rv * d.w + rv.cross(dv)) * 2.0;
+            // Summed as (r⃗ × d⃗ + w_r d⃗) − w_d r⃗: Mesa's NIR (lavapipe) reassociates
+            // `(a·b + c·d) + e` into `(a·b + e) + c·d` when `e` is not a product, so the
+            // natural order `w_r d⃗ − w_d r⃗ + r⃗ × d⃗` rounds differently on the GPU. This
+            // order is left alone by that rule and gives the same value on both paths.
+            let t = (rv.cross(dv) + dv * r.w - rv * d.w) * 2.0;
             (rotate(r, ps) + t, normalize_or_zero(rotate(r, ns)))
         }
     }
