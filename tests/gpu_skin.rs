@@ -1,7 +1,9 @@
 //! GPU skinning against the CPU skinning of the same rig and frame: the largest absolute
 //! difference of skinned positions must stay within 1e-5 × the model's extent (normals
-//! within 1e-5). Skips with a printed reason without a GPU adapter, unless
-//! `RIGBLEND_REQUIRE_GPU=1`.
+//! within 1e-5) on any adapter, and on lavapipe (llvmpipe) every output float must be
+//! bit-identical (up to the sign of zeros): the shader and the CPU kernels are written so that Mesa's compiler keeps
+//! their operation order (see `rotate` in src/skin/job.rs). Skips with a printed reason
+//! without a GPU adapter, unless `RIGBLEND_REQUIRE_GPU=1`.
 
 use glam::{Mat3, Mat4, Quat, Vec3};
 use rigblend::anim::{
@@ -171,9 +173,50 @@ fn synthetic(rng: &mut Stream, joints: usize, vertices: usize) -> (Rig, FramePos
     (rig, frame)
 }
 
-/// Skins `rig` at `frame` on both paths and returns the largest position difference
-/// relative to the extent of the CPU result, and the largest normal difference.
-fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMethod) -> (f32, f32) {
+/// Whether this adapter is expected to reproduce the CPU kernels bit for bit: Mesa's
+/// llvmpipe (lavapipe), where that was established. Other drivers may contract or reorder
+/// float operations, so they get the 1e-5 × extent bound only.
+fn bit_exact_expected(ctx: &GpuContext) -> bool {
+    ctx.adapter.name.to_lowercase().contains("llvmpipe")
+}
+
+/// How far the GPU result is from the CPU one.
+struct Difference {
+    /// Largest position difference relative to the extent of the CPU result.
+    position: f32,
+    /// Largest normal component difference.
+    normal: f32,
+    /// Output floats (x, y, z of positions and normals) whose bits differ (±0 counted equal).
+    differing: usize,
+    /// Output floats compared.
+    compared: usize,
+}
+
+impl Difference {
+    /// Asserts the general bound, and bit-identity where `exact`.
+    fn check(&self, what: &str, exact: bool) {
+        assert!(
+            self.position <= 1e-5,
+            "{what}: positions differ by {:e} of the extent",
+            self.position
+        );
+        assert!(
+            self.normal <= 1e-5,
+            "{what}: normals differ by {:e}",
+            self.normal
+        );
+        if exact {
+            assert_eq!(
+                self.differing, 0,
+                "{what}: {} of {} floats differ from the CPU's on llvmpipe, which should be bit-identical",
+                self.differing, self.compared
+            );
+        }
+    }
+}
+
+/// Skins `rig` at `frame` on both paths and measures the difference.
+fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMethod) -> Difference {
     let mut skinner = GpuSkinner::new(ctx, rig).expect("GPU skinner");
     skinner.skin(ctx, frame, method).expect("GPU skinning");
     let gpu = skinner.read_back(ctx).expect("readback");
@@ -191,6 +234,17 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
     }
     let extent = (hi - lo).max_element().max(1e-6);
     let (mut dp, mut dn) = (0.0f32, 0.0f32);
+    let (mut differing, mut compared) = (0, 0);
+    let mut count_bits = |a: Vec3, b: Vec3| {
+        for k in 0..3 {
+            compared += 1;
+            // Zeros compare by value: NIR folds `x + 0.0` into `x`, which keeps a -0.0 that
+            // IEEE addition would turn into +0.0; the sign of a zero changes nothing after.
+            if a[k].to_bits() != b[k].to_bits() && !(a[k] == 0.0 && b[k] == 0.0) {
+                differing += 1;
+            }
+        }
+    };
     for ((c, g), (node, mesh, primitive, _, count)) in cpu.iter().zip(&gpu).zip(skinner.outputs()) {
         assert_eq!((c.node, c.mesh, c.primitive), (node, mesh, primitive));
         assert_eq!(c.positions.len(), count as usize);
@@ -199,32 +253,40 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
             let gp = Vec3::from_slice(&gv.position[..3]);
             assert_eq!(gv.position[3], 1.0);
             dp = dp.max((gp - c.positions[v]).abs().max_element());
+            count_bits(gp, c.positions[v]);
             let cn = c.normals.as_ref().map_or(Vec3::ZERO, |ns| ns[v]);
             let gn = Vec3::from_slice(&gv.normal[..3]);
             assert_eq!(gv.normal[3], 0.0);
             dn = dn.max((gn - cn).abs().max_element());
+            count_bits(gn, cn);
         }
     }
-    (dp / extent, dn)
+    Difference {
+        position: dp / extent,
+        normal: dn,
+        differing,
+        compared,
+    }
 }
 
 #[test]
 fn gpu_skinning_matches_cpu_on_synthetic_rigs() {
     let Some(ctx) = context() else { return };
-    eprintln!("adapter: {}", ctx.adapter.name);
+    let exact = bit_exact_expected(&ctx);
+    eprintln!(
+        "adapter: {} (bit-exact expected: {exact})",
+        ctx.adapter.name
+    );
     let mut rng = Stream(0x9e37_79b9_7f4a_7c15);
     for (joints, vertices) in [(1, 5), (7, 1000), (64, 20_000)] {
         let (rig, frame) = synthetic(&mut rng, joints, vertices);
         for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
-            let (rel, normal) = compare(&ctx, &rig, &frame, method);
+            let d = compare(&ctx, &rig, &frame, method);
             eprintln!(
-                "{joints} joints, {vertices} vertices, {method:?}: max |Δp| / extent = {rel:.3e}, max |Δn| = {normal:.3e}"
+                "{joints} joints, {vertices} vertices, {method:?}: max |Δp| / extent = {:.3e}, max |Δn| = {:.3e}, {} of {} floats differ",
+                d.position, d.normal, d.differing, d.compared
             );
-            assert!(
-                rel <= 1e-5,
-                "{method:?}: positions differ by {rel:e} of the extent"
-            );
-            assert!(normal <= 1e-5, "{method:?}: normals differ by {normal:e}");
+            d.check(&format!("{joints} joints, {method:?}"), exact);
         }
     }
 }
@@ -232,6 +294,7 @@ fn gpu_skinning_matches_cpu_on_synthetic_rigs() {
 #[test]
 fn gpu_skinner_reuses_buffers_across_frames_and_methods() {
     let Some(ctx) = context() else { return };
+    let exact = bit_exact_expected(&ctx);
     let mut rng = Stream(42);
     let (rig, mut frame) = synthetic(&mut rng, 5, 300);
     let mut skinner = GpuSkinner::new(&ctx, &rig).expect("GPU skinner");
@@ -250,8 +313,12 @@ fn gpu_skinner_reuses_buffers_across_frames_and_methods() {
         let cpu = poser.pose(&rig, &frame, method).expect("CPU");
         for (c, g) in cpu.iter().zip(&gpu) {
             for (v, gv) in g.iter().enumerate() {
-                let d = (Vec3::from_slice(&gv.position[..3]) - c.positions[v]).length();
+                let gp = Vec3::from_slice(&gv.position[..3]);
+                let d = (gp - c.positions[v]).length();
                 assert!(d < 1e-4, "frame {step} {method:?} vertex {v}: off by {d}");
+                if exact {
+                    assert_eq!(gp, c.positions[v], "frame {step} {method:?} vertex {v}");
+                }
             }
         }
     }
@@ -315,6 +382,7 @@ fn gpu_skinning_matches_cpu_on_sample_models() {
         return;
     }
     let Some(ctx) = context() else { return };
+    let exact = bit_exact_expected(&ctx);
     let mut files = Vec::new();
     for model in std::fs::read_dir(dir).expect("samples directory") {
         let model = model.expect("entry").path();
@@ -365,21 +433,13 @@ fn gpu_skinning_matches_cpu_on_sample_models() {
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
                 .clone();
             for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
-                let (rel, normal) = compare(&ctx, &rig, &frame, method);
+                let d = compare(&ctx, &rig, &frame, method);
+                let name = path.file_name().unwrap().to_string_lossy();
                 eprintln!(
-                    "{} t={time:.3} {method:?}: max |Δp| / extent = {rel:.2e}, max |Δn| = {normal:.2e}",
-                    path.file_name().unwrap().to_string_lossy()
+                    "{name} t={time:.3} {method:?}: max |Δp| / extent = {:.2e}, max |Δn| = {:.2e}, {} of {} floats differ",
+                    d.position, d.normal, d.differing, d.compared
                 );
-                assert!(
-                    rel <= 1e-5,
-                    "{}: positions off by {rel:e} of the extent",
-                    path.display()
-                );
-                assert!(
-                    normal <= 1e-5,
-                    "{}: normals off by {normal:e}",
-                    path.display()
-                );
+                d.check(&format!("{} t={time:.3} {method:?}", path.display()), exact);
             }
         }
     }
