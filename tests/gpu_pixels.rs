@@ -1,4 +1,5 @@
-//! GPU render path against the CPU render path, pixel for pixel, on synthetic scenes.
+//! GPU render path against the CPU render path, pixel for pixel, on synthetic scenes, the
+//! sample models and the rigs in `assets/` (see `mod models`).
 //!
 //! Every case renders on both paths and on both GPU visibility paths (64-bit `atomicMin`
 //! where the adapter has it, and the forced two-pass 32-bit fallback), reports the fraction
@@ -847,10 +848,16 @@ fn skinned_buffer_items_render_like_host_items() {
     );
 }
 
-/// The sample models: every skinned or animated model of `../shared/gltf/samples`, posed by
-/// the CPU (`skin::ScenePoser`) for the CPU renderer and by `gpu::GpuSkinner` for the GPU
-/// renderer (its output buffers are drawn directly), at three times, with DQS and LBS, at
-/// ssaa 1 and 2, on both GPU visibility paths.
+/// The models: every skinned or animated model of `../shared/gltf/samples` (its first clip)
+/// and every rig in `assets/` (each of its clips), posed by the CPU (`skin::ScenePoser`) for
+/// the CPU renderer and by `gpu::GpuSkinner` for the GPU renderer (its output buffers are
+/// drawn directly), at three times, with DQS and LBS, at ssaa 1 and 2, on both GPU
+/// visibility paths.
+///
+/// GPU-skinned runs are held to whole visibility keys where the skinning is bit-identical
+/// to the CPU's (llvmpipe, see tests/gpu_skin.rs); on other adapters the skinned vertices
+/// may differ in the last bit, which moves the 24-bit depth of some keys, so there only
+/// the triangle ids are held to 99.99%.
 mod models {
     use super::*;
     use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig, Topology};
@@ -936,10 +943,42 @@ mod models {
             .collect()
     }
 
+    /// The rigs shipped in `assets/` (twist, bend, character).
+    fn asset_models() -> Vec<PathBuf> {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
+        let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "glb"))
+            .collect();
+        found.sort();
+        found
+    }
+
+    /// Which clips of a model are rendered.
+    #[derive(Clone, Copy)]
+    enum Clips {
+        /// The first clip only (the sample models).
+        First,
+        /// Every clip (rigblend's own rigs).
+        All,
+    }
+
+    /// How strictly GPU-skinned runs must agree on this adapter.
+    fn gpu_skinned_keys(ctx: &GpuContext) -> Keys {
+        if ctx.adapter.name.to_lowercase().contains("llvmpipe") {
+            Keys::Exact
+        } else {
+            Keys::Ids
+        }
+    }
+
     fn check_model(
         ctx: &GpuContext,
         renderer: &mut GpuRenderer,
         path: &Path,
+        which: Clips,
     ) -> Result<(), String> {
         let name = path
             .file_stem()
@@ -954,20 +993,29 @@ mod models {
         let mut evaluator = Evaluator::new(&rig);
         let mut poser = ScenePoser::new();
         let mut skinner = GpuSkinner::new(ctx, &rig).map_err(|e| format!("{name}: {e}"))?;
-        let clips: Vec<ClipWeight> = if animated {
-            vec![ClipWeight {
-                clip: 0,
-                weight: 1.0,
-            }]
-        } else {
-            Vec::new()
+        let clip_indices: Vec<Option<usize>> = match (animated, which) {
+            (false, _) => vec![None],
+            (true, Clips::First) => vec![Some(0)],
+            (true, Clips::All) => (0..rig.clips.len()).map(Some).collect(),
         };
-        let (start, end) = rig.clips.first().map_or((0.0, 0.0), |c| (c.start, c.end));
+        let gpu_keys = gpu_skinned_keys(ctx);
         let (width, height) = (128, 96);
         let mut view: Option<View> = None;
         let mut covered = 0;
-        for fraction in [0.0, 0.37, 0.81] {
+        let cases = clip_indices
+            .iter()
+            .flat_map(|&clip| [0.0, 0.37, 0.81].map(move |fraction| (clip, fraction)));
+        for (clip, fraction) in cases {
+            let clips: Vec<ClipWeight> = clip
+                .map(|clip| ClipWeight { clip, weight: 1.0 })
+                .into_iter()
+                .collect();
+            let (start, end) = clip.map_or((0.0, 0.0), |c| (rig.clips[c].start, rig.clips[c].end));
             let time = start + (end - start) * fraction;
+            let clip_name = clip.map_or_else(String::new, |c| {
+                let named = rig.clips[c].name.clone();
+                format!("-{}", named.unwrap_or_else(|| format!("clip{c}")))
+            });
             let frame = evaluator
                 .evaluate(&rig, &PoseRequest::new(&clips, time))
                 .map_err(|e| format!("{name} at {time}: {e}"))?
@@ -1003,7 +1051,7 @@ mod models {
                         ssaa,
                         background: opaque(),
                     };
-                    let label = format!("{name}-t{time:.3}-{method:?}-ssaa{ssaa}");
+                    let label = format!("{name}{clip_name}-t{time:.3}-{method:?}-ssaa{ssaa}");
                     // The raster alone: the GPU renderer on the CPU-posed vertices.
                     let host: Vec<GpuDrawItem> = cpu_items.iter().map(GpuDrawItem::from).collect();
                     let raster_label = format!("{label}-cpu-skinned");
@@ -1024,7 +1072,7 @@ mod models {
                         &cpu_items,
                         &gpu,
                         (&view, &settings),
-                        Keys::Ids,
+                        gpu_keys,
                     );
                 }
             }
@@ -1051,7 +1099,7 @@ mod models {
         // raster mismatch panics at once with its images.
         let mut failures = Vec::new();
         for path in &models {
-            if let Err(e) = check_model(&ctx, &mut renderer, path) {
+            if let Err(e) = check_model(&ctx, &mut renderer, path, Clips::First) {
                 eprintln!("FAILED before the comparison: {e}");
                 failures.push(e);
             }
@@ -1061,5 +1109,22 @@ mod models {
             "{} model(s) failed: {failures:#?}",
             failures.len()
         );
+    }
+
+    /// rigblend's own rigs, every clip: these do not depend on the sample corpus.
+    #[test]
+    fn asset_rigs_match_cpu() {
+        let Some(ctx) = context() else { return };
+        let models = asset_models();
+        assert!(
+            models.len() >= 3,
+            "assets/ should hold twist, bend and character"
+        );
+        let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+        for path in &models {
+            if let Err(e) = check_model(&ctx, &mut renderer, path, Clips::All) {
+                panic!("{e}");
+            }
+        }
     }
 }
