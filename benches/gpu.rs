@@ -1,7 +1,17 @@
-//! One 512 × 512 frame (2 × 2 supersampling, the default) on the CPU renderer and on the GPU
-//! renderer, with and without reading the image and visibility buffer back: a synthetic
-//! 50k-triangle sphere, and the Fox sample (posed at t = 0.5 s of its first clip) when
-//! `../shared/gltf` is present.
+//! GPU against CPU, in one run:
+//!
+//! - **Skinning throughput** (`skin/<case>`, reported as vertices per second): the
+//!   `GpuSkinner` dispatch alone (palettes written, compute pass, wait; results stay on the
+//!   GPU, as when its buffers feed a render pass), the same plus reading every skinned vertex
+//!   back, and a cold frame that also creates the skinner (pipeline and upload of the static
+//!   vertex data), against the CPU path (`SkinJob::run` on one thread and
+//!   `SkinJob::run_parallel` on all cores) on the same data. Cases: a synthetic 100k-vertex,
+//!   64-joint, 4-influence mesh (as in `benches/skin.rs`, wrapped in a one-skin rig), and the
+//!   Fox sample at t = 0.5 s when `../shared/gltf` is present; DQS and LBS.
+//! - **One 512 × 512 frame** (2 × 2 supersampling, the default) on the CPU renderer and on
+//!   the GPU renderer, with and without reading the image and visibility buffer back: a
+//!   synthetic 50k-triangle sphere, and the Fox sample (posed at t = 0.5 s of its first
+//!   clip).
 //!
 //! Run: `cargo bench --bench gpu -- --warm-up-time 1 --measurement-time 3`. Without a GPU
 //! adapter the GPU cases are skipped with a printed reason.
@@ -12,15 +22,18 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use criterion::{criterion_group, criterion_main, Criterion};
-use glam::{Vec2, Vec3, Vec4};
-use rigblend::anim::{ClipWeight, Evaluator, Material, PoseRequest, Rig};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use rigblend::anim::{
+    ClipWeight, Evaluator, FramePose, Influences, Material, Mesh, Node, PaletteEntry, PoseRequest,
+    Primitive, Rig, Scene, Skin, Topology, Trs,
+};
 use rigblend::gpu::raster::{GpuDrawItem, GpuRenderer};
-use rigblend::gpu::GpuContext;
+use rigblend::gpu::{GpuContext, GpuSkinner};
 use rigblend::render::{
     draw_items, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput,
 };
-use rigblend::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
+use rigblend::skin::{Deform, PosedPrimitive, ScenePoser, SkinJob, SkinningMethod};
 
 /// A UV sphere of `2 * rings * segments` triangles with normals and UVs.
 struct Sphere {
@@ -182,5 +195,274 @@ fn frames(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, frames);
+const SYNTHETIC_VERTICES: usize = 100_000;
+const SYNTHETIC_JOINTS: usize = 64;
+
+/// A deterministic pseudo-random stream (xorshift), so every run skins the same data.
+struct Stream(u64);
+
+impl Stream {
+    fn next_f32(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// The mesh of `benches/skin.rs` (100k vertices in a cube, 4 normalised influences over 64
+/// joints, rigid joints along a bent chain) as a rig with one skinned node, and its frame.
+fn synthetic_skin() -> (Rig, FramePose) {
+    let mut s = Stream(0x9E37_79B9_7F4A_7C15);
+    let mut positions = Vec::with_capacity(SYNTHETIC_VERTICES);
+    let mut normals = Vec::with_capacity(SYNTHETIC_VERTICES);
+    let mut influences = Influences {
+        count: 4,
+        ..Default::default()
+    };
+    for _ in 0..SYNTHETIC_VERTICES {
+        let p = Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - 1.0;
+        positions.push(p);
+        normals.push(p.normalize_or(Vec3::Y));
+        let mut j = [0u16; 8];
+        let mut w = [0f32; 8];
+        let mut total = 0.0;
+        for k in 0..4 {
+            j[k] = (s.next_f32() * SYNTHETIC_JOINTS as f32) as u16 % SYNTHETIC_JOINTS as u16;
+            w[k] = 0.05 + s.next_f32();
+            total += w[k];
+        }
+        for wk in w.iter_mut().take(4) {
+            *wk /= total;
+        }
+        influences.joints.push(j);
+        influences.weights.push(w);
+    }
+    let palette: Vec<PaletteEntry> = (0..SYNTHETIC_JOINTS)
+        .map(|i| {
+            let a = i as f32 * 0.1;
+            PaletteEntry::from_matrix(Mat4::from_rotation_translation(
+                Quat::from_euler(glam::EulerRot::ZYX, a, 0.5 * a, -0.3 * a),
+                Vec3::new(a.sin(), a, a.cos()),
+            ))
+        })
+        .collect();
+    let node = |mesh, skin| Node {
+        name: None,
+        gltf_index: 0,
+        parent: None,
+        children: Vec::new(),
+        rest: Trs::IDENTITY,
+        rest_matrix: None,
+        mesh,
+        skin,
+        camera: None,
+        weights: None,
+    };
+    let mut nodes = vec![node(Some(0), Some(0))];
+    nodes.extend((0..SYNTHETIC_JOINTS).map(|_| node(None, None)));
+    let indices = (0..SYNTHETIC_VERTICES as u32 / 3 * 3).collect();
+    let rig = Rig {
+        scenes: vec![Scene {
+            name: None,
+            roots: (0..nodes.len()).collect(),
+        }],
+        default_scene: Some(0),
+        nodes,
+        skins: vec![Skin {
+            name: None,
+            joints: (1..=SYNTHETIC_JOINTS).collect(),
+            inverse_bind: vec![Mat4::IDENTITY; SYNTHETIC_JOINTS],
+            skeleton: None,
+        }],
+        meshes: vec![Mesh {
+            name: None,
+            primitives: vec![Primitive {
+                topology: Topology::Triangles,
+                positions,
+                normals: Some(normals),
+                uvs: None,
+                colors: None,
+                influences: Some(influences),
+                indices,
+                targets: Vec::new(),
+                material: None,
+            }],
+            weights: Vec::new(),
+        }],
+        ..Default::default()
+    };
+    let frame = FramePose {
+        locals: rig.rest_pose(),
+        world: vec![Mat4::IDENTITY; rig.nodes.len()],
+        morph_weights: vec![Vec::new(); rig.nodes.len()],
+        palettes: vec![palette],
+    };
+    (rig, frame)
+}
+
+/// The Fox and its frame at t = 0.5 s of its first clip, or `None` (with a reason).
+fn fox_skin() -> Option<(Rig, FramePose)> {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/samples/Fox/glTF-Binary/Fox.glb"
+    ));
+    let rig = match rigblend::gltf_import::load(path) {
+        Ok(rig) => rig,
+        Err(e) => {
+            eprintln!("skipping the Fox skinning case: {e}");
+            return None;
+        }
+    };
+    let clips = [ClipWeight {
+        clip: 0,
+        weight: 1.0,
+    }];
+    let frame = Evaluator::new(&rig)
+        .evaluate(&rig, &PoseRequest::new(&clips, 0.5))
+        .ok()?
+        .clone();
+    Some((rig, frame))
+}
+
+/// One skinned primitive instance of a rig with its frame's palette and output buffers, for
+/// running `SkinJob` directly (the CPU side of the comparison, without the poser around it).
+struct CpuSkinTarget<'a> {
+    primitive: &'a Primitive,
+    influences: &'a Influences,
+    palette: &'a [PaletteEntry],
+    out_positions: Vec<Vec3>,
+    out_normals: Option<Vec<Vec3>>,
+}
+
+/// Every skinned primitive of every skinned node (morph targets left out: the cases have
+/// none that matter for throughput).
+fn cpu_targets<'a>(rig: &'a Rig, frame: &'a FramePose) -> Vec<CpuSkinTarget<'a>> {
+    let mut targets = Vec::new();
+    for node in &rig.nodes {
+        let (Some(mesh), Some(skin)) = (node.mesh, node.skin) else {
+            continue;
+        };
+        for primitive in &rig.meshes[mesh].primitives {
+            let Some(influences) = primitive.influences.as_ref() else {
+                continue;
+            };
+            let n = primitive.positions.len();
+            targets.push(CpuSkinTarget {
+                primitive,
+                influences,
+                palette: &frame.palettes[skin],
+                out_positions: vec![Vec3::ZERO; n],
+                out_normals: primitive.normals.as_ref().map(|_| vec![Vec3::ZERO; n]),
+            });
+        }
+    }
+    targets
+}
+
+fn skin_cpu(targets: &mut [CpuSkinTarget], method: SkinningMethod, parallel: bool) {
+    for t in targets {
+        let mut job = SkinJob {
+            positions: &t.primitive.positions,
+            normals: t.primitive.normals.as_deref(),
+            targets: &[],
+            morph_weights: &[],
+            deform: Deform::Skinned {
+                influences: t.influences,
+                palette: t.palette,
+                method,
+            },
+            out_positions: &mut t.out_positions,
+            out_normals: t.out_normals.as_deref_mut(),
+        };
+        if parallel {
+            job.run_parallel().expect("valid job");
+        } else {
+            job.run().expect("valid job");
+        }
+        black_box(&t.out_positions);
+    }
+}
+
+fn bench_skinning(
+    c: &mut Criterion,
+    name: &str,
+    rig: &Rig,
+    frame: &FramePose,
+    gpu: Option<&GpuContext>,
+) {
+    let mut targets = cpu_targets(rig, frame);
+    let cpu_vertices: usize = targets.iter().map(|t| t.out_positions.len()).sum();
+    let mut skinner = gpu.map(|ctx| GpuSkinner::new(ctx, rig).expect("GPU skinner"));
+    // The GPU skins every mesh instance of the scene; for these cases that is the same set.
+    if let Some(s) = &skinner {
+        let gpu_vertices: u64 = s.outputs().map(|o| u64::from(o.4)).sum();
+        assert_eq!(
+            gpu_vertices, cpu_vertices as u64,
+            "{name}: both paths skin the same vertices"
+        );
+    }
+    eprintln!("{name}: {cpu_vertices} skinned vertices");
+    let mut group = c.benchmark_group(format!("skin/{name}"));
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(cpu_vertices as u64));
+    for (label, method) in [("dqs", SkinningMethod::Dqs), ("lbs", SkinningMethod::Lbs)] {
+        group.bench_function(BenchmarkId::new(label, "cpu_one_thread"), |b| {
+            b.iter(|| skin_cpu(&mut targets, method, false));
+        });
+        group.bench_function(BenchmarkId::new(label, "cpu_all_cores"), |b| {
+            b.iter(|| skin_cpu(&mut targets, method, true));
+        });
+        let (Some(ctx), Some(skinner)) = (gpu, skinner.as_mut()) else {
+            continue;
+        };
+        group.bench_function(BenchmarkId::new(label, "gpu_dispatch"), |b| {
+            b.iter(|| {
+                skinner
+                    .skin(ctx, black_box(frame), method)
+                    .expect("GPU skinning");
+                ctx.wait("bench skinning").expect("GPU wait");
+            });
+        });
+        group.bench_function(BenchmarkId::new(label, "gpu_with_readback"), |b| {
+            b.iter(|| {
+                skinner
+                    .skin(ctx, black_box(frame), method)
+                    .expect("GPU skinning");
+                skinner.read_back(ctx).expect("readback")
+            });
+        });
+        group.bench_function(
+            BenchmarkId::new(label, "gpu_cold_upload_and_readback"),
+            |b| {
+                b.iter(|| {
+                    let mut cold = GpuSkinner::new(ctx, black_box(rig)).expect("GPU skinner");
+                    cold.skin(ctx, frame, method).expect("GPU skinning");
+                    cold.read_back(ctx).expect("readback")
+                });
+            },
+        );
+    }
+    group.finish();
+}
+
+fn skinning(c: &mut Criterion) {
+    let ctx = match GpuContext::new_blocking() {
+        Ok(ctx) => {
+            eprintln!("GPU: {}", ctx.adapter.name);
+            Some(ctx)
+        }
+        Err(e) => {
+            eprintln!("skipping the GPU skinning cases: {e}");
+            None
+        }
+    };
+    let (rig, frame) = synthetic_skin();
+    bench_skinning(c, "synthetic_100k_v_64_j_4_inf", &rig, &frame, ctx.as_ref());
+    if let Some((rig, frame)) = fox_skin() {
+        bench_skinning(c, "fox", &rig, &frame, ctx.as_ref());
+    }
+}
+
+criterion_group!(benches, skinning, frames);
 criterion_main!(benches);
