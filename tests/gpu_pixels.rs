@@ -855,7 +855,7 @@ fn skinned_buffer_items_render_like_host_items() {
 /// visibility paths.
 ///
 /// GPU-skinned runs are held to whole visibility keys where the skinning is bit-identical
-/// to the CPU's (llvmpipe, see tests/gpu_skin.rs); on other adapters the skinned vertices
+/// to the CPU's (llvmpipe, see `tests/gpu_skin.rs`); on other adapters the skinned vertices
 /// may differ in the last bit, which moves the 24-bit depth of some keys, so there only
 /// the triangle ids are held to 99.99%.
 mod models {
