@@ -29,3 +29,8 @@ pub mod gpu;
 pub mod math;
 pub mod render;
 pub mod skin;
+
+/// The README's Rust examples, compiled as doctests so they stay true.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -62,10 +62,10 @@ pub enum GpuError {
         message: String,
     },
     /// The frame input is invalid (the rules of the CPU renderer).
-    #[error("invalid frame input")]
+    #[error(transparent)]
     Input(#[from] crate::render::RenderError),
     /// The rig or frame handed to a GPU job is inconsistent (the CPU skinning rules).
-    #[error("GPU skinning input")]
+    #[error(transparent)]
     Skin(#[from] crate::skin::SkinError),
     /// Mapping a buffer for readback failed.
     #[error("GPU readback of {what} failed: {message}")]

@@ -324,7 +324,7 @@ impl GpuSkinner {
                     node,
                     mesh,
                     primitive,
-                    source: Box::new(source),
+                    error: Box::new(source),
                 }),
                 other => other,
             })?;
@@ -603,7 +603,7 @@ impl GpuSkinner {
                     node: instance.node,
                     mesh: instance.mesh,
                     primitive: instance.primitive,
-                    source: Box::new(SkinError::MorphWeightCount {
+                    error: Box::new(SkinError::MorphWeightCount {
                         expected: instance.target_count,
                         actual: weights.len(),
                     }),

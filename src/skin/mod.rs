@@ -178,7 +178,7 @@ pub enum SkinError {
         actual: usize,
     },
     /// An error while skinning one primitive of one mesh instance.
-    #[error("node {node}, mesh {mesh}, primitive {primitive}")]
+    #[error("node {node}, mesh {mesh}, primitive {primitive}: {error}")]
     InPrimitive {
         /// Node index.
         node: usize,
@@ -187,6 +187,6 @@ pub enum SkinError {
         /// Primitive index within the mesh.
         primitive: usize,
         /// What went wrong.
-        source: Box<SkinError>,
+        error: Box<SkinError>,
     },
 }

@@ -120,7 +120,7 @@ impl ScenePoser {
                         node,
                         mesh,
                         primitive: pi,
-                        source: Box::new(e),
+                        error: Box::new(e),
                     }
                 })
             },
