@@ -215,6 +215,69 @@ fn compare_renders_two_methods_side_by_side() {
 }
 
 #[test]
+fn gpu_backend_writes_the_same_bytes_as_the_cpu() {
+    if let Err(e) = rigblend::gpu::GpuContext::new_blocking() {
+        assert!(
+            !rigblend::gpu::gpu_required(),
+            "RIGBLEND_REQUIRE_GPU=1 but {e}"
+        );
+        eprintln!("skipping: {e}");
+        return;
+    }
+    let dir = support::scratch_dir("render_cli_backends");
+    let twist = twist();
+    for backend in ["cpu", "gpu"] {
+        // A sequence (the GPU renders frame after frame) and the side-by-side comparison.
+        let gif = format!("{backend}.gif");
+        let out = render(
+            &dir,
+            &[
+                &twist,
+                "--size",
+                "48x48",
+                "--ssaa",
+                "2",
+                "--frames",
+                "0..4",
+                "--fps",
+                "2",
+                "--compare",
+                "dqs,lbs",
+                "--backend",
+                backend,
+                "-o",
+                &gif,
+            ],
+        );
+        assert_success(&out, backend);
+        let png = format!("{backend}.png");
+        let out = render(
+            &dir,
+            &[
+                &twist,
+                "--size",
+                "40x30",
+                "--time",
+                "1.5",
+                "--backend",
+                backend,
+                "-o",
+                &png,
+            ],
+        );
+        assert_success(&out, backend);
+    }
+    for name in ["cpu.gif", "cpu.png"] {
+        let cpu = std::fs::read(dir.join(name)).expect("cpu output");
+        let gpu = std::fs::read(dir.join(name.replace("cpu", "gpu"))).expect("gpu output");
+        assert!(
+            cpu == gpu,
+            "{name}: the GPU backend wrote other bytes than the CPU"
+        );
+    }
+}
+
+#[test]
 fn bad_input_is_one_line_and_status_2() {
     let dir = support::scratch_dir("render_cli_errors");
     std::fs::write(dir.join("a_file"), b"not a directory").unwrap();
