@@ -19,11 +19,13 @@
 // `criterion_group!` generates an undocumented public function.
 #![allow(missing_docs)]
 
+mod support;
+
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::anim::{
     ClipWeight, Evaluator, FramePose, Influences, Material, Mesh, Node, PaletteEntry, PoseRequest,
     Primitive, Rig, Scene, Skin, Topology, Trs,
@@ -195,58 +197,15 @@ fn frames(c: &mut Criterion) {
     }
 }
 
-const SYNTHETIC_VERTICES: usize = 100_000;
-const SYNTHETIC_JOINTS: usize = 64;
-
-/// A deterministic pseudo-random stream (xorshift), so every run skins the same data.
-struct Stream(u64);
-
-impl Stream {
-    fn next_f32(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
-/// The mesh of `benches/skin.rs` (100k vertices in a cube, 4 normalised influences over 64
-/// joints, rigid joints along a bent chain) as a rig with one skinned node, and its frame.
+/// The mesh of `benches/skin.rs` ([`support::synthetic_skin`]) as a rig with one skinned
+/// node, and its frame.
 fn synthetic_skin() -> (Rig, FramePose) {
-    let mut s = Stream(0x9E37_79B9_7F4A_7C15);
-    let mut positions = Vec::with_capacity(SYNTHETIC_VERTICES);
-    let mut normals = Vec::with_capacity(SYNTHETIC_VERTICES);
-    let mut influences = Influences {
-        count: 4,
-        ..Default::default()
-    };
-    for _ in 0..SYNTHETIC_VERTICES {
-        let p = Vec3::new(s.next_f32(), s.next_f32(), s.next_f32()) * 2.0 - 1.0;
-        positions.push(p);
-        normals.push(p.normalize_or(Vec3::Y));
-        let mut j = [0u16; 8];
-        let mut w = [0f32; 8];
-        let mut total = 0.0;
-        for k in 0..4 {
-            j[k] = (s.next_f32() * SYNTHETIC_JOINTS as f32) as u16 % SYNTHETIC_JOINTS as u16;
-            w[k] = 0.05 + s.next_f32();
-            total += w[k];
-        }
-        for wk in w.iter_mut().take(4) {
-            *wk /= total;
-        }
-        influences.joints.push(j);
-        influences.weights.push(w);
-    }
-    let palette: Vec<PaletteEntry> = (0..SYNTHETIC_JOINTS)
-        .map(|i| {
-            let a = i as f32 * 0.1;
-            PaletteEntry::from_matrix(Mat4::from_rotation_translation(
-                Quat::from_euler(glam::EulerRot::ZYX, a, 0.5 * a, -0.3 * a),
-                Vec3::new(a.sin(), a, a.cos()),
-            ))
-        })
-        .collect();
+    let support::SyntheticSkin {
+        positions,
+        normals,
+        influences,
+        palette,
+    } = support::synthetic_skin();
     let node = |mesh, skin| Node {
         name: None,
         gltf_index: 0,
@@ -260,8 +219,8 @@ fn synthetic_skin() -> (Rig, FramePose) {
         weights: None,
     };
     let mut nodes = vec![node(Some(0), Some(0))];
-    nodes.extend((0..SYNTHETIC_JOINTS).map(|_| node(None, None)));
-    let indices = (0..SYNTHETIC_VERTICES as u32 / 3 * 3).collect();
+    nodes.extend((0..support::JOINTS).map(|_| node(None, None)));
+    let indices = (0..support::VERTICES as u32 / 3 * 3).collect();
     let rig = Rig {
         scenes: vec![Scene {
             name: None,
@@ -271,8 +230,8 @@ fn synthetic_skin() -> (Rig, FramePose) {
         nodes,
         skins: vec![Skin {
             name: None,
-            joints: (1..=SYNTHETIC_JOINTS).collect(),
-            inverse_bind: vec![Mat4::IDENTITY; SYNTHETIC_JOINTS],
+            joints: (1..=support::JOINTS).collect(),
+            inverse_bind: vec![Mat4::IDENTITY; support::JOINTS],
             skeleton: None,
         }],
         meshes: vec![Mesh {
