@@ -77,6 +77,25 @@ fn polar_rotation(m: Mat3) -> glam::Quat {
     if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-12 * scale {
         return glam::Quat::IDENTITY;
     }
+    // Fast path, the common case of a rotation times a (non-uniform) scale along its own
+    // axes: orthogonal columns make `x = Q·D` with `D` the column lengths, so `Q` (the
+    // normalised columns) already is the orthogonal polar factor. Within f32 input
+    // precision (1e-6) that saves the Newton iteration and its matrix inverses.
+    let q = glam::DMat3::from_cols(
+        x.x_axis.normalize(),
+        x.y_axis.normalize(),
+        x.z_axis.normalize(),
+    );
+    let skew = q
+        .x_axis
+        .dot(q.y_axis)
+        .abs()
+        .max(q.y_axis.dot(q.z_axis).abs())
+        .max(q.z_axis.dot(q.x_axis).abs());
+    if skew <= 1e-6 {
+        let q = if det < 0.0 { -q } else { q };
+        return glam::DQuat::from_mat3(&q).normalize().as_quat();
+    }
     for _ in 0..32 {
         let inv = x.inverse();
         let norm = frobenius(x);
