@@ -218,7 +218,15 @@ fn plan(args: &RenderArgs, rig: &Rig, clips: &[ClipWeight]) -> anyhow::Result<Pl
                 .iter()
                 .map(|c| rig.clips[c.clip].end)
                 .fold(0.0f32, f32::max);
-            Some((0, (end * fps).round() as u32 + 1))
+            let count = (f64::from(end) * f64::from(args.fps)).round() + 1.0;
+            if count > 100_000.0 {
+                bail!(
+                    "the clip lasts {end} s: {count} frames at {} fps is over the 100000-frame \
+                     limit; pass --frames",
+                    args.fps
+                );
+            }
+            Some((0, count as u32))
         }
         None => None,
     };
