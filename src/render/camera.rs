@@ -99,7 +99,24 @@ impl Default for Framing {
     }
 }
 
-/// A perspective look-at camera.
+/// How a [`Camera`] projects camera space onto the frame. Both kinds fix the vertical
+/// extent; the horizontal extent follows the frame's aspect ratio (square pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// Perspective: `directx::perspective(fov_y, W / H, near, far)`.
+    Perspective {
+        /// Vertical field of view in radians, in (0, π).
+        fov_y: f32,
+    },
+    /// Orthographic: `directx::orthographic(−h·W/H, h·W/H, −h, h, near, far)` with
+    /// `h = half_height`, so `c.w = 1` and depth is linear in the view distance.
+    Orthographic {
+        /// Half the height of the view volume in world units (> 0).
+        half_height: f32,
+    },
+}
+
+/// A look-at camera with a perspective or orthographic [`Projection`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Eye position.
@@ -108,11 +125,11 @@ pub struct Camera {
     pub target: Vec3,
     /// Up direction for `look_at_rh` (+Y for framed cameras; a glTF camera's own +Y).
     pub up: Vec3,
-    /// Vertical field of view in radians.
-    pub fov_y: f32,
-    /// Near plane distance (> 0).
+    /// The projection and its vertical extent.
+    pub projection: Projection,
+    /// Near plane distance (> 0 for perspective, ≥ 0 for orthographic).
     pub near: f32,
-    /// Far plane distance, or `None` for an infinite far plane.
+    /// Far plane distance, or `None` for an infinite far plane (perspective only).
     pub far: Option<f32>,
 }
 
@@ -124,24 +141,39 @@ impl Camera {
     }
 
     /// The frame's [`View`] for an output of `width × height` (the aspect ratio; the
-    /// supersampling factor cancels): `perspective_rh(fov_y, width / height, near, far) *
-    /// look_at_rh(eye, target, up)` and the two lights turned from camera space into world
-    /// space.
+    /// supersampling factor cancels): `projection * look_at_rh(eye, target, up)` and the two
+    /// lights turned from camera space into world space. The projection (depth range
+    /// [0, 1], NDC y up) is `perspective_rh(fov_y, width / height, near, far)` or
+    /// `orthographic_rh(−h·a, h·a, −h, h, near, far)` with `h = half_height`, `a = width /
+    /// height`; see [`Projection`].
     ///
     /// # Errors
     /// [`RenderError::InvalidCamera`] for a non-finite or degenerate setup (eye at target,
-    /// up parallel to the view direction, fov outside (0, π), near ≤ 0, far ≤ near, zero
-    /// size).
+    /// up parallel to the view direction, fov outside (0, π), half height ≤ 0, near ≤ 0
+    /// (< 0 for orthographic), far ≤ near, no far plane for orthographic, zero size).
     pub fn view(&self, width: u32, height: u32) -> Result<View, RenderError> {
         let invalid = |what, value| Err(RenderError::InvalidCamera { what, value });
         if width == 0 || height == 0 {
             return invalid("aspect", 0.0);
         }
         let aspect = width as f32 / height as f32;
-        if !(self.fov_y > 0.0 && self.fov_y < std::f32::consts::PI) {
-            return invalid("fov_y", self.fov_y);
-        }
-        if !(self.near > 0.0 && self.near.is_finite()) {
+        let near_ok = match self.projection {
+            Projection::Perspective { fov_y } => {
+                if !(fov_y > 0.0 && fov_y < std::f32::consts::PI) {
+                    return invalid("fov_y", fov_y);
+                }
+                self.near > 0.0
+            }
+            Projection::Orthographic { half_height } => {
+                if !(half_height > 0.0 && half_height.is_finite()) {
+                    return invalid("half_height", half_height);
+                }
+                // A parallel projection has no centre to divide by, so a near plane
+                // through the eye is fine (glTF allows `znear = 0` here).
+                self.near >= 0.0
+            }
+        };
+        if !(near_ok && self.near.is_finite()) {
             return invalid("near", self.near);
         }
         if let Some(far) = self.far {
@@ -158,9 +190,26 @@ impl Camera {
             return invalid("up-forward sine", side);
         }
         let view = self.view_matrix();
-        let projection = match self.far {
-            Some(far) => directx::perspective(self.fov_y, aspect, self.near, far),
-            None => directx::perspective_infinite(self.fov_y, aspect, self.near),
+        let projection = match (self.projection, self.far) {
+            (Projection::Perspective { fov_y }, Some(far)) => {
+                directx::perspective(fov_y, aspect, self.near, far)
+            }
+            (Projection::Perspective { fov_y }, None) => {
+                directx::perspective_infinite(fov_y, aspect, self.near)
+            }
+            // Depth is linear in the view distance, so it needs a far plane.
+            (Projection::Orthographic { .. }, None) => return invalid("far", f32::INFINITY),
+            (Projection::Orthographic { half_height }, Some(far)) => {
+                let half_width = half_height * aspect;
+                directx::orthographic(
+                    -half_width,
+                    half_width,
+                    -half_height,
+                    half_height,
+                    self.near,
+                    far,
+                )
+            }
         };
         // The view matrix is rigid: its inverse turns camera-space directions into world.
         let camera_to_world = view.inverse();
@@ -234,7 +283,7 @@ impl Camera {
             eye: center + distance * towards_eye,
             target: center,
             up: Vec3::Y,
-            fov_y,
+            projection: Projection::Perspective { fov_y },
             near: (distance - radius).max(far / 1000.0),
             far: Some(far),
         })
@@ -243,36 +292,63 @@ impl Camera {
     /// The camera of a glTF camera node with world matrix `world` (the camera looks down
     /// its local −Z with +Y up), for a frame of aspect ratio `aspect` (width / height).
     ///
-    /// When the file gives an aspect ratio wider than the frame's, the vertical field of
-    /// view is widened so that the authored horizontal extent stays in view.
+    /// Both kinds keep the authored view inside the frame and add room on the axis where
+    /// the frame is relatively wider, so pixels stay square:
+    ///
+    /// - perspective: `yfov` is kept, unless the file gives an aspect ratio wider than the
+    ///   frame's; then the vertical field of view is widened so that the authored
+    ///   horizontal extent stays in view;
+    /// - orthographic: the rectangle `±xmag × ±ymag` stays in view, so the half height is
+    ///   `max(ymag, xmag / aspect)` (and the half width `half_height · aspect`). When the
+    ///   frame's aspect is `xmag / ymag` this is exactly the glTF 2.0 orthographic matrix
+    ///   (with depth mapped to [0, 1]). Some viewers (the Khronos sample viewer among them)
+    ///   use `xmag` and `ymag` as they are whatever the canvas, which stretches the image
+    ///   when the aspects differ; we widen instead, as the perspective rule does.
     ///
     /// # Errors
-    /// [`RenderError::UnsupportedCamera`] for orthographic cameras (not implemented yet),
-    /// [`RenderError::InvalidCamera`] for unusable parameters or a degenerate matrix.
+    /// [`RenderError::InvalidCamera`] for unusable parameters (non-positive or non-finite
+    /// `xmag`/`ymag`/aspect; near and far are checked by [`Camera::view`]) or a degenerate
+    /// matrix.
     pub fn from_gltf(
         camera: &crate::anim::Camera,
         world: Mat4,
         aspect: f32,
     ) -> Result<Camera, RenderError> {
         let invalid = |what, value| Err(RenderError::InvalidCamera { what, value });
-        let crate::anim::Camera::Perspective {
-            yfov,
-            aspect: file_aspect,
-            znear,
-            zfar,
-        } = *camera
-        else {
-            return Err(RenderError::UnsupportedCamera {
-                reason: "orthographic cameras are not implemented",
-            });
-        };
         if !(aspect > 0.0 && aspect.is_finite()) {
             return invalid("aspect", aspect);
         }
-        let mut fov_y = yfov;
-        if let Some(file_aspect) = file_aspect.filter(|&a| a > aspect && a.is_finite()) {
-            fov_y = 2.0 * ((yfov * 0.5).tan() * file_aspect / aspect).atan();
-        }
+        let (projection, near, far) = match *camera {
+            crate::anim::Camera::Perspective {
+                yfov,
+                aspect: file_aspect,
+                znear,
+                zfar,
+            } => {
+                let mut fov_y = yfov;
+                if let Some(file_aspect) = file_aspect.filter(|&a| a > aspect && a.is_finite()) {
+                    fov_y = 2.0 * ((yfov * 0.5).tan() * file_aspect / aspect).atan();
+                }
+                (Projection::Perspective { fov_y }, znear, zfar)
+            }
+            crate::anim::Camera::Orthographic {
+                xmag,
+                ymag,
+                znear,
+                zfar,
+            } => {
+                // glTF says xmag and ymag must not be zero and should not be negative; a
+                // negative one would mirror the image, so both are refused.
+                if !(xmag > 0.0 && xmag.is_finite()) {
+                    return invalid("xmag", xmag);
+                }
+                if !(ymag > 0.0 && ymag.is_finite()) {
+                    return invalid("ymag", ymag);
+                }
+                let half_height = ymag.max(xmag / aspect);
+                (Projection::Orthographic { half_height }, znear, Some(zfar))
+            }
+        };
         let eye = world.transform_point3(Vec3::ZERO);
         let forward = world.transform_vector3(Vec3::NEG_Z);
         let up = world.transform_vector3(Vec3::Y);
@@ -283,9 +359,9 @@ impl Camera {
             eye,
             target: eye + forward.normalize(),
             up,
-            fov_y,
-            near: znear,
-            far: zfar,
+            projection,
+            near,
+            far,
         })
     }
 }
@@ -348,7 +424,7 @@ mod tests {
             eye: Vec3::new(0.0, 0.0, 5.0),
             target: Vec3::ZERO,
             up: Vec3::Y,
-            fov_y: 1.0,
+            projection: Projection::Perspective { fov_y: 1.0 },
             near: 0.1,
             far: Some(10.0),
         };
@@ -382,15 +458,175 @@ mod tests {
         let view = cam.view(3, 2).unwrap();
         let c = view.view_proj * Vec4::new(0.0, 1.0, 0.0, 1.0);
         assert!(c.w > 0.0 && (c.x / c.w).abs() < 1e-6 && (c.y / c.w).abs() < 1e-6);
-        let ortho = crate::anim::Camera::Orthographic {
-            xmag: 1.0,
-            ymag: 1.0,
-            znear: 0.1,
+    }
+
+    /// `view_proj * p` for a point, checked to be an orthographic clip position (`w = 1`).
+    fn ortho_clip(view: &View, p: Vec3) -> Vec3 {
+        let c = view.view_proj * p.extend(1.0);
+        assert!((c.w - 1.0).abs() < 1e-6, "orthographic w = {} at {p}", c.w);
+        c.truncate()
+    }
+
+    fn assert_close(got: Vec3, want: Vec3, what: &str) {
+        assert!(
+            (got - want).abs().max_element() < 1e-5,
+            "{what}: {got} vs {want}"
+        );
+    }
+
+    #[test]
+    fn gltf_orthographic_matches_the_spec_matrix_with_unit_depth() {
+        // Eye at z = 5 looking down −Z; frame aspect = xmag / ymag, so no widening.
+        let gltf = crate::anim::Camera::Orthographic {
+            xmag: 3.0,
+            ymag: 2.0,
+            znear: 1.0,
+            zfar: 11.0,
+        };
+        let world = Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0));
+        let view = Camera::from_gltf(&gltf, world, 1.5)
+            .unwrap()
+            .view(300, 200)
+            .unwrap();
+        // x / xmag, y / ymag, depth (d − znear) / (zfar − znear) for view distance d.
+        assert_close(
+            ortho_clip(&view, Vec3::new(3.0, 2.0, 0.0)),
+            Vec3::new(1.0, 1.0, 0.4),
+            "corner",
+        );
+        assert_close(
+            ortho_clip(&view, Vec3::new(1.5, -1.0, 4.0)),
+            Vec3::new(0.5, -0.5, 0.0),
+            "point on the near plane",
+        );
+        assert_close(
+            ortho_clip(&view, Vec3::new(-3.0, 0.5, -6.0)),
+            Vec3::new(-1.0, 0.25, 1.0),
+            "point on the far plane",
+        );
+        // Parallel projection: moving along the view axis changes depth only.
+        let a = ortho_clip(&view, Vec3::new(0.7, 0.3, 2.0));
+        let b = ortho_clip(&view, Vec3::new(0.7, 0.3, -3.0));
+        assert_close(a.truncate().extend(0.0), b.truncate().extend(0.0), "x, y");
+        assert!(b.z > a.z, "farther is deeper");
+    }
+
+    #[test]
+    fn gltf_orthographic_widens_to_the_frame_aspect() {
+        let gltf = crate::anim::Camera::Orthographic {
+            xmag: 3.0,
+            ymag: 2.0,
+            znear: 0.0,
             zfar: 10.0,
         };
+        let world = Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0));
+        let corner = Vec3::new(3.0, 2.0, 0.0);
+        // Wider frame (2:1): ymag is kept, the half width grows to 4.
+        let cam = Camera::from_gltf(&gltf, world, 2.0).unwrap();
+        assert_eq!(
+            cam.projection,
+            Projection::Orthographic { half_height: 2.0 }
+        );
+        let wide = ortho_clip(&cam.view(200, 100).unwrap(), corner);
+        assert_close(wide, Vec3::new(0.75, 1.0, 0.5), "2:1 frame");
+        // Square frame: xmag is kept, the half height grows to 3.
+        let cam = Camera::from_gltf(&gltf, world, 1.0).unwrap();
+        let square = ortho_clip(&cam.view(64, 64).unwrap(), corner);
+        assert_close(square, Vec3::new(1.0, 2.0 / 3.0, 0.5), "square frame");
+    }
+
+    #[test]
+    fn gltf_orthographic_follows_the_node_rotation() {
+        // Turned +90° about Y and standing at x = 5: the camera looks down world −X, its
+        // right (+X local) is world −Z.
+        let world = Mat4::from_rotation_translation(
+            glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
+            Vec3::new(5.0, 0.0, 0.0),
+        );
+        let gltf = crate::anim::Camera::Orthographic {
+            xmag: 2.0,
+            ymag: 2.0,
+            znear: 1.0,
+            zfar: 9.0,
+        };
+        let view = Camera::from_gltf(&gltf, world, 1.0)
+            .unwrap()
+            .view(8, 8)
+            .unwrap();
+        assert_close(
+            ortho_clip(&view, Vec3::new(0.0, 1.0, -1.0)),
+            Vec3::new(0.5, 0.5, 0.5),
+            "point 5 m ahead",
+        );
+        // Camera +Z (towards the viewer) is world +X, so the key light turns with it.
+        let key = KEY_LIGHT_CAMERA.normalize();
+        assert_close(
+            view.light_dirs[0],
+            Vec3::new(key.z, key.y, -key.x),
+            "key light",
+        );
+    }
+
+    #[test]
+    fn perspective_depth_is_zero_at_near_and_one_at_far() {
+        let gltf = crate::anim::Camera::Perspective {
+            yfov: 0.9,
+            aspect: None,
+            znear: 0.5,
+            zfar: Some(20.0),
+        };
+        let view = Camera::from_gltf(&gltf, Mat4::IDENTITY, 1.0)
+            .unwrap()
+            .view(16, 16)
+            .unwrap();
+        for (z, depth) in [(-0.5, 0.0), (-20.0, 1.0)] {
+            let c = view.view_proj * Vec4::new(0.1, -0.1, z, 1.0);
+            assert!((c.z / c.w - depth).abs() < 1e-5, "z = {z}: {}", c.z / c.w);
+        }
+    }
+
+    #[test]
+    fn unusable_orthographic_cameras_are_errors() {
+        let good = crate::anim::Camera::Orthographic {
+            xmag: 1.0,
+            ymag: 1.0,
+            znear: 0.0,
+            zfar: 10.0,
+        };
+        let world = Mat4::from_translation(Vec3::Z);
+        let view_of = |c: crate::anim::Camera| {
+            Camera::from_gltf(&c, world, 1.0).and_then(|cam| cam.view(4, 4))
+        };
+        assert!(view_of(good).is_ok(), "znear = 0 is allowed");
+        let with = |xmag, ymag, znear, zfar| crate::anim::Camera::Orthographic {
+            xmag,
+            ymag,
+            znear,
+            zfar,
+        };
+        for (bad, what) in [
+            (with(0.0, 1.0, 0.0, 10.0), "xmag"),
+            (with(1.0, -1.0, 0.0, 10.0), "ymag"),
+            (with(f32::NAN, 1.0, 0.0, 10.0), "xmag"),
+            (with(1.0, 1.0, -0.5, 10.0), "near"),
+            (with(1.0, 1.0, 2.0, 2.0), "far"),
+        ] {
+            match view_of(bad) {
+                Err(RenderError::InvalidCamera { what: got, .. }) => assert_eq!(got, what),
+                other => panic!("{bad:?}: expected InvalidCamera({what}), got {other:?}"),
+            }
+        }
+        let no_far = Camera {
+            eye: Vec3::Z,
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            projection: Projection::Orthographic { half_height: 1.0 },
+            near: 0.0,
+            far: None,
+        };
         assert!(matches!(
-            Camera::from_gltf(&ortho, world, 1.0),
-            Err(RenderError::UnsupportedCamera { .. })
+            no_far.view(4, 4),
+            Err(RenderError::InvalidCamera { what: "far", .. })
         ));
     }
 

@@ -28,7 +28,9 @@
 //! **Camera (f32, CPU only).** `view_proj = perspective_rh(fov_y, W / H, near, far) *
 //! look_at_rh(eye, target, up)` (depth [0, 1], NDC y up: in glam 0.34 these are
 //! `camera::rh::proj::directx::perspective` and `camera::rh::view::look_at_mat4`;
-//! `directx::perspective_infinite` without a far plane), handed to both paths as 16 f32. `up` is +Y for framed cameras and the node's +Y
+//! `directx::perspective_infinite` without a far plane), handed to both paths as 16 f32.
+//! Orthographic glTF cameras use `directx::orthographic(−h·W/H, h·W/H, −h, h, near, far)`,
+//! `h = max(ymag, xmag·H/W)`, so `c.w = 1`. `up` is +Y for framed cameras and the node's +Y
 //! for glTF cameras (see [`camera`]).
 //!
 //! **Projection and snap (f32).** `c = view_proj * vec4(p, 1)`; a vertex is valid when
@@ -93,7 +95,7 @@ pub mod raster;
 pub mod shade;
 pub mod srgb;
 
-pub use camera::{Aabb, Camera, Framing};
+pub use camera::{Aabb, Camera, Framing, Projection};
 pub use cpu::{render_cpu, shade_triangle_sample, snapped_vertices, validate_frame, CpuRenderer};
 pub use diff::{diff_image, DiffStats};
 pub use encode::{
@@ -190,8 +192,8 @@ impl FrameSettings {
 /// The per-frame camera data both render paths receive.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
-    /// `perspective_rh(fov_y, W / H, near, far) * look_at_rh(eye, target, up)`, depth range
-    /// [0, 1].
+    /// `projection * look_at_rh(eye, target, up)`, depth range [0, 1]; the projection is
+    /// perspective or orthographic ([`Projection`]).
     pub view_proj: Mat4,
     /// The two unit light directions (towards the lights) in world space.
     pub light_dirs: [Vec3; 2],
