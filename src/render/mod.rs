@@ -294,12 +294,6 @@ pub enum RenderError {
         /// What is wrong.
         reason: &'static str,
     },
-    /// A glTF camera kind the renderer does not support.
-    #[error("unsupported camera: {reason}")]
-    UnsupportedCamera {
-        /// What is unsupported.
-        reason: &'static str,
-    },
     /// Two images that must have the same size do not.
     #[error("image size mismatch: {a_width}x{a_height} vs {b_width}x{b_height}")]
     SizeMismatch {
