@@ -17,9 +17,8 @@
 
 mod support;
 
-use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 const SIZE: u32 = 64;
 
@@ -125,12 +124,7 @@ fn scene_dir(name: &str) -> PathBuf {
 
 /// Runs `rigblend render ARGS` in `dir`.
 fn render(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigblend"))
-        .arg("render")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("spawning rigblend")
+    support::run_render(dir, args)
 }
 
 /// Renders `quad.gltf` through camera `camera` on `backend` into `dir/<out>`.
@@ -153,32 +147,19 @@ fn render_camera(dir: &Path, camera: usize, backend: &str, out: &str) {
         backend,
     ];
     let output = render(dir, &args);
-    assert!(
-        output.status.success(),
-        "render {args:?}: status {:?}, stderr: {}",
-        output.status,
-        String::from_utf8_lossy(&output.stderr)
-    );
+    support::assert_success(&output, &format!("render {args:?}"));
 }
 
 /// Decodes an RGBA8 PNG: width, height, bytes.
 fn read_rgba(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(file)
-        .read_info()
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let frame = reader
-        .next_frame(&mut buf)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (w, h, format, bytes) = support::read_png(path);
     assert_eq!(
-        (frame.color_type, frame.bit_depth),
+        format,
         (png::ColorType::Rgba, png::BitDepth::Eight),
         "{}: a transparent background is written as RGBA8",
         path.display()
     );
-    buf.truncate(frame.buffer_size());
-    (frame.width, frame.height, buf)
+    (w, h, bytes)
 }
 
 /// Where the quad landed: the covered pixels' bounding box (column and row ranges, end

@@ -7,43 +7,23 @@ mod support;
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn twist() -> String {
     support::asset("twist.glb").display().to_string()
 }
 
+use support::assert_success;
+
 /// Runs `rigblend render ARGS` in `dir`.
 fn render(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigblend"))
-        .arg("render")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("spawning rigblend")
-}
-
-fn assert_success(out: &Output, what: &str) {
-    assert!(
-        out.status.success(),
-        "{what}: status {:?}, stderr: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    support::run_render(dir, args)
 }
 
 /// Decodes a PNG file's first image: width, height, RGBA/RGB bytes.
 fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
-    let file = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(file)
-        .read_info()
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let frame = reader
-        .next_frame(&mut buf)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    buf.truncate(frame.buffer_size());
-    (frame.width, frame.height, buf)
+    let (w, h, _, bytes) = support::read_png(path);
+    (w, h, bytes)
 }
 
 #[test]

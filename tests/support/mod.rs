@@ -6,7 +6,9 @@
 //! `dead_code` allowance.
 #![allow(dead_code)]
 
+use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig};
 use rigblend::render::{
@@ -161,4 +163,44 @@ pub fn default_background_rgba() -> [u8; 4] {
         table[level >> 4]
     };
     [encode(colour.x), encode(colour.y), encode(colour.z), 255]
+}
+
+/// Runs `rigblend render ARGS` as a subprocess in `dir`.
+pub fn run_render(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rigblend"))
+        .arg("render")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("spawning rigblend")
+}
+
+/// Fails with the status and stderr unless the subprocess succeeded.
+pub fn assert_success(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what}: status {:?}, stderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Decodes a PNG file's first image: width, height, its colour type and bit depth, and
+/// the bytes.
+pub fn read_png(path: &Path) -> (u32, u32, (png::ColorType, png::BitDepth), Vec<u8>) {
+    let file = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(file)
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let frame = reader
+        .next_frame(&mut buf)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    buf.truncate(frame.buffer_size());
+    (
+        frame.width,
+        frame.height,
+        (frame.color_type, frame.bit_depth),
+        buf,
+    )
 }
