@@ -294,12 +294,7 @@ impl CpuFrame {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> anyhow::Result<()> {
-        let request = job.anim.request(&job.clips, time);
-        let frame = self
-            .evaluator
-            .evaluate(job.rig, &request)
-            .with_context(|| format!("evaluating the pose at t = {time}"))?;
-        let view = job.view_at(frame)?;
+        let (frame, view) = job.pose_at(&mut self.evaluator, time)?;
         let posed = self
             .poser
             .pose(job.rig, frame, method)
@@ -324,6 +319,21 @@ struct Job<'a> {
 }
 
 impl Job<'_> {
+    /// Evaluates the clips at `time` (shared by both backends: animation always runs on
+    /// the CPU) and the frame's view.
+    fn pose_at<'e>(
+        &self,
+        evaluator: &'e mut Evaluator,
+        time: f32,
+    ) -> anyhow::Result<(&'e rigblend::anim::FramePose, View)> {
+        let request = self.anim.request(&self.clips, time);
+        let frame = evaluator
+            .evaluate(self.rig, &request)
+            .with_context(|| format!("evaluating the pose at t = {time}"))?;
+        let view = self.view_at(frame)?;
+        Ok((frame, view))
+    }
+
     fn view_at(&self, frame: &rigblend::anim::FramePose) -> anyhow::Result<View> {
         if let Some(view) = self.framed {
             return Ok(view);
@@ -525,12 +535,7 @@ impl GpuFrame {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> anyhow::Result<()> {
-        let request = job.anim.request(&job.clips, time);
-        let frame = self
-            .evaluator
-            .evaluate(job.rig, &request)
-            .with_context(|| format!("evaluating the pose at t = {time}"))?;
-        let view = job.view_at(frame)?;
+        let (frame, view) = job.pose_at(&mut self.evaluator, time)?;
         self.skinner
             .skin(&self.ctx, frame, method)
             .with_context(|| format!("GPU skinning at t = {time}"))?;
