@@ -12,10 +12,8 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::{Mat4, Quat, Vec3};
-use rigblend::anim::{
-    BlendMode, Channel, Clip, ClipWeight, Evaluator, Interpolation, Node, PlayMode, PoseRequest,
-    Property, Rig, Scene, Skin, Trs,
-};
+use rigblend::anim::{BlendMode, ClipWeight, Evaluator, PlayMode, PoseRequest};
+use rigblend::scene::{Channel, Clip, Interpolation, Node, Property, Rig, Scene, Skin, Trs};
 
 /// 16 chains of 16 joints under one root joint's children (256 joints), each link 0.1 m.
 fn generated_rig(joints: usize, keys: usize) -> Rig {
@@ -155,7 +153,7 @@ fn anim(c: &mut Criterion) {
         "/../shared/gltf/samples/Fox/glTF-Binary/Fox.glb"
     ));
     if fox.is_file() {
-        let rig = rigblend::gltf_import::load(&fox).expect("Fox loads");
+        let rig = rigblend::import::load(&fox).expect("Fox loads");
         let walk = rig.find_clip("Walk").expect("Fox has Walk");
         let run = rig.find_clip("Run").expect("Fox has Run");
         bench_case(c, "fox_24_joints", &rig, [walk, run]);

@@ -26,16 +26,16 @@ use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use rigblend::anim::{
-    ClipWeight, Evaluator, FramePose, Influences, Material, Mesh, Node, PaletteEntry, PoseRequest,
-    Primitive, Rig, Scene, Skin, Topology, Trs,
+use rigblend::anim::{ClipWeight, Evaluator, FramePose, PaletteEntry, PoseRequest};
+use rigblend::gpu::GpuContext;
+use rigblend::raster::{
+    draw_items, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, GpuRenderer,
+    RenderOutput, Vertices,
 };
-use rigblend::gpu::raster::{GpuDrawItem, GpuRenderer};
-use rigblend::gpu::{GpuContext, GpuSkinner};
-use rigblend::render::{
-    draw_items, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput,
+use rigblend::scene::{
+    Influences, Material, Mesh, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
-use rigblend::skin::{Deform, PosedPrimitive, ScenePoser, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, ScenePoser, SkinJob, SkinningMethod};
 
 /// A UV sphere of `2 * rings * segments` triangles with normals and UVs.
 struct Sphere {
@@ -90,7 +90,7 @@ fn fox() -> Option<(Rig, Vec<PosedPrimitive>)> {
         env!("CARGO_MANIFEST_DIR"),
         "/../shared/gltf/samples/Fox/glTF-Binary/Fox.glb"
     ));
-    let rig = match rigblend::gltf_import::load(path) {
+    let rig = match rigblend::import::load(path) {
         Ok(rig) => rig,
         Err(e) => {
             eprintln!("skipping the Fox frame: {e}");
@@ -106,7 +106,7 @@ fn fox() -> Option<(Rig, Vec<PosedPrimitive>)> {
         .evaluate(&rig, &PoseRequest::new(&clips, 0.5))
         .ok()?
         .clone();
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let posed = poser.pose(&rig, &frame, SkinningMethod::Dqs).ok()?.to_vec();
     Some((rig, posed))
 }
@@ -115,7 +115,7 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
     let settings = FrameSettings::default();
     let points: Vec<Vec3> = items
         .iter()
-        .flat_map(|i| i.positions.iter().copied())
+        .flat_map(|i| i.positions().iter().copied())
         .collect();
     let view = Camera::frame(
         &Aabb::from_points(&points),
@@ -139,7 +139,7 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         });
     });
     if let Some(ctx) = gpu {
-        let gpu_items: Vec<GpuDrawItem> = items.iter().map(GpuDrawItem::from).collect();
+        let gpu_items = items;
         let mut renderer = GpuRenderer::new(ctx).expect("GPU pipelines");
         group.bench_function("gpu_with_readback", |b| {
             b.iter(|| {
@@ -181,8 +181,10 @@ fn frames(c: &mut Criterion) {
     // 125 rings × 200 segments × 2 = 50 000 triangles.
     let s = sphere(125, 200);
     let item = DrawItem {
-        positions: &s.positions,
-        normals: Some(&s.normals),
+        vertices: Vertices::Host {
+            positions: &s.positions,
+            normals: Some(&s.normals),
+        },
         uvs: Some(&s.uvs),
         colors: None,
         indices: &s.indices,
@@ -266,7 +268,7 @@ fn fox_skin() -> Option<(Rig, FramePose)> {
         env!("CARGO_MANIFEST_DIR"),
         "/../shared/gltf/samples/Fox/glTF-Binary/Fox.glb"
     ));
-    let rig = match rigblend::gltf_import::load(path) {
+    let rig = match rigblend::import::load(path) {
         Ok(rig) => rig,
         Err(e) => {
             eprintln!("skipping the Fox skinning case: {e}");

@@ -12,12 +12,11 @@ use std::path::Path;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use glam::{Vec2, Vec3};
-use rigblend::anim::{
-    ClipWeight, Evaluator, Filter, Image, Material, PoseRequest, TextureRef, Wrap,
+use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+use rigblend::raster::{
+    Aabb, Background, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput, Vertices,
 };
-use rigblend::render::{
-    Aabb, Background, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput,
-};
+use rigblend::scene::{Filter, Image, Material, TextureRef, Wrap};
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
 /// Owned geometry of one draw item.
@@ -33,8 +32,10 @@ struct Mesh {
 impl Mesh {
     fn item(&self) -> DrawItem<'_> {
         DrawItem {
-            positions: &self.positions,
-            normals: self.normals.as_deref(),
+            vertices: Vertices::Host {
+                positions: &self.positions,
+                normals: self.normals.as_deref(),
+            },
             uvs: self.uvs.as_deref(),
             colors: None,
             indices: &self.indices,
@@ -112,7 +113,7 @@ fn sphere(stacks: u32, slices: u32) -> Mesh {
 /// Fox posed by rigblend itself: imported, its first clip evaluated at t = 1 s and skinned
 /// with DQS, copied into owned meshes so the bench times only raster and shading.
 fn posed_fox(path: &Path) -> Result<Vec<Mesh>, String> {
-    let rig = rigblend::gltf_import::load(path).map_err(|e| e.to_string())?;
+    let rig = rigblend::import::load(path).map_err(|e| e.to_string())?;
     let clips = [ClipWeight {
         clip: 0,
         weight: 1.0,
@@ -121,15 +122,15 @@ fn posed_fox(path: &Path) -> Result<Vec<Mesh>, String> {
     let frame = evaluator
         .evaluate(&rig, &PoseRequest::new(&clips, 1.0))
         .map_err(|e| e.to_string())?;
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let posed = poser
         .pose(&rig, frame, SkinningMethod::Dqs)
         .map_err(|e| e.to_string())?;
-    Ok(rigblend::render::draw_items(&rig, posed)
+    Ok(rigblend::raster::draw_items(&rig, posed)
         .iter()
         .map(|item| Mesh {
-            positions: item.positions.to_vec(),
-            normals: item.normals.map(<[Vec3]>::to_vec),
+            positions: item.positions().to_vec(),
+            normals: item.normals().map(<[Vec3]>::to_vec),
             uvs: item.uvs.map(<[Vec2]>::to_vec),
             indices: item.indices.to_vec(),
             material: item.material.clone(),

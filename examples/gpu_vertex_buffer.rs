@@ -14,9 +14,11 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use glam::{Mat4, Vec3};
-use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Topology};
-use rigblend::gpu::{GpuContext, GpuSkinner, SkinnedVertex};
+use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+use rigblend::gpu::GpuContext;
+use rigblend::scene::Topology;
 use rigblend::skin::SkinningMethod;
+use rigblend::skin::{GpuSkinner, SkinnedVertex};
 use wgpu::util::DeviceExt;
 
 const WIDTH: u32 = 512;
@@ -104,8 +106,8 @@ fn main() -> Result<()> {
         .map(|t| t.parse().context("TIME must be a number"))
         .transpose()?;
 
-    let rig = rigblend::gltf_import::load(&model)
-        .with_context(|| format!("loading {}", model.display()))?;
+    let rig =
+        rigblend::import::load(&model).with_context(|| format!("loading {}", model.display()))?;
     let ctx = GpuContext::new_blocking()?;
     println!("adapter: {}", ctx.adapter.name);
 

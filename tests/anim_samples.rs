@@ -8,10 +8,11 @@ use std::process::Command;
 
 use glam::{Mat3, Quat, Vec3};
 use rigblend::anim::{
-    BlendMode, Channel, ClipBindings, ClipWeight, Evaluator, InterpMode, Interpolation, LocalPose,
-    PlayMode, PoseRequest, Property, Rig, SampleJob,
+    BlendMode, ClipBindings, ClipWeight, Evaluator, InterpMode, LocalPose, PlayMode, PoseRequest,
+    SampleJob,
 };
 use rigblend::math::{rotation_distance, sclerp, DualQuat};
+use rigblend::scene::{Channel, Interpolation, Property, Rig};
 
 const MODELS: &[&str] = &[
     "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
@@ -47,7 +48,7 @@ fn samples() -> Option<PathBuf> {
 }
 
 fn load(dir: &std::path::Path, rel: &str) -> Rig {
-    rigblend::gltf_import::load(&dir.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    rigblend::import::load(&dir.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
 }
 
 fn single(clip: usize, time: f32) -> ([ClipWeight; 1], f32) {
@@ -493,10 +494,12 @@ fn loop_and_pingpong_map_times_into_the_clip() {
     }
 }
 
+#[cfg(feature = "cli")]
 fn rigblend() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rigblend"))
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn pose_cli_prints_every_scene_node_and_rejects_bad_input() {
     let Some(dir) = samples() else { return };

@@ -1,9 +1,9 @@
 //! The committed assets load with rigblend's own importer and keep their documented shape.
 //!
-//! Pending: this file needs `rigblend::gltf_import::load` (branch `import`). Once that is
+//! Pending: this file needs `rigblend::import::load` (branch `import`). Once that is
 //! on main, move it to `tests/assets_import.rs`. It was checked against `import` at 00a1da3.
 
-use rigblend::anim::rig::Rig;
+use rigblend::scene::Rig;
 use std::path::PathBuf;
 
 fn load(file: &str) -> Rig {
@@ -11,7 +11,7 @@ fn load(file: &str) -> Rig {
         .join("assets")
         .join(file);
     let (rig, warnings) =
-        rigblend::gltf_import::load_with_warnings(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        rigblend::import::load_with_warnings(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
     assert!(
         warnings.is_empty(),
         "{file}: importer warnings {warnings:?}"

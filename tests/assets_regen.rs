@@ -6,7 +6,7 @@
 
 use glam::{Mat4, Quat, Vec3, Vec4};
 use rigblend::authoring::rigs;
-use rigblend::math::dual_quat::{dlb, DualQuat};
+use rigblend::math::{dlb, DualQuat};
 use std::path::PathBuf;
 
 const MAX_ASSET_BYTES: usize = 200 * 1024;

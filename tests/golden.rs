@@ -12,7 +12,8 @@ mod support;
 use std::path::{Path, PathBuf};
 
 use rigblend::anim::ClipWeight;
-use rigblend::render::{self, RenderOutput};
+use rigblend::output;
+use rigblend::raster::RenderOutput;
 use rigblend::skin::SkinningMethod;
 
 const SIZE: (u32, u32) = (256, 256);
@@ -70,7 +71,7 @@ fn check_asset(asset: &str, shots: &[Shot]) {
         );
         let golden = golden_dir().join(format!("{}.png", shot.name));
         if update {
-            render::write_png(&golden, &out).unwrap_or_else(|e| panic!("{e}"));
+            output::write_png(&golden, &out).unwrap_or_else(|e| panic!("{e}"));
             eprintln!("updated {}", golden.display());
             continue;
         }
@@ -109,7 +110,7 @@ fn compare(name: &str, golden: &Path, out: &RenderOutput) -> Option<String> {
         return None;
     }
     let actual_path = write_actual(name, out);
-    let detail = match render::diff_image(&expected, &actual) {
+    let detail = match output::diff_image(&expected, &actual) {
         Ok((picture, stats)) => {
             let diff_path = output_dir().join(format!("{name}-diff.png"));
             picture
@@ -136,7 +137,7 @@ fn write_actual(name: &str, out: &RenderOutput) -> PathBuf {
     let dir = output_dir();
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     let path = dir.join(format!("{name}-actual.png"));
-    render::write_png(&path, out).unwrap_or_else(|e| panic!("{e}"));
+    output::write_png(&path, out).unwrap_or_else(|e| panic!("{e}"));
     path
 }
 

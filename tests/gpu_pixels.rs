@@ -13,10 +13,12 @@
 use std::path::PathBuf;
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use rigblend::anim::{Filter, Image, Material, TextureRef, Wrap};
-use rigblend::gpu::raster::{GpuDrawItem, GpuRenderer, GpuVertices, VisibilityPath};
 use rigblend::gpu::{gpu_required, GpuContext, GpuError};
-use rigblend::render::{render_cpu, Background, DrawItem, FrameSettings, RenderOutput, View};
+use rigblend::raster::{
+    render_cpu, Background, DrawItem, FrameSettings, GpuRenderer, RenderOutput, Vertices, View,
+    VisibilityPath,
+};
+use rigblend::scene::{Filter, Image, Material, TextureRef, Wrap};
 
 /// The device, or `None` (after saying why) when the tests should skip.
 fn context() -> Option<GpuContext> {
@@ -96,8 +98,10 @@ impl Mesh {
 
     fn item(&self) -> DrawItem<'_> {
         DrawItem {
-            positions: &self.positions,
-            normals: self.normals.as_deref(),
+            vertices: Vertices::Host {
+                positions: &self.positions,
+                normals: self.normals.as_deref(),
+            },
             uvs: self.uvs.as_deref(),
             colors: self.colors.as_deref(),
             indices: &self.indices,
@@ -385,7 +389,7 @@ fn check_frame(
     settings: &FrameSettings,
 ) {
     let items: Vec<DrawItem> = meshes.iter().map(Mesh::item).collect();
-    let gpu_items: Vec<GpuDrawItem> = items.iter().map(GpuDrawItem::from).collect();
+    let gpu_items: Vec<DrawItem> = items.clone();
     let covered = check_items(
         ctx,
         renderer,
@@ -418,7 +422,7 @@ fn check_items(
     renderer: &mut GpuRenderer,
     case: &str,
     items: &[DrawItem],
-    gpu_items: &[GpuDrawItem],
+    gpu_items: &[DrawItem],
     (view, settings): (&View, &FrameSettings),
     keys: Keys,
 ) -> usize {
@@ -692,9 +696,8 @@ fn buffers_are_reused_across_frame_sizes() {
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let big = [sphere(1.0, 16, 24, Vec3::ZERO), shared_edge_grid(4)];
     let small = [quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE)];
-    let big_items: Vec<GpuDrawItem> = big.iter().map(|m| GpuDrawItem::from(&m.item())).collect();
-    let small_items: Vec<GpuDrawItem> =
-        small.iter().map(|m| GpuDrawItem::from(&m.item())).collect();
+    let big_items: Vec<DrawItem> = big.iter().map(Mesh::item).collect();
+    let small_items: Vec<DrawItem> = small.iter().map(Mesh::item).collect();
     let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
     let large = FrameSettings {
         width: 64,
@@ -744,13 +747,13 @@ fn invalid_input_is_an_error_not_a_panic() {
     let mut bad = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
     bad.indices[4] = 9;
     let err = renderer
-        .render(&ctx, &[GpuDrawItem::from(&bad.item())], &view, &settings)
+        .render(&ctx, &[bad.item()], &view, &settings)
         .expect_err("index out of range");
     assert!(matches!(err, GpuError::Input(_)), "got {err}");
     let mut short = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
     short.indices.pop();
     let err = renderer
-        .render(&ctx, &[GpuDrawItem::from(&short.item())], &view, &settings)
+        .render(&ctx, &[short.item()], &view, &settings)
         .expect_err("index count");
     assert!(matches!(err, GpuError::Input(_)), "got {err}");
     let zero = FrameSettings {
@@ -769,8 +772,8 @@ fn invalid_input_is_an_error_not_a_panic() {
         mapped_at_creation: false,
     });
     let good = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
-    let mut item = GpuDrawItem::from(&good.item());
-    item.vertices = GpuVertices::Skinned {
+    let mut item = good.item();
+    item.vertices = Vertices::Device {
         buffer: &buffer,
         vertex_count: 4,
         has_normals: false,
@@ -781,7 +784,7 @@ fn invalid_input_is_an_error_not_a_panic() {
     assert!(matches!(err, GpuError::OverLimit { .. }), "got {err}");
     // The renderer still works afterwards.
     renderer
-        .render(&ctx, &[GpuDrawItem::from(&good.item())], &view, &settings)
+        .render(&ctx, &[good.item()], &view, &settings)
         .expect("a valid frame after errors");
 }
 
@@ -809,9 +812,9 @@ fn skinned_buffer_items_render_like_host_items() {
     });
     ctx.queue
         .write_buffer(&buffer, 0, bytemuck::cast_slice(&words));
-    let host = GpuDrawItem::from(&mesh.item());
+    let host = mesh.item();
     let mut skinned = host;
-    skinned.vertices = GpuVertices::Skinned {
+    skinned.vertices = Vertices::Device {
         buffer: &buffer,
         vertex_count: mesh.positions.len() as u32,
         has_normals: true,
@@ -826,20 +829,10 @@ fn skinned_buffer_items_render_like_host_items() {
         background: opaque(),
     };
     let a = renderer
-        .render(
-            &ctx,
-            &[GpuDrawItem::from(&other.item()), host],
-            &view,
-            &settings,
-        )
+        .render(&ctx, &[other.item(), host], &view, &settings)
         .expect("host");
     let b = renderer
-        .render(
-            &ctx,
-            &[GpuDrawItem::from(&other.item()), skinned],
-            &view,
-            &settings,
-        )
+        .render(&ctx, &[other.item(), skinned], &view, &settings)
         .expect("skinned");
     assert!(a.visibility.iter().any(|&k| k != u64::MAX));
     assert!(
@@ -860,9 +853,10 @@ fn skinned_buffer_items_render_like_host_items() {
 /// the triangle ids are held to 99.99%.
 mod models {
     use super::*;
-    use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig, Topology};
-    use rigblend::gpu::GpuSkinner;
-    use rigblend::render::{draw_items, Aabb, Camera, Framing};
+    use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+    use rigblend::raster::{draw_items, Aabb, Camera, Framing};
+    use rigblend::scene::{Rig, Topology};
+    use rigblend::skin::GpuSkinner;
     use rigblend::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
     use std::path::Path;
 
@@ -911,12 +905,12 @@ mod models {
     }
 
     /// GPU items in the CPU poser's order, each drawing the skinner's buffer for the same
-    /// (node, mesh, primitive); materials and attributes as `render::draw_items`.
+    /// (node, mesh, primitive); materials and attributes as `raster::draw_items`.
     fn gpu_items<'a>(
         rig: &'a Rig,
         posed: &'a [PosedPrimitive],
         skinner: &'a GpuSkinner,
-    ) -> Vec<GpuDrawItem<'a>> {
+    ) -> Vec<DrawItem<'a>> {
         assert_eq!(
             posed.len(),
             skinner.outputs().len(),
@@ -932,8 +926,8 @@ mod models {
                     return None;
                 }
                 let cpu = draw_items(rig, std::slice::from_ref(p));
-                let mut item = GpuDrawItem::from(cpu.first()?);
-                item.vertices = GpuVertices::Skinned {
+                let mut item = *cpu.first()?;
+                item.vertices = Vertices::Device {
                     buffer,
                     vertex_count,
                     has_normals: p.normals.is_some(),
@@ -983,7 +977,7 @@ mod models {
         let name = path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        let rig = rigblend::gltf_import::load(path).map_err(|e| format!("{name}: {e}"))?;
+        let rig = rigblend::import::load(path).map_err(|e| format!("{name}: {e}"))?;
         let animated = !rig.clips.is_empty();
         let skinned = !rig.skins.is_empty();
         if !animated && !skinned {
@@ -991,7 +985,7 @@ mod models {
             return Ok(());
         }
         let mut evaluator = Evaluator::new(&rig);
-        let mut poser = ScenePoser::new();
+        let mut poser = ScenePoser::new(&rig);
         let mut skinner = GpuSkinner::new(ctx, &rig).map_err(|e| format!("{name}: {e}"))?;
         let clip_indices: Vec<Option<usize>> = match (animated, which) {
             (false, _) => vec![None],
@@ -1053,7 +1047,7 @@ mod models {
                     };
                     let label = format!("{name}{clip_name}-t{time:.3}-{method:?}-ssaa{ssaa}");
                     // The raster alone: the GPU renderer on the CPU-posed vertices.
-                    let host: Vec<GpuDrawItem> = cpu_items.iter().map(GpuDrawItem::from).collect();
+                    let host: Vec<DrawItem> = cpu_items.clone();
                     let raster_label = format!("{label}-cpu-skinned");
                     covered += check_items(
                         ctx,

@@ -6,12 +6,13 @@
 //! without a GPU adapter, unless `RIGBLEND_REQUIRE_GPU=1`.
 
 use glam::{Mat3, Mat4, Quat, Vec3};
-use rigblend::anim::{
-    FramePose, Influences, Mesh, MorphTarget, Node, PaletteEntry, Primitive, Rig, Scene, Skin,
-    Topology, Trs,
-};
-use rigblend::gpu::{gpu_required, GpuContext, GpuSkinner};
+use rigblend::anim::{FramePose, PaletteEntry};
+use rigblend::gpu::{gpu_required, GpuContext};
 use rigblend::math::DualQuat;
+use rigblend::scene::{
+    Influences, Mesh, MorphTarget, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
+};
+use rigblend::skin::GpuSkinner;
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
 fn context() -> Option<GpuContext> {
@@ -220,7 +221,7 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
     let mut skinner = GpuSkinner::new(ctx, rig).expect("GPU skinner");
     skinner.skin(ctx, frame, method).expect("GPU skinning");
     let gpu = skinner.read_back(ctx).expect("readback");
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let cpu = poser.pose(rig, frame, method).expect("CPU skinning");
     assert_eq!(gpu.len(), cpu.len(), "same instances on both paths");
     assert!(
@@ -298,7 +299,7 @@ fn gpu_skinner_reuses_buffers_across_frames_and_methods() {
     let mut rng = Stream(42);
     let (rig, mut frame) = synthetic(&mut rng, 5, 300);
     let mut skinner = GpuSkinner::new(&ctx, &rig).expect("GPU skinner");
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     for step in 0..4 {
         let method = if step % 2 == 0 {
             SkinningMethod::Dqs
@@ -412,8 +413,8 @@ fn gpu_skinning_matches_cpu_on_sample_models() {
         files.extend(own);
     }
     for path in files {
-        let rig = rigblend::gltf_import::load(&path)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let rig =
+            rigblend::import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut evaluator = Evaluator::new(&rig);
         let times = match rig.clips.first() {
             Some(c) => vec![c.start, 0.5 * (c.start + c.end), c.end],

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use rigblend::anim::rig::{Interpolation, Property, Rig, Topology};
-use rigblend::gltf_import;
+use rigblend::import;
+use rigblend::scene::{Interpolation, Property, Rig, Topology};
 
 fn corpus() -> Option<PathBuf> {
     let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
@@ -166,7 +166,7 @@ const MODELS: &[Expect] = &[
 
 fn load(dir: &Path, rel: &str) -> Rig {
     let path = dir.join("samples").join(rel);
-    gltf_import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// Structural invariants every imported rig must satisfy, whatever the model.
@@ -253,7 +253,7 @@ fn all_samples_match_the_readme_table() {
         let channels: Vec<_> = rig.clips.iter().flat_map(|c| &c.channels).collect();
         assert_eq!(channels.len(), e.channels, "{name}: channels");
         let count =
-            |f: &dyn Fn(&&&rigblend::anim::rig::Channel) -> bool| channels.iter().filter(f).count();
+            |f: &dyn Fn(&&&rigblend::scene::Channel) -> bool| channels.iter().filter(f).count();
         let interp = (
             count(&|c| c.interpolation == Interpolation::Step),
             count(&|c| c.interpolation == Interpolation::Linear),
@@ -383,7 +383,7 @@ fn raw_floats(raw: &Raw, accessor: usize) -> Vec<f32> {
 fn check_channel(dir: &Path, rel: &str, animation: usize, channel: usize) {
     let path = dir.join("samples").join(rel);
     let raw = read_raw(&path);
-    let rig = gltf_import::load(&path).unwrap();
+    let rig = import::load(&path).unwrap();
     let a = &raw.json["animations"][animation];
     let ch = &a["channels"][channel];
     let sampler = &a["samplers"][ch["sampler"].as_u64().unwrap() as usize];
@@ -419,7 +419,7 @@ fn inverse_bind_matrices_equal_the_raw_buffer() {
     let rel = "CesiumMan/glTF-Binary/CesiumMan.glb";
     let path = dir.join("samples").join(rel);
     let raw = read_raw(&path);
-    let rig = gltf_import::load(&path).unwrap();
+    let rig = import::load(&path).unwrap();
     let ibm = raw_floats(
         &raw,
         raw.json["skins"][0]["inverseBindMatrices"]
@@ -473,7 +473,7 @@ fn skinned_vertices_equal_the_raw_buffers() {
     ] {
         let path = dir.join("samples").join(rel);
         let raw = read_raw(&path);
-        let rig = gltf_import::load(&path).unwrap();
+        let rig = import::load(&path).unwrap();
         let attributes = &raw.json["meshes"][0]["primitives"][0]["attributes"];
         let accessor = |name: &str| attributes[name].as_u64().unwrap() as usize;
         let p = &rig.meshes[0].primitives[0];

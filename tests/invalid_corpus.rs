@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use rigblend::gltf_import::{self, ImportError};
+use rigblend::import::{self, ImportError};
 
 /// Longest a single load may take before the test calls it a hang.
 const WATCHDOG: Duration = Duration::from_secs(5);
@@ -81,7 +81,7 @@ fn load_with_watchdog(path: &Path) -> Outcome {
     let (tx, rx) = mpsc::channel();
     let owned = path.to_path_buf();
     std::thread::spawn(move || {
-        let result = std::panic::catch_unwind(|| gltf_import::load(&owned));
+        let result = std::panic::catch_unwind(|| import::load(&owned));
         let outcome = match result {
             Ok(Ok(_)) => Outcome::Loaded,
             Ok(Err(e)) => Outcome::Rejected(e.kind(), e.to_string()),
@@ -178,8 +178,7 @@ fn corrupted_samples_never_panic() {
             let mut bytes = original.clone();
             let at = next() % bytes.len();
             bytes[at] = (next() % 256) as u8;
-            let result =
-                std::panic::catch_unwind(|| gltf_import::load_slice(&bytes, base.as_deref()));
+            let result = std::panic::catch_unwind(|| import::load_slice(&bytes, base.as_deref()));
             match result {
                 Ok(r) => outcomes[usize::from(r.is_err())] += 1,
                 Err(_) => panic!("{rel}: panicked with byte {at} changed to {}", bytes[at]),
@@ -191,9 +190,8 @@ fn corrupted_samples_never_panic() {
         );
         // Truncations at every 97th byte.
         for len in (0..original.len()).step_by(97) {
-            let r = std::panic::catch_unwind(|| {
-                gltf_import::load_slice(&original[..len], base.as_deref())
-            });
+            let r =
+                std::panic::catch_unwind(|| import::load_slice(&original[..len], base.as_deref()));
             assert!(r.is_ok(), "{rel}: panicked when truncated to {len} bytes");
             assert!(
                 r.unwrap().is_err(),
@@ -292,7 +290,7 @@ fn json_mutations_never_panic() {
                 glb.extend_from_slice(b"JSON");
                 glb.extend_from_slice(&text);
                 glb.extend_from_slice(bin);
-                let result = std::panic::catch_unwind(|| gltf_import::load_slice(&glb, None));
+                let result = std::panic::catch_unwind(|| import::load_slice(&glb, None));
                 let Ok(result) = result else {
                     panic!("{rel}: panicked with {pointer} = {replacement}");
                 };
@@ -359,8 +357,8 @@ fn animation_file(times: &[f32], values: &[f32]) -> String {
     )
 }
 
-fn load_str(json: &str) -> Result<rigblend::anim::rig::Rig, ImportError> {
-    gltf_import::load_slice(json.as_bytes(), None)
+fn load_str(json: &str) -> Result<rigblend::scene::Rig, ImportError> {
+    import::load_slice(json.as_bytes(), None)
 }
 
 #[test]

@@ -16,7 +16,7 @@ use std::sync::Mutex;
 use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-use rigblend::math::euler::Axis;
+use rigblend::math::Axis;
 use rigblend::math::{convert, EulerConvention, EulerSequence, Form};
 
 const ROTATION_BOUND: f64 = 1e-5;

@@ -2,11 +2,13 @@
 //! instance must be skinned by its own node's skin, on the CPU and on the GPU.
 
 use glam::{Mat4, Quat, Vec3};
-use rigblend::anim::{
-    Channel, Clip, ClipWeight, Evaluator, Influences, Interpolation, Mesh, Node, PoseRequest,
-    Primitive, Property, Rig, Scene, Skin, Topology, Trs,
+use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+use rigblend::gpu::{gpu_required, GpuContext};
+use rigblend::scene::{
+    Channel, Clip, Influences, Interpolation, Mesh, Node, Primitive, Property, Rig, Scene, Skin,
+    Topology, Trs,
 };
-use rigblend::gpu::{gpu_required, GpuContext, GpuSkinner};
+use rigblend::skin::GpuSkinner;
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
 fn node(name: &str, parent: Option<usize>, rest: Trs) -> Node {
@@ -153,7 +155,7 @@ fn each_instance_uses_its_own_skin() {
         );
     }
     for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
-        let mut poser = ScenePoser::new();
+        let mut poser = ScenePoser::new(&rig);
         let posed = poser.pose(&rig, frame, method).expect("skinnable");
         assert_eq!(posed.len(), 2, "the mesh is posed once per instancing node");
         for p in posed {
@@ -191,7 +193,7 @@ fn gpu_skinner_uses_each_instances_skin() {
     let frame = evaluator
         .evaluate(&rig, &PoseRequest::new(&clips, 0.5))
         .expect("valid request");
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let posed = poser
         .pose(&rig, frame, SkinningMethod::Dqs)
         .expect("skinnable");

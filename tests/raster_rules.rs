@@ -3,15 +3,16 @@
 //! resolve, textures, encoding round trips.
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use rigblend::anim::{Filter, Image, Material, TextureRef, Wrap};
-use rigblend::render::raster::{
+use rigblend::output::{write_animation, write_png, AnimationFormat, OutputError};
+use rigblend::raster::rules::{
     raster_triangle, setup_triangle, SnappedVertex, TriangleSetup, EMPTY_KEY,
 };
-use rigblend::render::shade::{quantize, AMBIENT};
-use rigblend::render::{
-    render_cpu, srgb, write_animation, write_png, AnimationFormat, Background, CpuRenderer,
-    DrawItem, FrameSettings, RenderError, RenderOutput, View,
+use rigblend::raster::shade::{quantize, AMBIENT};
+use rigblend::raster::{
+    render_cpu, srgb, Background, CpuRenderer, DrawItem, FrameSettings, RenderError, RenderOutput,
+    Vertices, View,
 };
+use rigblend::scene::{Filter, Image, Material, TextureRef, Wrap};
 
 /// A small deterministic generator (64-bit LCG, high bits) so the tests need no RNG crate.
 struct Lcg(u64);
@@ -139,8 +140,10 @@ fn material(color: Vec4, double_sided: bool) -> Material {
 
 fn item<'a>(positions: &'a [Vec3], indices: &'a [u32], material: &'a Material) -> DrawItem<'a> {
     DrawItem {
-        positions,
-        normals: None,
+        vertices: Vertices::Host {
+            positions,
+            normals: None,
+        },
         uvs: None,
         colors: None,
         indices,
@@ -205,9 +208,8 @@ fn renderer_is_order_independent_and_matches_a_sequential_reference() {
         .chunks(3)
         .enumerate()
         .filter_map(|(id, tri)| {
-            let snap = |p: Vec3| {
-                rigblend::render::raster::project_vertex(&Mat4::IDENTITY, p, w, h).snapped
-            };
+            let snap =
+                |p: Vec3| rigblend::raster::rules::project_vertex(&Mat4::IDENTITY, p, w, h).snapped;
             let v = [snap(tri[0])?, snap(tri[1])?, snap(tri[2])?];
             Some((id as u32, setup_triangle(v, false, true, w, h)?))
         })
@@ -266,7 +268,10 @@ fn back_faces_are_culled_unless_double_sided_and_then_lit_as_front() {
     // Explicit normals that point away (−Z) on a back face are flipped the same way.
     let away = [Vec3::NEG_Z; 3];
     let with_normals = DrawItem {
-        normals: Some(&away),
+        vertices: Vertices::Host {
+            positions: &back,
+            normals: Some(&away),
+        },
         ..item(&back, &idx, &double)
     };
     let kept_normals = render_cpu(&[with_normals], &view, &s).unwrap();
@@ -322,7 +327,10 @@ fn ssaa_resolve_is_exact_on_a_half_covered_pattern() {
         light_dirs: [Vec3::X, Vec3::Z],
     };
     let draw = DrawItem {
-        normals: Some(&normals),
+        vertices: Vertices::Host {
+            positions: &positions,
+            normals: Some(&normals),
+        },
         ..item(&positions, &indices, &m)
     };
     let encode = srgb::encode_table();
@@ -373,7 +381,10 @@ fn ssaa_resolve_is_exact_on_a_half_covered_pattern() {
     // ssaa 4: the rectangle up to x = -0.75 covers sample column 0 of 4 (4 of 16).
     let (positions, indices) = rectangle(-1.0, -1.0, -0.75, 1.0);
     let draw = DrawItem {
-        normals: Some(&normals),
+        vertices: Vertices::Host {
+            positions: &positions,
+            normals: Some(&normals),
+        },
         ..item(&positions, &indices, &m)
     };
     let out = render_cpu(&[draw], &view, &settings(2, 2, 4)).unwrap();
@@ -419,7 +430,10 @@ fn textures_sample_with_nearest_filter_and_wrap() {
     ];
     let normals = [Vec3::Z; 4];
     let draw = DrawItem {
-        normals: Some(&normals),
+        vertices: Vertices::Host {
+            positions: &positions,
+            normals: Some(&normals),
+        },
         uvs: Some(&uvs),
         texture: Some(&image),
         ..item(&positions, &indices, &m)
@@ -459,7 +473,10 @@ fn invalid_frames_are_typed_errors() {
     ));
     let short = [Vec3::Z; 2];
     let draw = DrawItem {
-        normals: Some(&short),
+        vertices: Vertices::Host {
+            positions: &p,
+            normals: Some(&short),
+        },
         ..item(&p, &idx, &m)
     };
     assert!(matches!(
@@ -548,7 +565,7 @@ fn encoders_round_trip_and_name_unwritable_paths() {
 
     let missing = dir.join("no-such-dir").join("x.png");
     match write_png(&missing, &frames[0]) {
-        Err(RenderError::Io { path, .. }) => assert_eq!(path, missing),
+        Err(OutputError::Io { path, .. }) => assert_eq!(path, missing),
         other => panic!("expected an Io error naming the path, got {other:?}"),
     }
     std::fs::remove_dir_all(&dir).unwrap();

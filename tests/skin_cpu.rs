@@ -5,11 +5,11 @@
 //! winding, default scene, buffer reuse).
 
 use glam::{Mat3, Mat4, Quat, Vec3};
-use rigblend::anim::{
-    FramePose, Influences, Mesh, MorphTarget, Node, PaletteEntry, Primitive, Rig, Scene, Skin,
-    Topology, Trs,
-};
+use rigblend::anim::{FramePose, PaletteEntry};
 use rigblend::math::DualQuat;
+use rigblend::scene::{
+    Influences, Mesh, MorphTarget, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
+};
 use rigblend::skin::{Deform, ScenePoser, SkinJob, SkinningMethod};
 
 /// A palette entry for `T · R · S` built from its known factors (not by decomposition), so
@@ -482,7 +482,7 @@ fn scene_rig() -> (Rig, FramePose) {
 #[test]
 fn scene_poser_applies_the_node_rules() {
     let (rig, frame) = scene_rig();
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let posed = poser.pose(&rig, &frame, SkinningMethod::Dqs).unwrap();
     assert_eq!(
         posed.len(),
@@ -518,7 +518,7 @@ fn scene_poser_applies_the_node_rules() {
 #[test]
 fn scene_poser_reuses_its_buffers() {
     let (rig, mut frame) = scene_rig();
-    let mut poser = ScenePoser::new();
+    let mut poser = ScenePoser::new(&rig);
     let first: Vec<*const Vec3> = poser
         .pose(&rig, &frame, SkinningMethod::Lbs)
         .unwrap()
@@ -536,12 +536,12 @@ fn scene_poser_reuses_its_buffers() {
 fn scene_poser_reports_missing_frame_data() {
     let (rig, mut frame) = scene_rig();
     frame.palettes.clear();
-    let err = ScenePoser::new()
+    let err = ScenePoser::new(&rig)
         .pose(&rig, &frame, SkinningMethod::Dqs)
         .unwrap_err();
     assert!(err.to_string().contains("no palette"), "{err}");
     frame.world.truncate(1);
-    let err = ScenePoser::new()
+    let err = ScenePoser::new(&rig)
         .pose(&rig, &frame, SkinningMethod::Dqs)
         .unwrap_err();
     assert!(err.to_string().contains("world matrix"), "{err}");
@@ -557,7 +557,8 @@ mod reference {
     //! normals by the inverse transpose.
 
     use glam::{DMat3, DMat4, DQuat, DVec3, DVec4, Vec3};
-    use rigblend::anim::{FramePose, Rig};
+    use rigblend::anim::FramePose;
+    use rigblend::scene::Rig;
     use rigblend::skin::SkinningMethod;
 
     fn polar(m: DMat3) -> DMat3 {
@@ -724,10 +725,10 @@ fn sample_models_match_an_independent_f64_implementation() {
             .join(name)
             .join("glTF-Binary")
             .join(format!("{name}.glb"));
-        let rig = rigblend::gltf_import::load(&path)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let rig =
+            rigblend::import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut evaluator = Evaluator::new(&rig);
-        let mut poser = ScenePoser::new();
+        let mut poser = ScenePoser::new(&rig);
         for clip in 0..rig.clips.len().min(3) {
             for time in keyframe_times(&rig, clip) {
                 let clips = [ClipWeight { clip, weight: 1.0 }];

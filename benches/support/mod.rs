@@ -1,7 +1,8 @@
 //! Data shared by the benchmarks: the synthetic skinning mesh of `skin` and `gpu`.
 
 use glam::{Mat4, Quat, Vec3};
-use rigblend::anim::{Influences, PaletteEntry};
+use rigblend::anim::PaletteEntry;
+use rigblend::scene::Influences;
 
 /// Vertices of the synthetic skinning mesh.
 pub const VERTICES: usize = 100_000;

@@ -11,8 +11,9 @@
 
 use glam::Vec3;
 
-use crate::anim::{AnimError, LocalPose, Rig, Trs};
+use crate::anim::{AnimError, LocalPose};
 use crate::math::{dib, dlb, sclerp, DibSettings, DualQuat};
+use crate::scene::{Rig, Trs};
 
 /// How the rigid parts (rotation + translation) of normal layers are averaged.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

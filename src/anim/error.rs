@@ -1,6 +1,6 @@
 //! Errors of clip sampling, blending and posing.
 
-use crate::anim::Property;
+use crate::scene::Property;
 
 /// What can go wrong when sampling, blending or posing a rig. Every variant names the clip,
 /// channel, layer, node or skin concerned.

@@ -9,8 +9,9 @@
 use crate::anim::blend::{blend_layers, validate_layers, BlendMode, Layer};
 use crate::anim::pose::{FramePose, PaletteJob, WorldJob};
 use crate::anim::sample::{ClipBindings, InterpMode, LocalPose, PlayMode, SampleJob};
-use crate::anim::{AnimError, Rig};
+use crate::anim::AnimError;
 use crate::math::DualQuat;
+use crate::scene::Rig;
 
 /// One clip of a request and its blend weight.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -248,7 +249,7 @@ mod tests {
         let a = ev.sampled_clip(0).unwrap().locals.clone();
         let b = ev.sampled_clip(1).unwrap().locals.clone();
         for n in 0..rig.nodes.len() {
-            let dq = |x: &crate::anim::Trs| {
+            let dq = |x: &crate::scene::Trs| {
                 DualQuat::from_rotation_translation(x.rotation, x.translation)
             };
             let expected = sclerp(dq(&a[n]), dq(&b[n]), 0.75);

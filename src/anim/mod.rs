@@ -1,4 +1,4 @@
-//! Animation: the rig data model, clip sampling, blending, world poses and skin palettes.
+//! Animation: clip sampling, blending, world poses and skin palettes of a [`Rig`](crate::scene::Rig).
 //!
 //! ```text
 //!  Rig ──▶ Evaluator::new (validates clips once, sizes buffers)
@@ -11,6 +11,7 @@
 //!
 //! ```
 //! use rigblend::anim::*;
+//! use rigblend::scene::*;
 //! # fn main() -> Result<(), AnimError> {
 //! // One node whose rotation turns 90° about Y over one second.
 //! let q = glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
@@ -40,12 +41,11 @@
 //! # }
 //! ```
 
-pub mod blend;
-pub mod error;
-pub mod eval;
-pub mod pose;
-pub mod rig;
-pub mod sample;
+mod blend;
+mod error;
+mod eval;
+mod pose;
+mod sample;
 #[cfg(test)]
 pub(crate) mod test_rigs;
 
@@ -53,7 +53,6 @@ pub use blend::{BlendJob, BlendMode, CrossFade, Layer};
 pub use error::AnimError;
 pub use eval::{ClipWeight, Evaluator, PoseRequest};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
-pub use rig::*;
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, LocalPose,
     PlayMode, RigidTrack, SampleJob,

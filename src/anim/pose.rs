@@ -2,8 +2,9 @@
 
 use glam::{Mat3, Mat4};
 
-use crate::anim::{AnimError, Rig, Trs};
+use crate::anim::AnimError;
 use crate::math::DualQuat;
+use crate::scene::{Rig, Trs};
 
 /// One joint's skinning transform, `matrix = joint world × inverse bind`, also split for
 /// dual-quaternion skinning as `matrix · x = rigid(scale_shear · x)`: `scale_shear` is the

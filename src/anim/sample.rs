@@ -13,8 +13,9 @@
 
 use glam::{Quat, Vec3};
 
-use crate::anim::{AnimError, Channel, Interpolation, Property, Rig, Trs};
+use crate::anim::AnimError;
 use crate::math::{sclerp, DualQuat};
+use crate::scene::{Channel, Interpolation, Property, Rig, Trs};
 
 /// How a request time maps into a clip's `[start, end]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -2,7 +2,7 @@
 
 use glam::{Mat4, Quat, Vec3};
 
-use crate::anim::{Channel, Clip, Interpolation, Node, Property, Rig, Scene, Skin, Trs};
+use crate::scene::{Channel, Clip, Interpolation, Node, Property, Rig, Scene, Skin, Trs};
 
 /// A node with the given parent and rest transform.
 pub fn node(parent: Option<usize>, rest: Trs) -> Node {
@@ -141,7 +141,7 @@ pub fn chain(joints: usize) -> Rig {
 /// [`chain`] with a two-target mesh instanced at node 1 (default weights 0.1, 0.2).
 pub fn chain_with_morph(joints: usize) -> Rig {
     let mut rig = chain(joints);
-    rig.meshes.push(crate::anim::Mesh {
+    rig.meshes.push(crate::scene::Mesh {
         name: None,
         primitives: Vec::new(),
         weights: vec![0.1, 0.2],

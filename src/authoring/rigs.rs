@@ -19,7 +19,7 @@ use super::{
     AuthoringError, ChannelSpec, ChannelValues, GltfBuilder, Indices, JointIndices, MaterialSpec,
     PrimitiveSpec,
 };
-use crate::anim::rig::Trs;
+use crate::scene::Trs;
 use glam::{DVec3, Mat4, Quat, Vec2, Vec3, Vec4};
 use std::f64::consts::TAU;
 

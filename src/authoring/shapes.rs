@@ -68,6 +68,7 @@ impl MeshData {
             .collect()
     }
 
+    #[cfg(test)]
     /// Signed volume enclosed by the triangles (positive when closed and wound outward).
     #[must_use]
     pub fn signed_volume(&self) -> f32 {

@@ -2,7 +2,8 @@
 
 use anyhow::{bail, Context};
 
-use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode, PoseRequest, Rig};
+use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode, PoseRequest};
+use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
 /// How to evaluate the rig's clips: which clips with which weights, and the modes.

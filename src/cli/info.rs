@@ -41,8 +41,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use serde::Serialize;
 
-use rigblend::anim::rig::{AlphaMode, Interpolation, Primitive, Rig, Topology};
-use rigblend::gltf_import;
+use rigblend::import;
+use rigblend::scene::{AlphaMode, Interpolation, Primitive, Rig, Topology};
 
 /// Arguments of `rigblend info`.
 #[derive(clap::Args)]
@@ -455,7 +455,7 @@ fn print_text(info: &Info) {
 /// # Errors
 /// The file cannot be loaded (missing, malformed, or rejected by the importer).
 pub fn run(args: InfoArgs) -> anyhow::Result<ExitCode> {
-    let (rig, warnings) = gltf_import::load_with_warnings(&args.file)
+    let (rig, warnings) = import::load_with_warnings(&args.file)
         .with_context(|| format!("loading {}", args.file.display()))?;
     let info = describe(
         args.file.display().to_string(),

@@ -107,7 +107,7 @@ struct PoseOut<'a> {
 /// Runs the subcommand.
 pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
     let time = check_time("--time", args.time)?;
-    let rig = rigblend::gltf_import::load(&args.file)
+    let rig = rigblend::import::load(&args.file)
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let request = args.anim.request(&clips, time);
@@ -139,7 +139,7 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
     );
     let meshes = if args.vertices {
         let method: SkinningMethod = args.skinning.into();
-        let mut poser = ScenePoser::new();
+        let mut poser = ScenePoser::new(&rig);
         let posed = poser
             .pose(&rig, frame, method)
             .with_context(|| format!("cannot skin {}", args.file.display()))?;

@@ -22,13 +22,13 @@ use anyhow::{bail, Context};
 use glam::Vec4;
 use rayon::prelude::*;
 
-use rigblend::anim::{ClipWeight, Evaluator, Rig};
-use rigblend::gpu::{skinned_draw_items, GpuContext, GpuError, GpuRenderer, GpuSkinner};
-use rigblend::render::{
-    self, posed_bounds, Aabb, AnimationFormat, AnimationWriter, Background, Camera, CpuRenderer,
-    FrameSettings, Framing, RenderOutput, View,
-};
-use rigblend::skin::{ScenePoser, SkinningMethod};
+use rigblend::anim::ClipWeight;
+use rigblend::gpu::GpuContext;
+use rigblend::output::{self, AnimationFormat, AnimationWriter};
+use rigblend::pipeline::{CameraSource, FramePipeline, PipelineError};
+use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
+use rigblend::scene::Rig;
+use rigblend::skin::SkinningMethod;
 
 use super::args::{check_time, AnimArgs, SkinningArg};
 
@@ -166,7 +166,7 @@ fn parse_background(s: &str) -> Result<Background, String> {
     if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
         return Err(format!("expected #rrggbb or transparent, got {s:?}"));
     }
-    let decode = render::srgb::decode_table();
+    let decode = raster::srgb::decode_table();
     let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).map_err(|e| e.to_string());
     Ok(Background::Opaque(Vec4::new(
         decode[usize::from(byte(0)?)],
@@ -271,108 +271,28 @@ fn check_output_dir(output: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Per-thread state of the CPU path: nothing is allocated per frame once warm.
-struct CpuFrame {
-    evaluator: Evaluator,
-    poser: ScenePoser,
-    renderer: CpuRenderer,
-}
-
-impl CpuFrame {
-    fn new(rig: &Rig) -> Self {
-        Self {
-            evaluator: Evaluator::new(rig),
-            poser: ScenePoser::new(),
-            renderer: CpuRenderer::new(),
-        }
-    }
-
-    fn render(
-        &mut self,
-        job: &Job,
-        time: f32,
-        method: SkinningMethod,
-        out: &mut RenderOutput,
-    ) -> anyhow::Result<()> {
-        let (frame, view) = job.pose_at(&mut self.evaluator, time)?;
-        let posed = self
-            .poser
-            .pose(job.rig, frame, method)
-            .with_context(|| format!("skinning at t = {time}"))?;
-        let items = render::draw_items(job.rig, posed);
-        self.renderer
-            .render(&items, &view, &job.settings, out)
-            .with_context(|| format!("rendering t = {time}"))?;
-        Ok(())
-    }
-}
-
 /// Everything that is the same for every frame.
 struct Job<'a> {
     rig: &'a Rig,
     anim: &'a AnimArgs,
     clips: Vec<ClipWeight>,
     settings: FrameSettings,
-    /// The framed camera, or `None` with `--camera`.
-    framed: Option<View>,
-    gltf_camera: Option<(usize, usize)>,
+    camera: CameraSource,
 }
 
 impl Job<'_> {
-    /// Evaluates the clips at `time` (shared by both backends: animation always runs on
-    /// the CPU) and the frame's view.
-    fn pose_at<'e>(
+    /// Renders the frame at `time` with `method` through `pipeline` (animation always on
+    /// the CPU, skinning and raster on the pipeline's backend).
+    fn render(
         &self,
-        evaluator: &'e mut Evaluator,
+        pipeline: &mut FramePipeline,
         time: f32,
-    ) -> anyhow::Result<(&'e rigblend::anim::FramePose, View)> {
+        method: SkinningMethod,
+        out: &mut RenderOutput,
+    ) -> Result<(), PipelineError> {
         let request = self.anim.request(&self.clips, time);
-        let frame = evaluator
-            .evaluate(self.rig, &request)
-            .with_context(|| format!("evaluating the pose at t = {time}"))?;
-        let view = self.view_at(frame)?;
-        Ok((frame, view))
+        pipeline.render(&request, method, &self.camera, &self.settings, out)
     }
-
-    fn view_at(&self, frame: &rigblend::anim::FramePose) -> anyhow::Result<View> {
-        if let Some(view) = self.framed {
-            return Ok(view);
-        }
-        let (camera, node) = self.gltf_camera.context("no camera")?;
-        let (w, h) = (self.settings.width, self.settings.height);
-        let cam = Camera::from_gltf(
-            &self.rig.cameras[camera],
-            frame.world[node],
-            w as f32 / h as f32,
-        )
-        .with_context(|| format!("camera {camera}"))?;
-        Ok(cam.view(w, h)?)
-    }
-}
-
-/// Bounds of the posed model over `times` (at most 256 of them, evenly spread), for every
-/// method that will be rendered.
-fn clip_bounds(
-    rig: &Rig,
-    anim: &AnimArgs,
-    clips: &[ClipWeight],
-    times: &[f32],
-    methods: &[SkinningMethod],
-) -> anyhow::Result<Aabb> {
-    let mut evaluator = Evaluator::new(rig);
-    let mut poser = ScenePoser::new();
-    let stride = times.len().div_ceil(256).max(1);
-    let mut bounds = Aabb::EMPTY;
-    for &t in times.iter().step_by(stride) {
-        let frame = evaluator.evaluate(rig, &anim.request(clips, t))?;
-        for &m in methods {
-            bounds = bounds.union(posed_bounds(poser.pose(rig, frame, m)?));
-        }
-    }
-    if bounds.is_empty() {
-        bail!("the default scene has no mesh to render");
-    }
-    Ok(bounds)
 }
 
 /// Places two equally sized frames side by side.
@@ -393,7 +313,7 @@ fn side_by_side(a: &RenderOutput, b: &RenderOutput) -> RenderOutput {
 
 /// Runs the subcommand.
 pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
-    let rig = rigblend::gltf_import::load(&args.file)
+    let rig = rigblend::import::load(&args.file)
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
@@ -409,57 +329,48 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         background: args.background,
     };
 
-    let gltf_camera = match args.camera {
-        None => None,
-        Some(c) => {
-            if c >= rig.cameras.len() {
-                bail!("--camera {c}: the file has {} cameras", rig.cameras.len());
+    let camera = match args.camera {
+        Some(c) => CameraSource::gltf(&rig, c).map_err(|e| match e {
+            PipelineError::NoCamera { camera, reason } => {
+                anyhow::anyhow!("--camera {camera}: {reason}")
             }
-            let node = rig
-                .scene_nodes()
-                .into_iter()
-                .find(|&n| rig.nodes[n].camera == Some(c))
-                .with_context(|| format!("--camera {c}: no node of the default scene uses it"))?;
-            Some((c, node))
+            other => other.into(),
+        })?,
+        None => {
+            // Frame over the whole clip for a single frame, over the frames for a sequence.
+            let times: Vec<f32> = if plan.times.len() > 1 {
+                plan.times.clone()
+            } else {
+                let end = clips
+                    .iter()
+                    .map(|c| rig.clips[c.clip].end)
+                    .fold(0.0f32, f32::max);
+                let mut t: Vec<f32> = (0..=32).map(|k| end * k as f32 / 32.0).collect();
+                t.push(plan.times[0]);
+                t
+            };
+            let request = args.anim.request(&clips, 0.0);
+            let bounds = FramePipeline::cpu(&rig).clip_bounds(&request, &times, &methods)?;
+            let mut framing = Framing::default();
+            if let Some(y) = args.yaw {
+                framing.yaw_deg = y;
+            }
+            if let Some(p) = args.pitch {
+                framing.pitch_deg = p;
+            }
+            if let Some(f) = args.fov {
+                framing.fov_y_deg = f;
+            }
+            framing.distance = args.distance;
+            CameraSource::framed(&bounds, &framing, width, height)?
         }
-    };
-    let framed = if gltf_camera.is_some() {
-        None
-    } else {
-        // Frame over the whole clip for a single frame, over the frames for a sequence.
-        let times: Vec<f32> = if plan.times.len() > 1 {
-            plan.times.clone()
-        } else {
-            let end = clips
-                .iter()
-                .map(|c| rig.clips[c.clip].end)
-                .fold(0.0f32, f32::max);
-            let mut t: Vec<f32> = (0..=32).map(|k| end * k as f32 / 32.0).collect();
-            t.push(plan.times[0]);
-            t
-        };
-        let bounds = clip_bounds(&rig, &args.anim, &clips, &times, &methods)?;
-        let mut framing = Framing::default();
-        if let Some(y) = args.yaw {
-            framing.yaw_deg = y;
-        }
-        if let Some(p) = args.pitch {
-            framing.pitch_deg = p;
-        }
-        if let Some(f) = args.fov {
-            framing.fov_y_deg = f;
-        }
-        framing.distance = args.distance;
-        let camera = Camera::frame(&bounds, &framing, width, height)?;
-        Some(camera.view(width, height)?)
     };
     let job = Job {
         rig: &rig,
         anim: &args.anim,
         clips,
         settings,
-        framed,
-        gltf_camera,
+        camera,
     };
 
     let frames = match choose_backend(args.backend)? {
@@ -519,34 +430,6 @@ fn choose_backend(arg: BackendArg) -> anyhow::Result<Backend> {
     }
 }
 
-/// The GPU path's state: pose on the CPU, skin, raster and shade on the device.
-struct GpuFrame {
-    ctx: Box<GpuContext>,
-    evaluator: Evaluator,
-    skinner: GpuSkinner,
-    renderer: GpuRenderer,
-}
-
-impl GpuFrame {
-    fn render(
-        &mut self,
-        job: &Job,
-        time: f32,
-        method: SkinningMethod,
-        out: &mut RenderOutput,
-    ) -> anyhow::Result<()> {
-        let (frame, view) = job.pose_at(&mut self.evaluator, time)?;
-        self.skinner
-            .skin(&self.ctx, frame, method)
-            .with_context(|| format!("GPU skinning at t = {time}"))?;
-        let items = skinned_draw_items(job.rig, &self.skinner, frame);
-        self.renderer
-            .render_into(&self.ctx, &items, &view, &job.settings, out)
-            .with_context(|| format!("GPU rendering t = {time}"))?;
-        Ok(())
-    }
-}
-
 /// Renders every planned frame on the GPU, one after the other. With `fallback`, a GPU
 /// failure (a lost device, a buffer over the adapter's limits) is reported and the
 /// remaining frames render on the CPU.
@@ -557,24 +440,13 @@ fn render_gpu_frames(
     ctx: Box<GpuContext>,
     fallback: bool,
 ) -> anyhow::Result<usize> {
-    let setup = (|| -> Result<_, GpuError> {
-        let skinner = GpuSkinner::new(&ctx, job.rig)?;
-        let renderer = GpuRenderer::new(&ctx)?;
-        Ok((skinner, renderer))
-    })();
-    let (skinner, renderer) = match setup {
-        Ok(parts) => parts,
+    let mut pipeline = match FramePipeline::gpu(job.rig, &ctx) {
+        Ok(pipeline) => pipeline,
         Err(e) if fallback => {
             eprintln!("rigblend: the GPU path failed ({e}); rendering on the CPU");
             return render_cpu_frames(job, plan, methods, 0, None);
         }
         Err(e) => return Err(e).context("setting up the GPU path"),
-    };
-    let mut gpu = GpuFrame {
-        ctx,
-        evaluator: Evaluator::new(job.rig),
-        skinner,
-        renderer,
     };
     let width = job.settings.width * methods.len() as u32;
     let mut sink = Sink::open(plan, width, job.settings.height)?;
@@ -583,18 +455,19 @@ fn render_gpu_frames(
     for (k, &t) in plan.times.iter().enumerate() {
         let mut result = Ok(());
         for (out, &m) in outs.iter_mut().zip(methods) {
-            result = gpu.render(job, t, m, out);
+            result = job.render(&mut pipeline, t, m, out);
             if result.is_err() {
                 break;
             }
         }
         if let Err(e) = result {
-            if fallback && e.downcast_ref::<GpuError>().is_some() {
+            if fallback && e.is_gpu() {
+                let e = anyhow::Error::from(e);
                 eprintln!("rigblend: the GPU path failed ({e:#}); rendering the rest on the CPU");
                 bar.finish_and_clear();
                 return render_cpu_frames(job, plan, methods, k, Some(sink));
             }
-            return Err(e);
+            return Err(e.into());
         }
         let frame = if outs.len() == 2 {
             side_by_side(&outs[0], &outs[1])
@@ -632,7 +505,7 @@ impl Sink {
 
     fn push(&mut self, frame: &RenderOutput) -> anyhow::Result<()> {
         match self {
-            Sink::Single(path) => render::write_png(Path::new(path), frame)?,
+            Sink::Single(path) => output::write_png(Path::new(path), frame)?,
             Sink::Animation(w) => w.push(frame)?,
         }
         Ok(())
@@ -681,12 +554,12 @@ fn render_cpu_frames(
         let rendered: Vec<anyhow::Result<RenderOutput>> = times
             .par_iter()
             .map_init(
-                || CpuFrame::new(job.rig),
-                |state, &t| {
+                || FramePipeline::cpu(job.rig),
+                |pipeline, &t| {
                     let mut outs = Vec::with_capacity(methods.len());
                     for &m in methods {
                         let mut out = RenderOutput::default();
-                        state.render(job, t, m, &mut out)?;
+                        job.render(pipeline, t, m, &mut out)?;
                         outs.push(out);
                     }
                     Ok(if outs.len() == 2 {

@@ -63,7 +63,7 @@ pub enum GpuError {
     },
     /// The frame input is invalid (the rules of the CPU renderer).
     #[error(transparent)]
-    Input(#[from] crate::render::RenderError),
+    Input(#[from] crate::raster::RenderError),
     /// The rig or frame handed to a GPU job is inconsistent (the CPU skinning rules).
     #[error(transparent)]
     Skin(#[from] crate::skin::SkinError),

@@ -1,11 +1,10 @@
-//! The wgpu compute path: skinning, raster and shading as compute shaders.
+//! The wgpu device the GPU halves of each stage run on ([`GpuContext`]), its errors, and
+//! the Rust-to-WGSL generation both GPU stages use. The GPU stages themselves live beside
+//! their CPU twins: `skin::GpuSkinner` and `raster::GpuRenderer`.
 
-pub mod context;
-pub mod frame;
-pub mod raster;
-pub mod skin;
+mod context;
+pub(crate) mod wgsl;
 
-pub use context::{enumerate_adapters, gpu_required, AdapterSummary, GpuContext, GpuError};
-pub use frame::skinned_draw_items;
-pub use raster::{GpuDrawItem, GpuRenderer, GpuVertices, VisibilityPath};
-pub use skin::{GpuSkinner, SkinnedVertex};
+#[doc(hidden)]
+pub use context::gpu_required;
+pub use context::{enumerate_adapters, AdapterSummary, GpuContext, GpuError};

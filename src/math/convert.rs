@@ -23,7 +23,7 @@
 //!   absorbs the rounding of, e.g., a dual quaternion's dual part.
 //! - Outputs are canonical: quaternion and dual-quaternion real part with `w ≥ 0` (at `w = 0`,
 //!   first nonzero of `x, y, z` positive), angle-axis and twist with `|ω| ∈ [0, π]`, Euler
-//!   angles as in [`euler`](super::euler) (incl. its gimbal-lock rule), `-0` written as `0`.
+//!   angles as in [`EulerSequence`](super::EulerSequence) (incl. its gimbal-lock rule), `-0` written as `0`.
 //! - A non-unit quaternion (or dual quaternion) stands for the rotation (motion) it
 //!   represents; a zero real part is an error. A matrix must be a rotation within
 //!   [`ROTATION_TOLERANCE`] (orthonormal and det +1); a homogeneous matrix's last row must be
@@ -33,8 +33,8 @@ use core::fmt;
 use core::str::FromStr;
 
 use glam::{DMat3, DQuat, DVec3};
-use thiserror::Error;
 
+use super::error::ConvertError;
 use super::euler::{euler_to_quat_f64, mat3_to_euler_f64, EulerConvention, EulerSequence};
 use super::rotation::{
     canonical_quat_f64, dmat3_from_rows, mat3_to_quat_f64, quat_to_mat3_f64, unit_quat_f64,
@@ -47,110 +47,6 @@ pub const ROTATION_TOLERANCE: f64 = 1e-3;
 
 /// Relative tolerance for "the translation is zero" when converting to a rotation form.
 pub const TRANSLATION_ZERO_TOLERANCE: f64 = 1e-6;
-
-/// Errors of the math area: parsing forms and converting values.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum ConvertError {
-    /// The form name is none of the known forms.
-    #[error(
-        "unknown form '{text}': expected matrix, quat, axis-angle, euler:intrinsic:ABC, \
-         euler:extrinsic:ABC, homogeneous, twist, dual-quat, euler-position:intrinsic:ABC or \
-         euler-position:extrinsic:ABC"
-    )]
-    UnknownForm {
-        /// The text given.
-        text: String,
-    },
-    /// The Euler sequence is not one of the 12.
-    #[error(
-        "unknown Euler sequence '{text}': expected one of xyx xyz xzx xzy yxy yxz yzx yzy zxy \
-         zxz zyx zyz"
-    )]
-    UnknownEulerSequence {
-        /// The text given.
-        text: String,
-    },
-    /// The Euler convention is neither `intrinsic` nor `extrinsic`.
-    #[error("unknown Euler convention '{text}': expected intrinsic or extrinsic")]
-    UnknownEulerConvention {
-        /// The text given.
-        text: String,
-    },
-    /// The count of numbers does not match the form.
-    #[error("form {form} takes {expected} numbers, got {actual}")]
-    WrongCount {
-        /// The input form.
-        form: String,
-        /// Numbers the form takes.
-        expected: usize,
-        /// Numbers given.
-        actual: usize,
-    },
-    /// An input number is NaN or infinite.
-    #[error("value {index} ({value}) is not finite")]
-    NonFinite {
-        /// Position of the number (0-based).
-        index: usize,
-        /// The number.
-        value: f64,
-    },
-    /// An input number is finite but beyond the range of f32.
-    #[error("value {index} ({value}) is outside the range of f32")]
-    OutOfRange {
-        /// Position of the number (0-based).
-        index: usize,
-        /// The number.
-        value: f64,
-    },
-    /// A matrix that is not a rotation within [`ROTATION_TOLERANCE`].
-    #[error(
-        "{form} is not a rotation within {tolerance}: max |RᵀR − I| = {orthonormality_error:e}, \
-         det = {determinant}"
-    )]
-    NotARotation {
-        /// The input form.
-        form: String,
-        /// `max |(RᵀR − I)ᵢⱼ|`.
-        orthonormality_error: f64,
-        /// `det R`.
-        determinant: f64,
-        /// The tolerance applied.
-        tolerance: f64,
-    },
-    /// A homogeneous matrix whose last row is not `0 0 0 1`.
-    #[error("homogeneous matrix's last row is {row:?}, expected [0, 0, 0, 1]")]
-    NotAffine {
-        /// The last row as given.
-        row: [f64; 4],
-    },
-    /// A quaternion (or dual quaternion's real part) of zero norm, which is no rotation.
-    #[error("{form} has a zero (real) quaternion, which represents no rotation")]
-    ZeroQuaternion {
-        /// The input form.
-        form: String,
-    },
-    /// A rigid motion with a translation, asked for as a pure rotation.
-    #[error(
-        "cannot convert {from} to {to}: translation {translation:?} is not zero (tolerance \
-         {tolerance:e})"
-    )]
-    TranslationNotZero {
-        /// The input form.
-        from: String,
-        /// The output form.
-        to: String,
-        /// The translation of the input.
-        translation: [f64; 3],
-        /// The absolute tolerance applied.
-        tolerance: f64,
-    },
-    /// The result does not fit f32.
-    #[error("the {to} result overflows f32")]
-    OutputOverflow {
-        /// The output form.
-        to: String,
-    },
-}
 
 /// A rotation or rigid-motion formalism, as named on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -6,7 +6,7 @@
 
 use glam::{Mat4, Quat, Vec3, Vec4};
 
-use super::se3::{so3_log, Twist};
+use super::se3::Twist;
 
 /// A dual quaternion `real + ε dual`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -239,16 +239,7 @@ impl DualQuat {
     #[must_use]
     pub fn canonical(self) -> Self {
         let r = self.real;
-        let flip = if r.w != 0.0 {
-            r.w < 0.0
-        } else if r.x != 0.0 {
-            r.x < 0.0
-        } else if r.y != 0.0 {
-            r.y < 0.0
-        } else {
-            r.z < 0.0
-        };
-        if flip {
+        if super::canonical::needs_sign_flip([r.w, r.x, r.y, r.z]) {
             self.negate()
         } else {
             self
@@ -435,12 +426,6 @@ pub fn dib(inputs: &[(DualQuat, f32)], settings: DibSettings) -> DualQuat {
         }
     }
     mu.canonical()
-}
-
-/// The rotation angle between two motions' rotations, in `[0, π]` (for tests and reports).
-#[must_use]
-pub fn rotation_distance(a: Quat, b: Quat) -> f32 {
-    so3_log(a.conjugate() * b).length()
 }
 
 #[cfg(test)]

@@ -30,7 +30,7 @@ use core::str::FromStr;
 
 use glam::{DMat3, DQuat, Mat3, Quat};
 
-use super::convert::ConvertError;
+use super::error::ConvertError;
 use super::rotation::{el, quat_to_mat3_f64};
 
 /// Below this lock measure (`|cos θ2|` or `|sin θ2|`) a sequence is treated as locked.
@@ -291,7 +291,7 @@ fn elemental(axis: Axis, angle: f64) -> DQuat {
 }
 
 /// Euler angles of a rotation matrix (assumed to be a rotation; see
-/// [`RotationDefect`](super::rotation::RotationDefect) to check).
+/// [`RotationDefect`](super::RotationDefect) to check).
 #[must_use]
 pub fn mat3_to_euler_f64(seq: EulerSequence, convention: EulerConvention, m: &DMat3) -> [f64; 3] {
     match convention {

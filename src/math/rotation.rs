@@ -22,6 +22,7 @@
 
 use glam::{DMat3, DQuat, DVec3, Mat3, Quat, Vec3};
 
+use super::canonical::needs_sign_flip;
 use super::se3::{so3_exp_f64, so3_log_f64};
 
 /// Reads element `(row, col)` of a column-major glam matrix.
@@ -57,16 +58,7 @@ pub fn dmat3_to_rows(m: &DMat3) -> [[f64; 3]; 3] {
 /// always give the same result.
 #[must_use]
 pub fn canonical_quat_f64(q: DQuat) -> DQuat {
-    let flip = if q.w != 0.0 {
-        q.w < 0.0
-    } else if q.x != 0.0 {
-        q.x < 0.0
-    } else if q.y != 0.0 {
-        q.y < 0.0
-    } else {
-        q.z < 0.0
-    };
-    if flip {
+    if needs_sign_flip([q.w, q.x, q.y, q.z]) {
         -q
     } else {
         q
@@ -199,15 +191,8 @@ pub fn mat3_to_quat(m: Mat3) -> Quat {
     mat3_to_quat_f64(&m.as_dmat3()).as_quat()
 }
 
-/// The unit quaternion of the rotation by `|ω|` radians about `ω/|ω|` (exp of so(3)).
-#[inline]
-#[must_use]
-pub fn axis_angle_to_quat(omega: Vec3) -> Quat {
-    so3_exp_f64(omega.as_dvec3()).as_quat()
-}
-
 /// The rotation vector `ω = θ ê` of `q`, `θ ∈ [0, π]` (log of SO(3)); `q` need not be unit.
-/// See [`so3_log`](super::se3::so3_log) for the sign choice at exactly 180°.
+/// See [`so3_log`](super::so3_log) for the sign choice at exactly 180°.
 #[inline]
 #[must_use]
 pub fn quat_to_axis_angle(q: Quat) -> Vec3 {
@@ -232,7 +217,7 @@ pub fn axis_angle_to_mat3(omega: Vec3) -> Mat3 {
 /// Goes through [`mat3_to_quat_f64`] rather than `θ = acos((tr R − 1)/2)` and
 /// `ê = vee(R − Rᵀ)/(2 sin θ)`: those lose all digits of the angle near 0 and of the axis
 /// near π. At π the axis found this way is the null vector of `R − I` (the largest column of
-/// `R + I`, in effect), with the sign rule of [`so3_log`](super::se3::so3_log).
+/// `R + I`, in effect), with the sign rule of [`so3_log`](super::so3_log).
 #[must_use]
 pub fn mat3_to_axis_angle_f64(m: &DMat3) -> DVec3 {
     so3_log_f64(mat3_to_quat_f64(m))
@@ -338,10 +323,17 @@ pub fn is_rotation_matrix(m: Mat3, tolerance: f32) -> bool {
 }
 
 /// The angle between two rotations in `[0, π]`: `|log(a⁻¹ b)|`, in f64 (inputs need not be
-/// unit). The f32 twin is [`rotation_distance`](super::dual_quat::rotation_distance).
+/// unit). The f32 twin is [`rotation_distance`].
 #[must_use]
 pub fn rotation_distance_f64(a: DQuat, b: DQuat) -> f64 {
     so3_log_f64(a.conjugate() * b).length()
+}
+
+/// [`rotation_distance_f64`] in f32: the angle between two rotations, in `[0, π]` (for
+/// tests and reports).
+#[must_use]
+pub fn rotation_distance(a: Quat, b: Quat) -> f32 {
+    super::se3::so3_log(a.conjugate() * b).length()
 }
 
 #[cfg(test)]
@@ -362,7 +354,7 @@ mod tests {
         let m = axis_angle_to_mat3_f64(DVec3::new(0.7, 0.0, 0.0));
         assert!(m.abs_diff_eq(rx(0.7), 1e-15), "{m:?}");
         // A quarter turn about X sends +Y to +Z (right-handed, active).
-        let q = axis_angle_to_quat(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0));
+        let q = crate::math::so3_exp(Vec3::new(core::f32::consts::FRAC_PI_2, 0.0, 0.0));
         assert!((q * Vec3::Y).abs_diff_eq(Vec3::Z, 1e-7));
     }
 

@@ -164,24 +164,13 @@ pub fn so3_log(q: Quat) -> Vec3 {
 /// [`so3_log`] in f64.
 #[must_use]
 pub fn so3_log_f64(q: DQuat) -> DVec3 {
-    let mut v = DVec3::new(q.x, q.y, q.z);
-    let mut w = q.w;
-    if w < 0.0 {
-        v = -v;
-        w = -w;
-    }
-    if w == 0.0 {
-        let first = if v.x != 0.0 {
-            v.x
-        } else if v.y != 0.0 {
-            v.y
-        } else {
-            v.z
-        };
-        if first < 0.0 {
-            v = -v;
-        }
-    }
+    // The representative with w ≥ 0 (at w = 0: first nonzero of x, y, z positive).
+    let q = if super::canonical::needs_sign_flip([q.w, q.x, q.y, q.z]) {
+        -q
+    } else {
+        q
+    };
+    let (v, w) = (DVec3::new(q.x, q.y, q.z), q.w);
     let s = v.length();
     if s == 0.0 {
         return DVec3::ZERO;

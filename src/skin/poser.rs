@@ -1,10 +1,11 @@
 //! Posing every mesh instance of a rig's default scene into reusable buffers.
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 
-use super::job::{Deform, SkinJob};
+use super::cpu::{Deform, SkinJob};
 use super::{SkinError, SkinningMethod};
-use crate::anim::{FramePose, Rig};
+use crate::anim::FramePose;
+use crate::scene::{Instance, Rig, SceneError};
 
 /// One posed primitive: world-space positions/normals after morph + skinning (or the node's
 /// world matrix for unskinned meshes).
@@ -29,60 +30,33 @@ pub struct PosedPrimitive {
 
 /// Poses every mesh instance of a rig's default scene, frame after frame, reusing its
 /// buffers: after the first frame of a rig, [`ScenePoser::pose`] does not allocate.
-#[derive(Debug, Default)]
+///
+/// The instances and their order are the rig's instance list ([`Rig::instances`]), built
+/// once by [`ScenePoser::new`]; the GPU skinner walks the same list.
+#[derive(Debug)]
 pub struct ScenePoser {
+    instances: Result<Vec<Instance>, SceneError>,
     posed: Vec<PosedPrimitive>,
-    in_scene: Vec<bool>,
-    stack: Vec<usize>,
-}
-
-/// The instance layout of a rig's default scene: `(node, mesh, primitive)` in rig node
-/// order, then primitive order. Uses the caller's scratch buffers.
-pub(crate) fn for_each_scene_primitive(
-    rig: &Rig,
-    in_scene: &mut Vec<bool>,
-    stack: &mut Vec<usize>,
-    mut f: impl FnMut(usize, usize, usize) -> Result<(), SkinError>,
-) -> Result<(), SkinError> {
-    in_scene.clear();
-    stack.clear();
-    match rig.default_scene.and_then(|s| rig.scenes.get(s)) {
-        Some(scene) => {
-            in_scene.resize(rig.nodes.len(), false);
-            stack.extend(scene.roots.iter().copied());
-            while let Some(n) = stack.pop() {
-                if n < in_scene.len() && !in_scene[n] {
-                    in_scene[n] = true;
-                    stack.extend(rig.nodes[n].children.iter().copied());
-                }
-            }
-        }
-        None => in_scene.resize(rig.nodes.len(), true),
-    }
-    for (node, n) in rig.nodes.iter().enumerate() {
-        if !in_scene[node] {
-            continue;
-        }
-        let Some(mesh) = n.mesh else { continue };
-        let Some(m) = rig.meshes.get(mesh) else {
-            return Err(SkinError::MeshOutOfRange {
-                node,
-                mesh,
-                mesh_count: rig.meshes.len(),
-            });
-        };
-        for primitive in 0..m.primitives.len() {
-            f(node, mesh, primitive)?;
-        }
-    }
-    Ok(())
 }
 
 impl ScenePoser {
-    /// An empty poser; buffers grow on the first [`pose`](Self::pose).
+    /// A poser for `rig`'s default scene; buffers grow on the first [`pose`](Self::pose).
+    /// A rig whose instance list does not build (a mesh index out of range) gives a poser
+    /// whose every `pose` reports that error.
     #[must_use]
-    pub fn new() -> Self {
-        Self::default()
+    pub fn new(rig: &Rig) -> Self {
+        Self {
+            instances: rig.instances(),
+            posed: Vec::new(),
+        }
+    }
+
+    /// The instance list this poser walks.
+    ///
+    /// # Errors
+    /// The error [`Rig::instances`] gave when the poser was built.
+    pub fn instances(&self) -> Result<&[Instance], SkinError> {
+        self.instances.as_deref().map_err(|e| e.clone().into())
     }
 
     /// The result of the last successful [`pose`](Self::pose) (empty before the first).
@@ -91,67 +65,38 @@ impl ScenePoser {
         &self.posed
     }
 
-    /// Poses every mesh instance of the rig's default scene, reusing buffers.
+    /// Poses every mesh instance of the rig's default scene, reusing buffers. `rig` must be
+    /// the rig the poser was built for.
     ///
     /// Morph weights come from `frame.morph_weights[node]`; where that is empty they fall
     /// back to the node's weights, then the mesh's defaults. A primitive is skinned when its
     /// node has a skin and the primitive has influences; otherwise it moves with its node's
-    /// world matrix.
+    /// world matrix ([`Instance`] holds both rules).
+    ///
+    /// # Errors
+    /// [`SkinError::Scene`] when the instance list does not resolve in `rig`, else the first
+    /// primitive's error wrapped in [`SkinError::InPrimitive`].
     pub fn pose(
         &mut self,
         rig: &Rig,
         frame: &FramePose,
         method: SkinningMethod,
     ) -> Result<&[PosedPrimitive], SkinError> {
-        let mut count = 0;
-        let posed = &mut self.posed;
-        for_each_scene_primitive(
-            rig,
-            &mut self.in_scene,
-            &mut self.stack,
-            |node, mesh, pi| {
-                if count == posed.len() {
-                    posed.push(PosedPrimitive::default());
+        let instances = self.instances.as_deref().map_err(|e| e.clone())?;
+        self.posed
+            .resize_with(instances.len(), PosedPrimitive::default);
+        for (instance, out) in instances.iter().zip(&mut self.posed) {
+            instance.check(rig)?;
+            pose_primitive(rig, frame, method, instance, out).map_err(|e| {
+                SkinError::InPrimitive {
+                    node: instance.node,
+                    mesh: instance.mesh,
+                    primitive: instance.primitive,
+                    error: Box::new(e),
                 }
-                let out = &mut posed[count];
-                count += 1;
-                pose_primitive(rig, frame, method, node, mesh, pi, out).map_err(|e| {
-                    SkinError::InPrimitive {
-                        node,
-                        mesh,
-                        primitive: pi,
-                        error: Box::new(e),
-                    }
-                })
-            },
-        )?;
-        self.posed.truncate(count);
+            })?;
+        }
         Ok(&self.posed)
-    }
-}
-
-/// The morph weights a mesh instance uses when the frame gives none: the node's, else the
-/// mesh's defaults.
-pub(crate) fn default_morph_weights(rig: &Rig, node: usize, mesh: usize) -> &[f32] {
-    rig.nodes[node]
-        .weights
-        .as_deref()
-        .unwrap_or(&rig.meshes[mesh].weights)
-}
-
-/// The morph weights of a mesh instance in a frame: `frame.morph_weights[node]` when it is
-/// not empty (or the primitive has no targets), else `defaults`.
-pub(crate) fn instance_morph_weights<'a>(
-    frame: &'a FramePose,
-    node: usize,
-    target_count: usize,
-    defaults: &'a [f32],
-) -> &'a [f32] {
-    let from_frame = frame.morph_weights.get(node).map_or(&[][..], Vec::as_slice);
-    if !from_frame.is_empty() || target_count == 0 {
-        from_frame
-    } else {
-        defaults
     }
 }
 
@@ -159,25 +104,22 @@ fn pose_primitive(
     rig: &Rig,
     frame: &FramePose,
     method: SkinningMethod,
-    node: usize,
-    mesh: usize,
-    primitive: usize,
+    instance: &Instance,
     out: &mut PosedPrimitive,
 ) -> Result<(), SkinError> {
-    let n = &rig.nodes[node];
-    let m = &rig.meshes[mesh];
-    let prim = &m.primitives[primitive];
+    let &Instance {
+        node,
+        mesh,
+        primitive,
+        skin,
+    } = instance;
+    let prim = &rig.meshes[mesh].primitives[primitive];
     let world = *frame.world.get(node).ok_or(SkinError::NodeOutOfFrame {
         node,
         world_len: frame.world.len(),
     })?;
-    let morph_weights = instance_morph_weights(
-        frame,
-        node,
-        prim.targets.len(),
-        default_morph_weights(rig, node, mesh),
-    );
-    let deform = match (n.skin, prim.influences.as_ref()) {
+    let morph_weights = instance.morph_weights(rig, &frame.morph_weights);
+    let deform = match (skin, prim.influences.as_ref()) {
         (Some(skin), Some(influences)) => {
             let palette = frame.palettes.get(skin).ok_or(SkinError::MissingPalette {
                 node,
@@ -195,8 +137,8 @@ fn pose_primitive(
     out.node = node;
     out.mesh = mesh;
     out.primitive = primitive;
-    out.skinned = matches!(deform, Deform::Skinned { .. });
-    out.flip_winding = !out.skinned && Mat3::from_mat4(world).determinant() < 0.0;
+    out.skinned = instance.is_skinned();
+    out.flip_winding = instance.flip_winding(&frame.world);
     let vertex_count = prim.positions.len();
     out.positions.resize(vertex_count, Vec3::ZERO);
     match (&prim.normals, &mut out.normals) {

@@ -1,6 +1,6 @@
 //! Helpers shared by the render tests (`golden`, `render_samples`, `render_cli`): where the
-//! assets and sample models live, and a one-frame CPU renderer built on the public library
-//! API only (evaluator, scene poser, draw items, framed camera, CPU renderer).
+//! assets and sample models live, and a one-frame CPU renderer built on the library's frame
+//! pipeline (`rigblend::pipeline`), as the CLI renders.
 //!
 //! Each test file includes this with `mod support;` and uses a subset, hence the
 //! `dead_code` allowance.
@@ -10,11 +10,11 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use rigblend::anim::{ClipWeight, Evaluator, PoseRequest, Rig};
-use rigblend::render::{
-    self, posed_bounds, Aabb, Background, Camera, CpuRenderer, FrameSettings, Framing, RenderOutput,
-};
-use rigblend::skin::{ScenePoser, SkinningMethod};
+use rigblend::anim::{ClipWeight, PoseRequest};
+use rigblend::pipeline::{CameraSource, FramePipeline};
+use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
+use rigblend::scene::Rig;
+use rigblend::skin::SkinningMethod;
 
 /// Number of evenly spaced times (plus both ends) at which the framing bounds are sampled
 /// over a clip, as `rigblend render` does for a single frame.
@@ -50,7 +50,7 @@ pub fn samples_dir() -> Option<PathBuf> {
 
 /// Loads a glTF file, panicking with the path and the import error.
 pub fn load(path: &Path) -> Rig {
-    rigblend::gltf_import::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    rigblend::import::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// A scratch directory `<target>/tmp/<name>`, emptied first, for files a test writes.
@@ -83,7 +83,7 @@ pub fn clips_end(rig: &Rig, clips: &[ClipWeight]) -> f32 {
 /// and blend modes), skinned with `method`, `size` pixels at `ssaa`, on the default
 /// background.
 ///
-/// The camera is [`Camera::frame`] with the default [`Framing`], fitted to the posed bounds
+/// The camera is `Camera::frame` with the default [`Framing`], fitted to the posed bounds
 /// over the whole clip (33 evenly spaced times and `time` itself) under both DQS and LBS,
 /// so frames of one clip and the two skinning methods share one camera and compare
 /// directly.
@@ -99,38 +99,22 @@ pub fn render_rig(
     ssaa: u32,
 ) -> RenderOutput {
     let (width, height) = size;
-    let mut evaluator = Evaluator::new(rig);
-    let mut poser = ScenePoser::new();
-
+    let mut pipeline = FramePipeline::cpu(rig);
     let end = clips_end(rig, clips);
-    let mut bounds = Aabb::EMPTY;
-    let framing_times = (0..=FRAMING_STEPS)
+    let framing_times: Vec<f32> = (0..=FRAMING_STEPS)
         .map(|k| end * k as f32 / FRAMING_STEPS as f32)
-        .chain(std::iter::once(time));
-    for t in framing_times {
-        let frame = evaluator
-            .evaluate(rig, &PoseRequest::new(clips, t))
-            .unwrap_or_else(|e| panic!("evaluating t = {t}: {e}"));
-        for m in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
-            let posed = poser
-                .pose(rig, frame, m)
-                .unwrap_or_else(|e| panic!("skinning t = {t} ({m:?}): {e}"));
-            bounds = bounds.union(posed_bounds(posed));
-        }
-    }
-    let camera = Camera::frame(&bounds, &Framing::default(), width, height)
+        .chain(std::iter::once(time))
+        .collect();
+    let request = PoseRequest::new(clips, time);
+    let bounds = pipeline
+        .clip_bounds(
+            &request,
+            &framing_times,
+            &[SkinningMethod::Dqs, SkinningMethod::Lbs],
+        )
+        .unwrap_or_else(|e| panic!("framing: {e}"));
+    let camera = CameraSource::framed(&bounds, &Framing::default(), width, height)
         .unwrap_or_else(|e| panic!("framing {bounds:?}: {e}"));
-    let view = camera
-        .view(width, height)
-        .unwrap_or_else(|e| panic!("view of {camera:?}: {e}"));
-
-    let frame = evaluator
-        .evaluate(rig, &PoseRequest::new(clips, time))
-        .unwrap_or_else(|e| panic!("evaluating t = {time}: {e}"));
-    let posed = poser
-        .pose(rig, frame, method)
-        .unwrap_or_else(|e| panic!("skinning t = {time} ({method:?}): {e}"));
-    let items = render::draw_items(rig, posed);
     let settings = FrameSettings {
         width,
         height,
@@ -138,9 +122,9 @@ pub fn render_rig(
         background: Background::default(),
     };
     let mut out = RenderOutput::default();
-    CpuRenderer::new()
-        .render(&items, &view, &settings, &mut out)
-        .unwrap_or_else(|e| panic!("rendering t = {time}: {e}"));
+    pipeline
+        .render(&request, method, &camera, &settings, &mut out)
+        .unwrap_or_else(|e| panic!("rendering t = {time} ({method:?}): {e}"));
     out
 }
 
@@ -157,7 +141,7 @@ pub fn default_background_rgba() -> [u8; 4] {
     let Background::Opaque(colour) = Background::default() else {
         panic!("the default background is expected to be opaque");
     };
-    let table = render::srgb::encode_table();
+    let table = raster::srgb::encode_table();
     let encode = |c: f32| {
         let level = (c.clamp(0.0, 1.0) * 65535.0 + 0.5).floor() as usize;
         table[level >> 4]
@@ -166,6 +150,7 @@ pub fn default_background_rgba() -> [u8; 4] {
 }
 
 /// Runs `rigblend render ARGS` as a subprocess in `dir`.
+#[cfg(feature = "cli")]
 pub fn run_render(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_rigblend"))
         .arg("render")

@@ -14,11 +14,11 @@
 //!   checked against what the specification allows for each use.
 //!
 //! ```
-//! # fn main() -> Result<(), rigblend::gltf_import::ImportError> {
+//! # fn main() -> Result<(), rigblend::import::ImportError> {
 //! let json = br#"{"asset": {"version": "2.0"},
 //!     "nodes": [{"name": "hip", "children": [1]}, {"name": "knee", "translation": [0, -0.5, 0]}],
 //!     "scenes": [{"nodes": [0]}]}"#;
-//! let rig = rigblend::gltf_import::load_slice(json, None)?;
+//! let rig = rigblend::import::load_slice(json, None)?;
 //! assert_eq!(rig.nodes[1].name.as_deref(), Some("knee"));
 //! assert_eq!(rig.nodes[1].parent, Some(0));
 //! assert_eq!(rig.nodes[1].rest.translation.y, -0.5);
@@ -66,7 +66,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 
-use crate::anim::rig::{
+use crate::scene::{
     AlphaMode, Camera, Channel, Clip, Filter, Image, Influences, Interpolation, Material, Mesh,
     MorphTarget, Node, Primitive, Property, Rig, Scene, Skin, TextureRef, Topology, Trs, Wrap,
 };

@@ -2,7 +2,7 @@
 
 use image::{Rgba, RgbaImage};
 
-use super::RenderError;
+use super::OutputError;
 
 /// How much two images differ.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,10 +20,10 @@ pub struct DiffStats {
 /// channel difference (any difference is at least half bright, so single steps show).
 ///
 /// # Errors
-/// [`RenderError::SizeMismatch`] when the sizes differ.
-pub fn diff_image(a: &RgbaImage, b: &RgbaImage) -> Result<(RgbaImage, DiffStats), RenderError> {
+/// [`OutputError::SizeMismatch`] when the sizes differ.
+pub fn diff_image(a: &RgbaImage, b: &RgbaImage) -> Result<(RgbaImage, DiffStats), OutputError> {
     if a.dimensions() != b.dimensions() {
-        return Err(RenderError::SizeMismatch {
+        return Err(OutputError::SizeMismatch {
             a_width: a.width(),
             a_height: a.height(),
             b_width: b.width(),

@@ -2,10 +2,10 @@
 
 use glam::Vec4;
 
-use crate::anim::{AlphaMode, Image, Material, Primitive, Rig, Topology};
+use crate::scene::{AlphaMode, Image, Material, Primitive, Rig, Topology};
 use crate::skin::PosedPrimitive;
 
-use super::{Aabb, DrawItem};
+use super::{Aabb, DrawItem, Vertices};
 
 /// The glTF default material (white, single-sided, opaque), for primitives without one.
 static DEFAULT_MATERIAL: Material = Material {
@@ -33,29 +33,92 @@ pub fn posed_bounds(posed: &[PosedPrimitive]) -> Aabb {
 ///
 /// Posed entries that are not triangle lists (points, lines), or whose mesh, primitive,
 /// material or image index does not resolve in `rig`, are skipped (no item, or no texture):
-/// a rig from [`crate::gltf_import`] always resolves.
+/// a rig from [`crate::import`] always resolves.
 #[must_use]
 pub fn draw_items<'a>(rig: &'a Rig, posed: &'a [PosedPrimitive]) -> Vec<DrawItem<'a>> {
-    posed
-        .iter()
-        .filter_map(|p| {
-            let primitive = rig.meshes.get(p.mesh)?.primitives.get(p.primitive)?;
-            if primitive.topology != Topology::Triangles {
-                return None;
-            }
-            let (material, texture) = primitive_material(rig, primitive)?;
-            Some(DrawItem {
+    let mut items = Vec::with_capacity(posed.len());
+    extend_draw_items(rig, posed, &mut items);
+    items
+}
+
+/// [`draw_items`] appended to a caller's list (whose allocation a frame loop reuses).
+pub(crate) fn extend_draw_items<'a>(
+    rig: &'a Rig,
+    posed: &'a [PosedPrimitive],
+    items: &mut Vec<DrawItem<'a>>,
+) {
+    items.extend(posed.iter().filter_map(|p| {
+        draw_item(
+            rig,
+            (p.mesh, p.primitive),
+            Vertices::Host {
                 positions: &p.positions,
                 normals: p.normals.as_deref(),
-                uvs: primitive.uvs.as_deref(),
-                colors: primitive.colors.as_deref(),
-                indices: &primitive.indices,
-                material,
-                texture,
-                flip_winding: p.flip_winding,
-            })
+            },
+            p.flip_winding,
+        )
+    }));
+}
+
+/// One draw item per skinned triangle primitive of a [`GpuSkinner`](crate::skin::GpuSkinner),
+/// in its (and so [`crate::skin::ScenePoser`]'s) instance order, reading the skinner's
+/// output buffers: skinning, raster and shading then all run on the device with no vertex
+/// data crossing back. Attributes, material and skipping as [`draw_items`]; the winding
+/// rule is [`crate::scene::Instance::flip_winding`] on `frame`'s world matrices.
+#[cfg(feature = "gpu")]
+#[must_use]
+pub fn skinned_draw_items<'a>(
+    rig: &'a Rig,
+    skinner: &'a crate::skin::GpuSkinner,
+    frame: &crate::anim::FramePose,
+) -> Vec<DrawItem<'a>> {
+    skinner
+        .instances()
+        .zip(skinner.outputs())
+        .filter_map(|(instance, (_, mesh, primitive, buffer, vertex_count))| {
+            let has_normals = rig
+                .meshes
+                .get(mesh)?
+                .primitives
+                .get(primitive)?
+                .normals
+                .is_some();
+            draw_item(
+                rig,
+                (mesh, primitive),
+                Vertices::Device {
+                    buffer,
+                    vertex_count,
+                    has_normals,
+                },
+                instance.flip_winding(&frame.world),
+            )
         })
         .collect()
+}
+
+/// The draw item of one posed primitive, or `None` when it is not a triangle list or its
+/// indices do not resolve: the one rule both builders share.
+fn draw_item<'a>(
+    rig: &'a Rig,
+    (mesh, primitive): (usize, usize),
+    vertices: Vertices<'a>,
+    flip_winding: bool,
+) -> Option<DrawItem<'a>> {
+    let primitive = rig.meshes.get(mesh)?.primitives.get(primitive)?;
+    if primitive.topology != Topology::Triangles {
+        return None;
+    }
+    let (material, texture) = primitive_material(rig, primitive)?;
+    Some(DrawItem {
+        vertices,
+        uvs: primitive.uvs.as_deref(),
+        colors: primitive.colors.as_deref(),
+        indices: &primitive.indices,
+        material,
+        texture,
+        flip_winding,
+    })
 }
 
 /// A primitive's material (the glTF default material when it has none) and the image of
@@ -78,7 +141,7 @@ pub fn primitive_material<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::anim::{Mesh, Primitive, TextureRef};
+    use crate::scene::{Mesh, Primitive, TextureRef};
     use glam::{Vec2, Vec3};
 
     fn primitive(topology: Topology, material: Option<usize>) -> Primitive {
@@ -101,9 +164,9 @@ mod tests {
             base_color_texture: Some(TextureRef {
                 image: 0,
                 texcoord: 0,
-                wrap_u: crate::anim::Wrap::Repeat,
-                wrap_v: crate::anim::Wrap::Repeat,
-                filter: crate::anim::Filter::Linear,
+                wrap_u: crate::scene::Wrap::Repeat,
+                wrap_v: crate::scene::Wrap::Repeat,
+                filter: crate::scene::Filter::Linear,
             }),
             double_sided: true,
             ..Material::default()
@@ -118,7 +181,7 @@ mod tests {
                 ..Mesh::default()
             }],
             materials: vec![textured],
-            images: vec![crate::anim::Image {
+            images: vec![crate::scene::Image {
                 width: 1,
                 height: 1,
                 rgba8: vec![255; 4],
@@ -140,10 +203,10 @@ mod tests {
         // Primitive 1 is lines, primitive 3 does not exist.
         assert_eq!(items.len(), 2);
         assert!(items[0].material.double_sided && items[0].texture.is_some());
-        assert_eq!(items[0].positions[0], Vec3::ZERO);
+        assert_eq!(items[0].positions()[0], Vec3::ZERO);
         assert_eq!(*items[1].material, Material::default());
         assert!(items[1].texture.is_none() && items[1].flip_winding);
-        assert_eq!(items[1].positions[0], Vec3::splat(2.0));
+        assert_eq!(items[1].positions()[0], Vec3::splat(2.0));
         let bounds = posed_bounds(&posed);
         assert_eq!((bounds.min, bounds.max), (Vec3::ZERO, Vec3::splat(3.0)));
     }

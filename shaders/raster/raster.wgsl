@@ -1,5 +1,5 @@
 // Clear, projection + snap, and the 32-bit two-pass visibility fallback.
-// Prepended with raster_common.wgsl. Needs SHADER_INT64 (i64 arithmetic), not 64-bit atomics.
+// Prepended with the generated preamble and common.wgsl. Needs SHADER_INT64 (i64 arithmetic), not 64-bit atomics.
 //
 // The visibility buffer holds one little-endian u64 key per sample, seen here as two u32
 // words: word 2s is the triangle id (low half), word 2s + 1 the depth (high half). The
@@ -9,6 +9,7 @@
 @group(0) @binding(5) var<storage, read_write> visibility: array<atomic<u32>>;
 
 // Every word to u32::MAX, so every key reads u64::MAX (no triangle).
+// gpu only: the CPU fills its buffer with EMPTY_KEY.
 @compute @workgroup_size(256)
 fn clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = linear_index(gid, groups);
@@ -20,6 +21,7 @@ fn clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
 
 // Projection and snap of one vertex, in the spec's order of f32 operations (the matrix
 // product is spelled out column by column as glam's CPU code evaluates it).
+// mirrors: rules::project_vertex, rules::snap_clip
 @compute @workgroup_size(256)
 fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let v = linear_index(gid, groups);
@@ -43,22 +45,22 @@ fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     let ndc_z = c.z / c.w;
     let sx = (ndc_x * 0.5 + 0.5) * f32(frame.sample_width);
     let sy = (0.5 - ndc_y * 0.5) * f32(frame.sample_height);
-    let fx = floor(sx * 256.0 + 0.5);
-    let fy = floor(sy * 256.0 + 0.5);
+    let fx = floor(sx * SUBPIXEL_SCALE_F + 0.5);
+    let fy = floor(sy * SUBPIXEL_SCALE_F + 0.5);
     // The guard band |X|, |Y| <= 2^22 is tested on the (integral) floats, which also rejects
     // NaN and keeps the i32 conversion exact.
-    let guard = 4194304.0;
-    if c.w > 0.0 && ndc_z >= 0.0 && ndc_z <= 1.0 && abs(fx) <= guard && abs(fy) <= guard {
+    if c.w > 0.0 && ndc_z >= 0.0 && ndc_z <= 1.0 && abs(fx) <= GUARD_BAND && abs(fy) <= GUARD_BAND {
         out.x = i32(fx);
         out.y = i32(fy);
         // ndc.z = 1 rounds (a tie to even) to 2^24: keep Z within 24 bits.
-        out.z = min(u32(floor(ndc_z * 16777215.0 + 0.5)), 16777215u);
+        out.z = min(u32(floor(ndc_z * DEPTH_SCALE + 0.5)), DEPTH_MAX);
         out.valid = 1u;
     }
     projected[v] = out;
 }
 
 // Fallback pass 1: the minimum depth per sample.
+// mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_depth(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let tri = linear_index(gid, groups);
@@ -82,6 +84,7 @@ fn raster_depth(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 }
 
 // Fallback pass 2: the lowest triangle id among the fragments at the minimum depth.
+// mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_id(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let tri = linear_index(gid, groups);

@@ -1,9 +1,11 @@
 // The visibility pass with one 64-bit atomicMin per covered sample.
-// Prepended with raster_common.wgsl. Needs SHADER_INT64 and SHADER_INT64_ATOMIC_MIN_MAX
+// Prepended with the generated preamble and common.wgsl. Needs SHADER_INT64 and SHADER_INT64_ATOMIC_MIN_MAX
 // (the key's result is not read back in the shader, as that feature requires).
 
 @group(0) @binding(5) var<storage, read_write> visibility: array<atomic<u64>>;
 
+// The spec's visibility pass: the minimum key per covered sample.
+// mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_key(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let tri = linear_index(gid, groups);

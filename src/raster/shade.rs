@@ -5,9 +5,9 @@
 
 use glam::{Vec2, Vec3, Vec4};
 
-use crate::anim::{Filter, Image, Wrap};
+use crate::scene::{Filter, Image, Wrap};
 
-use super::raster::TriangleSetup;
+use super::rules::TriangleSetup;
 use super::Background;
 
 /// Ambient term of the light.
@@ -162,13 +162,16 @@ pub fn light_intensity(n: Vec3, light_dirs: &[Vec3; 2]) -> f32 {
         + FILL_WEIGHT * n.dot(light_dirs[1]).max(0.0)
 }
 
+/// The largest 16-bit level of a quantised linear channel.
+pub const LEVEL_MAX: f32 = 65535.0;
+
 /// A linear colour channel as a 16-bit level: `floor(clamp(c, 0, 1) * 65535 + 0.5)`
 /// (NaN becomes 0).
 #[inline]
 #[must_use]
 pub fn quantize(c: f32) -> u32 {
     // `clamp` keeps NaN, which the saturating cast then maps to 0.
-    (c.clamp(0.0, 1.0) * 65535.0 + 0.5).floor() as u32
+    (c.clamp(0.0, 1.0) * LEVEL_MAX + 0.5).floor() as u32
 }
 
 /// The 16-bit levels of the background colour (zero for a transparent background).
@@ -219,7 +222,7 @@ pub fn resolve_pixel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::srgb;
+    use crate::raster::srgb;
 
     #[test]
     fn wrap_modes() {

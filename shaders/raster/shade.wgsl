@@ -1,5 +1,5 @@
 // Shading per sample and the box downsample + sRGB encode per output pixel.
-// Prepended with raster_common.wgsl. The f32 expressions follow docs/render-spec.md term by
+// Prepended with the generated preamble and common.wgsl. The f32 expressions follow docs/render-spec.md term by
 // term and in glam's evaluation order (dot = (x x + y y) + z z, normalize = v / |v|),
 // so the CPU and GPU results differ only where the hardware rounds differently.
 
@@ -15,13 +15,14 @@
 // Per output pixel: RGBA8 packed little-endian (R in the low byte).
 @group(0) @binding(9) var<storage, read_write> pixels: array<u32>;
 
-const ENCODE_BASE: u32 = 256u;
-
+// The f32 dot product in glam's order.
+// mirrors: shade::normalize_or_zero
 fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
     return a.x * b.x + a.y * b.y + a.z * b.z;
 }
 
 // The spec's normalize: 0 for a zero-length or non-finite vector (NaN fails both tests).
+// mirrors: shade::normalize_or_zero
 fn normalize3(v: vec3<f32>) -> vec3<f32> {
     let len = sqrt(dot3(v, v));
     if len > 0.0 && len <= 3.40282347e38 {
@@ -30,6 +31,8 @@ fn normalize3(v: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.0, 0.0, 0.0);
 }
 
+// glam's cross product, term by term.
+// mirrors: shade::face_normal
 fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(
         a.y * b.z - b.y * a.z,
@@ -38,15 +41,18 @@ fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     );
 }
 
+// The spec's 16-bit linear level.
+// mirrors: shade::quantize
 fn quantise(c: f32) -> u32 {
     // NaN maps to 0 as Rust's `as u32` does.
     if !(c > 0.0) {
         return 0u;
     }
-    return u32(floor(min(c, 1.0) * 65535.0 + 0.5));
+    return u32(floor(min(c, 1.0) * LEVEL_MAX + 0.5));
 }
 
-// 0 repeat, 1 mirrored repeat, 2 clamp to edge (as `wrap_code` in src/gpu/raster.rs).
+// 0 repeat, 1 mirrored repeat, 2 clamp to edge (as `wrap_code` in src/raster/gpu.rs).
+// mirrors: shade::wrap_index
 fn wrap(i: i32, n: i32, mode: u32) -> i32 {
     if mode == 2u {
         return clamp(i, 0, n - 1);
@@ -58,6 +64,8 @@ fn wrap(i: i32, n: i32, mode: u32) -> i32 {
     return ((i % n) + n) % n;
 }
 
+// One decoded texel, wrapped.
+// mirrors: shade::sample_texture
 fn texel(item: Item, x: i32, y: i32) -> vec4<f32> {
     let w = i32(item.tex_width);
     let h = i32(item.tex_height);
@@ -72,6 +80,8 @@ fn texel(item: Item, x: i32, y: i32) -> vec4<f32> {
     );
 }
 
+// Nearest or bilinear sampling of the item's texture.
+// mirrors: shade::sample_texture
 fn sample_texture(item: Item, uv: vec2<f32>) -> vec4<f32> {
     let w = f32(item.tex_width);
     let h = f32(item.tex_height);
@@ -93,16 +103,20 @@ fn sample_texture(item: Item, uv: vec2<f32>) -> vec4<f32> {
     return (t00 * (1.0 - fx) + t10 * fx) * (1.0 - fy) + (t01 * (1.0 - fx) + t11 * fx) * fy;
 }
 
+// gpu only: attribute fetch from the packed attribute buffer.
 fn uv_of(item: Item, v: u32) -> vec2<f32> {
     let k = item.uv_base + 2u * (v - item.vertex_base);
     return vec2<f32>(attributes[k], attributes[k + 1u]);
 }
 
+// gpu only: attribute fetch from the packed attribute buffer.
 fn color_of(item: Item, v: u32) -> vec4<f32> {
     let k = item.color_base + 4u * (v - item.vertex_base);
     return vec4<f32>(attributes[k], attributes[k + 1u], attributes[k + 2u], attributes[k + 3u]);
 }
 
+// Shading of one sample.
+// mirrors: cpu::shade_triangle_sample, shade::light_intensity
 @compute @workgroup_size(256)
 fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let sample = linear_index(gid, groups);
@@ -155,8 +169,8 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     if !s.front {
         n = -n;
     }
-    let light = 0.30 + 0.75 * max(dot3(n, frame.light1.xyz), 0.0)
-        + 0.25 * max(dot3(n, frame.light2.xyz), 0.0);
+    let light = AMBIENT + KEY_WEIGHT * max(dot3(n, frame.light1.xyz), 0.0)
+        + FILL_WEIGHT * max(dot3(n, frame.light2.xyz), 0.0);
 
     var base = item.factor;
     // Without TEXCOORD_0 the texture term is 1.
@@ -175,6 +189,8 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     );
 }
 
+// The box downsample and sRGB encode of one output pixel.
+// mirrors: shade::resolve_pixel
 @compute @workgroup_size(256)
 fn downsample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let pixel = linear_index(gid, groups);

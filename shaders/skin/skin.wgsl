@@ -1,48 +1,9 @@
 // Morph targets, linear blend skinning and two-phase dual-quaternion skinning, one
-// invocation per vertex. This repeats src/skin/job.rs formula for formula and in the same
+// invocation per vertex. This repeats src/skin/cpu.rs formula for formula and in the same
 // operation order (see the rules in src/skin/mod.rs), so the two agree to f32 rounding.
-
-struct Params {
-    vertex_count: u32,
-    target_count: u32,
-    // Influence slots per vertex (4 or 8).
-    influence_count: u32,
-    // 0: two-phase DQS, 1: LBS.
-    method: u32,
-    // 0: move by palette[palette_offset].matrix alone (unskinned instance).
-    skinned: u32,
-    has_normals: u32,
-    palette_offset: u32,
-    weight_offset: u32,
-}
-
-struct InVertex {
-    position: vec4<f32>,
-    normal: vec4<f32>,
-}
-
-// Eight u16 joint indices packed two per u32 (low half first), eight weights.
-struct Influence {
-    joints: vec4<u32>,
-    w0: vec4<f32>,
-    w1: vec4<f32>,
-}
-
-struct PaletteEntry {
-    matrix: mat4x4<f32>,
-    // Rigid part: real and dual quaternions stored (x, y, z, w).
-    real: vec4<f32>,
-    dual: vec4<f32>,
-    // Scale/shear 3x3, columns in xyz.
-    s0: vec4<f32>,
-    s1: vec4<f32>,
-    s2: vec4<f32>,
-}
-
-struct SkinnedVertex {
-    position: vec4<f32>,
-    normal: vec4<f32>,
-}
+// The structs (Params, InVertex, Influence, PaletteEntry, SkinnedVertex) and constants are
+// generated from src/skin/gpu.rs and prepended; each function names the CPU function it
+// mirrors, as the table in src/skin/gpu.rs does.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> vertices: array<InVertex>;
@@ -61,15 +22,18 @@ struct Affine {
     c3: vec3<f32>,
 }
 
+// mirrors: AffineBlend::apply_point
 fn apply_point(a: Affine, p: vec3<f32>) -> vec3<f32> {
     return a.c0 * p.x + a.c1 * p.y + a.c2 * p.z + a.c3;
 }
 
+// mirrors: AffineBlend::apply_linear
 fn apply_linear(a: Affine, p: vec3<f32>) -> vec3<f32> {
     return a.c0 * p.x + a.c1 * p.y + a.c2 * p.z;
 }
 
 // sign(det A) * cofactor(A) n: the inverse transpose up to a positive factor.
+// mirrors: AffineBlend::cofactor_normal
 fn cofactor_normal(a: Affine, n: vec3<f32>) -> vec3<f32> {
     let k0 = cross(a.c1, a.c2);
     let k1 = cross(a.c2, a.c0);
@@ -82,6 +46,7 @@ fn cofactor_normal(a: Affine, n: vec3<f32>) -> vec3<f32> {
     return m;
 }
 
+// mirrors: normalize_or_zero
 fn normalize_or_zero(v: vec3<f32>) -> vec3<f32> {
     let len2 = dot(v, v);
     if len2 > 0.0 {
@@ -90,22 +55,25 @@ fn normalize_or_zero(v: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(0.0);
 }
 
-// a . b summed strictly left to right, ((xx + yy) + zz) + ww, as dot4 in src/skin/job.rs:
+// a . b summed strictly left to right, ((xx + yy) + zz) + ww, as dot4 in src/skin/cpu.rs:
 // the builtin dot's summation order is the driver's choice (and glam's SIMD Vec4::dot pairs
 // (xx + zz) + (yy + ww)), which made DQS round differently on the two paths.
+// mirrors: dot4
 fn dot4(a: vec4<f32>, b: vec4<f32>) -> f32 {
     return a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
 }
 
 // Rotates v by the unit quaternion q = (x, y, z, w): v + 2 (w t + u x t), t = u x v. The 2
-// multiplies the sum once (see rotate in job.rs: NIR would factor a 2 out of 2a + 2b and
+// multiplies the sum once (see rotate in cpu.rs: NIR would factor a 2 out of 2a + 2b and
 // regroup the additions).
+// mirrors: rotate
 fn rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let u = q.xyz;
     let t = cross(u, v);
     return v + (t * q.w + cross(u, t)) * 2.0;
 }
 
+// mirrors: AffineBlend::add_mat4
 fn affine_of_matrix(m: mat4x4<f32>, w: f32, a: Affine) -> Affine {
     return Affine(a.c0 + m[0].xyz * w, a.c1 + m[1].xyz * w, a.c2 + m[2].xyz * w, a.c3 + m[3].xyz * w);
 }
@@ -113,6 +81,8 @@ fn affine_of_matrix(m: mat4x4<f32>, w: f32, a: Affine) -> Affine {
 const ZERO_AFFINE: Affine = Affine(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
 const F32_MAX: f32 = 3.40282347e38;
 
+// One vertex: morph, then LBS or two-phase DQS.
+// mirrors: morph_vertex, skin_vertex
 @compute @workgroup_size(64)
 fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let v = gid.x;
@@ -174,7 +144,7 @@ fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         } else {
             let inv_total = 1.0 / total;
             let base = params.palette_offset;
-            if params.method == 1u {
+            if params.method == METHOD_LBS {
                 var a = ZERO_AFFINE;
                 for (var k = 0u; k < params.influence_count; k++) {
                     let w = ws[k];
@@ -221,7 +191,7 @@ fn skin_main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let d = d0 - r * dot4(r, d0);
                     let rv = r.xyz;
                     let dv = d.xyz;
-                    // Keep this order (see job.rs): NIR would reorder the sum if it
+                    // Keep this order (see cpu.rs): NIR would reorder the sum if it
                     // started with two products and ended with a non-product.
                     let tr = (cross(rv, dv) + dv * r.w - rv * d.w) * 2.0;
                     out_p = rotate(r, ps) + tr;

@@ -1,7 +1,7 @@
 //! The GPU render path: raster, shading and downsampling as wgpu compute passes.
 //!
 //! [`GpuRenderer`] implements `docs/render-spec.md`, the same rules as
-//! [`crate::render::render_cpu`], so the two agree pixel for pixel wherever the f32 rounding
+//! [`crate::raster::render_cpu`], so the two agree pixel for pixel wherever the f32 rounding
 //! before the snap and in shading agrees. One frame is one submission of these passes:
 //!
 //! ```text
@@ -26,99 +26,22 @@
 //! buffer grows. Textures are uploaded every frame (they are small next to the vertex data of
 //! an animated frame and it keeps no stale cache keyed by host addresses).
 
-use glam::{Vec2, Vec3, Vec4};
-
-use crate::anim::{Filter, Image, Material, Wrap};
+use super::wgsl::{
+    self, FrameUniform, ItemUniform, FLAG_COLORS, FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING,
+    FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE, FLAG_UVS, LUT_WORDS, WORKGROUP,
+};
+use super::{
+    srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
+};
 use crate::gpu::{GpuContext, GpuError};
-use crate::render::{srgb, Background, DrawItem, FrameSettings, RenderError, RenderOutput, View};
+use crate::scene::{Filter, Wrap};
 
-/// Invocations per workgroup of every pass (the WGSL `@workgroup_size`).
-const WORKGROUP: u32 = 256;
 /// Largest x dimension of a dispatch; larger jobs use rows of this many workgroups.
 const DISPATCH_ROW: u32 = 32768;
-/// Words of lookup tables at the start of the texel buffer: decode (256) + encode (4096).
-const LUT_WORDS: usize = 256 + srgb::ENCODE_TABLE_LEN;
 /// Bytes of one vertex in the GPU skinner's layout (`SkinnedVertex`).
 pub const SKINNED_VERTEX_BYTES: u64 = 32;
 /// Bytes of one snapped vertex (WGSL `Projected`).
 const PROJECTED_BYTES: u64 = 20;
-
-const FLAG_DOUBLE_SIDED: u32 = 1;
-const FLAG_FLIP_WINDING: u32 = 2;
-const FLAG_NORMALS: u32 = 4;
-const FLAG_UVS: u32 = 8;
-const FLAG_COLORS: u32 = 16;
-const FLAG_TEXTURE: u32 = 32;
-const FLAG_NEAREST: u32 = 64;
-
-/// Where a GPU draw item's world-space vertices come from.
-#[derive(Clone, Copy, Debug)]
-pub enum GpuVertices<'a> {
-    /// Host data, uploaded each frame.
-    Host {
-        /// World-space positions.
-        positions: &'a [Vec3],
-        /// World-space normals (any length), or the face normal is used.
-        normals: Option<&'a [Vec3]>,
-    },
-    /// A buffer of `SkinnedVertex { position: [f32; 4], normal: [f32; 4] }` written by the GPU
-    /// skinner (usage must include `COPY_SRC`); copied on the GPU, never read back.
-    Skinned {
-        /// The skinner's output buffer.
-        buffer: &'a wgpu::Buffer,
-        /// Number of vertices in it.
-        vertex_count: u32,
-        /// Whether its normals are meaningful (the primitive has normals); otherwise the
-        /// face normal is used, as on the CPU path.
-        has_normals: bool,
-    },
-}
-
-impl GpuVertices<'_> {
-    fn count(&self) -> usize {
-        match self {
-            GpuVertices::Host { positions, .. } => positions.len(),
-            GpuVertices::Skinned { vertex_count, .. } => *vertex_count as usize,
-        }
-    }
-}
-
-/// One draw item of a GPU frame: [`DrawItem`] with the vertices possibly on the GPU.
-#[derive(Clone, Copy, Debug)]
-pub struct GpuDrawItem<'a> {
-    /// World-space positions and normals.
-    pub vertices: GpuVertices<'a>,
-    /// `TEXCOORD_0`, one per vertex.
-    pub uvs: Option<&'a [Vec2]>,
-    /// Linear RGBA vertex colours, one per vertex.
-    pub colors: Option<&'a [Vec4]>,
-    /// Triangle list, 3 indices per triangle.
-    pub indices: &'a [u32],
-    /// Base colour factor, texture sampler, double-sided flag.
-    pub material: &'a Material,
-    /// The base colour texture's sRGB image.
-    pub texture: Option<&'a Image>,
-    /// Reverses which winding is front-facing.
-    pub flip_winding: bool,
-}
-
-impl<'a> From<&DrawItem<'a>> for GpuDrawItem<'a> {
-    /// The same item with its vertices uploaded from the host.
-    fn from(item: &DrawItem<'a>) -> Self {
-        Self {
-            vertices: GpuVertices::Host {
-                positions: item.positions,
-                normals: item.normals,
-            },
-            uvs: item.uvs,
-            colors: item.colors,
-            indices: item.indices,
-            material: item.material,
-            texture: item.texture,
-            flip_winding: item.flip_winding,
-        }
-    }
-}
 
 /// How the raster keeps the per-sample minimum key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,47 +50,6 @@ pub enum VisibilityPath {
     Atomic64,
     /// Two 32-bit passes: minimum depth, then minimum id at that depth.
     TwoPass32,
-}
-
-/// Per-frame constants, mirrored by WGSL `Frame`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct FrameUniform {
-    view_proj: [f32; 16],
-    light1: [f32; 4],
-    light2: [f32; 4],
-    background: [u32; 4],
-    sample_width: u32,
-    sample_height: u32,
-    width: u32,
-    height: u32,
-    ssaa: u32,
-    vertex_count: u32,
-    triangle_count: u32,
-    item_count: u32,
-    transparent: u32,
-    sample_count: u32,
-    pixel_count: u32,
-    pad: u32,
-}
-
-/// One draw item's metadata, mirrored by WGSL `Item`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ItemUniform {
-    factor: [f32; 4],
-    tri_start: u32,
-    tri_count: u32,
-    flags: u32,
-    vertex_base: u32,
-    uv_base: u32,
-    color_base: u32,
-    tex_base: u32,
-    tex_width: u32,
-    tex_height: u32,
-    wrap_u: u32,
-    wrap_v: u32,
-    pad: u32,
 }
 
 /// The WGSL `wrap` mode code.
@@ -472,19 +354,25 @@ impl GpuRenderer {
         }
         ctx.check("before building the raster pipelines")?;
         let device = &ctx.device;
-        let common = include_str!("../../shaders/raster_common.wgsl");
+        let common = wgsl::common_source();
         let module = |label: &str, body: &str| {
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(format!("{common}\n{body}").into()),
             })
         };
-        let raster = module("raster.wgsl", include_str!("../../shaders/raster.wgsl"));
-        let shade = module("shade.wgsl", include_str!("../../shaders/shade.wgsl"));
+        let raster = module(
+            "raster.wgsl",
+            include_str!("../../shaders/raster/raster.wgsl"),
+        );
+        let shade = module(
+            "shade.wgsl",
+            include_str!("../../shaders/raster/shade.wgsl"),
+        );
         let raster_key = if ctx.has_int64_atomics() {
             let atomic = module(
                 "raster_atomic64.wgsl",
-                include_str!("../../shaders/raster_atomic64.wgsl"),
+                include_str!("../../shaders/raster/raster_atomic64.wgsl"),
             );
             Some(Pass::new(device, &atomic, "raster_key", RASTER_BINDINGS))
         } else {
@@ -551,7 +439,7 @@ impl GpuRenderer {
     pub fn render(
         &mut self,
         ctx: &GpuContext,
-        items: &[GpuDrawItem],
+        items: &[DrawItem],
         view: &View,
         settings: &FrameSettings,
     ) -> Result<RenderOutput, GpuError> {
@@ -568,7 +456,7 @@ impl GpuRenderer {
     pub fn render_into(
         &mut self,
         ctx: &GpuContext,
-        items: &[GpuDrawItem],
+        items: &[DrawItem],
         view: &View,
         settings: &FrameSettings,
         out: &mut RenderOutput,
@@ -585,7 +473,7 @@ impl GpuRenderer {
     pub fn render_without_readback(
         &mut self,
         ctx: &GpuContext,
-        items: &[GpuDrawItem],
+        items: &[DrawItem],
         view: &View,
         settings: &FrameSettings,
     ) -> Result<(), GpuError> {
@@ -598,12 +486,15 @@ impl GpuRenderer {
     fn encode_and_submit(
         &mut self,
         ctx: &GpuContext,
-        items: &[GpuDrawItem],
+        items: &[DrawItem],
         view: &View,
         settings: &FrameSettings,
         copy_out: bool,
     ) -> Result<(u64, u64), GpuError> {
-        validate_settings(settings)?;
+        validate_frame(items, settings)?;
+        for (index, item) in items.iter().enumerate() {
+            check_device_vertices(index, item)?;
+        }
         ctx.check("before a GPU render")?;
         self.stage(items)?;
         let sample_width = settings.sample_width();
@@ -731,7 +622,7 @@ impl GpuRenderer {
         // above (queue writes land before the submission's commands).
         let mut vertex_base = 0u64;
         for item in items {
-            if let GpuVertices::Skinned {
+            if let Vertices::Device {
                 buffer,
                 vertex_count,
                 ..
@@ -848,7 +739,7 @@ impl GpuRenderer {
     }
 
     /// Validates the items and fills the host staging buffers.
-    fn stage(&mut self, items: &[GpuDrawItem]) -> Result<(), GpuError> {
+    fn stage(&mut self, items: &[DrawItem]) -> Result<(), GpuError> {
         let s = &mut self.staging;
         s.vertices.clear();
         s.indices.clear();
@@ -857,13 +748,11 @@ impl GpuRenderer {
         s.textures.clear();
         s.texel_words = LUT_WORDS;
         let mut tri_start: u64 = 0;
-        for (index, item) in items.iter().enumerate() {
-            let vertex_count = item.vertices.count();
-            validate_item(index, item, vertex_count)?;
+        for item in items {
             let vertex_base = s.vertices.len() as u32;
             let mut flags = 0;
             match item.vertices {
-                GpuVertices::Host { positions, normals } => {
+                Vertices::Host { positions, normals } => {
                     if let Some(normals) = normals {
                         flags |= FLAG_NORMALS;
                         s.vertices.extend(
@@ -880,7 +769,7 @@ impl GpuRenderer {
                         );
                     }
                 }
-                GpuVertices::Skinned {
+                Vertices::Device {
                     vertex_count,
                     has_normals,
                     ..
@@ -952,123 +841,37 @@ impl GpuRenderer {
                 wrap_v: wrap_code(wrap_v),
                 pad: 0,
             });
+            // Ids and vertex offsets fit u32: validate_frame checked the frame's counts.
             tri_start += tri_count;
-            // u32::MAX is the empty key's id, so ids stay below it.
-            if tri_start >= u64::from(u32::MAX) || s.vertices.len() as u64 >= u64::from(u32::MAX) {
-                return Err(RenderError::TooManyTriangles {
-                    count: tri_start,
-                    max: u64::from(u32::MAX) - 1,
-                }
-                .into());
-            }
         }
         Ok(())
     }
 }
 
-fn validate_settings(settings: &FrameSettings) -> Result<(), GpuError> {
-    let invalid = |reason| {
-        GpuError::from(RenderError::InvalidSettings {
-            width: settings.width,
-            height: settings.height,
-            ssaa: settings.ssaa,
-            reason,
-        })
+/// The device-side checks of a GPU vertex buffer (the counts were checked by
+/// [`validate_frame`]): it must be copyable and hold every vertex.
+fn check_device_vertices(index: usize, item: &DrawItem) -> Result<(), GpuError> {
+    let Vertices::Device {
+        buffer,
+        vertex_count,
+        ..
+    } = item.vertices
+    else {
+        return Ok(());
     };
-    if settings.width == 0 || settings.height == 0 {
-        return Err(invalid("width and height must be positive"));
+    if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+        return Err(GpuError::Wgpu {
+            during: format!("draw item {index}: reading its skinned vertex buffer"),
+            message: "the buffer lacks COPY_SRC usage".to_string(),
+        });
     }
-    if !matches!(settings.ssaa, 1 | 2 | 4) {
-        return Err(invalid("ssaa must be 1, 2 or 4"));
-    }
-    if settings.sample_width() > FrameSettings::MAX_SAMPLE_SIDE
-        || settings.sample_height() > FrameSettings::MAX_SAMPLE_SIDE
-    {
-        return Err(invalid(
-            "width * ssaa and height * ssaa must be at most 16384",
-        ));
-    }
-    Ok(())
-}
-
-fn validate_item(index: usize, item: &GpuDrawItem, vertex_count: usize) -> Result<(), GpuError> {
-    let length = |attribute, actual: usize| {
-        if actual == vertex_count {
-            Ok(())
-        } else {
-            Err(RenderError::AttributeLength {
-                item: index,
-                attribute,
-                expected: vertex_count,
-                actual,
-            })
-        }
-    };
-    match item.vertices {
-        GpuVertices::Host { normals, .. } => {
-            if let Some(normals) = normals {
-                length("normals", normals.len())?;
-            }
-        }
-        GpuVertices::Skinned {
-            buffer,
-            vertex_count,
-            ..
-        } => {
-            if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
-                return Err(GpuError::Wgpu {
-                    during: format!("draw item {index}: reading its skinned vertex buffer"),
-                    message: "the buffer lacks COPY_SRC usage".to_string(),
-                });
-            }
-            let needed = u64::from(vertex_count) * SKINNED_VERTEX_BYTES;
-            if buffer.size() < needed {
-                return Err(GpuError::OverLimit {
-                    what: format!("draw item {index}: skinned vertex buffer read"),
-                    requested: needed,
-                    limit: buffer.size(),
-                });
-            }
-        }
-    }
-    if let Some(uvs) = item.uvs {
-        length("uvs", uvs.len())?;
-    }
-    if let Some(colors) = item.colors {
-        length("colors", colors.len())?;
-    }
-    if item.indices.len() % 3 != 0 {
-        return Err(RenderError::IndexCount {
-            item: index,
-            len: item.indices.len(),
-        }
-        .into());
-    }
-    if let Some((position, &bad)) = item
-        .indices
-        .iter()
-        .enumerate()
-        .find(|&(_, &i)| i as usize >= vertex_count)
-    {
-        return Err(RenderError::IndexOutOfRange {
-            item: index,
-            position,
-            index: bad,
-            vertex_count,
-        }
-        .into());
-    }
-    if let Some(image) = item.texture {
-        let expected = u64::from(image.width) * u64::from(image.height) * 4;
-        if image.width == 0 || image.height == 0 || image.rgba8.len() as u64 != expected {
-            return Err(RenderError::TextureSize {
-                item: index,
-                width: image.width,
-                height: image.height,
-                actual: image.rgba8.len(),
-            }
-            .into());
-        }
+    let needed = u64::from(vertex_count) * SKINNED_VERTEX_BYTES;
+    if buffer.size() < needed {
+        return Err(GpuError::OverLimit {
+            what: format!("draw item {index}: skinned vertex buffer read"),
+            requested: needed,
+            limit: buffer.size(),
+        });
     }
     Ok(())
 }

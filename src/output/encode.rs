@@ -8,23 +8,24 @@ use std::sync::{Arc, Mutex, PoisonError};
 use image::codecs::gif::{GifEncoder, Repeat};
 use image::{Delay, Frame, RgbaImage};
 
-use super::{RenderError, RenderOutput};
+use super::OutputError;
+use crate::raster::RenderOutput;
 
 /// `NeuQuant` sampling factor for GIF palettes: 1 is best and slowest, 30 fastest; 10 keeps
 /// 512×512 frames well under a second each with little visible loss.
 const GIF_QUANTIZER_SPEED: i32 = 10;
 
-fn io_error(path: &Path, source: std::io::Error) -> RenderError {
-    RenderError::Io {
+fn io_error(path: &Path, source: std::io::Error) -> OutputError {
+    OutputError::Io {
         path: path.to_path_buf(),
         source,
     }
 }
 
-fn png_error(path: &Path, source: png::EncodingError) -> RenderError {
+fn png_error(path: &Path, source: png::EncodingError) -> OutputError {
     match source {
         png::EncodingError::IoError(source) => io_error(path, source),
-        source => RenderError::Png {
+        source => OutputError::Png {
             path: path.to_path_buf(),
             source,
         },
@@ -36,12 +37,12 @@ fn check_frame(
     index: usize,
     width: u32,
     height: u32,
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     if frame.width != width
         || frame.height != height
         || frame.rgba8.len() != width as usize * height as usize * 4
     {
-        return Err(RenderError::FrameSize {
+        return Err(OutputError::FrameSize {
             index,
             width: frame.width,
             height: frame.height,
@@ -53,11 +54,11 @@ fn check_frame(
     Ok(())
 }
 
-fn check_fps(fps: u32) -> Result<(), RenderError> {
+fn check_fps(fps: u32) -> Result<(), OutputError> {
     if (1..=1000).contains(&fps) {
         Ok(())
     } else {
-        Err(RenderError::InvalidFps { fps })
+        Err(OutputError::InvalidFps { fps })
     }
 }
 
@@ -73,16 +74,16 @@ impl RenderOutput {
 /// Writes an RGBA8 image (`width * height * 4` bytes, rows top to bottom) as a PNG file.
 ///
 /// # Errors
-/// [`RenderError::FrameSize`] when the buffer does not match the size,
-/// [`RenderError::Io`] naming the path when it cannot be written, [`RenderError::Png`].
+/// [`OutputError::FrameSize`] when the buffer does not match the size,
+/// [`OutputError::Io`] naming the path when it cannot be written, [`OutputError::Png`].
 pub fn write_png_rgba(
     path: &Path,
     width: u32,
     height: u32,
     rgba8: &[u8],
-) -> Result<(), RenderError> {
+) -> Result<(), OutputError> {
     if width == 0 || height == 0 || rgba8.len() != width as usize * height as usize * 4 {
-        return Err(RenderError::FrameSize {
+        return Err(OutputError::FrameSize {
             index: 0,
             width,
             height,
@@ -106,7 +107,7 @@ pub fn write_png_rgba(
 ///
 /// # Errors
 /// As [`write_png_rgba`].
-pub fn write_png(path: &Path, frame: &RenderOutput) -> Result<(), RenderError> {
+pub fn write_png(path: &Path, frame: &RenderOutput) -> Result<(), OutputError> {
     write_png_rgba(path, frame.width, frame.height, &frame.rgba8)
 }
 
@@ -119,8 +120,8 @@ struct FramePattern {
 }
 
 impl FramePattern {
-    fn parse(pattern: &str) -> Result<Self, RenderError> {
-        let bad = || RenderError::BadPattern {
+    fn parse(pattern: &str) -> Result<Self, OutputError> {
+        let bad = || OutputError::BadPattern {
             pattern: pattern.to_string(),
         };
         let start = pattern.find('%').ok_or_else(bad)?;
@@ -160,8 +161,8 @@ impl FramePattern {
 /// `%0Nd` placeholder).
 ///
 /// # Errors
-/// [`RenderError::BadPattern`] when the pattern has no single valid placeholder.
-pub fn frame_path(pattern: &str, index: usize) -> Result<PathBuf, RenderError> {
+/// [`OutputError::BadPattern`] when the pattern has no single valid placeholder.
+pub fn frame_path(pattern: &str, index: usize) -> Result<PathBuf, OutputError> {
     Ok(FramePattern::parse(pattern)?.path(index))
 }
 
@@ -252,9 +253,9 @@ impl AnimationWriter {
     /// [`AnimationFormat::PngSequence`].
     ///
     /// # Errors
-    /// [`RenderError::InvalidFps`], [`RenderError::FrameCount`] for zero frames,
-    /// [`RenderError::BadPattern`], [`RenderError::Io`] naming the path, or
-    /// [`RenderError::Png`].
+    /// [`OutputError::InvalidFps`], [`OutputError::FrameCount`] for zero frames,
+    /// [`OutputError::BadPattern`], [`OutputError::Io`] naming the path, or
+    /// [`OutputError::Png`].
     pub fn create(
         path: &str,
         format: AnimationFormat,
@@ -262,10 +263,10 @@ impl AnimationWriter {
         height: u32,
         fps: u32,
         frame_count: usize,
-    ) -> Result<Self, RenderError> {
+    ) -> Result<Self, OutputError> {
         check_fps(fps)?;
         if frame_count == 0 {
-            return Err(RenderError::FrameCount {
+            return Err(OutputError::FrameCount {
                 expected: 1,
                 actual: 0,
             });
@@ -276,7 +277,7 @@ impl AnimationWriter {
                 let mut encoder = GifEncoder::new_with_speed(bytes.clone(), GIF_QUANTIZER_SPEED);
                 encoder
                     .set_repeat(Repeat::Infinite)
-                    .map_err(|source| RenderError::Gif {
+                    .map_err(|source| OutputError::Gif {
                         path: PathBuf::from(path),
                         source,
                     })?;
@@ -318,12 +319,12 @@ impl AnimationWriter {
     /// Appends the next frame.
     ///
     /// # Errors
-    /// [`RenderError::FrameSize`] for a frame of another size,
-    /// [`RenderError::FrameCount`] past the announced count, or the encoder's error.
-    pub fn push(&mut self, frame: &RenderOutput) -> Result<(), RenderError> {
+    /// [`OutputError::FrameSize`] for a frame of another size,
+    /// [`OutputError::FrameCount`] past the announced count, or the encoder's error.
+    pub fn push(&mut self, frame: &RenderOutput) -> Result<(), OutputError> {
         check_frame(frame, self.written, self.width, self.height)?;
         if self.written == self.expected_frames {
-            return Err(RenderError::FrameCount {
+            return Err(OutputError::FrameCount {
                 expected: self.expected_frames,
                 actual: self.written + 1,
             });
@@ -331,7 +332,7 @@ impl AnimationWriter {
         match &mut self.sink {
             Sink::Gif { encoder, delay, .. } => {
                 let image = RgbaImage::from_raw(frame.width, frame.height, frame.rgba8.clone())
-                    .ok_or(RenderError::FrameSize {
+                    .ok_or(OutputError::FrameSize {
                         index: self.written,
                         width: frame.width,
                         height: frame.height,
@@ -341,7 +342,7 @@ impl AnimationWriter {
                     })?;
                 encoder
                     .encode_frame(Frame::from_parts(image, 0, 0, *delay))
-                    .map_err(|source| RenderError::Gif {
+                    .map_err(|source| OutputError::Gif {
                         path: PathBuf::from(&self.path),
                         source,
                     })?;
@@ -358,11 +359,11 @@ impl AnimationWriter {
     /// Completes the file(s).
     ///
     /// # Errors
-    /// [`RenderError::FrameCount`] when fewer frames than announced were pushed, or the
+    /// [`OutputError::FrameCount`] when fewer frames than announced were pushed, or the
     /// error of writing the file.
-    pub fn finish(self) -> Result<(), RenderError> {
+    pub fn finish(self) -> Result<(), OutputError> {
         if self.written != self.expected_frames {
-            return Err(RenderError::FrameCount {
+            return Err(OutputError::FrameCount {
                 expected: self.expected_frames,
                 actual: self.written,
             });
@@ -386,14 +387,14 @@ impl AnimationWriter {
 ///
 /// # Errors
 /// As [`AnimationWriter::create`], [`AnimationWriter::push`] and
-/// [`AnimationWriter::finish`]; an empty `frames` is [`RenderError::FrameCount`].
+/// [`AnimationWriter::finish`]; an empty `frames` is [`OutputError::FrameCount`].
 pub fn write_animation(
     path: &str,
     format: AnimationFormat,
     frames: &[RenderOutput],
     fps: u32,
-) -> Result<(), RenderError> {
-    let first = frames.first().ok_or(RenderError::FrameCount {
+) -> Result<(), OutputError> {
+    let first = frames.first().ok_or(OutputError::FrameCount {
         expected: 1,
         actual: 0,
     })?;
@@ -421,7 +422,7 @@ mod tests {
         );
         for bad in ["out.png", "out_%4d.png", "a%d_%d.png", "%x.png", "%04"] {
             assert!(
-                matches!(frame_path(bad, 0), Err(RenderError::BadPattern { .. })),
+                matches!(frame_path(bad, 0), Err(OutputError::BadPattern { .. })),
                 "{bad}"
             );
         }

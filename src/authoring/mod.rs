@@ -2,7 +2,7 @@
 //!
 //! [`GltfBuilder`] collects nodes, one or more skins, meshes, materials and LINEAR animation
 //! channels, packs every array into one binary buffer and writes a `.glb`. It uses
-//! `serde_json` only (the `gltf` crate stays in [`crate::gltf_import`]), and the output is
+//! `serde_json` only (the `gltf` crate stays in [`crate::import`]), and the output is
 //! deterministic byte for byte: the JSON comes from typed structs in a fixed field order,
 //! floats are written with the shortest representation that round-trips `f32`, and the
 //! buffer layout depends only on the order of the calls.
@@ -14,12 +14,14 @@
 //! - `POSITION` and every animation input accessor carry `min` and `max`;
 //! - the JSON chunk is padded with spaces and the BIN chunk with zeros to 4 bytes.
 //!
-//! The rigs themselves live in [`rigs`]; [`shapes`] builds their geometry and weights.
+//! The rigs themselves live in `rigs.rs` ([`rigs::ALL`], used by `examples/make_assets.rs`
+//! and the asset tests); `shapes.rs` builds their geometry and weights.
 
+#[doc(hidden)]
 pub mod rigs;
-pub mod shapes;
+mod shapes;
 
-use crate::anim::rig::Trs;
+use crate::scene::Trs;
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use serde::Serialize;
 use std::collections::BTreeMap;

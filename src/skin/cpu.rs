@@ -6,7 +6,8 @@
 use glam::{Mat3, Mat4, Vec3, Vec4};
 
 use super::{Attribute, SkinError, SkinningMethod};
-use crate::anim::{Influences, MorphTarget, PaletteEntry};
+use crate::anim::PaletteEntry;
+use crate::scene::{Influences, MorphTarget};
 
 /// How a primitive's morphed vertices are moved.
 #[derive(Clone, Copy, Debug)]

@@ -11,16 +11,30 @@
 //!
 //! Unskinned instances get their node's world matrix as a one-entry palette, applied with
 //! the same formulas as LBS with a single influence of weight 1 (what the CPU does too).
+//!
+//! The shader's structs and constants are generated from the definitions below. Which WGSL
+//! function mirrors which CPU function of `src/skin/cpu.rs` (tagged `// mirrors:` in the
+//! shader; a test checks both lists):
+//!
+//! | WGSL (`shaders/skin/skin.wgsl`) | Rust (`src/skin/cpu.rs`) |
+//! |---|---|
+//! | `apply_point` | `AffineBlend::apply_point` |
+//! | `apply_linear` | `AffineBlend::apply_linear` |
+//! | `cofactor_normal` | `AffineBlend::cofactor_normal` |
+//! | `normalize_or_zero` | `normalize_or_zero` |
+//! | `dot4` | `dot4` |
+//! | `rotate` | `rotate` |
+//! | `affine_of_matrix` | `AffineBlend::add_mat4` |
+//! | `skin_main` | `morph_vertex`, `skin_vertex` |
 
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use super::context::{GpuContext, GpuError};
-use crate::anim::{FramePose, Rig};
-use crate::skin::{
-    default_morph_weights, for_each_scene_primitive, instance_morph_weights, validate_influences,
-    Attribute, SkinError, SkinningMethod,
-};
+use crate::anim::FramePose;
+use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
+use crate::gpu::{GpuContext, GpuError};
+use crate::scene::{Instance, Rig};
+use crate::skin::{validate_influences, Attribute, SkinError, SkinningMethod};
 
 /// One skinned vertex as the shader writes it: world-space position (`w = 1`) and unit
 /// normal (`w = 0`; all zero when the primitive has no normals).
@@ -34,6 +48,11 @@ pub struct SkinnedVertex {
 }
 
 impl SkinnedVertex {
+    /// The WGSL declaration of [`SkinnedVertex`] (the skinner writes it, the raster reads
+    /// it), checked against the Rust layout by a test.
+    pub(crate) const WGSL: &'static str =
+        "struct SkinnedVertex {\n    position: vec4<f32>,\n    normal: vec4<f32>,\n}\n";
+
     /// The vertex buffer layout of [`SkinnedVertex`]: position at shader location 0 and
     /// normal at location 1, both `Float32x4`.
     pub const LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
@@ -43,48 +62,72 @@ impl SkinnedVertex {
     };
 }
 
-/// Mirrors `Params` in the shader.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-struct GpuParams {
-    vertex_count: u32,
-    target_count: u32,
-    influence_count: u32,
-    method: u32,
-    skinned: u32,
-    has_normals: u32,
-    palette_offset: u32,
-    weight_offset: u32,
+wgsl_struct! {
+    /// Per-instance parameters (WGSL `Params`).
+    struct GpuParams as Params {
+        vertex_count: u32 = "u32",
+        target_count: u32 = "u32",
+        /// Influence slots per vertex (4 or 8).
+        influence_count: u32 = "u32",
+        /// 0: two-phase DQS, 1: LBS ([`method_code`]).
+        method: u32 = "u32",
+        /// 0: move by `palette[palette_offset].matrix` alone (an unskinned instance).
+        skinned: u32 = "u32",
+        has_normals: u32 = "u32",
+        palette_offset: u32 = "u32",
+        weight_offset: u32 = "u32",
+    }
 }
 
-/// Mirrors `InVertex`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-struct GpuInVertex {
-    position: [f32; 4],
-    normal: [f32; 4],
+wgsl_struct! {
+    /// One bind-pose vertex (WGSL `InVertex`).
+    struct GpuInVertex as InVertex {
+        position: [f32; 4] = "vec4<f32>",
+        normal: [f32; 4] = "vec4<f32>",
+    }
 }
 
-/// Mirrors `Influence`: joints packed two per `u32`, low half first.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-struct GpuInfluence {
-    joints: [u32; 4],
-    w0: [f32; 4],
-    w1: [f32; 4],
+wgsl_struct! {
+    /// Eight joint indices packed two per `u32` (low half first) and eight weights (WGSL
+    /// `Influence`).
+    struct GpuInfluence as Influence {
+        joints: [u32; 4] = "vec4<u32>",
+        w0: [f32; 4] = "vec4<f32>",
+        w1: [f32; 4] = "vec4<f32>",
+    }
 }
 
-/// Mirrors `PaletteEntry` (144 bytes, 16-byte aligned).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-struct GpuPaletteEntry {
-    matrix: [f32; 16],
-    real: [f32; 4],
-    dual: [f32; 4],
-    s0: [f32; 4],
-    s1: [f32; 4],
-    s2: [f32; 4],
+wgsl_struct! {
+    /// One palette entry, 144 bytes (WGSL `PaletteEntry`): the matrix, the rigid part as
+    /// real and dual quaternions stored (x, y, z, w), the scale/shear 3×3 as columns.
+    struct GpuPaletteEntry as PaletteEntry {
+        matrix: [f32; 16] = "mat4x4<f32>",
+        real: [f32; 4] = "vec4<f32>",
+        dual: [f32; 4] = "vec4<f32>",
+        s0: [f32; 4] = "vec4<f32>",
+        s1: [f32; 4] = "vec4<f32>",
+        s2: [f32; 4] = "vec4<f32>",
+    }
 }
+
+/// The generated declarations `shaders/skin/skin.wgsl` starts with.
+fn skin_preamble() -> String {
+    let constants = WgslConstants::default()
+        .u32("SKIN_WORKGROUP", SKIN_WORKGROUP)
+        .u32("METHOD_LBS", method_code(SkinningMethod::Lbs))
+        .finish();
+    format!(
+        "// Generated from src/skin/gpu.rs: do not edit in the shader.\n{constants}\n{}\n{}\n{}\n{}\n{}",
+        GpuParams::WGSL,
+        GpuInVertex::WGSL,
+        GpuInfluence::WGSL,
+        GpuPaletteEntry::WGSL,
+        SkinnedVertex::WGSL,
+    )
+}
+
+/// Invocations per workgroup of the skinning pass.
+const SKIN_WORKGROUP: u32 = 64;
 
 impl GpuPaletteEntry {
     fn of(e: &crate::anim::PaletteEntry) -> Self {
@@ -107,13 +150,11 @@ impl GpuPaletteEntry {
     }
 }
 
-/// One posed primitive on the GPU.
-struct Instance {
-    node: usize,
-    mesh: usize,
-    primitive: usize,
-    /// The skin whose palette drives it, or `None` for the node's world matrix.
-    skin: Option<usize>,
+/// One posed primitive on the GPU: an entry of the rig's instance list with its buffers.
+struct GpuInstance {
+    /// Node, mesh, primitive and the skin whose palette drives it (`None`: the node's world
+    /// matrix).
+    instance: Instance,
     vertex_count: u32,
     target_count: usize,
     params: GpuParams,
@@ -133,7 +174,7 @@ struct Instance {
 /// only writes the frame's palettes and morph weights and submits one command buffer.
 pub struct GpuSkinner {
     pipeline: wgpu::ComputePipeline,
-    instances: Vec<Instance>,
+    instances: Vec<GpuInstance>,
     /// Palette offset per skin used by some instance, and the skin's joint count.
     skin_slots: Vec<Option<(u32, usize)>>,
     palette_buffer: wgpu::Buffer,
@@ -208,7 +249,14 @@ impl GpuSkinner {
         let device = &ctx.device;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("rigblend skin.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/skin.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(
+                format!(
+                    "{}\n{}",
+                    skin_preamble(),
+                    include_str!("../../shaders/skin/skin.wgsl")
+                )
+                .into(),
+            ),
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("rigblend skin bind group layout"),
@@ -245,33 +293,24 @@ impl GpuSkinner {
             cache: None,
         });
 
-        // The instance list and the static layout of the palette and weight buffers.
-        let mut found = Vec::new();
-        let (mut in_scene, mut stack) = (Vec::new(), Vec::new());
-        for_each_scene_primitive(rig, &mut in_scene, &mut stack, |node, mesh, primitive| {
-            found.push((node, mesh, primitive));
-            Ok(())
-        })?;
+        // The rig's instance list and the static layout of the palette and weight buffers.
+        let found = rig.instances().map_err(SkinError::from)?;
         let mut skin_slots: Vec<Option<(u32, usize)>> = vec![None; rig.skins.len()];
         let mut palette_len = 0u32;
         let mut weight_len = 0u32;
         let mut instances = Vec::with_capacity(found.len());
         let mut pending = Vec::with_capacity(found.len());
-        for &(node, mesh, primitive) in &found {
-            let prim = &rig.meshes[mesh].primitives[primitive];
-            let skin = match (rig.nodes[node].skin, &prim.influences) {
-                (Some(s), Some(_)) if s < rig.skins.len() => Some(s),
-                (Some(s), Some(_)) => {
+        for &instance in &found {
+            let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
+            let palette_offset = match instance.skin {
+                Some(s) if s >= rig.skins.len() => {
                     return Err(SkinError::MissingPalette {
-                        node,
+                        node: instance.node,
                         skin: s,
                         palettes: rig.skins.len(),
                     }
                     .into())
                 }
-                _ => None,
-            };
-            let palette_offset = match skin {
                 Some(s) => match skin_slots[s] {
                     Some((offset, _)) => offset,
                     None => {
@@ -289,7 +328,7 @@ impl GpuSkinner {
             };
             let weight_offset = weight_len;
             weight_len += prim.targets.len() as u32;
-            pending.push((node, mesh, primitive, skin, palette_offset, weight_offset));
+            pending.push((instance, palette_offset, weight_offset));
         }
         let palette_buffer = buffer_with(
             ctx,
@@ -306,14 +345,13 @@ impl GpuSkinner {
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         )?;
 
-        for (node, mesh, primitive, skin, palette_offset, weight_offset) in pending {
-            let prim = &rig.meshes[mesh].primitives[primitive];
-            let instance = Self::upload_instance(
+        for (instance, palette_offset, weight_offset) in pending {
+            let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
+            let uploaded = Self::upload_instance(
                 ctx,
                 &layout,
                 rig,
-                (node, mesh, primitive),
-                skin,
+                instance,
                 palette_offset,
                 weight_offset,
                 &palette_buffer,
@@ -321,15 +359,15 @@ impl GpuSkinner {
             )
             .map_err(|e| match e {
                 GpuError::Skin(source) => GpuError::Skin(SkinError::InPrimitive {
-                    node,
-                    mesh,
-                    primitive,
+                    node: instance.node,
+                    mesh: instance.mesh,
+                    primitive: instance.primitive,
                     error: Box::new(source),
                 }),
                 other => other,
             })?;
-            debug_assert_eq!(instance.target_count, prim.targets.len());
-            instances.push(instance);
+            debug_assert_eq!(uploaded.target_count, prim.targets.len());
+            instances.push(uploaded);
         }
         ctx.check("creating the GPU skinner")?;
         Ok(Self {
@@ -349,13 +387,18 @@ impl GpuSkinner {
         ctx: &GpuContext,
         layout: &wgpu::BindGroupLayout,
         rig: &Rig,
-        (node, mesh, primitive): (usize, usize, usize),
-        skin: Option<usize>,
+        instance: Instance,
         palette_offset: u32,
         weight_offset: u32,
         palette_buffer: &wgpu::Buffer,
         weights_buffer: &wgpu::Buffer,
-    ) -> Result<Instance, GpuError> {
+    ) -> Result<GpuInstance, GpuError> {
+        let Instance {
+            node,
+            mesh,
+            primitive,
+            skin,
+        } = instance;
         let prim = &rig.meshes[mesh].primitives[primitive];
         let n = prim.positions.len();
         let vertex_count = u32::try_from(n).map_err(|_| GpuError::OverLimit {
@@ -512,15 +555,12 @@ impl GpuSkinner {
                 },
             ],
         });
-        Ok(Instance {
-            node,
-            mesh,
-            primitive,
-            skin,
+        Ok(GpuInstance {
+            instance,
             vertex_count,
             target_count: prim.targets.len(),
             params,
-            default_weights: default_morph_weights(rig, node, mesh).to_vec(),
+            default_weights: instance.default_morph_weights(rig).to_vec(),
             params_buffer,
             output,
             bind_group,
@@ -548,8 +588,9 @@ impl GpuSkinner {
         // Palette offsets were assigned in instance order, each skin at its first instance:
         // walking the instances in the same order fills the buffer front to back.
         let mut next_offset = 0u32;
-        for instance in &self.instances {
-            let offset = instance.params.palette_offset;
+        for gpu_instance in &self.instances {
+            let instance = &gpu_instance.instance;
+            let offset = gpu_instance.params.palette_offset;
             if offset < next_offset {
                 continue; // this instance's skin is already written
             }
@@ -591,20 +632,21 @@ impl GpuSkinner {
             }
             debug_assert_eq!(self.palette_staging.len(), next_offset as usize);
         }
-        for instance in &self.instances {
-            let weights = instance_morph_weights(
-                frame,
-                instance.node,
-                instance.target_count,
-                &instance.default_weights,
+        for gpu_instance in &self.instances {
+            let instance = &gpu_instance.instance;
+            let target_count = gpu_instance.target_count;
+            let weights = instance.select_morph_weights(
+                &frame.morph_weights,
+                target_count,
+                &gpu_instance.default_weights,
             );
-            if weights.len() != instance.target_count {
+            if weights.len() != target_count {
                 return Err(SkinError::InPrimitive {
                     node: instance.node,
                     mesh: instance.mesh,
                     primitive: instance.primitive,
                     error: Box::new(SkinError::MorphWeightCount {
-                        expected: instance.target_count,
+                        expected: target_count,
                         actual: weights.len(),
                     }),
                 }
@@ -652,7 +694,8 @@ impl GpuSkinner {
                 if instance.vertex_count == 0 {
                     continue;
                 }
-                let groups = ctx.workgroups("skinning vertices", instance.vertex_count, 64)?;
+                let groups =
+                    ctx.workgroups("skinning vertices", instance.vertex_count, SKIN_WORKGROUP)?;
                 pass.set_bind_group(0, &instance.bind_group, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
@@ -661,15 +704,26 @@ impl GpuSkinner {
         ctx.check("skinning a frame")
     }
 
+    /// The instance list the skinner was built from ([`Rig::instances`]), in output order.
+    pub fn instances(&self) -> impl ExactSizeIterator<Item = &Instance> {
+        self.instances.iter().map(|i| &i.instance)
+    }
+
     /// Per posed primitive, in [`crate::skin::ScenePoser`] order: `(node, mesh, primitive,
     /// output buffer, vertex count)`. The buffers hold [`SkinnedVertex`] values
     /// ([`SkinnedVertex::LAYOUT`]) and have `STORAGE | VERTEX | COPY_SRC` usage.
     pub fn outputs(
         &self,
     ) -> impl ExactSizeIterator<Item = (usize, usize, usize, &wgpu::Buffer, u32)> {
-        self.instances
-            .iter()
-            .map(|i| (i.node, i.mesh, i.primitive, &i.output, i.vertex_count))
+        self.instances.iter().map(|i| {
+            let Instance {
+                node,
+                mesh,
+                primitive,
+                ..
+            } = i.instance;
+            (node, mesh, primitive, &i.output, i.vertex_count)
+        })
     }
 
     /// Copies every output buffer back to the CPU (waits for the GPU; for tests and tools).
@@ -688,5 +742,89 @@ impl GpuSkinner {
                 Ok(bytemuck::pod_collect_to_vec(&raw))
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::wgsl::{assert_layout_matches, tagged_functions, WgslField};
+
+    #[test]
+    fn shader_structs_match_their_rust_layouts() {
+        assert_layout_matches(
+            "GpuParams",
+            GpuParams::FIELDS,
+            std::mem::size_of::<GpuParams>(),
+        );
+        assert_layout_matches("GpuInVertex", GpuInVertex::FIELDS, size_of::<GpuInVertex>());
+        assert_layout_matches(
+            "GpuInfluence",
+            GpuInfluence::FIELDS,
+            size_of::<GpuInfluence>(),
+        );
+        assert_layout_matches(
+            "GpuPaletteEntry",
+            GpuPaletteEntry::FIELDS,
+            std::mem::size_of::<GpuPaletteEntry>(),
+        );
+        assert_eq!(std::mem::size_of::<GpuPaletteEntry>(), 144);
+        let vertex = [
+            WgslField {
+                name: "position",
+                wgsl_type: "vec4<f32>",
+                rust_offset: std::mem::offset_of!(SkinnedVertex, position),
+                rust_size: 16,
+            },
+            WgslField {
+                name: "normal",
+                wgsl_type: "vec4<f32>",
+                rust_offset: std::mem::offset_of!(SkinnedVertex, normal),
+                rust_size: 16,
+            },
+        ];
+        assert_layout_matches("SkinnedVertex", &vertex, size_of::<SkinnedVertex>());
+        assert!(SkinnedVertex::WGSL.contains("position: vec4<f32>"));
+    }
+
+    #[test]
+    fn every_skin_shader_function_names_its_cpu_mirror_as_the_docs_do() {
+        let shader = include_str!("../../shaders/skin/skin.wgsl");
+        let mut tagged: Vec<(String, String)> = tagged_functions(shader)
+            .into_iter()
+            .map(|(name, tag)| {
+                let rust = tag.strip_prefix("mirrors:").unwrap_or_else(|| {
+                    panic!("skin.wgsl: fn {name} needs a `// mirrors:` tag, got {tag:?}")
+                });
+                (name, rust.to_owned())
+            })
+            .collect();
+        let mut documented: Vec<(String, String)> = include_str!("gpu.rs")
+            .lines()
+            .filter_map(|l| l.strip_prefix("//! | `"))
+            .filter(|row| !row.starts_with("--"))
+            .filter_map(|row| {
+                let mut cells = row.split(" | ");
+                let wgsl = cells.next()?.trim_matches('`').to_owned();
+                let rust = cells.next()?.trim_end_matches(" |").replace('`', "");
+                Some((wgsl, rust))
+            })
+            .collect();
+        tagged.sort();
+        documented.sort();
+        assert_eq!(
+            tagged, documented,
+            "skin.wgsl tags vs the table in src/skin/gpu.rs"
+        );
+        let cpu = include_str!("cpu.rs");
+        for (_, rust) in &tagged {
+            for path in rust.split(", ") {
+                let f = path.rsplit("::").next().unwrap_or(path);
+                assert!(
+                    cpu.contains(&format!("fn {f}(")),
+                    "{path} is not in src/skin/cpu.rs"
+                );
+            }
+        }
     }
 }

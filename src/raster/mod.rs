@@ -1,8 +1,13 @@
-//! The deterministic CPU renderer: camera, fixed-point raster, shading, image encoding.
+//! The raster stage: the frame contract both render paths implement, the camera, the
+//! fixed-point raster and shading rules, and the CPU and GPU renderers.
 //!
-//! The public frame types of this module ([`DrawItem`], [`View`], [`FrameSettings`],
-//! [`Background`], [`RenderOutput`]) are shared with the GPU path in [`crate::gpu`], which
-//! implements the same rules. Typical use:
+//! The frame types ([`DrawItem`] with host or GPU [`Vertices`], [`View`],
+//! [`FrameSettings`], [`Background`], [`RenderOutput`]) and their one validation
+//! ([`validate_frame`]) are shared by [`CpuRenderer`] and `GpuRenderer` (feature `gpu`), so
+//! both give the same error for the same bad input. Files: `cpu.rs` and `gpu.rs` side by
+//! side, `rules.rs` (snap, setup, coverage, depth) and `shade.rs` (shading, resolve) the
+//! normative steps, `wgsl.rs` the constants and layouts the shaders in `shaders/raster/`
+//! share with them. Typical use (or let [`crate::pipeline::FramePipeline`] do all of it):
 //!
 //! ```text
 //!  posed primitives ──draw_items──▶ [DrawItem]          Aabb of all posed vertices
@@ -10,18 +15,18 @@
 //!                                       ▼                  ▼
 //!                       CpuRenderer::render(items, camera.view(w, h), settings)
 //!                                       ▼
-//!                       RenderOutput ──▶ write_png / AnimationWriter (GIF, APNG, %04d)
+//!                       RenderOutput ──▶ output::write_png / AnimationWriter (GIF, APNG, %04d)
 //! ```
 //!
 //! # The raster and shading rules (normative)
 //!
 //! These are the rules of `docs/render-spec.md`, which both render paths implement; the
-//! steps are public functions of [`raster`] and [`shade`]. Everything from the snap to the
+//! steps are public functions of [`rules`] and [`shade`]. Everything from the snap to the
 //! visibility buffer is integer arithmetic, so the two paths agree exactly once their
 //! snapped vertices agree; only f32 rounding before the snap and in shading can differ.
 //! Every integer fits in i64/u64.
 //!
-//! **Frame input.** An ordered list of [`DrawItem`]s. Triangle ids are global: item 0 has
+//! **Frame input.** An ordered list of [`DrawItem`]s, checked by [`validate_frame`]. Triangle ids are global: item 0 has
 //! ids `0..n0`, item 1 `n0..n0+n1`, and so on. The frame is rendered at `W × H` samples,
 //! `W = width × ssaa`, `H = height × ssaa`, `ssaa ∈ {1, 2, 4}`, `W, H ≤ 16384`.
 //!
@@ -84,36 +89,93 @@
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
-use crate::anim::{Image, Material};
+use crate::scene::{Image, Material};
 
-pub mod camera;
+mod camera;
 mod cpu;
-pub mod diff;
-pub mod encode;
+mod error;
+#[cfg(feature = "gpu")]
+mod gpu;
 mod items;
-pub mod raster;
+#[doc(hidden)]
+pub mod rules;
+#[doc(hidden)]
 pub mod shade;
 pub mod srgb;
+mod validate;
+#[cfg(feature = "gpu")]
+mod wgsl;
 
 pub use camera::{Aabb, Camera, Framing, Projection};
-pub use cpu::{render_cpu, shade_triangle_sample, snapped_vertices, validate_frame, CpuRenderer};
-pub use diff::{diff_image, DiffStats};
-pub use encode::{
-    frame_path, write_animation, write_png, write_png_rgba, AnimationFormat, AnimationWriter,
-};
+pub use cpu::{render_cpu, CpuRenderer};
+#[doc(hidden)]
+pub use cpu::{shade_triangle_sample, snapped_vertices};
+pub use error::RenderError;
+#[cfg(feature = "gpu")]
+pub use gpu::{GpuRenderer, VisibilityPath};
+pub(crate) use items::extend_draw_items;
+#[cfg(feature = "gpu")]
+pub use items::skinned_draw_items;
 pub use items::{draw_items, posed_bounds, primitive_material};
+pub use validate::validate_frame;
+
+/// Where a draw item's world-space vertices are.
+#[derive(Clone, Copy, Debug)]
+pub enum Vertices<'a> {
+    /// Host slices (the CPU poser's output, or a caller's).
+    Host {
+        /// World-space positions.
+        positions: &'a [Vec3],
+        /// World-space normals (need not be unit length); without them shading uses the
+        /// face normal.
+        normals: Option<&'a [Vec3]>,
+    },
+    /// A buffer of `skin::SkinnedVertex { position: [f32; 4], normal: [f32; 4] }` written
+    /// by the GPU skinner (usage must include `COPY_SRC`); the GPU renderer copies it on the
+    /// device, the CPU renderer rejects it.
+    #[cfg(feature = "gpu")]
+    Device {
+        /// The skinner's output buffer.
+        buffer: &'a wgpu::Buffer,
+        /// Number of vertices in it.
+        vertex_count: u32,
+        /// Whether its normals are meaningful (the primitive has normals); otherwise the
+        /// face normal is used, as on the CPU path.
+        has_normals: bool,
+    },
+}
+
+impl Vertices<'_> {
+    /// Number of vertices.
+    #[must_use]
+    pub fn count(&self) -> usize {
+        match self {
+            Vertices::Host { positions, .. } => positions.len(),
+            #[cfg(feature = "gpu")]
+            Vertices::Device { vertex_count, .. } => *vertex_count as usize,
+        }
+    }
+
+    /// Whether the vertices carry normals.
+    #[must_use]
+    pub fn has_normals(&self) -> bool {
+        match self {
+            Vertices::Host { normals, .. } => normals.is_some(),
+            #[cfg(feature = "gpu")]
+            Vertices::Device { has_normals, .. } => *has_normals,
+        }
+    }
+}
 
 /// One drawable triangle list of a frame: world-space vertices plus what shading needs.
+/// Both renderers take the same items; [`validate_frame`] states the rules they check.
 ///
-/// All per-vertex slices that are present have `positions.len()` entries; `indices` has 3
-/// entries per triangle, each below `positions.len()`.
+/// All per-vertex slices that are present have one entry per vertex; `indices` has 3
+/// entries per triangle, each below the vertex count.
 #[derive(Clone, Copy, Debug)]
 pub struct DrawItem<'a> {
-    /// World-space positions.
-    pub positions: &'a [Vec3],
-    /// World-space normals (need not be unit length); without them shading uses the face
-    /// normal.
-    pub normals: Option<&'a [Vec3]>,
+    /// World-space positions and normals, on the host or on the GPU.
+    pub vertices: Vertices<'a>,
     /// `TEXCOORD_0`.
     pub uvs: Option<&'a [Vec2]>,
     /// Linear RGBA vertex colours (`COLOR_0`).
@@ -128,6 +190,28 @@ pub struct DrawItem<'a> {
     /// Reverses which winding is front-facing (an unskinned mesh whose node world matrix
     /// has a negative determinant).
     pub flip_winding: bool,
+}
+
+impl<'a> DrawItem<'a> {
+    /// The host positions, or an empty slice for GPU vertices.
+    #[must_use]
+    pub fn positions(&self) -> &'a [Vec3] {
+        match self.vertices {
+            Vertices::Host { positions, .. } => positions,
+            #[cfg(feature = "gpu")]
+            Vertices::Device { .. } => &[],
+        }
+    }
+
+    /// The host normals, if any (`None` for GPU vertices).
+    #[must_use]
+    pub fn normals(&self) -> Option<&'a [Vec3]> {
+        match self.vertices {
+            Vertices::Host { normals, .. } => normals,
+            #[cfg(feature = "gpu")]
+            Vertices::Device { .. } => None,
+        }
+    }
 }
 
 /// What samples that no triangle covers show.
@@ -211,162 +295,4 @@ pub struct RenderOutput {
     /// Sample-level visibility keys (`W * H = width*ssaa × height*ssaa`, rows top to
     /// bottom): `(depth << 32) | triangle_id`, `u64::MAX` = empty.
     pub visibility: Vec<u64>,
-}
-
-/// Errors of the render area: bad frame input, camera setup and image encoding.
-#[derive(Debug, thiserror::Error)]
-pub enum RenderError {
-    /// The frame size or supersampling factor is unusable.
-    #[error("invalid frame settings {width}x{height} ssaa {ssaa}: {reason}")]
-    InvalidSettings {
-        /// Requested width.
-        width: u32,
-        /// Requested height.
-        height: u32,
-        /// Requested supersampling factor.
-        ssaa: u32,
-        /// What is wrong.
-        reason: &'static str,
-    },
-    /// A draw item's index list is not a whole number of triangles.
-    #[error("draw item {item}: {len} indices is not a multiple of 3")]
-    IndexCount {
-        /// Draw item.
-        item: usize,
-        /// Number of indices.
-        len: usize,
-    },
-    /// A draw item's index refers past its vertices.
-    #[error("draw item {item}: index {index} at position {position} is out of range for {vertex_count} vertices")]
-    IndexOutOfRange {
-        /// Draw item.
-        item: usize,
-        /// Position in the index list.
-        position: usize,
-        /// The offending index.
-        index: u32,
-        /// Number of vertices.
-        vertex_count: usize,
-    },
-    /// A per-vertex attribute has the wrong number of entries.
-    #[error("draw item {item}: {attribute} has {actual} entries, expected {expected}")]
-    AttributeLength {
-        /// Draw item.
-        item: usize,
-        /// Attribute name (`normals`, `uvs`, `colors`).
-        attribute: &'static str,
-        /// Number of positions.
-        expected: usize,
-        /// Number of entries given.
-        actual: usize,
-    },
-    /// A texture's pixel data does not match its size.
-    #[error("draw item {item}: texture {width}x{height} has {actual} bytes, expected width*height*4 (and a non-zero size)")]
-    TextureSize {
-        /// Draw item.
-        item: usize,
-        /// Texture width.
-        width: u32,
-        /// Texture height.
-        height: u32,
-        /// Bytes given.
-        actual: usize,
-    },
-    /// More triangles than 32-bit triangle ids can name.
-    #[error("frame has {count} triangles, more than the {max} a 32-bit id allows")]
-    TooManyTriangles {
-        /// Triangles in the frame.
-        count: u64,
-        /// The limit.
-        max: u64,
-    },
-    /// A camera parameter is unusable.
-    #[error("invalid camera: {what} = {value}")]
-    InvalidCamera {
-        /// Which parameter.
-        what: &'static str,
-        /// Its value.
-        value: f32,
-    },
-    /// Bounds to frame are empty or not finite.
-    #[error("cannot frame the camera: {reason}")]
-    InvalidBounds {
-        /// What is wrong.
-        reason: &'static str,
-    },
-    /// Two images that must have the same size do not.
-    #[error("image size mismatch: {a_width}x{a_height} vs {b_width}x{b_height}")]
-    SizeMismatch {
-        /// First image width.
-        a_width: u32,
-        /// First image height.
-        a_height: u32,
-        /// Second image width.
-        b_width: u32,
-        /// Second image height.
-        b_height: u32,
-    },
-    /// A frame's pixel buffer does not match its size or the animation's size.
-    #[error("frame {index}: {width}x{height} with {bytes} bytes does not fit an animation of {expected_width}x{expected_height}")]
-    FrameSize {
-        /// Frame number.
-        index: usize,
-        /// Frame width.
-        width: u32,
-        /// Frame height.
-        height: u32,
-        /// Bytes in the frame.
-        bytes: usize,
-        /// The animation's width.
-        expected_width: u32,
-        /// The animation's height.
-        expected_height: u32,
-    },
-    /// A frame-sequence pattern has no `%d` / `%0Nd` placeholder.
-    #[error("frame pattern {pattern:?} needs one %d or %0Nd placeholder")]
-    BadPattern {
-        /// The pattern.
-        pattern: String,
-    },
-    /// Frames per second out of range.
-    #[error("invalid frame rate {fps}: must be in 1..=1000")]
-    InvalidFps {
-        /// Requested rate.
-        fps: u32,
-    },
-    /// An animation got a different number of frames than announced.
-    #[error("animation announced {expected} frames but got {actual}")]
-    FrameCount {
-        /// Announced.
-        expected: usize,
-        /// Written.
-        actual: usize,
-    },
-    /// A file could not be created or written.
-    #[error("cannot write {path}")]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The PNG/APNG encoder failed.
-    #[error("PNG encoding of {path} failed")]
-    Png {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The cause.
-        #[source]
-        source: png::EncodingError,
-    },
-    /// The GIF encoder failed.
-    #[error("GIF encoding of {path} failed")]
-    Gif {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The cause.
-        #[source]
-        source: image::ImageError,
-    },
 }

@@ -1,33 +1,11 @@
 // Shared declarations of the raster and shade modules (docs/render-spec.md is the contract).
 // This text is prepended to raster.wgsl, raster_atomic64.wgsl and shade.wgsl at pipeline
-// creation, so every pass sees the same structs, bindings and triangle setup.
+// creation, so every pass sees the same structs, bindings and triangle setup. It is itself
+// preceded by the declarations src/raster/wgsl.rs generates from the Rust definitions
+// (`Frame`, `Item`, the FLAG_* bits, EMPTY, WORKGROUP and the raster constants).
+// Each function's comment names the Rust function it mirrors (`mirrors:`) or says why it
+// has none (`gpu only:`); src/raster/wgsl.rs lists the same pairs and tests both.
 
-// Per-frame constants. Mirrors `FrameUniform` in src/gpu/raster.rs.
-struct Frame {
-    view_proj: mat4x4<f32>,
-    light1: vec4<f32>,
-    light2: vec4<f32>,
-    // Quantised background channels (the spec's `L`), alpha last.
-    background: vec4<u32>,
-    sample_width: u32,
-    sample_height: u32,
-    width: u32,
-    height: u32,
-    ssaa: u32,
-    vertex_count: u32,
-    triangle_count: u32,
-    item_count: u32,
-    transparent: u32,
-    sample_count: u32,
-    pixel_count: u32,
-    _pad: u32,
-}
-
-// The GPU skinner's vertex layout: position (w = 1) and normal (w = 0).
-struct Vertex {
-    position: vec4<f32>,
-    normal: vec4<f32>,
-}
 
 // A snapped vertex: 24.8 fixed-point screen position, 24-bit depth, validity, clip w.
 struct Projected {
@@ -38,46 +16,21 @@ struct Projected {
     clip_w: f32,
 }
 
-// One draw item. Mirrors `ItemUniform` in src/gpu/raster.rs.
-struct Item {
-    factor: vec4<f32>,
-    tri_start: u32,
-    tri_count: u32,
-    flags: u32,
-    vertex_base: u32,
-    uv_base: u32,
-    color_base: u32,
-    tex_base: u32,
-    tex_width: u32,
-    tex_height: u32,
-    wrap_u: u32,
-    wrap_v: u32,
-    _pad: u32,
-}
-
-const FLAG_DOUBLE_SIDED: u32 = 1u;
-const FLAG_FLIP_WINDING: u32 = 2u;
-const FLAG_NORMALS: u32 = 4u;
-const FLAG_UVS: u32 = 8u;
-const FLAG_COLORS: u32 = 16u;
-const FLAG_TEXTURE: u32 = 32u;
-const FLAG_NEAREST: u32 = 64u;
-
-const EMPTY: u32 = 0xffffffffu;
-
 @group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<storage, read> vertices: array<Vertex>;
+@group(0) @binding(1) var<storage, read> vertices: array<SkinnedVertex>;
 @group(0) @binding(2) var<storage, read_write> projected: array<Projected>;
 @group(0) @binding(3) var<storage, read> indices: array<u32>;
 @group(0) @binding(4) var<storage, read> items: array<Item>;
 
-// Flattens a 2D dispatch (x up to 32768 groups, then rows) of 256-wide workgroups.
+// Flattens a 2D dispatch (x up to 32768 groups, then rows) of WORKGROUP-wide workgroups.
+// gpu only: dispatch indexing.
 fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.y * groups.x * 256u + gid.x;
+    return gid.y * groups.x * WORKGROUP + gid.x;
 }
 
 // The draw item a global triangle id belongs to: the last item whose range starts at or
 // before it (binary search; items are in frame order).
+// gpu only: the CPU keeps the item of each triangle record.
 fn item_of(tri: u32) -> u32 {
     var lo = 0u;
     var hi = frame.item_count;
@@ -107,6 +60,7 @@ struct Setup {
 
 // Triangle setup of the spec: drop invalid, degenerate and culled triangles, then swap
 // vertices 1 and 2 when the signed area is negative.
+// mirrors: rules::setup_triangle, rules::signed_area
 fn setup_triangle(tri: u32, item: Item) -> Setup {
     var s: Setup;
     s.keep = false;
@@ -161,17 +115,21 @@ fn setup_triangle(tri: u32, item: Item) -> Setup {
 }
 
 // The spec's edge function E_ij(P).
+// mirrors: rules::edge_function
 fn edge(xi: i64, yi: i64, xj: i64, yj: i64, px: i64, py: i64) -> i64 {
     return (xj - xi) * (py - yi) - (yj - yi) * (px - xi);
 }
 
 // The top-left rule for the edge i -> j in rasterisation orientation.
+// mirrors: rules::is_top_left
 fn top_left(xi: i64, yi: i64, xj: i64, yj: i64) -> bool {
     let dx = xj - xi;
     let dy = yj - yi;
     return dy < 0li || (dy == 0li && dx > 0li);
 }
 
+// One edge's part of the coverage test.
+// mirrors: rules::covers, rules::edge_weights
 fn inside(w: i64, tl: bool) -> bool {
     return w > 0li || (w == 0li && tl);
 }
@@ -184,9 +142,11 @@ struct Weights {
     w2: i64,
 }
 
+// Edge weights and coverage at the centre of sample (i, j).
+// mirrors: rules::covers, rules::edge_weights
 fn weights_at(s: Setup, i: u32, j: u32) -> Weights {
-    let px = i64(i) * 256li + 128li;
-    let py = i64(j) * 256li + 128li;
+    let px = i64(i) * SUBPIXEL_SCALE + HALF_SAMPLE;
+    let py = i64(j) * SUBPIXEL_SCALE + HALF_SAMPLE;
     var w: Weights;
     w.w0 = edge(s.x1, s.y1, s.x2, s.y2, px, py);
     w.w1 = edge(s.x2, s.y2, s.x0, s.y0, px, py);
@@ -198,16 +158,18 @@ fn weights_at(s: Setup, i: u32, j: u32) -> Weights {
 }
 
 // The spec's integer depth of a covered sample.
+// mirrors: rules::sample_depth
 fn depth_at(s: Setup, w: Weights) -> u32 {
-    let b1 = (w.w1 << 16u) / s.area;
-    let b2 = (w.w2 << 16u) / s.area;
-    var z = s.z0 + ((b1 * (s.z1 - s.z0) + b2 * (s.z2 - s.z0)) >> 16u);
-    z = clamp(z, 0li, 16777215li);
+    let b1 = (w.w1 << BARYCENTRIC_BITS) / s.area;
+    let b2 = (w.w2 << BARYCENTRIC_BITS) / s.area;
+    var z = s.z0 + ((b1 * (s.z1 - s.z0) + b2 * (s.z2 - s.z0)) >> BARYCENTRIC_BITS);
+    z = clamp(z, 0li, DEPTH_MAX_I);
     return u32(z);
 }
 
 // Sample-space bounding box of the triangle's sample centres, clamped to the frame:
 // (i_min, j_min, i_max, j_max); empty when min > max.
+// mirrors: rules::sample_bounds
 fn sample_box(s: Setup) -> vec4<i32> {
     let min_x = i32(min(s.x0, min(s.x1, s.x2)));
     let max_x = i32(max(s.x0, max(s.x1, s.x2)));

@@ -310,7 +310,7 @@ impl Camera {
     /// `xmag`/`ymag`/aspect; near and far are checked by [`Camera::view`]) or a degenerate
     /// matrix.
     pub fn from_gltf(
-        camera: &crate::anim::Camera,
+        camera: &crate::scene::Camera,
         world: Mat4,
         aspect: f32,
     ) -> Result<Camera, RenderError> {
@@ -319,7 +319,7 @@ impl Camera {
             return invalid("aspect", aspect);
         }
         let (projection, near, far) = match *camera {
-            crate::anim::Camera::Perspective {
+            crate::scene::Camera::Perspective {
                 yfov,
                 aspect: file_aspect,
                 znear,
@@ -331,7 +331,7 @@ impl Camera {
                 }
                 (Projection::Perspective { fov_y }, znear, zfar)
             }
-            crate::anim::Camera::Orthographic {
+            crate::scene::Camera::Orthographic {
                 xmag,
                 ymag,
                 znear,
@@ -447,7 +447,7 @@ mod tests {
 
     #[test]
     fn gltf_camera_looks_down_local_negative_z() {
-        let gltf = crate::anim::Camera::Perspective {
+        let gltf = crate::scene::Camera::Perspective {
             yfov: 0.8,
             aspect: None,
             znear: 0.1,
@@ -477,7 +477,7 @@ mod tests {
     #[test]
     fn gltf_orthographic_matches_the_spec_matrix_with_unit_depth() {
         // Eye at z = 5 looking down −Z; frame aspect = xmag / ymag, so no widening.
-        let gltf = crate::anim::Camera::Orthographic {
+        let gltf = crate::scene::Camera::Orthographic {
             xmag: 3.0,
             ymag: 2.0,
             znear: 1.0,
@@ -513,7 +513,7 @@ mod tests {
 
     #[test]
     fn gltf_orthographic_widens_to_the_frame_aspect() {
-        let gltf = crate::anim::Camera::Orthographic {
+        let gltf = crate::scene::Camera::Orthographic {
             xmag: 3.0,
             ymag: 2.0,
             znear: 0.0,
@@ -543,7 +543,7 @@ mod tests {
             glam::Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
             Vec3::new(5.0, 0.0, 0.0),
         );
-        let gltf = crate::anim::Camera::Orthographic {
+        let gltf = crate::scene::Camera::Orthographic {
             xmag: 2.0,
             ymag: 2.0,
             znear: 1.0,
@@ -569,7 +569,7 @@ mod tests {
 
     #[test]
     fn perspective_depth_is_zero_at_near_and_one_at_far() {
-        let gltf = crate::anim::Camera::Perspective {
+        let gltf = crate::scene::Camera::Perspective {
             yfov: 0.9,
             aspect: None,
             znear: 0.5,
@@ -587,18 +587,18 @@ mod tests {
 
     #[test]
     fn unusable_orthographic_cameras_are_errors() {
-        let good = crate::anim::Camera::Orthographic {
+        let good = crate::scene::Camera::Orthographic {
             xmag: 1.0,
             ymag: 1.0,
             znear: 0.0,
             zfar: 10.0,
         };
         let world = Mat4::from_translation(Vec3::Z);
-        let view_of = |c: crate::anim::Camera| {
+        let view_of = |c: crate::scene::Camera| {
             Camera::from_gltf(&c, world, 1.0).and_then(|cam| cam.view(4, 4))
         };
         assert!(view_of(good).is_ok(), "znear = 0 is allowed");
-        let with = |xmag, ymag, znear, zfar| crate::anim::Camera::Orthographic {
+        let with = |xmag, ymag, znear, zfar| crate::scene::Camera::Orthographic {
             xmag,
             ymag,
             znear,

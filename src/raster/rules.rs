@@ -14,6 +14,8 @@ pub const SUBPIXEL_SCALE: i64 = 1 << SUBPIXEL_BITS;
 pub const GUARD_BAND: i64 = 1 << 22;
 /// Largest depth value (24 bits).
 pub const DEPTH_MAX: u32 = (1 << 24) - 1;
+/// Fraction bits of the integer barycentrics the depth interpolation uses.
+pub const BARYCENTRIC_BITS: u32 = 16;
 /// The visibility key of a sample no triangle covers.
 pub const EMPTY_KEY: u64 = u64::MAX;
 
@@ -73,8 +75,9 @@ pub fn snap_clip(clip: Vec4, sample_width: u32, sample_height: u32) -> Option<Sn
     }
     let sx = (ndc_x * 0.5 + 0.5) * sample_width as f32;
     let sy = (0.5 - ndc_y * 0.5) * sample_height as f32;
-    let fx = (sx * 256.0 + 0.5).floor();
-    let fy = (sy * 256.0 + 0.5).floor();
+    let scale = SUBPIXEL_SCALE as f32;
+    let fx = (sx * scale + 0.5).floor();
+    let fy = (sy * scale + 0.5).floor();
     // The guard band is tested on the float value, before the conversion could saturate.
     let band = GUARD_BAND as f32;
     if fx.is_nan() || fy.is_nan() || fx.abs() > band || fy.abs() > band {
@@ -82,7 +85,7 @@ pub fn snap_clip(clip: Vec4, sample_width: u32, sample_height: u32) -> Option<Sn
     }
     // Above 0.5 the f32 product is an integer and `+ 0.5` is a tie that rounds to even, so
     // ndc.z = 1 gives 2^24: the clamp keeps Z within 24 bits.
-    let fz = (ndc_z * 16_777_215.0 + 0.5).floor();
+    let fz = (ndc_z * DEPTH_MAX as f32 + 0.5).floor();
     Some(SnappedVertex {
         x: fx as i32,
         y: fy as i32,
@@ -249,10 +252,10 @@ pub fn covers(tri: &TriangleSetup, w: [i64; 3]) -> bool {
 #[inline]
 #[must_use]
 pub fn sample_depth(tri: &TriangleSetup, w: [i64; 3]) -> u32 {
-    let b1 = (w[1] << 16) / tri.area;
-    let b2 = (w[2] << 16) / tri.area;
+    let b1 = (w[1] << BARYCENTRIC_BITS) / tri.area;
+    let b2 = (w[2] << BARYCENTRIC_BITS) / tri.area;
     let [z0, z1, z2] = tri.v.map(|s| i64::from(s.z));
-    let z = z0 + ((b1 * (z1 - z0) + b2 * (z2 - z0)) >> 16);
+    let z = z0 + ((b1 * (z1 - z0) + b2 * (z2 - z0)) >> BARYCENTRIC_BITS);
     z.clamp(0, i64::from(DEPTH_MAX)) as u32
 }
 

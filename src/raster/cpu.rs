@@ -3,11 +3,11 @@
 use glam::{Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
-use super::raster::{
+use super::rules::{
     self, edge_weights, sample_center, ProjectedVertex, SnappedVertex, TriangleSetup, EMPTY_KEY,
 };
 use super::shade::{self, Sampler};
-use super::{srgb, DrawItem, FrameSettings, RenderError, RenderOutput, View};
+use super::{srgb, validate_frame, DrawItem, FrameSettings, RenderError, RenderOutput, View};
 
 /// Sample rows per raster band: the unit of parallel work of the visibility pass.
 const BAND_ROWS: u32 = 16;
@@ -70,6 +70,13 @@ impl CpuRenderer {
         out: &mut RenderOutput,
     ) -> Result<(), RenderError> {
         validate_frame(items, settings)?;
+        #[cfg(feature = "gpu")]
+        if let Some(item) = items
+            .iter()
+            .position(|i| matches!(i.vertices, super::Vertices::Device { .. }))
+        {
+            return Err(RenderError::DeviceVertices { item });
+        }
         let sw = settings.sample_width();
         let sh = settings.sample_height();
         self.project(items, view, sw, sh);
@@ -104,7 +111,7 @@ impl CpuRenderer {
         for item in items {
             self.vertex_offsets.push(vertices);
             self.triangle_offsets.push(triangles);
-            vertices += item.positions.len();
+            vertices += item.vertices.count();
             triangles += item.indices.len() / 3;
         }
         self.vertex_offsets.push(vertices);
@@ -117,11 +124,11 @@ impl CpuRenderer {
         self.projected.resize(vertices, placeholder);
         let mut rest = self.projected.as_mut_slice();
         for item in items {
-            let (mine, tail) = rest.split_at_mut(item.positions.len());
+            let (mine, tail) = rest.split_at_mut(item.vertices.count());
             rest = tail;
             mine.par_iter_mut()
-                .zip(item.positions.par_iter())
-                .for_each(|(slot, &p)| *slot = raster::project_vertex(&view.view_proj, p, sw, sh));
+                .zip(item.positions().par_iter())
+                .for_each(|(slot, &p)| *slot = rules::project_vertex(&view.view_proj, p, sw, sh));
         }
     }
 
@@ -147,7 +154,7 @@ impl CpuRenderer {
                 let (Some(a), Some(b), Some(c)) = (snapped(0), snapped(1), snapped(2)) else {
                     return;
                 };
-                *slot = raster::setup_triangle(
+                *slot = rules::setup_triangle(
                     [a, b, c],
                     item.flip_winding,
                     item.material.double_sided,
@@ -192,7 +199,7 @@ impl CpuRenderer {
                 let row0 = band as u32 * BAND_ROWS;
                 for &id in ids {
                     if let Some(record) = &self.triangles[id as usize] {
-                        raster::raster_triangle(&record.setup, id, rows, row0, sw);
+                        rules::raster_triangle(&record.setup, id, rows, row0, sw);
                     }
                 }
             });
@@ -282,11 +289,11 @@ pub fn shade_triangle_sample(
     view: &View,
     decode: &[f32; 256],
 ) -> Vec3 {
-    let mut n = match item.normals {
+    let mut n = match item.normals() {
         Some(normals) => shade::normalize_or_zero(
             b[0] * normals[v[0]] + b[1] * normals[v[1]] + b[2] * normals[v[2]],
         ),
-        None => shade::face_normal(v.map(|k| item.positions[k]), item.flip_winding),
+        None => shade::face_normal(v.map(|k| item.positions()[k]), item.flip_winding),
     };
     if !front {
         n = -n;
@@ -312,89 +319,6 @@ pub fn shade_triangle_sample(
     base.truncate() * light
 }
 
-/// Checks settings and draw items before rendering: ssaa ∈ {1, 2, 4}, a non-empty frame
-/// within [`FrameSettings::MAX_SAMPLE_SIDE`] samples per side, index lists of whole
-/// triangles within range, attributes as long as the positions, textures whose bytes match
-/// their size, and at most `u32::MAX` triangles.
-///
-/// # Errors
-/// The first rule broken, as a [`RenderError`].
-pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<(), RenderError> {
-    let bad = |reason| RenderError::InvalidSettings {
-        width: settings.width,
-        height: settings.height,
-        ssaa: settings.ssaa,
-        reason,
-    };
-    if !matches!(settings.ssaa, 1 | 2 | 4) {
-        return Err(bad("ssaa must be 1, 2 or 4"));
-    }
-    if settings.width == 0 || settings.height == 0 {
-        return Err(bad("width and height must be positive"));
-    }
-    let max = FrameSettings::MAX_SAMPLE_SIDE;
-    if settings.sample_width() > max || settings.sample_height() > max {
-        return Err(bad("width*ssaa and height*ssaa must be at most 16384"));
-    }
-    let mut triangles = 0u64;
-    for (index, item) in items.iter().enumerate() {
-        let n = item.positions.len();
-        if item.indices.len() % 3 != 0 {
-            return Err(RenderError::IndexCount {
-                item: index,
-                len: item.indices.len(),
-            });
-        }
-        if let Some((position, &bad_index)) = item
-            .indices
-            .iter()
-            .enumerate()
-            .find(|(_, &i)| i as usize >= n)
-        {
-            return Err(RenderError::IndexOutOfRange {
-                item: index,
-                position,
-                index: bad_index,
-                vertex_count: n,
-            });
-        }
-        let lengths = [
-            ("normals", item.normals.map(<[Vec3]>::len)),
-            ("uvs", item.uvs.map(<[Vec2]>::len)),
-            ("colors", item.colors.map(<[Vec4]>::len)),
-        ];
-        for (attribute, len) in lengths {
-            if let Some(actual) = len.filter(|&l| l != n) {
-                return Err(RenderError::AttributeLength {
-                    item: index,
-                    attribute,
-                    expected: n,
-                    actual,
-                });
-            }
-        }
-        if let Some(image) = item.texture {
-            let expected = image.width as usize * image.height as usize * 4;
-            if image.width == 0 || image.height == 0 || image.rgba8.len() != expected {
-                return Err(RenderError::TextureSize {
-                    item: index,
-                    width: image.width,
-                    height: image.height,
-                    actual: image.rgba8.len(),
-                });
-            }
-        }
-        triangles += (item.indices.len() / 3) as u64;
-    }
-    if triangles > u64::from(u32::MAX) {
-        return Err(RenderError::TooManyTriangles {
-            count: triangles,
-            max: u64::from(u32::MAX),
-        });
-    }
-    Ok(())
-}
-
 /// The snapped vertices of every triangle of a frame, for tests that compare the raster
 /// inputs of two paths: `None` where a vertex is invalid.
 #[must_use]
@@ -403,10 +327,10 @@ pub fn snapped_vertices(
     view: &View,
     settings: &FrameSettings,
 ) -> Vec<Option<SnappedVertex>> {
-    item.positions
+    item.positions()
         .iter()
         .map(|&p| {
-            raster::project_vertex(
+            rules::project_vertex(
                 &view.view_proj,
                 p,
                 settings.sample_width(),

@@ -1,11 +1,19 @@
-//! The plain data of a loaded rig: what [`crate::gltf_import`] produces and everything else
-//! consumes. No `gltf` types appear here.
+//! The rig document: the plain data of a loaded glTF file, what [`crate::import`] produces
+//! and everything else consumes (nodes, scenes, skins, meshes, materials, images, cameras
+//! and clips), plus the one instance list ([`Instance`], [`Rig::instances`]) that the CPU
+//! poser, the GPU skinner and the draw-item builders all walk. No `gltf` types appear here.
 //!
 //! Conventions: nodes are ordered parent before child (`nodes[i].parent < i`), every index
 //! below is into this rig's own arrays, and `gltf_index` keeps the file's numbering for
 //! messages and output.
 
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+
+mod error;
+mod instances;
+
+pub use error::SceneError;
+pub use instances::Instance;
 
 /// A node's local transform as translation, rotation, scale: `M = T · R · S`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -400,17 +408,33 @@ impl Rig {
     /// nodes when the file has no scene.
     #[must_use]
     pub fn scene_nodes(&self) -> Vec<usize> {
-        let Some(scene) = self.default_scene.and_then(|s| self.scenes.get(s)) else {
-            return (0..self.nodes.len()).collect();
-        };
+        let in_scene = self.default_scene_membership();
+        (0..self.nodes.len()).filter(|&i| in_scene[i]).collect()
+    }
+
+    /// Which nodes belong to the default scene (one flag per node): those reachable from
+    /// its roots, or every node when the file has no scene.
+    #[must_use]
+    pub fn default_scene_membership(&self) -> Vec<bool> {
+        match self.default_scene.and_then(|s| self.scenes.get(s)) {
+            Some(scene) => self.scene_membership(scene),
+            None => vec![true; self.nodes.len()],
+        }
+    }
+
+    /// Which nodes belong to `scene` (one flag per node): every node reachable from its
+    /// roots through `children`. Out-of-range indices are ignored, and each node is visited
+    /// once, so a malformed hierarchy cannot make this loop.
+    #[must_use]
+    pub fn scene_membership(&self, scene: &Scene) -> Vec<bool> {
         let mut in_scene = vec![false; self.nodes.len()];
         let mut stack: Vec<usize> = scene.roots.clone();
         while let Some(n) = stack.pop() {
-            if !in_scene[n] {
+            if n < in_scene.len() && !in_scene[n] {
                 in_scene[n] = true;
                 stack.extend(self.nodes[n].children.iter().copied());
             }
         }
-        (0..self.nodes.len()).filter(|&i| in_scene[i]).collect()
+        in_scene
     }
 }

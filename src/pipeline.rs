@@ -1,0 +1,449 @@
+//! One frame pipeline: evaluate the clips, skin, build the draw items, place the camera and
+//! render, on the CPU or on the GPU, with every buffer reused from frame to frame. The CLI,
+//! the test helpers, the benches and the examples all render through it, so the steps and
+//! their order are written once.
+//!
+//! ```text
+//!  PoseRequest ──▶ Evaluator ──▶ FramePose ─┬─ CPU: ScenePoser ──▶ draw_items ──▶ CpuRenderer
+//!                  (always CPU)             └─ GPU: GpuSkinner ──▶ skinned_draw_items ──▶ GpuRenderer
+//!                                   CameraSource (framed bounds | glTF camera node) ──▶ View
+//! ```
+//!
+//! Animation always runs on the CPU, so both backends render bit-identical poses. Framing a
+//! clip ([`FramePipeline::clip_bounds`]) poses on the CPU too: the bounds of every posed
+//! vertex over at most [`MAX_FRAMING_TIMES`] evenly spread times.
+
+use crate::anim::{AnimError, Evaluator, FramePose, PoseRequest};
+#[cfg(feature = "gpu")]
+use crate::gpu::{GpuContext, GpuError};
+use crate::raster::{
+    posed_bounds, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderError,
+    RenderOutput, View,
+};
+#[cfg(feature = "gpu")]
+use crate::raster::{skinned_draw_items, GpuRenderer};
+use crate::scene::Rig;
+#[cfg(feature = "gpu")]
+use crate::skin::GpuSkinner;
+use crate::skin::{ScenePoser, SkinError, SkinningMethod};
+
+/// Most times [`FramePipeline::clip_bounds`] poses: longer lists are strided evenly.
+pub const MAX_FRAMING_TIMES: usize = 256;
+
+/// Errors of a pipeline step, each naming the step and the time.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// Evaluating the clips failed.
+    #[error("evaluating the pose at t = {time}")]
+    Evaluate {
+        /// The frame's time.
+        time: f32,
+        /// The cause.
+        #[source]
+        source: AnimError,
+    },
+    /// Skinning on the CPU failed.
+    #[error("skinning at t = {time}")]
+    Skin {
+        /// The frame's time.
+        time: f32,
+        /// The cause.
+        #[source]
+        source: SkinError,
+    },
+    /// Rendering on the CPU failed (bad settings or items).
+    #[error("rendering t = {time}")]
+    Render {
+        /// The frame's time.
+        time: f32,
+        /// The cause.
+        #[source]
+        source: RenderError,
+    },
+    /// A glTF camera could not be placed.
+    #[error("camera {camera}")]
+    Camera {
+        /// The camera index.
+        camera: usize,
+        /// The cause.
+        #[source]
+        source: RenderError,
+    },
+    /// The camera cannot frame the bounds (or the view is unusable).
+    #[error(transparent)]
+    View(RenderError),
+    /// A glTF camera index out of range, or a camera no node of the default scene uses.
+    #[error("camera {camera}: {reason}")]
+    NoCamera {
+        /// The camera index.
+        camera: usize,
+        /// Why.
+        reason: String,
+    },
+    /// There is nothing to frame: no posed vertex at any time.
+    #[error("the default scene has no mesh to render")]
+    NothingToFrame,
+    /// GPU skinning failed.
+    #[cfg(feature = "gpu")]
+    #[error("GPU skinning at t = {time}")]
+    GpuSkin {
+        /// The frame's time.
+        time: f32,
+        /// The cause.
+        #[source]
+        source: GpuError,
+    },
+    /// GPU rendering failed.
+    #[cfg(feature = "gpu")]
+    #[error("GPU rendering t = {time}")]
+    GpuRender {
+        /// The frame's time.
+        time: f32,
+        /// The cause.
+        #[source]
+        source: GpuError,
+    },
+}
+
+impl PipelineError {
+    /// Whether the GPU failed (a caller may go on on the CPU).
+    #[must_use]
+    pub fn is_gpu(&self) -> bool {
+        #[cfg(feature = "gpu")]
+        if matches!(self, Self::GpuSkin { .. } | Self::GpuRender { .. }) {
+            return true;
+        }
+        false
+    }
+}
+
+/// Where a frame's view comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CameraSource {
+    /// One view for every frame (a camera framed on the clip's bounds, or a caller's).
+    Fixed(View),
+    /// A glTF camera, placed each frame by its node's world matrix.
+    Gltf {
+        /// Index into [`Rig::cameras`].
+        camera: usize,
+        /// The node that carries it.
+        node: usize,
+    },
+}
+
+impl CameraSource {
+    /// A fixed view framing `bounds` as [`Camera::frame`] does, for `width × height`.
+    ///
+    /// # Errors
+    /// [`PipelineError::View`] for empty or non-finite bounds or an unusable framing.
+    pub fn framed(
+        bounds: &Aabb,
+        framing: &Framing,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, PipelineError> {
+        let camera = Camera::frame(bounds, framing, width, height).map_err(PipelineError::View)?;
+        Ok(Self::Fixed(
+            camera.view(width, height).map_err(PipelineError::View)?,
+        ))
+    }
+
+    /// The glTF camera `camera`, carried by the first node of the default scene that uses
+    /// it.
+    ///
+    /// # Errors
+    /// [`PipelineError::NoCamera`] when the index is out of range or no node of the default
+    /// scene carries the camera.
+    pub fn gltf(rig: &Rig, camera: usize) -> Result<Self, PipelineError> {
+        if camera >= rig.cameras.len() {
+            return Err(PipelineError::NoCamera {
+                camera,
+                reason: format!("the file has {} cameras", rig.cameras.len()),
+            });
+        }
+        let node = rig
+            .scene_nodes()
+            .into_iter()
+            .find(|&n| rig.nodes[n].camera == Some(camera))
+            .ok_or_else(|| PipelineError::NoCamera {
+                camera,
+                reason: "no node of the default scene uses it".to_owned(),
+            })?;
+        Ok(Self::Gltf { camera, node })
+    }
+
+    /// The view of one frame of `settings`' size.
+    ///
+    /// # Errors
+    /// [`PipelineError::Camera`] when a glTF camera cannot be placed,
+    /// [`PipelineError::View`] when its view is unusable.
+    pub fn view(
+        &self,
+        rig: &Rig,
+        frame: &FramePose,
+        settings: &FrameSettings,
+    ) -> Result<View, PipelineError> {
+        match *self {
+            Self::Fixed(view) => Ok(view),
+            Self::Gltf { camera, node } => {
+                let (w, h) = (settings.width, settings.height);
+                let world = frame.world.get(node).copied().unwrap_or_default();
+                let placed = Camera::from_gltf(&rig.cameras[camera], world, w as f32 / h as f32)
+                    .map_err(|source| PipelineError::Camera { camera, source })?;
+                placed.view(w, h).map_err(PipelineError::View)
+            }
+        }
+    }
+}
+
+/// The backend-specific half of a pipeline.
+enum Backend<'r> {
+    Cpu(CpuRenderer),
+    #[cfg(feature = "gpu")]
+    Gpu {
+        ctx: &'r GpuContext,
+        skinner: GpuSkinner,
+        renderer: GpuRenderer,
+    },
+    #[cfg(not(feature = "gpu"))]
+    #[allow(dead_code)]
+    Never(std::marker::PhantomData<&'r ()>),
+}
+
+/// Renders frames of one rig: evaluator, poser, renderer and their buffers live here and
+/// are reused, so a warm pipeline renders a sequence without reallocating.
+pub struct FramePipeline<'r> {
+    rig: &'r Rig,
+    evaluator: Evaluator,
+    /// Poses on the CPU: the CPU backend's skinning, and framing on both backends.
+    poser: ScenePoser,
+    /// The capacity of the draw-item list, kept between frames (see [`reuse`]).
+    items: Vec<DrawItem<'static>>,
+    backend: Backend<'r>,
+}
+
+impl std::fmt::Debug for FramePipeline<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FramePipeline")
+            .field("backend", &if self.is_gpu() { "gpu" } else { "cpu" })
+            .finish_non_exhaustive()
+    }
+}
+
+/// An empty vector of another lifetime with the same allocation: draw items borrow the
+/// frame's buffers, so the list cannot outlive a frame, but its capacity can (collecting an
+/// emptied vector's `into_iter` into a vector of a same-sized type reuses the allocation).
+fn reuse<'b>(mut items: Vec<DrawItem<'_>>) -> Vec<DrawItem<'b>> {
+    items.clear();
+    items.into_iter().map(|_| unreachable!("emptied")).collect()
+}
+
+impl<'r> FramePipeline<'r> {
+    /// A pipeline that skins and renders on the CPU.
+    #[must_use]
+    pub fn cpu(rig: &'r Rig) -> Self {
+        Self::with_backend(rig, Backend::Cpu(CpuRenderer::new()))
+    }
+
+    /// A pipeline that skins and renders on `ctx`'s device (animation stays on the CPU).
+    ///
+    /// # Errors
+    /// What [`GpuSkinner::new`] and [`GpuRenderer::new`] report.
+    #[cfg(feature = "gpu")]
+    pub fn gpu(rig: &'r Rig, ctx: &'r GpuContext) -> Result<Self, GpuError> {
+        let skinner = GpuSkinner::new(ctx, rig)?;
+        let renderer = GpuRenderer::new(ctx)?;
+        Ok(Self::with_backend(
+            rig,
+            Backend::Gpu {
+                ctx,
+                skinner,
+                renderer,
+            },
+        ))
+    }
+
+    fn with_backend(rig: &'r Rig, backend: Backend<'r>) -> Self {
+        Self {
+            rig,
+            evaluator: Evaluator::new(rig),
+            poser: ScenePoser::new(rig),
+            items: Vec::new(),
+            backend,
+        }
+    }
+
+    /// The rig this pipeline renders.
+    #[must_use]
+    pub fn rig(&self) -> &'r Rig {
+        self.rig
+    }
+
+    /// Whether frames are skinned and rendered on the GPU.
+    #[must_use]
+    pub fn is_gpu(&self) -> bool {
+        !matches!(self.backend, Backend::Cpu(_))
+    }
+
+    /// Evaluates one pose.
+    ///
+    /// # Errors
+    /// [`PipelineError::Evaluate`].
+    pub fn evaluate(&mut self, request: &PoseRequest) -> Result<&FramePose, PipelineError> {
+        self.evaluator
+            .evaluate(self.rig, request)
+            .map_err(|source| PipelineError::Evaluate {
+                time: request.time,
+                source,
+            })
+    }
+
+    /// The bounds of every posed vertex (points and lines included) over `times`, for every
+    /// method in `methods`: `request` at each time, at most [`MAX_FRAMING_TIMES`] of them
+    /// (longer lists are strided evenly, the first time always included).
+    ///
+    /// # Errors
+    /// [`PipelineError::Evaluate`] or [`PipelineError::Skin`] from a step,
+    /// [`PipelineError::NothingToFrame`] when no vertex was posed.
+    pub fn clip_bounds(
+        &mut self,
+        request: &PoseRequest,
+        times: &[f32],
+        methods: &[SkinningMethod],
+    ) -> Result<Aabb, PipelineError> {
+        let stride = times.len().div_ceil(MAX_FRAMING_TIMES).max(1);
+        let mut bounds = Aabb::EMPTY;
+        for &time in times.iter().step_by(stride) {
+            let at = PoseRequest { time, ..*request };
+            let frame = self
+                .evaluator
+                .evaluate(self.rig, &at)
+                .map_err(|source| PipelineError::Evaluate { time, source })?;
+            for &method in methods {
+                let posed = self
+                    .poser
+                    .pose(self.rig, frame, method)
+                    .map_err(|source| PipelineError::Skin { time, source })?;
+                bounds = bounds.union(posed_bounds(posed));
+            }
+        }
+        if bounds.is_empty() {
+            return Err(PipelineError::NothingToFrame);
+        }
+        Ok(bounds)
+    }
+
+    /// Renders one frame of `request` skinned with `method` into `out`, reusing its
+    /// buffers.
+    ///
+    /// # Errors
+    /// The failing step's [`PipelineError`]; `out` is then left unspecified.
+    pub fn render(
+        &mut self,
+        request: &PoseRequest,
+        method: SkinningMethod,
+        camera: &CameraSource,
+        settings: &FrameSettings,
+        out: &mut RenderOutput,
+    ) -> Result<(), PipelineError> {
+        let time = request.time;
+        let rig = self.rig;
+        let frame = self
+            .evaluator
+            .evaluate(rig, request)
+            .map_err(|source| PipelineError::Evaluate { time, source })?;
+        let view = camera.view(rig, frame, settings)?;
+        let mut items = reuse(std::mem::take(&mut self.items));
+        let result = match &mut self.backend {
+            Backend::Cpu(renderer) => {
+                let posed = self
+                    .poser
+                    .pose(rig, frame, method)
+                    .map_err(|source| PipelineError::Skin { time, source })?;
+                crate::raster::extend_draw_items(rig, posed, &mut items);
+                renderer
+                    .render(&items, &view, settings, out)
+                    .map_err(|source| PipelineError::Render { time, source })
+            }
+            #[cfg(feature = "gpu")]
+            Backend::Gpu {
+                ctx,
+                skinner,
+                renderer,
+            } => {
+                skinner
+                    .skin(ctx, frame, method)
+                    .map_err(|source| PipelineError::GpuSkin { time, source })?;
+                items.extend(skinned_draw_items(rig, skinner, frame));
+                renderer
+                    .render_into(ctx, &items, &view, settings, out)
+                    .map_err(|source| PipelineError::GpuRender { time, source })
+            }
+            #[cfg(not(feature = "gpu"))]
+            Backend::Never(_) => unreachable!("no such backend"),
+        };
+        self.items = reuse(items);
+        result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::anim::ClipWeight;
+
+    #[test]
+    fn a_pipeline_frames_and_renders_a_rig_and_reuses_its_item_list() {
+        let glb = crate::authoring::rigs::character().expect("bundled rig builds");
+        let rig = crate::import::load_slice(&glb, None).expect("bundled rig loads");
+        let clips = [ClipWeight {
+            clip: rig.find_clip("walk").expect("walk clip"),
+            weight: 1.0,
+        }];
+        let mut pipeline = FramePipeline::cpu(&rig);
+        let request = PoseRequest::new(&clips, 0.25);
+        let bounds = pipeline
+            .clip_bounds(&request, &[0.0, 0.5, 1.0], &[SkinningMethod::Dqs])
+            .unwrap();
+        let settings = FrameSettings {
+            width: 32,
+            height: 32,
+            ssaa: 1,
+            ..FrameSettings::default()
+        };
+        let camera = CameraSource::framed(&bounds, &Framing::default(), 32, 32).unwrap();
+        let mut out = RenderOutput::default();
+        pipeline
+            .render(&request, SkinningMethod::Dqs, &camera, &settings, &mut out)
+            .unwrap();
+        let covered = out.visibility.iter().filter(|&&k| k != u64::MAX).count();
+        assert!(covered > 0, "the character covers part of the frame");
+        let capacity = pipeline.items.capacity();
+        assert!(capacity > 0, "the item list keeps its allocation");
+        let first = out.clone();
+        pipeline
+            .render(&request, SkinningMethod::Dqs, &camera, &settings, &mut out)
+            .unwrap();
+        assert_eq!(out, first, "a warm pipeline renders the same frame");
+        assert_eq!(pipeline.items.capacity(), capacity);
+    }
+
+    #[test]
+    fn errors_name_the_step() {
+        let rig = Rig::default();
+        let mut pipeline = FramePipeline::cpu(&rig);
+        let request = PoseRequest::new(&[], 0.0);
+        let err = pipeline
+            .clip_bounds(&request, &[0.0], &[SkinningMethod::Dqs])
+            .unwrap_err();
+        assert!(matches!(err, PipelineError::NothingToFrame), "{err}");
+        assert!(!err.is_gpu());
+        let err = CameraSource::gltf(&rig, 0).unwrap_err();
+        assert_eq!(err.to_string(), "camera 0: the file has 0 cameras");
+        let bad = PoseRequest::new(&[], f32::NAN);
+        assert!(matches!(
+            pipeline.evaluate(&bad),
+            Err(PipelineError::Evaluate { .. })
+        ));
+    }
+}

@@ -1,0 +1,176 @@
+//! The one validation of a frame, run by both renderers before anything else, so that the
+//! CPU and the GPU give the same error for the same bad settings or items.
+
+use glam::{Vec2, Vec4};
+
+use super::{DrawItem, FrameSettings, RenderError};
+
+/// Most triangles in one frame: ids run from 0 to `MAX_TRIANGLES − 1`, below `u32::MAX`,
+/// which the GPU's two-pass visibility path reserves for "no triangle".
+pub const MAX_TRIANGLES: u64 = u32::MAX as u64 - 1;
+
+/// Checks settings and draw items before rendering, in this order, returning the first
+/// rule broken:
+///
+/// 1. `ssaa ∈ {1, 2, 4}`;
+/// 2. a non-empty frame (`width, height > 0`);
+/// 3. at most [`FrameSettings::MAX_SAMPLE_SIDE`] samples per side;
+/// 4. per item, in item order: whole triangles (`indices.len() % 3 == 0`), every index
+///    below the vertex count, normals, UVs and colours as long as the vertices, and a
+///    texture whose bytes match its non-zero size;
+/// 5. at most [`MAX_TRIANGLES`] triangles and fewer than `u32::MAX` vertices in the frame.
+///
+/// GPU vertex buffers are further checked by the GPU renderer against the device (usage,
+/// size); the CPU renderer rejects them with [`RenderError::DeviceVertices`].
+///
+/// # Errors
+/// The first rule broken, as a [`RenderError`].
+pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<(), RenderError> {
+    let bad = |reason| RenderError::InvalidSettings {
+        width: settings.width,
+        height: settings.height,
+        ssaa: settings.ssaa,
+        reason,
+    };
+    if !matches!(settings.ssaa, 1 | 2 | 4) {
+        return Err(bad("ssaa must be 1, 2 or 4"));
+    }
+    if settings.width == 0 || settings.height == 0 {
+        return Err(bad("width and height must be positive"));
+    }
+    let max = FrameSettings::MAX_SAMPLE_SIDE;
+    if settings.sample_width() > max || settings.sample_height() > max {
+        return Err(bad("width*ssaa and height*ssaa must be at most 16384"));
+    }
+    let mut triangles = 0u64;
+    let mut vertices = 0u64;
+    for (index, item) in items.iter().enumerate() {
+        let n = item.vertices.count();
+        if item.indices.len() % 3 != 0 {
+            return Err(RenderError::IndexCount {
+                item: index,
+                len: item.indices.len(),
+            });
+        }
+        if let Some((position, &bad_index)) = item
+            .indices
+            .iter()
+            .enumerate()
+            .find(|(_, &i)| i as usize >= n)
+        {
+            return Err(RenderError::IndexOutOfRange {
+                item: index,
+                position,
+                index: bad_index,
+                vertex_count: n,
+            });
+        }
+        let lengths = [
+            ("normals", item.normals().map(<[_]>::len)),
+            ("uvs", item.uvs.map(<[Vec2]>::len)),
+            ("colors", item.colors.map(<[Vec4]>::len)),
+        ];
+        for (attribute, len) in lengths {
+            if let Some(actual) = len.filter(|&l| l != n) {
+                return Err(RenderError::AttributeLength {
+                    item: index,
+                    attribute,
+                    expected: n,
+                    actual,
+                });
+            }
+        }
+        if let Some(image) = item.texture {
+            let expected = u64::from(image.width) * u64::from(image.height) * 4;
+            if image.width == 0 || image.height == 0 || image.rgba8.len() as u64 != expected {
+                return Err(RenderError::TextureSize {
+                    item: index,
+                    width: image.width,
+                    height: image.height,
+                    actual: image.rgba8.len(),
+                });
+            }
+        }
+        triangles += (item.indices.len() / 3) as u64;
+        vertices += n as u64;
+    }
+    if triangles > MAX_TRIANGLES || vertices >= u64::from(u32::MAX) {
+        return Err(RenderError::TooManyTriangles {
+            count: triangles,
+            max: MAX_TRIANGLES,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::Vertices;
+    use crate::scene::Material;
+    use glam::Vec3;
+
+    fn settings(width: u32, height: u32, ssaa: u32) -> FrameSettings {
+        FrameSettings {
+            width,
+            height,
+            ssaa,
+            ..FrameSettings::default()
+        }
+    }
+
+    #[test]
+    fn settings_rules_apply_in_their_documented_order() {
+        // Both an empty frame and a bad ssaa: the ssaa rule comes first, on every backend.
+        let err = validate_frame(&[], &settings(0, 4, 3)).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "invalid frame settings 0x4 ssaa 3: ssaa must be 1, 2 or 4"
+        );
+        let err = validate_frame(&[], &settings(0, 4, 2)).unwrap_err();
+        assert!(err
+            .to_string()
+            .ends_with("width and height must be positive"));
+        let err = validate_frame(&[], &settings(8192, 4, 4)).unwrap_err();
+        assert!(err.to_string().ends_with("must be at most 16384"));
+        assert!(validate_frame(&[], &settings(4096, 4, 4)).is_ok());
+    }
+
+    #[test]
+    fn item_rules_name_the_item() {
+        let positions = [Vec3::ZERO; 3];
+        let material = Material::default();
+        let item = DrawItem {
+            vertices: Vertices::Host {
+                positions: &positions,
+                normals: None,
+            },
+            uvs: Some(&[Vec2::ZERO; 2]),
+            colors: None,
+            indices: &[0, 1, 2],
+            material: &material,
+            texture: None,
+            flip_winding: false,
+        };
+        let err = validate_frame(&[item, item], &settings(4, 4, 1)).unwrap_err();
+        assert!(matches!(
+            err,
+            RenderError::AttributeLength {
+                item: 0,
+                attribute: "uvs",
+                expected: 3,
+                actual: 2
+            }
+        ));
+        let indices = [0, 1, 3];
+        let item = DrawItem {
+            uvs: None,
+            indices: &indices,
+            ..item
+        };
+        assert!(matches!(
+            validate_frame(&[item], &settings(4, 4, 1)),
+            Err(RenderError::IndexOutOfRange { index: 3, .. })
+        ));
+    }
+}

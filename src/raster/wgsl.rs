@@ -1,0 +1,266 @@
+//! What the raster shaders (`shaders/raster/`) share with Rust, written once here: the
+//! `Frame` and `Item` layouts, the item flags and the raster and shading constants. The
+//! WGSL declarations are generated ([`common_source`]) and prepended to
+//! `shaders/raster/common.wgsl` when [`super::GpuRenderer`] builds its pipelines.
+//!
+//! Which WGSL function mirrors which Rust function (each WGSL function carries the same tag
+//! in a `// mirrors: …` or `// gpu only: …` comment; a test fails when the two lists
+//! disagree):
+//!
+//! | WGSL (`shaders/raster/`) | Rust |
+//! |---|---|
+//! | `project` | `rules::project_vertex`, `rules::snap_clip` |
+//! | `setup_triangle` | `rules::setup_triangle`, `rules::signed_area` |
+//! | `edge` | `rules::edge_function` |
+//! | `top_left` | `rules::is_top_left` |
+//! | `inside`, `weights_at` | `rules::covers`, `rules::edge_weights` |
+//! | `depth_at` | `rules::sample_depth` |
+//! | `sample_box` | `rules::sample_bounds` |
+//! | `raster_key`, `raster_depth`, `raster_id` | `rules::raster_triangle`, `rules::visibility_key` |
+//! | `dot3`, `normalize3` | `shade::normalize_or_zero` |
+//! | `cross3` | `shade::face_normal` |
+//! | `quantise` | `shade::quantize` |
+//! | `wrap` | `shade::wrap_index` |
+//! | `texel`, `sample_texture` | `shade::sample_texture` |
+//! | `shade` | `cpu::shade_triangle_sample`, `shade::light_intensity` |
+//! | `downsample` | `shade::resolve_pixel` |
+
+use super::rules::{BARYCENTRIC_BITS, DEPTH_MAX, GUARD_BAND, SUBPIXEL_BITS, SUBPIXEL_SCALE};
+use super::shade::{AMBIENT, FILL_WEIGHT, KEY_WEIGHT, LEVEL_MAX};
+use super::srgb;
+use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
+
+/// Invocations per workgroup of every raster pass (the WGSL `@workgroup_size`).
+pub(crate) const WORKGROUP: u32 = 256;
+/// Words of lookup tables at the start of the texel buffer: decode (256) + encode (4096).
+pub(crate) const LUT_WORDS: usize = DECODE_TABLE_LEN + srgb::ENCODE_TABLE_LEN;
+/// Entries of the sRGB decode table (one per byte value); the encode table follows it.
+const DECODE_TABLE_LEN: usize = 256;
+
+/// Item flag: no back-face culling.
+pub(crate) const FLAG_DOUBLE_SIDED: u32 = 1;
+/// Item flag: the winding is reversed.
+pub(crate) const FLAG_FLIP_WINDING: u32 = 2;
+/// Item flag: the vertices carry normals.
+pub(crate) const FLAG_NORMALS: u32 = 4;
+/// Item flag: UVs are present.
+pub(crate) const FLAG_UVS: u32 = 8;
+/// Item flag: vertex colours are present.
+pub(crate) const FLAG_COLORS: u32 = 16;
+/// Item flag: a base colour texture is bound.
+pub(crate) const FLAG_TEXTURE: u32 = 32;
+/// Item flag: the texture is sampled nearest.
+pub(crate) const FLAG_NEAREST: u32 = 64;
+
+wgsl_struct! {
+    /// Per-frame constants (WGSL `Frame`).
+    struct FrameUniform as Frame {
+        view_proj: [f32; 16] = "mat4x4<f32>",
+        light1: [f32; 4] = "vec4<f32>",
+        light2: [f32; 4] = "vec4<f32>",
+        /// Quantised background channels (the spec's `L`), alpha last.
+        background: [u32; 4] = "vec4<u32>",
+        sample_width: u32 = "u32",
+        sample_height: u32 = "u32",
+        width: u32 = "u32",
+        height: u32 = "u32",
+        ssaa: u32 = "u32",
+        vertex_count: u32 = "u32",
+        triangle_count: u32 = "u32",
+        item_count: u32 = "u32",
+        transparent: u32 = "u32",
+        sample_count: u32 = "u32",
+        pixel_count: u32 = "u32",
+        pad: u32 = "u32",
+    }
+}
+
+wgsl_struct! {
+    /// One draw item's metadata (WGSL `Item`).
+    struct ItemUniform as Item {
+        factor: [f32; 4] = "vec4<f32>",
+        tri_start: u32 = "u32",
+        tri_count: u32 = "u32",
+        flags: u32 = "u32",
+        vertex_base: u32 = "u32",
+        uv_base: u32 = "u32",
+        color_base: u32 = "u32",
+        tex_base: u32 = "u32",
+        tex_width: u32 = "u32",
+        tex_height: u32 = "u32",
+        wrap_u: u32 = "u32",
+        wrap_v: u32 = "u32",
+        pad: u32 = "u32",
+    }
+}
+
+/// The generated declarations: every constant and struct above.
+pub(crate) fn preamble() -> String {
+    let constants = WgslConstants::default()
+        .u32("WORKGROUP", WORKGROUP)
+        .u32("EMPTY", u32::MAX)
+        .u32("FLAG_DOUBLE_SIDED", FLAG_DOUBLE_SIDED)
+        .u32("FLAG_FLIP_WINDING", FLAG_FLIP_WINDING)
+        .u32("FLAG_NORMALS", FLAG_NORMALS)
+        .u32("FLAG_UVS", FLAG_UVS)
+        .u32("FLAG_COLORS", FLAG_COLORS)
+        .u32("FLAG_TEXTURE", FLAG_TEXTURE)
+        .u32("FLAG_NEAREST", FLAG_NEAREST)
+        .u32("SUBPIXEL_BITS", SUBPIXEL_BITS)
+        .i64("SUBPIXEL_SCALE", SUBPIXEL_SCALE)
+        .i64("HALF_SAMPLE", SUBPIXEL_SCALE / 2)
+        .f32("SUBPIXEL_SCALE_F", SUBPIXEL_SCALE as f32)
+        .f32("GUARD_BAND", GUARD_BAND as f32)
+        .u32("DEPTH_MAX", DEPTH_MAX)
+        .i64("DEPTH_MAX_I", i64::from(DEPTH_MAX))
+        .f32("DEPTH_SCALE", DEPTH_MAX as f32)
+        .u32("BARYCENTRIC_BITS", BARYCENTRIC_BITS)
+        .f32("LEVEL_MAX", LEVEL_MAX)
+        .f32("AMBIENT", AMBIENT)
+        .f32("KEY_WEIGHT", KEY_WEIGHT)
+        .f32("FILL_WEIGHT", FILL_WEIGHT)
+        .u32("ENCODE_BASE", DECODE_TABLE_LEN as u32)
+        .finish();
+    format!(
+        "// Generated from src/raster/wgsl.rs: do not edit in the shader.\n{constants}\n{}\n{}\n{}",
+        FrameUniform::WGSL,
+        ItemUniform::WGSL,
+        crate::skin::SkinnedVertex::WGSL,
+    )
+}
+
+/// The preamble followed by `shaders/raster/common.wgsl`: the text every raster module
+/// starts with.
+pub(crate) fn common_source() -> String {
+    format!(
+        "{}\n{}",
+        preamble(),
+        include_str!("../../shaders/raster/common.wgsl")
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::wgsl::{assert_layout_matches, tagged_functions};
+
+    const SHADERS: [(&str, &str); 4] = [
+        (
+            "common.wgsl",
+            include_str!("../../shaders/raster/common.wgsl"),
+        ),
+        (
+            "raster.wgsl",
+            include_str!("../../shaders/raster/raster.wgsl"),
+        ),
+        (
+            "raster_atomic64.wgsl",
+            include_str!("../../shaders/raster/raster_atomic64.wgsl"),
+        ),
+        (
+            "shade.wgsl",
+            include_str!("../../shaders/raster/shade.wgsl"),
+        ),
+    ];
+
+    #[test]
+    fn uniform_layouts_match_wgsl() {
+        assert_layout_matches(
+            "FrameUniform",
+            FrameUniform::FIELDS,
+            std::mem::size_of::<FrameUniform>(),
+        );
+        assert_layout_matches(
+            "ItemUniform",
+            ItemUniform::FIELDS,
+            std::mem::size_of::<ItemUniform>(),
+        );
+    }
+
+    #[test]
+    fn shaders_declare_nothing_the_preamble_generates() {
+        let preamble = preamble();
+        let generated: Vec<&str> = preamble
+            .lines()
+            .filter_map(|l| {
+                let l = l
+                    .strip_prefix("const ")
+                    .or_else(|| l.strip_prefix("struct "))?;
+                l.split([':', ' ']).next()
+            })
+            .collect();
+        assert!(generated.contains(&"FLAG_NEAREST") && generated.contains(&"Frame"));
+        for (file, text) in SHADERS {
+            for name in &generated {
+                for decl in [format!("const {name}:"), format!("struct {name} {{")] {
+                    assert!(!text.contains(&decl), "{file} redeclares {name}");
+                }
+            }
+            for line in text.lines().filter(|l| l.contains("@workgroup_size(")) {
+                assert!(
+                    line.contains(&format!("@workgroup_size({WORKGROUP})")),
+                    "{file}: {line} (raster passes use WORKGROUP = {WORKGROUP})"
+                );
+            }
+        }
+    }
+
+    /// The table in the module docs, as (WGSL function, Rust functions).
+    fn documented_mirrors() -> Vec<(String, String)> {
+        let mut rows = Vec::new();
+        for line in include_str!("wgsl.rs").lines() {
+            let Some(row) = line.strip_prefix("//! | `") else {
+                continue;
+            };
+            let mut cells = row.split(" | ");
+            let (Some(wgsl), Some(rust)) = (cells.next(), cells.next()) else {
+                continue;
+            };
+            let rust = rust.trim_end_matches(" |").replace('`', "");
+            for name in wgsl.split(", ") {
+                rows.push((name.trim_matches('`').to_owned(), rust.clone()));
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn every_wgsl_function_names_its_rust_mirror_as_the_docs_do() {
+        let documented = documented_mirrors();
+        assert!(documented.len() > 10, "{documented:?}");
+        let mut tagged = Vec::new();
+        for (file, text) in SHADERS {
+            for (name, tag) in tagged_functions(text) {
+                assert!(
+                    !tag.is_empty(),
+                    "{file}: fn {name} has no mirrors/gpu only tag"
+                );
+                if let Some(rust) = tag.strip_prefix("mirrors:") {
+                    tagged.push((name, rust.to_owned()));
+                }
+            }
+        }
+        tagged.sort();
+        let mut documented = documented;
+        documented.sort();
+        assert_eq!(
+            tagged, documented,
+            "shader tags vs the table in src/raster/wgsl.rs"
+        );
+        // Each named Rust function exists.
+        let sources = [
+            include_str!("rules.rs"),
+            include_str!("shade.rs"),
+            include_str!("cpu.rs"),
+        ];
+        for (_, rust) in &tagged {
+            for path in rust.split(", ") {
+                let f = path.rsplit("::").next().unwrap_or(path);
+                assert!(
+                    sources.iter().any(|s| s.contains(&format!("pub fn {f}("))),
+                    "{path} is not a public function of the raster stage"
+                );
+            }
+        }
+    }
+}
