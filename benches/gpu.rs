@@ -139,19 +139,18 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         });
     });
     if let Some(ctx) = gpu {
-        let gpu_items = items;
         let mut renderer = GpuRenderer::new(ctx).expect("GPU pipelines");
         group.bench_function("gpu_with_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render(ctx, black_box(&gpu_items), &view, &settings)
+                    .render(ctx, black_box(items), &view, &settings)
                     .expect("GPU render")
             });
         });
         group.bench_function("gpu_without_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render_without_readback(ctx, black_box(&gpu_items), &view, &settings)
+                    .render_without_readback(ctx, black_box(items), &view, &settings)
                     .expect("GPU render");
             });
         });
@@ -159,7 +158,7 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         group.bench_function("gpu_two_pass_with_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render(ctx, black_box(&gpu_items), &view, &settings)
+                    .render(ctx, black_box(items), &view, &settings)
                     .expect("GPU render")
             });
         });

@@ -198,16 +198,20 @@ impl CameraSource {
 
 /// The backend-specific half of a pipeline.
 enum Backend<'r> {
-    Cpu(CpuRenderer),
+    Cpu(Box<CpuRenderer>),
     #[cfg(feature = "gpu")]
-    Gpu {
-        ctx: &'r GpuContext,
-        skinner: GpuSkinner,
-        renderer: GpuRenderer,
-    },
+    Gpu(Box<GpuBackend<'r>>),
     #[cfg(not(feature = "gpu"))]
     #[allow(dead_code)]
     Never(std::marker::PhantomData<&'r ()>),
+}
+
+/// The GPU half: the device, the skinner built for the rig, the renderer.
+#[cfg(feature = "gpu")]
+struct GpuBackend<'r> {
+    ctx: &'r GpuContext,
+    skinner: GpuSkinner,
+    renderer: GpuRenderer,
 }
 
 /// Renders frames of one rig: evaluator, poser, renderer and their buffers live here and
@@ -242,7 +246,7 @@ impl<'r> FramePipeline<'r> {
     /// A pipeline that skins and renders on the CPU.
     #[must_use]
     pub fn cpu(rig: &'r Rig) -> Self {
-        Self::with_backend(rig, Backend::Cpu(CpuRenderer::new()))
+        Self::with_backend(rig, Backend::Cpu(Box::default()))
     }
 
     /// A pipeline that skins and renders on `ctx`'s device (animation stays on the CPU).
@@ -255,11 +259,11 @@ impl<'r> FramePipeline<'r> {
         let renderer = GpuRenderer::new(ctx)?;
         Ok(Self::with_backend(
             rig,
-            Backend::Gpu {
+            Backend::Gpu(Box::new(GpuBackend {
                 ctx,
                 skinner,
                 renderer,
-            },
+            })),
         ))
     }
 
@@ -366,11 +370,12 @@ impl<'r> FramePipeline<'r> {
                     .map_err(|source| PipelineError::Render { time, source })
             }
             #[cfg(feature = "gpu")]
-            Backend::Gpu {
-                ctx,
-                skinner,
-                renderer,
-            } => {
+            Backend::Gpu(gpu) => {
+                let GpuBackend {
+                    ctx,
+                    skinner,
+                    renderer,
+                } = &mut **gpu;
                 skinner
                     .skin(ctx, frame, method)
                     .map_err(|source| PipelineError::GpuSkin { time, source })?;

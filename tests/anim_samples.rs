@@ -4,7 +4,6 @@
 //! `rigblend::anim::sample`), plus the `rigblend pose` command as a subprocess.
 
 use std::path::PathBuf;
-use std::process::Command;
 
 use glam::{Mat3, Quat, Vec3};
 use rigblend::anim::{
@@ -495,8 +494,8 @@ fn loop_and_pingpong_map_times_into_the_clip() {
 }
 
 #[cfg(feature = "cli")]
-fn rigblend() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rigblend"))
+fn rigblend() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rigblend"))
 }
 
 #[cfg(feature = "cli")]

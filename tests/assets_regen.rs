@@ -2,7 +2,7 @@
 //! small, and are valid glTF that a reader can animate.
 //!
 //! Validation here uses the `gltf` crate directly (tests may); the library itself only
-//! touches it in `gltf_import`.
+//! touches it in `import`.
 
 use glam::{Mat4, Quat, Vec3, Vec4};
 use rigblend::authoring::rigs;

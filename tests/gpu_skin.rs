@@ -2,7 +2,7 @@
 //! difference of skinned positions must stay within 1e-5 × the model's extent (normals
 //! within 1e-5) on any adapter, and on lavapipe (llvmpipe) every output float must be
 //! bit-identical (up to the sign of zeros): the shader and the CPU kernels are written so that Mesa's compiler keeps
-//! their operation order (see `rotate` in src/skin/job.rs). Skips with a printed reason
+//! their operation order (see `rotate` in src/skin/cpu.rs). Skips with a printed reason
 //! without a GPU adapter, unless `RIGBLEND_REQUIRE_GPU=1`.
 
 use glam::{Mat3, Mat4, Quat, Vec3};
@@ -221,7 +221,7 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
     let mut skinner = GpuSkinner::new(ctx, rig).expect("GPU skinner");
     skinner.skin(ctx, frame, method).expect("GPU skinning");
     let gpu = skinner.read_back(ctx).expect("readback");
-    let mut poser = ScenePoser::new(&rig);
+    let mut poser = ScenePoser::new(rig);
     let cpu = poser.pose(rig, frame, method).expect("CPU skinning");
     assert_eq!(gpu.len(), cpu.len(), "same instances on both paths");
     assert!(

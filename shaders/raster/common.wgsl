@@ -89,28 +89,20 @@ fn setup_triangle(tri: u32, item: Item) -> Setup {
         return s;
     }
     s.keep = true;
+    // Rasterisation order: vertices 1 and 2 swapped when the area is negative.
+    s.swapped = area < 0li;
+    s.area = select(area, -area, s.swapped);
+    let q1 = projected[select(s.i1, s.i2, s.swapped)];
+    let q2 = projected[select(s.i2, s.i1, s.swapped)];
     s.x0 = x0;
     s.y0 = y0;
     s.z0 = i64(p0.z);
-    if area < 0li {
-        s.swapped = true;
-        s.area = -area;
-        s.x1 = x2;
-        s.y1 = y2;
-        s.z1 = i64(p2.z);
-        s.x2 = x1;
-        s.y2 = y1;
-        s.z2 = i64(p1.z);
-    } else {
-        s.swapped = false;
-        s.area = area;
-        s.x1 = x1;
-        s.y1 = y1;
-        s.z1 = i64(p1.z);
-        s.x2 = x2;
-        s.y2 = y2;
-        s.z2 = i64(p2.z);
-    }
+    s.x1 = i64(q1.x);
+    s.y1 = i64(q1.y);
+    s.z1 = i64(q1.z);
+    s.x2 = i64(q2.x);
+    s.y2 = i64(q2.y);
+    s.z2 = i64(q2.z);
     return s;
 }
 

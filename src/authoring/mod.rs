@@ -17,9 +17,12 @@
 //! The rigs themselves live in `rigs.rs` ([`rigs::ALL`], used by `examples/make_assets.rs`
 //! and the asset tests); `shapes.rs` builds their geometry and weights.
 
+mod error;
 #[doc(hidden)]
 pub mod rigs;
 mod shapes;
+
+pub use error::AuthoringError;
 
 use crate::scene::Trs;
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
@@ -34,174 +37,8 @@ const COMPONENT_F32: u32 = 5126;
 /// `bufferView.target` codes.
 const TARGET_ARRAY_BUFFER: u32 = 34962;
 const TARGET_ELEMENT_ARRAY_BUFFER: u32 = 34963;
-/// GLB magic and chunk types (glTF 2.0, 4.4).
-const GLB_MAGIC: u32 = 0x4654_6C67;
-const GLB_VERSION: u32 = 2;
-const CHUNK_JSON: u32 = 0x4E4F_534A;
-const CHUNK_BIN: u32 = 0x004E_4942;
 /// How far a quaternion's length may be from 1 before it is rejected rather than normalised.
 const UNIT_TOLERANCE: f32 = 1e-3;
-
-/// Everything that can be wrong with what a caller hands the writer.
-#[derive(Debug, thiserror::Error)]
-pub enum AuthoringError {
-    /// A reference to a node, mesh, material or skin that does not exist.
-    #[error("{what} index {index} is out of range ({count} exist)")]
-    IndexOutOfRange {
-        /// What kind of object was referenced.
-        what: &'static str,
-        /// The index given.
-        index: usize,
-        /// How many objects of that kind exist.
-        count: usize,
-    },
-    /// A parent/child link that would break the tree (self-link, second parent, cycle).
-    #[error("node {child} cannot become a child of node {parent}: {reason}")]
-    Hierarchy {
-        /// The would-be parent.
-        parent: usize,
-        /// The would-be child.
-        child: usize,
-        /// Which rule the link breaks.
-        reason: &'static str,
-    },
-    /// A primitive without any vertex.
-    #[error("mesh {mesh:?} primitive {primitive}: no vertices")]
-    EmptyPrimitive {
-        /// Mesh name.
-        mesh: String,
-        /// Primitive index within the mesh.
-        primitive: usize,
-    },
-    /// A vertex attribute whose length differs from `POSITION`.
-    #[error(
-        "mesh {mesh:?} primitive {primitive}: {attribute} has {actual} items, POSITION has {expected}"
-    )]
-    AttributeLength {
-        /// Mesh name.
-        mesh: String,
-        /// Primitive index within the mesh.
-        primitive: usize,
-        /// The attribute's glTF semantic.
-        attribute: &'static str,
-        /// `POSITION` count.
-        expected: usize,
-        /// This attribute's count.
-        actual: usize,
-    },
-    /// `JOINTS_0` given without `WEIGHTS_0` or the other way round.
-    #[error("mesh {mesh:?} primitive {primitive}: JOINTS_0 and WEIGHTS_0 must come together")]
-    UnpairedInfluences {
-        /// Mesh name.
-        mesh: String,
-        /// Primitive index within the mesh.
-        primitive: usize,
-    },
-    /// An index count that is not a whole number of triangles.
-    #[error("mesh {mesh:?} primitive {primitive}: {count} indices is not a multiple of 3")]
-    IndexCount {
-        /// Mesh name.
-        mesh: String,
-        /// Primitive index within the mesh.
-        primitive: usize,
-        /// Number of indices given.
-        count: usize,
-    },
-    /// A triangle index past the last vertex.
-    #[error("mesh {mesh:?} primitive {primitive}: index {index} but only {vertex_count} vertices")]
-    VertexIndex {
-        /// Mesh name.
-        mesh: String,
-        /// Primitive index within the mesh.
-        primitive: usize,
-        /// The offending index value.
-        index: u32,
-        /// Number of vertices.
-        vertex_count: usize,
-    },
-    /// A NaN or infinity, which JSON cannot hold and no reader accepts.
-    #[error("{what}: value is not finite")]
-    NonFinite {
-        /// Where the value was found.
-        what: String,
-    },
-    /// A quaternion too far from unit length to be a rotation.
-    #[error("{what}: quaternion length {length} is not 1")]
-    NotUnit {
-        /// Where the quaternion was found.
-        what: String,
-        /// Its length.
-        length: f32,
-    },
-    /// Keyframe times that are empty, negative or not strictly increasing.
-    #[error("animation {animation:?} channel {channel}: key times {reason}")]
-    KeyTimes {
-        /// Animation name.
-        animation: String,
-        /// Channel index within the animation.
-        channel: usize,
-        /// Which rule the times break.
-        reason: &'static str,
-    },
-    /// A channel with a different number of values than key times.
-    #[error("animation {animation:?} channel {channel}: {times} key times but {values} values")]
-    KeyCount {
-        /// Animation name.
-        animation: String,
-        /// Channel index within the animation.
-        channel: usize,
-        /// Number of key times.
-        times: usize,
-        /// Number of values.
-        values: usize,
-    },
-    /// A skin with a different number of inverse bind matrices than joints, or no joints.
-    #[error("skin {skin:?}: {joints} joints but {matrices} inverse bind matrices")]
-    SkinShape {
-        /// Skin name.
-        skin: String,
-        /// Number of joints.
-        joints: usize,
-        /// Number of inverse bind matrices.
-        matrices: usize,
-    },
-    /// A node whose mesh has `JOINTS_0` but the node has no skin.
-    #[error("node {node}: its mesh is skinned but the node has no skin")]
-    MissingSkin {
-        /// The node index.
-        node: usize,
-    },
-    /// A `JOINTS_0` value naming a joint the node's skin does not have.
-    #[error("node {node}: joint index {joint} but its skin has {joints} joints")]
-    JointIndex {
-        /// The node index.
-        node: usize,
-        /// The offending joint index.
-        joint: u16,
-        /// Number of joints in the skin.
-        joints: usize,
-    },
-    /// A value that does not fit the narrower component type a rig asked for.
-    #[error("a {what} does not fit in {bits} bits")]
-    Narrowing {
-        /// What was being narrowed.
-        what: &'static str,
-        /// The width it had to fit.
-        bits: u32,
-    },
-    /// No scene was set, so a reader would show nothing.
-    #[error("no scene set")]
-    NoScene,
-    /// The file would exceed the 4 GiB a GLB header can describe.
-    #[error("output of {bytes} bytes is too large for a GLB")]
-    TooLarge {
-        /// The size that did not fit.
-        bytes: usize,
-    },
-    /// JSON serialisation failed.
-    #[error("JSON serialisation failed")]
-    Json(#[from] serde_json::Error),
-}
 
 /// A material: a constant base colour, fully rough and non-metallic.
 #[derive(Clone, Debug, PartialEq)]
@@ -857,22 +694,9 @@ impl GltfBuilder {
                 byte_length: bin.len(),
             }],
         };
-        let mut json = serde_json::to_vec(&doc)?;
-        pad_to_4(&mut json, b' ');
-        let total = 12 + 8 + json.len() + 8 + bin.len();
-        let too_large = || AuthoringError::TooLarge { bytes: total };
-        let total_u32 = u32::try_from(total).map_err(|_| too_large())?;
-        let json_len = u32::try_from(json.len()).map_err(|_| too_large())?;
-        let bin_len = u32::try_from(bin.len()).map_err(|_| too_large())?;
-        let mut out = Vec::with_capacity(total);
-        for word in [GLB_MAGIC, GLB_VERSION, total_u32, json_len, CHUNK_JSON] {
-            out.extend(word.to_le_bytes());
-        }
-        out.extend(&json);
-        out.extend(bin_len.to_le_bytes());
-        out.extend(CHUNK_BIN.to_le_bytes());
-        out.extend(&bin);
-        Ok(out)
+        let json = serde_json::to_vec(&doc)?;
+        crate::import::glb::assemble(&json, Some(&bin))
+            .map_err(|bytes| AuthoringError::TooLarge { bytes })
     }
 
     fn check_node(&self, node: usize) -> Result<(), AuthoringError> {

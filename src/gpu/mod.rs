@@ -3,8 +3,10 @@
 //! their CPU twins: `skin::GpuSkinner` and `raster::GpuRenderer`.
 
 mod context;
+mod error;
 pub(crate) mod wgsl;
 
 #[doc(hidden)]
 pub use context::gpu_required;
-pub use context::{enumerate_adapters, AdapterSummary, GpuContext, GpuError};
+pub use context::{enumerate_adapters, AdapterSummary, GpuContext};
+pub use error::GpuError;

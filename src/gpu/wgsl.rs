@@ -3,31 +3,57 @@
 //! them and prepended to the shader text when the pipelines are built, so the two cannot
 //! drift.
 //!
-//! [`wgsl_struct!`](crate::gpu::wgsl_struct) declares a `#[repr(C)]` Pod struct together
-//! with its WGSL twin (each field's WGSL type written beside its Rust type); the tests check
-//! every field's offset against WGSL's layout rules. [`WgslConstants`] writes `const`
+//! `wgsl_struct!` declares a `#[repr(C)]` Pod struct together with its WGSL twin (each
+//! field's WGSL type follows from its Rust type through [`WgslType`]); the tests check every
+//! field's offset against WGSL's layout rules. [`WgslConstants`] writes `const`
 //! declarations from Rust values.
 
 use std::fmt::Write as _;
 
 /// One field of a generated struct: name, WGSL type, Rust offset and size in bytes.
 #[derive(Clone, Copy, Debug)]
-#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) struct WgslField {
     pub(crate) name: &'static str,
     pub(crate) wgsl_type: &'static str,
+    /// Read by the layout test.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) rust_offset: usize,
+    /// Read by the layout test.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub(crate) rust_size: usize,
 }
 
-/// Declares a `#[repr(C)]`, `bytemuck::Pod` struct and its WGSL declaration from one
-/// field list: `name: RustType = "wgsl type"`. The struct gets `WGSL` (the declaration)
-/// and `FIELDS` (for the layout test).
+/// A Rust type that a generated struct may hold, with the WGSL type of the same layout.
+pub(crate) trait WgslType {
+    /// The WGSL spelling.
+    const WGSL: &'static str;
+}
+
+impl WgslType for u32 {
+    const WGSL: &'static str = "u32";
+}
+impl WgslType for f32 {
+    const WGSL: &'static str = "f32";
+}
+impl WgslType for [u32; 4] {
+    const WGSL: &'static str = "vec4<u32>";
+}
+impl WgslType for [f32; 4] {
+    const WGSL: &'static str = "vec4<f32>";
+}
+/// Column-major 4×4 matrices (`glam::Mat4::to_cols_array`).
+impl WgslType for [f32; 16] {
+    const WGSL: &'static str = "mat4x4<f32>";
+}
+
+/// Declares a `#[repr(C)]`, `bytemuck::Pod` struct and its WGSL twin from one field list;
+/// each field's WGSL type follows from its Rust type ([`WgslType`]). The struct gets
+/// `wgsl()` (the declaration) and `FIELDS` (for the layout test).
 macro_rules! wgsl_struct {
     (
         $(#[$meta:meta])*
         struct $rust:ident as $wgsl:ident {
-            $($(#[$field_meta:meta])* $field:ident : $rty:ty = $wty:literal),* $(,)?
+            $($(#[$field_meta:meta])* $field:ident : $rty:ty),* $(,)?
         }
     ) => {
         $(#[$meta])*
@@ -38,27 +64,34 @@ macro_rules! wgsl_struct {
         }
 
         impl $rust {
-            /// The WGSL declaration of this struct.
-            #[allow(dead_code)]
-            pub(crate) const WGSL: &'static str = concat!(
-                "struct ", stringify!($wgsl), " {\n",
-                $("    ", stringify!($field), ": ", $wty, ",\n",)*
-                "}\n"
-            );
-            /// Every field with its WGSL type and Rust offset, for the layout test.
-            #[allow(dead_code)]
+            /// Every field with its WGSL type and Rust offset.
             pub(crate) const FIELDS: &'static [$crate::gpu::wgsl::WgslField] = &[$(
                 $crate::gpu::wgsl::WgslField {
                     name: stringify!($field),
-                    wgsl_type: $wty,
+                    wgsl_type: <$rty as $crate::gpu::wgsl::WgslType>::WGSL,
                     rust_offset: std::mem::offset_of!($rust, $field),
                     rust_size: std::mem::size_of::<$rty>(),
                 }
             ),*];
+
+            /// The WGSL declaration of this struct.
+            pub(crate) fn wgsl() -> String {
+                $crate::gpu::wgsl::declare(stringify!($wgsl), Self::FIELDS)
+            }
         }
     };
 }
 pub(crate) use wgsl_struct;
+
+/// `struct NAME { field: type, … }` in WGSL.
+pub(crate) fn declare(name: &str, fields: &[WgslField]) -> String {
+    let mut text = format!("struct {name} {{\n");
+    for f in fields {
+        let _ = writeln!(text, "    {}: {},", f.name, f.wgsl_type);
+    }
+    text.push_str("}\n");
+    text
+}
 
 /// WGSL `const` declarations written from Rust values.
 #[derive(Default)]

@@ -55,42 +55,42 @@ pub(crate) const FLAG_NEAREST: u32 = 64;
 wgsl_struct! {
     /// Per-frame constants (WGSL `Frame`).
     struct FrameUniform as Frame {
-        view_proj: [f32; 16] = "mat4x4<f32>",
-        light1: [f32; 4] = "vec4<f32>",
-        light2: [f32; 4] = "vec4<f32>",
+        view_proj: [f32; 16],
+        light1: [f32; 4],
+        light2: [f32; 4],
         /// Quantised background channels (the spec's `L`), alpha last.
-        background: [u32; 4] = "vec4<u32>",
-        sample_width: u32 = "u32",
-        sample_height: u32 = "u32",
-        width: u32 = "u32",
-        height: u32 = "u32",
-        ssaa: u32 = "u32",
-        vertex_count: u32 = "u32",
-        triangle_count: u32 = "u32",
-        item_count: u32 = "u32",
-        transparent: u32 = "u32",
-        sample_count: u32 = "u32",
-        pixel_count: u32 = "u32",
-        pad: u32 = "u32",
+        background: [u32; 4],
+        sample_width: u32,
+        sample_height: u32,
+        width: u32,
+        height: u32,
+        ssaa: u32,
+        vertex_count: u32,
+        triangle_count: u32,
+        item_count: u32,
+        transparent: u32,
+        sample_count: u32,
+        pixel_count: u32,
+        pad: u32,
     }
 }
 
 wgsl_struct! {
     /// One draw item's metadata (WGSL `Item`).
     struct ItemUniform as Item {
-        factor: [f32; 4] = "vec4<f32>",
-        tri_start: u32 = "u32",
-        tri_count: u32 = "u32",
-        flags: u32 = "u32",
-        vertex_base: u32 = "u32",
-        uv_base: u32 = "u32",
-        color_base: u32 = "u32",
-        tex_base: u32 = "u32",
-        tex_width: u32 = "u32",
-        tex_height: u32 = "u32",
-        wrap_u: u32 = "u32",
-        wrap_v: u32 = "u32",
-        pad: u32 = "u32",
+        factor: [f32; 4],
+        tri_start: u32,
+        tri_count: u32,
+        flags: u32,
+        vertex_base: u32,
+        uv_base: u32,
+        color_base: u32,
+        tex_base: u32,
+        tex_width: u32,
+        tex_height: u32,
+        wrap_u: u32,
+        wrap_v: u32,
+        pad: u32,
     }
 }
 
@@ -123,9 +123,9 @@ pub(crate) fn preamble() -> String {
         .finish();
     format!(
         "// Generated from src/raster/wgsl.rs: do not edit in the shader.\n{constants}\n{}\n{}\n{}",
-        FrameUniform::WGSL,
-        ItemUniform::WGSL,
-        crate::skin::SkinnedVertex::WGSL,
+        FrameUniform::wgsl(),
+        ItemUniform::wgsl(),
+        crate::skin::SkinnedVertex::wgsl(),
     )
 }
 

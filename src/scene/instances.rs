@@ -146,40 +146,34 @@ impl Rig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{Influences, Mesh, Node, Primitive, Scene, Topology, Trs};
+    use crate::scene::{Influences, Mesh, Node, Primitive, Scene};
     use glam::Vec3;
 
     fn node(mesh: Option<usize>, skin: Option<usize>, children: Vec<usize>) -> Node {
         Node {
-            name: None,
-            gltf_index: 0,
-            parent: None,
             children,
-            rest: Trs::IDENTITY,
-            rest_matrix: None,
             mesh,
             skin,
-            camera: None,
-            weights: None,
+            ..Node::default()
         }
     }
 
     fn primitive(influences: bool, targets: usize) -> Primitive {
-        Primitive {
-            topology: Topology::Triangles,
+        let mut p = Primitive {
             positions: vec![Vec3::ZERO; 3],
-            normals: None,
-            uvs: None,
-            colors: None,
-            influences: influences.then(|| Influences {
-                joints: vec![[0; 8]; 3],
-                weights: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 3],
-                count: 4,
-            }),
             indices: vec![0, 1, 2],
             targets: vec![Default::default(); targets],
-            material: None,
+            ..Primitive::default()
+        };
+        if influences {
+            let weights = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            p.influences = Some(Influences {
+                joints: vec![[0; 8]; 3],
+                weights: vec![weights; 3],
+                count: 4,
+            });
         }
+        p
     }
 
     #[test]

@@ -48,8 +48,9 @@ impl Trs {
     }
 }
 
-/// One node of the hierarchy.
-#[derive(Clone, Debug, PartialEq)]
+/// One node of the hierarchy. `Node::default()` is an unnamed root at rest (identity)
+/// carrying nothing.
+#[derive(Clone, Debug, PartialEq, Default)]
 pub struct Node {
     /// The node's name in the file, if any.
     pub name: Option<String>,
@@ -151,6 +152,23 @@ pub struct Primitive {
     pub targets: Vec<MorphTarget>,
     /// Material, or `None` for the glTF default material.
     pub material: Option<usize>,
+}
+
+impl Default for Primitive {
+    /// An empty triangle list with the default material.
+    fn default() -> Self {
+        Self {
+            topology: Topology::Triangles,
+            positions: Vec::new(),
+            normals: None,
+            uvs: None,
+            colors: None,
+            influences: None,
+            indices: Vec::new(),
+            targets: Vec::new(),
+            material: None,
+        }
+    }
 }
 
 impl Primitive {

@@ -1,7 +1,7 @@
 //! The per-primitive skinning job and its per-vertex kernels.
 //!
 //! The kernels are written as explicit f32 arithmetic (no library calls whose internal
-//! operation order could change), because `shaders/skin.wgsl` repeats them step by step.
+//! operation order could change), because `shaders/skin/skin.wgsl` repeats them step by step.
 
 use glam::{Mat3, Mat4, Vec3, Vec4};
 
@@ -59,32 +59,11 @@ impl<'a> SkinJob<'a> {
     ///   every slot with a nonzero weight names a joint inside the palette.
     pub fn validate(&self) -> Result<(), SkinError> {
         let n = self.positions.len();
-        if self.out_positions.len() != n {
-            return Err(SkinError::LengthMismatch {
-                what: "output",
-                attribute: Attribute::Positions,
-                expected: n,
-                actual: self.out_positions.len(),
-            });
-        }
+        SkinError::check_length("output", Attribute::Positions, n, self.out_positions.len())?;
         match (self.normals, self.out_normals.as_deref()) {
             (Some(normals), Some(out)) => {
-                if normals.len() != n {
-                    return Err(SkinError::LengthMismatch {
-                        what: "input",
-                        attribute: Attribute::Normals,
-                        expected: n,
-                        actual: normals.len(),
-                    });
-                }
-                if out.len() != n {
-                    return Err(SkinError::LengthMismatch {
-                        what: "output",
-                        attribute: Attribute::Normals,
-                        expected: n,
-                        actual: out.len(),
-                    });
-                }
+                SkinError::check_length("input", Attribute::Normals, n, normals.len())?;
+                SkinError::check_length("output", Attribute::Normals, n, out.len())?;
             }
             (None, None) => {}
             (input, output) => {
@@ -242,14 +221,7 @@ pub(crate) fn validate_influences(
         (Attribute::Joints, influences.joints.len()),
         (Attribute::Weights, influences.weights.len()),
     ] {
-        if len != vertex_count {
-            return Err(SkinError::LengthMismatch {
-                what: "input",
-                attribute,
-                expected: vertex_count,
-                actual: len,
-            });
-        }
+        SkinError::check_length("input", attribute, vertex_count, len)?;
     }
     for (vertex, (joints, weights)) in influences
         .joints

@@ -132,3 +132,27 @@ pub enum SkinError {
         error: Box<SkinError>,
     },
 }
+
+impl SkinError {
+    /// `Ok` when an array has one entry per vertex, else [`SkinError::LengthMismatch`].
+    ///
+    /// # Errors
+    /// [`SkinError::LengthMismatch`] naming the side and attribute.
+    pub(crate) fn check_length(
+        what: &'static str,
+        attribute: Attribute,
+        vertex_count: usize,
+        len: usize,
+    ) -> Result<(), SkinError> {
+        if len == vertex_count {
+            Ok(())
+        } else {
+            Err(SkinError::LengthMismatch {
+                what,
+                attribute,
+                expected: vertex_count,
+                actual: len,
+            })
+        }
+    }
+}

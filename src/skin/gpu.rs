@@ -1,4 +1,4 @@
-//! GPU skinning: the compute shader `shaders/skin.wgsl` runs the CPU skinning rules of
+//! GPU skinning: the compute shader `shaders/skin/skin.wgsl` runs the CPU skinning rules of
 //! [`crate::skin`] (morph targets, LBS, two-phase DQS) and writes one vertex buffer per
 //! posed primitive, usable directly as a vertex buffer in a caller's render pass.
 //!
@@ -31,7 +31,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use crate::anim::FramePose;
-use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
+use crate::gpu::wgsl::{declare, wgsl_struct, WgslConstants, WgslField, WgslType};
 use crate::gpu::{GpuContext, GpuError};
 use crate::scene::{Instance, Rig};
 use crate::skin::{validate_influences, Attribute, SkinError, SkinningMethod};
@@ -48,10 +48,27 @@ pub struct SkinnedVertex {
 }
 
 impl SkinnedVertex {
-    /// The WGSL declaration of [`SkinnedVertex`] (the skinner writes it, the raster reads
-    /// it), checked against the Rust layout by a test.
-    pub(crate) const WGSL: &'static str =
-        "struct SkinnedVertex {\n    position: vec4<f32>,\n    normal: vec4<f32>,\n}\n";
+    /// The fields of [`SkinnedVertex`] for its WGSL declaration (the skinner writes it, the
+    /// raster reads it); a hand-written `wgsl_struct!`, since the type is public.
+    pub(crate) const FIELDS: &'static [WgslField] = &[
+        WgslField {
+            name: "position",
+            wgsl_type: <[f32; 4] as WgslType>::WGSL,
+            rust_offset: std::mem::offset_of!(SkinnedVertex, position),
+            rust_size: 16,
+        },
+        WgslField {
+            name: "normal",
+            wgsl_type: <[f32; 4] as WgslType>::WGSL,
+            rust_offset: std::mem::offset_of!(SkinnedVertex, normal),
+            rust_size: 16,
+        },
+    ];
+
+    /// The WGSL declaration of [`SkinnedVertex`].
+    pub(crate) fn wgsl() -> String {
+        declare("SkinnedVertex", Self::FIELDS)
+    }
 
     /// The vertex buffer layout of [`SkinnedVertex`]: position at shader location 0 and
     /// normal at location 1, both `Float32x4`.
@@ -65,25 +82,25 @@ impl SkinnedVertex {
 wgsl_struct! {
     /// Per-instance parameters (WGSL `Params`).
     struct GpuParams as Params {
-        vertex_count: u32 = "u32",
-        target_count: u32 = "u32",
+        vertex_count: u32,
+        target_count: u32,
         /// Influence slots per vertex (4 or 8).
-        influence_count: u32 = "u32",
+        influence_count: u32,
         /// 0: two-phase DQS, 1: LBS ([`method_code`]).
-        method: u32 = "u32",
+        method: u32,
         /// 0: move by `palette[palette_offset].matrix` alone (an unskinned instance).
-        skinned: u32 = "u32",
-        has_normals: u32 = "u32",
-        palette_offset: u32 = "u32",
-        weight_offset: u32 = "u32",
+        skinned: u32,
+        has_normals: u32,
+        palette_offset: u32,
+        weight_offset: u32,
     }
 }
 
 wgsl_struct! {
     /// One bind-pose vertex (WGSL `InVertex`).
     struct GpuInVertex as InVertex {
-        position: [f32; 4] = "vec4<f32>",
-        normal: [f32; 4] = "vec4<f32>",
+        position: [f32; 4],
+        normal: [f32; 4],
     }
 }
 
@@ -91,9 +108,9 @@ wgsl_struct! {
     /// Eight joint indices packed two per `u32` (low half first) and eight weights (WGSL
     /// `Influence`).
     struct GpuInfluence as Influence {
-        joints: [u32; 4] = "vec4<u32>",
-        w0: [f32; 4] = "vec4<f32>",
-        w1: [f32; 4] = "vec4<f32>",
+        joints: [u32; 4],
+        w0: [f32; 4],
+        w1: [f32; 4],
     }
 }
 
@@ -101,12 +118,12 @@ wgsl_struct! {
     /// One palette entry, 144 bytes (WGSL `PaletteEntry`): the matrix, the rigid part as
     /// real and dual quaternions stored (x, y, z, w), the scale/shear 3×3 as columns.
     struct GpuPaletteEntry as PaletteEntry {
-        matrix: [f32; 16] = "mat4x4<f32>",
-        real: [f32; 4] = "vec4<f32>",
-        dual: [f32; 4] = "vec4<f32>",
-        s0: [f32; 4] = "vec4<f32>",
-        s1: [f32; 4] = "vec4<f32>",
-        s2: [f32; 4] = "vec4<f32>",
+        matrix: [f32; 16],
+        real: [f32; 4],
+        dual: [f32; 4],
+        s0: [f32; 4],
+        s1: [f32; 4],
+        s2: [f32; 4],
     }
 }
 
@@ -118,11 +135,11 @@ fn skin_preamble() -> String {
         .finish();
     format!(
         "// Generated from src/skin/gpu.rs: do not edit in the shader.\n{constants}\n{}\n{}\n{}\n{}\n{}",
-        GpuParams::WGSL,
-        GpuInVertex::WGSL,
-        GpuInfluence::WGSL,
-        GpuPaletteEntry::WGSL,
-        SkinnedVertex::WGSL,
+        GpuParams::wgsl(),
+        GpuInVertex::wgsl(),
+        GpuInfluence::wgsl(),
+        GpuPaletteEntry::wgsl(),
+        SkinnedVertex::wgsl(),
     )
 }
 
@@ -407,15 +424,7 @@ impl GpuSkinner {
             limit: u64::from(u32::MAX),
         })?;
         if let Some(normals) = &prim.normals {
-            if normals.len() != n {
-                return Err(SkinError::LengthMismatch {
-                    what: "input",
-                    attribute: Attribute::Normals,
-                    expected: n,
-                    actual: normals.len(),
-                }
-                .into());
-            }
+            SkinError::check_length("input", Attribute::Normals, n, normals.len())?;
         }
         let vertices: Vec<GpuInVertex> = (0..n)
             .map(|v| GpuInVertex {
@@ -748,7 +757,7 @@ impl GpuSkinner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::wgsl::{assert_layout_matches, tagged_functions, WgslField};
+    use crate::gpu::wgsl::{assert_layout_matches, tagged_functions};
 
     #[test]
     fn shader_structs_match_their_rust_layouts() {
@@ -769,22 +778,13 @@ mod tests {
             std::mem::size_of::<GpuPaletteEntry>(),
         );
         assert_eq!(std::mem::size_of::<GpuPaletteEntry>(), 144);
-        let vertex = [
-            WgslField {
-                name: "position",
-                wgsl_type: "vec4<f32>",
-                rust_offset: std::mem::offset_of!(SkinnedVertex, position),
-                rust_size: 16,
-            },
-            WgslField {
-                name: "normal",
-                wgsl_type: "vec4<f32>",
-                rust_offset: std::mem::offset_of!(SkinnedVertex, normal),
-                rust_size: 16,
-            },
-        ];
-        assert_layout_matches("SkinnedVertex", &vertex, size_of::<SkinnedVertex>());
-        assert!(SkinnedVertex::WGSL.contains("position: vec4<f32>"));
+        assert_layout_matches(
+            "SkinnedVertex",
+            SkinnedVertex::FIELDS,
+            size_of::<SkinnedVertex>(),
+        );
+        assert!(SkinnedVertex::wgsl().contains("position: vec4<f32>"));
+        assert!(GpuPaletteEntry::wgsl().contains("matrix: mat4x4<f32>,"));
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //!        n' = normalize(±cof(M₃ₓ₃) n)                  p' = q(A p), n' = normalize(q(±cof(A) n))
 //! ```
 //!
-//! Rules shared by the CPU code here and the compute shader `shaders/skin.wgsl` (the two
+//! Rules shared by the CPU code here and the compute shader `shaders/skin/skin.wgsl` (the two
 //! follow the same formulas in the same order, so they agree to f32 rounding):
 //!
 //! - **Morph targets** are applied first, in target order, skipping zero weights; a target
@@ -47,6 +47,7 @@ mod error;
 mod gpu;
 mod poser;
 
+#[cfg(feature = "gpu")]
 pub(crate) use cpu::validate_influences;
 pub use cpu::{Deform, SkinJob};
 pub use error::{Attribute, SkinError};

@@ -107,19 +107,14 @@ fn pose_primitive(
     instance: &Instance,
     out: &mut PosedPrimitive,
 ) -> Result<(), SkinError> {
-    let &Instance {
-        node,
-        mesh,
-        primitive,
-        skin,
-    } = instance;
-    let prim = &rig.meshes[mesh].primitives[primitive];
+    let node = instance.node;
+    let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
     let world = *frame.world.get(node).ok_or(SkinError::NodeOutOfFrame {
         node,
         world_len: frame.world.len(),
     })?;
     let morph_weights = instance.morph_weights(rig, &frame.morph_weights);
-    let deform = match (skin, prim.influences.as_ref()) {
+    let deform = match (instance.skin, prim.influences.as_ref()) {
         (Some(skin), Some(influences)) => {
             let palette = frame.palettes.get(skin).ok_or(SkinError::MissingPalette {
                 node,
@@ -135,8 +130,8 @@ fn pose_primitive(
         _ => Deform::Matrix(world),
     };
     out.node = node;
-    out.mesh = mesh;
-    out.primitive = primitive;
+    out.mesh = instance.mesh;
+    out.primitive = instance.primitive;
     out.skinned = instance.is_skinned();
     out.flip_winding = instance.flip_winding(&frame.world);
     let vertex_count = prim.positions.len();

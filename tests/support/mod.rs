@@ -8,7 +8,7 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use rigblend::anim::{ClipWeight, PoseRequest};
 use rigblend::pipeline::{CameraSource, FramePipeline};
@@ -152,7 +152,7 @@ pub fn default_background_rgba() -> [u8; 4] {
 /// Runs `rigblend render ARGS` as a subprocess in `dir`.
 #[cfg(feature = "cli")]
 pub fn run_render(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rigblend"))
+    std::process::Command::new(env!("CARGO_BIN_EXE_rigblend"))
         .arg("render")
         .args(args)
         .current_dir(dir)
