@@ -28,6 +28,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::anim::{ClipWeight, Evaluator, FramePose, PaletteEntry, PoseRequest};
 use rigblend::gpu::GpuContext;
+use rigblend::pipeline::FramePipeline;
 use rigblend::raster::{
     draw_items, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, GpuRenderer,
     RenderOutput, Vertices,
@@ -35,7 +36,7 @@ use rigblend::raster::{
 use rigblend::scene::{
     Influences, Material, Mesh, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
-use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, ScenePoser, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, SkinJob, SkinningMethod};
 
 /// A UV sphere of `2 * rings * segments` triangles with normals and UVs.
 struct Sphere {
@@ -101,13 +102,10 @@ fn fox() -> Option<(Rig, Vec<PosedPrimitive>)> {
         clip: 0,
         weight: 1.0,
     }];
-    let mut evaluator = Evaluator::new(&rig);
-    let frame = evaluator
-        .evaluate(&rig, &PoseRequest::new(&clips, 0.5))
+    let posed = FramePipeline::cpu(&rig)
+        .pose(&PoseRequest::new(&clips, 0.5), SkinningMethod::Dqs)
         .ok()?
-        .clone();
-    let mut poser = ScenePoser::new(&rig);
-    let posed = poser.pose(&rig, &frame, SkinningMethod::Dqs).ok()?.to_vec();
+        .to_vec();
     Some((rig, posed))
 }
 

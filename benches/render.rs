@@ -12,12 +12,13 @@ use std::path::Path;
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use glam::{Vec2, Vec3};
-use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
+use rigblend::anim::{ClipWeight, PoseRequest};
+use rigblend::pipeline::FramePipeline;
 use rigblend::raster::{
     Aabb, Background, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput, Vertices,
 };
 use rigblend::scene::{Filter, Image, Material, TextureRef, Wrap};
-use rigblend::skin::{ScenePoser, SkinningMethod};
+use rigblend::skin::SkinningMethod;
 
 /// Owned geometry of one draw item.
 struct Mesh {
@@ -118,13 +119,9 @@ fn posed_fox(path: &Path) -> Result<Vec<Mesh>, String> {
         clip: 0,
         weight: 1.0,
     }];
-    let mut evaluator = Evaluator::new(&rig);
-    let frame = evaluator
-        .evaluate(&rig, &PoseRequest::new(&clips, 1.0))
-        .map_err(|e| e.to_string())?;
-    let mut poser = ScenePoser::new(&rig);
-    let posed = poser
-        .pose(&rig, frame, SkinningMethod::Dqs)
+    let mut pipeline = FramePipeline::cpu(&rig);
+    let posed = pipeline
+        .pose(&PoseRequest::new(&clips, 1.0), SkinningMethod::Dqs)
         .map_err(|e| e.to_string())?;
     Ok(rigblend::raster::draw_items(&rig, posed)
         .iter()

@@ -32,7 +32,7 @@
 //! - [`output`]: PNG, PNG sequences, GIF and APNG; image differences.
 //! - [`pipeline`]: one frame pipeline (evaluate, skin, draw, frame, render) with reused
 //!   buffers, on either backend.
-//! - [`gpu`]: the wgpu device the GPU halves run on.
+//! - `gpu` (feature `gpu`): the wgpu device the GPU halves run on.
 //! - [`authoring`]: a small deterministic glTF writer; it generates the rigs in `assets/`.
 //!
 //! WGSL lives in the top-level `shaders/`, grouped the same way (`shaders/skin/`,
@@ -42,7 +42,7 @@
 //!
 //! # Feature flags
 //!
-//! - `gpu` (default): the wgpu compute path ([`gpu`], `skin::GpuSkinner`,
+//! - `gpu` (default): the wgpu compute path (module `gpu`, `skin::GpuSkinner`,
 //!   `raster::GpuRenderer`). Pulls in `wgpu` and `pollster`.
 //! - `cli` (default, implies `gpu`): the `rigblend` binary. Pulls in `clap`, `indicatif`
 //!   and `anyhow`.

@@ -25,7 +25,7 @@ use crate::raster::{skinned_draw_items, GpuRenderer};
 use crate::scene::Rig;
 #[cfg(feature = "gpu")]
 use crate::skin::GpuSkinner;
-use crate::skin::{ScenePoser, SkinError, SkinningMethod};
+use crate::skin::{PosedPrimitive, ScenePoser, SkinError, SkinningMethod};
 
 /// Most times [`FramePipeline::clip_bounds`] poses: longer lists are strided evenly.
 pub const MAX_FRAMING_TIMES: usize = 256;
@@ -300,6 +300,26 @@ impl<'r> FramePipeline<'r> {
                 time: request.time,
                 source,
             })
+    }
+
+    /// Evaluates `request` and poses every mesh instance on the CPU with `method`: the
+    /// world-space vertex buffers an embedder draws itself (reused from call to call).
+    ///
+    /// # Errors
+    /// [`PipelineError::Evaluate`] or [`PipelineError::Skin`].
+    pub fn pose(
+        &mut self,
+        request: &PoseRequest,
+        method: SkinningMethod,
+    ) -> Result<&[PosedPrimitive], PipelineError> {
+        let time = request.time;
+        let frame = self
+            .evaluator
+            .evaluate(self.rig, request)
+            .map_err(|source| PipelineError::Evaluate { time, source })?;
+        self.poser
+            .pose(self.rig, frame, method)
+            .map_err(|source| PipelineError::Skin { time, source })
     }
 
     /// The bounds of every posed vertex (points and lines included) over `times`, for every

@@ -262,7 +262,7 @@ impl DualQuat {
 
     /// The logarithm as a twist `ξ` with `exp(ξ) = q` and `|ω| ≤ π` (the short way round;
     /// `q` and `−q` give the same twist). At exactly 180° the axis sign follows
-    /// [`so3_log`].
+    /// [`so3_log`](super::so3_log).
     #[must_use]
     pub fn log(self) -> Twist {
         let (r, t) = self.to_rotation_translation();
@@ -331,7 +331,7 @@ impl core::ops::Mul for DualQuat {
 /// Takes the short path: `b` is sign-aligned to `a` first, so antipodal representations of
 /// the same motion give the same curve. The relative rotation is at most 180°; at exactly
 /// 180° both ways round are equally short and the rotation axis is the one
-/// [`so3_log`] picks (positive first nonzero component of the
+/// [`so3_log`](super::so3_log) picks (positive first nonzero component of the
 /// relative rotation's axis). Returns `a` at `t = 0` and `b` at `t = 1` (up to rounding).
 /// Never NaN for finite unit inputs.
 #[must_use]

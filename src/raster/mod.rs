@@ -36,7 +36,7 @@
 //! `directx::perspective_infinite` without a far plane), handed to both paths as 16 f32.
 //! Orthographic glTF cameras use `directx::orthographic(−h·W/H, h·W/H, −h, h, near, far)`,
 //! `h = max(ymag, xmag·H/W)`, so `c.w = 1`. `up` is +Y for framed cameras and the node's +Y
-//! for glTF cameras (see [`camera`]).
+//! for glTF cameras (see [`Camera::from_gltf`]).
 //!
 //! **Projection and snap (f32).** `c = view_proj * vec4(p, 1)`; a vertex is valid when
 //! `c.w > 0` and `0 ≤ c.z / c.w ≤ 1`. `ndc = c.xyz / c.w`, `sx = (ndc.x * 0.5 + 0.5) * W`,
@@ -117,7 +117,7 @@ pub(crate) use items::extend_draw_items;
 #[cfg(feature = "gpu")]
 pub use items::skinned_draw_items;
 pub use items::{draw_items, posed_bounds, primitive_material};
-pub use validate::validate_frame;
+pub use validate::{validate_frame, MAX_TRIANGLES};
 
 /// Where a draw item's world-space vertices are.
 #[derive(Clone, Copy, Debug)]
