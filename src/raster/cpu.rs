@@ -89,6 +89,7 @@ impl CpuRenderer {
 
     /// The projected vertices of the last frame, all draw items concatenated in order
     /// (for comparing the snap with another path).
+    #[doc(hidden)]
     #[must_use]
     pub fn projected_vertices(&self) -> &[ProjectedVertex] {
         &self.projected
@@ -96,6 +97,7 @@ impl CpuRenderer {
 
     /// The setup of global triangle `id` in the last frame, or `None` when it was dropped
     /// (invalid vertex, degenerate, culled or off-screen) or does not exist.
+    #[doc(hidden)]
     #[must_use]
     pub fn triangle_setup(&self, id: u32) -> Option<&TriangleSetup> {
         self.triangles

@@ -399,6 +399,7 @@ impl GpuRenderer {
 
     /// Forces the two-pass 32-bit visibility path even where 64-bit atomics exist (tests
     /// compare both paths on one adapter).
+    #[doc(hidden)]
     pub fn set_force_two_pass(&mut self, force: bool) {
         self.force_two_pass = force;
     }
