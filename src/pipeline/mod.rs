@@ -13,109 +13,25 @@
 //! clip ([`FramePipeline::clip_bounds`]) poses on the CPU too: the bounds of every posed
 //! vertex over at most [`MAX_FRAMING_TIMES`] evenly spread times.
 
-use crate::anim::{AnimError, Evaluator, FramePose, PoseRequest};
+use crate::anim::{Evaluator, FramePose, PoseRequest};
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuError};
 use crate::raster::{
-    posed_bounds, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderError,
-    RenderOutput, View,
+    posed_bounds, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, RenderOutput, View,
 };
 #[cfg(feature = "gpu")]
 use crate::raster::{skinned_draw_items, GpuRenderer};
 use crate::scene::Rig;
 #[cfg(feature = "gpu")]
 use crate::skin::GpuSkinner;
-use crate::skin::{PosedPrimitive, ScenePoser, SkinError, SkinningMethod};
+use crate::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
+
+mod error;
+
+pub use error::PipelineError;
 
 /// Most times [`FramePipeline::clip_bounds`] poses: longer lists are strided evenly.
 pub const MAX_FRAMING_TIMES: usize = 256;
-
-/// Errors of a pipeline step, each naming the step and the time.
-#[derive(Debug, thiserror::Error)]
-pub enum PipelineError {
-    /// Evaluating the clips failed.
-    #[error("evaluating the pose at t = {time}")]
-    Evaluate {
-        /// The frame's time.
-        time: f32,
-        /// The cause.
-        #[source]
-        source: AnimError,
-    },
-    /// Skinning on the CPU failed.
-    #[error("skinning at t = {time}")]
-    Skin {
-        /// The frame's time.
-        time: f32,
-        /// The cause.
-        #[source]
-        source: SkinError,
-    },
-    /// Rendering on the CPU failed (bad settings or items).
-    #[error("rendering t = {time}")]
-    Render {
-        /// The frame's time.
-        time: f32,
-        /// The cause.
-        #[source]
-        source: RenderError,
-    },
-    /// A glTF camera could not be placed.
-    #[error("camera {camera}")]
-    Camera {
-        /// The camera index.
-        camera: usize,
-        /// The cause.
-        #[source]
-        source: RenderError,
-    },
-    /// The camera cannot frame the bounds (or the view is unusable).
-    #[error(transparent)]
-    View(RenderError),
-    /// A glTF camera index out of range, or a camera no node of the default scene uses.
-    #[error("camera {camera}: {reason}")]
-    NoCamera {
-        /// The camera index.
-        camera: usize,
-        /// Why.
-        reason: String,
-    },
-    /// There is nothing to frame: no posed vertex at any time.
-    #[error("the default scene has no mesh to render")]
-    NothingToFrame,
-    /// GPU skinning failed.
-    #[cfg(feature = "gpu")]
-    #[error("GPU skinning at t = {time}")]
-    GpuSkin {
-        /// The frame's time.
-        time: f32,
-        /// The cause.
-        #[source]
-        source: GpuError,
-    },
-    /// GPU rendering failed.
-    #[cfg(feature = "gpu")]
-    #[error("GPU rendering t = {time}")]
-    GpuRender {
-        /// The frame's time.
-        time: f32,
-        /// The cause.
-        #[source]
-        source: GpuError,
-    },
-}
-
-impl PipelineError {
-    /// Whether the GPU failed (a caller may go on on the CPU).
-    #[must_use]
-    pub fn is_gpu(&self) -> bool {
-        #[cfg(feature = "gpu")]
-        if matches!(self, Self::GpuSkin { .. } | Self::GpuRender { .. }) {
-            return true;
-        }
-        false
-    }
-}
 
 /// Where a frame's view comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
