@@ -2,7 +2,8 @@
 // This text is prepended to raster.wgsl, raster_atomic64.wgsl and shade.wgsl at pipeline
 // creation, so every pass sees the same structs, bindings and triangle setup. It is itself
 // preceded by the declarations src/raster/wgsl.rs generates from the Rust definitions
-// (`Frame`, `Item`, the FLAG_* bits, EMPTY, WORKGROUP and the raster constants).
+// (`Frame`, `Item`, the FLAG_* bits, EMPTY, WORKGROUP, RASTER_TILE and the raster
+// constants).
 // Each function's comment names the Rust function it mirrors (`mirrors:`) or says why it
 // has none (`gpu only:`); src/raster/wgsl.rs lists the same pairs and tests both.
 
@@ -181,4 +182,17 @@ fn sample_box(s: Setup) -> vec4<i32> {
     let i_max = min((max_x - 128) >> 8u, i32(frame.sample_width) - 1);
     let j_max = min((max_y - 128) >> 8u, i32(frame.sample_height) - 1);
     return vec4<i32>(i_min, j_min, i_max, j_max);
+}
+
+// Tile `tile` of the sample box `bb`, clipped to it: tiles are RASTER_TILE samples square,
+// row-major from the box's top-left sample over frame.raster_tiles_x columns (enough for any
+// box, which is never wider than the frame); empty (min > max) when the box has no such tile.
+// The tiles of a box cover each of its samples exactly once, so cutting it changes nothing
+// in the result, only how many loop passes one invocation runs (llvmpipe ends an
+// invocation's loops after 65535 back-edges; see RASTER_TILE in src/raster/wgsl.rs).
+// gpu only: the CPU visits the whole box in one loop, which has no such limit.
+fn tile_box(bb: vec4<i32>, tile: u32) -> vec4<i32> {
+    let i0 = bb.x + i32(tile % frame.raster_tiles_x) * RASTER_TILE;
+    let j0 = bb.y + i32(tile / frame.raster_tiles_x) * RASTER_TILE;
+    return vec4<i32>(i0, j0, min(bb.z, i0 + RASTER_TILE - 1), min(bb.w, j0 + RASTER_TILE - 1));
 }

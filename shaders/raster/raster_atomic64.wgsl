@@ -16,7 +16,11 @@ fn raster_key(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     if !s.keep {
         return;
     }
-    let bb = sample_box(s);
+    // One RASTER_TILE-square tile of the box per invocation (dispatch z is the tile).
+    let bb = tile_box(sample_box(s), gid.z);
+    if bb.x > bb.z || bb.y > bb.w {
+        return;
+    }
     for (var j = bb.y; j <= bb.w; j++) {
         for (var i = bb.x; i <= bb.z; i++) {
             let w = weights_at(s, u32(i), u32(j));

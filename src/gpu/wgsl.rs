@@ -73,6 +73,12 @@ impl WgslConstants {
         self
     }
 
+    /// `const NAME: i32 = VALUEi;`
+    pub(crate) fn i32(mut self, name: &str, value: i32) -> Self {
+        let _ = writeln!(self.text, "const {name}: i32 = {value}i;");
+        self
+    }
+
     /// `const NAME: i64 = VALUEli;`
     pub(crate) fn i64(mut self, name: &str, value: i64) -> Self {
         let _ = writeln!(self.text, "const {name}: i64 = {value}li;");

@@ -9,10 +9,13 @@
 //!                                                         ▼   (copied in the same encoder)
 //!  clear ─▶ project + snap ─▶ raster ─▶ shade ─▶ downsample ─▶ copy to a MAP_READ buffer
 //!  (vis = u64::MAX)  per vertex   per triangle  per sample  per pixel
+//!                                 and tile
 //! ```
 //!
-//! The raster runs one invocation per triangle over its clamped sample bounding box and keeps
-//! the minimum `(depth << 32) | triangle_id` per sample: one 64-bit `atomicMin` where the
+//! The raster runs one invocation per (triangle, tile): the triangle's clamped sample bounding
+//! box is cut into [`RASTER_TILE`]-square tiles and dispatch z is the tile index, so that no
+//! invocation loops long enough for llvmpipe to end its loops early (see [`RASTER_TILE`]).
+//! It keeps the minimum `(depth << 32) | triangle_id` per sample: one 64-bit `atomicMin` where the
 //! device has `SHADER_INT64_ATOMIC_MIN_MAX`, otherwise (or when forced with
 //! [`GpuRenderer::set_force_two_pass`]) two 32-bit passes over the same buffer (the minimum
 //! depth in each key's high word, then the minimum id at that depth in its low word).
@@ -28,7 +31,7 @@
 
 use super::wgsl::{
     self, FrameUniform, ItemUniform, FLAG_COLORS, FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING,
-    FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE, FLAG_UVS, LUT_WORDS, WORKGROUP,
+    FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE, FLAG_UVS, LUT_WORDS, RASTER_TILE, WORKGROUP,
 };
 use super::{
     srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
@@ -229,30 +232,32 @@ impl Pass {
         }));
     }
 
+    /// Dispatches `invocations` (x and y, see WGSL `linear_index`) times `layers` (z).
     fn dispatch(
         &self,
         ctx: &GpuContext,
         pass: &mut wgpu::ComputePass<'_>,
         what: &str,
         invocations: u32,
+        layers: u32,
     ) -> Result<(), GpuError> {
-        if invocations == 0 {
+        if invocations == 0 || layers == 0 {
             return Ok(());
         }
         let groups = invocations.div_ceil(WORKGROUP);
         let x = groups.min(DISPATCH_ROW);
         let y = groups.div_ceil(x);
         let limit = ctx.limits.max_compute_workgroups_per_dimension;
-        if x > limit || y > limit {
+        if x > limit || y > limit || layers > limit {
             return Err(GpuError::OverLimit {
                 what: what.to_string(),
-                requested: u64::from(x.max(y)),
+                requested: u64::from(x.max(y).max(layers)),
                 limit: u64::from(limit),
             });
         }
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
-        pass.dispatch_workgroups(x, y, 1);
+        pass.dispatch_workgroups(x, y, layers);
         Ok(())
     }
 }
@@ -570,8 +575,11 @@ impl GpuRenderer {
             transparent,
             sample_count: sample_count32,
             pixel_count: to_u32("pixels per frame", pixel_count)?,
-            pad: 0,
+            raster_tiles_x: sample_width.div_ceil(RASTER_TILE),
         };
+        // Tiles of the whole sample grid, enough for any triangle's box: at most
+        // (16384 / RASTER_TILE)^2, within the z limit of a dispatch (a test checks it).
+        let raster_tiles = frame.raster_tiles_x * sample_height.div_ceil(RASTER_TILE);
         let queue = &ctx.queue;
         queue.write_buffer(&b.frame, 0, bytemuck::bytes_of(&frame));
         if !staging.vertices.is_empty() {
@@ -649,28 +657,31 @@ impl GpuRenderer {
             // wgpu makes each dispatch its own usage scope and orders the passes' buffer
             // accesses with barriers, so one compute pass holds the whole chain.
             self.clear
-                .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32)?;
+                .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
             self.project
-                .dispatch(ctx, &mut pass, "vertex projection", frame.vertex_count)?;
+                .dispatch(ctx, &mut pass, "vertex projection", frame.vertex_count, 1)?;
+            // One invocation per (triangle, tile of its sample box): z is the tile.
+            let tris = frame.triangle_count;
             match (&self.raster_key, self.force_two_pass) {
                 (Some(key), false) => {
-                    key.dispatch(ctx, &mut pass, "raster", frame.triangle_count)?;
+                    key.dispatch(ctx, &mut pass, "raster", tris, raster_tiles)?;
                 }
                 _ => {
                     self.raster_depth.dispatch(
                         ctx,
                         &mut pass,
                         "raster depth",
-                        frame.triangle_count,
+                        tris,
+                        raster_tiles,
                     )?;
                     self.raster_id
-                        .dispatch(ctx, &mut pass, "raster id", frame.triangle_count)?;
+                        .dispatch(ctx, &mut pass, "raster id", tris, raster_tiles)?;
                 }
             }
             self.shade
-                .dispatch(ctx, &mut pass, "shading", sample_count32)?;
+                .dispatch(ctx, &mut pass, "shading", sample_count32, 1)?;
             self.downsample
-                .dispatch(ctx, &mut pass, "downsample", frame.pixel_count)?;
+                .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
         }
         if copy_out {
             let b = &self.buffers;

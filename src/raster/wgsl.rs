@@ -32,6 +32,20 @@ use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
 
 /// Invocations per workgroup of every raster pass (the WGSL `@workgroup_size`).
 pub(crate) const WORKGROUP: u32 = 256;
+/// Side in samples of the square tiles a triangle's sample box is cut into on the GPU: each
+/// raster invocation visits one tile of one triangle (dispatch z is the tile index), never
+/// the whole box. llvmpipe (lavapipe) silently ends every loop of an invocation once
+/// [`LLVMPIPE_LOOP_LIMIT`] loop back-edges have run, counted over all loops of the
+/// invocation and over the lanes of one SIMD vector together; a whole-box loop therefore
+/// dropped the last rows of every triangle whose box has more than about 65535 samples.
+/// A tile keeps an invocation at most `RASTER_TILE + 1 + RASTER_TILE * (RASTER_TILE + 1)`
+/// back-edges (see the `raster_loop_budget` test). The raster rule itself is unchanged: the
+/// tiles of a box cover it exactly once.
+pub(crate) const RASTER_TILE: u32 = 128;
+/// Loop back-edges after which llvmpipe ends an invocation's loops
+/// (`LP_MAX_TGSI_LOOP_ITERATIONS` in Mesa's gallivm).
+#[cfg(test)]
+const LLVMPIPE_LOOP_LIMIT: u32 = 65535;
 /// Words of lookup tables at the start of the texel buffer: decode (256) + encode (4096).
 pub(crate) const LUT_WORDS: usize = DECODE_TABLE_LEN + srgb::ENCODE_TABLE_LEN;
 /// Entries of the sRGB decode table (one per byte value); the encode table follows it.
@@ -71,7 +85,8 @@ wgsl_struct! {
         transparent: u32 = "u32",
         sample_count: u32 = "u32",
         pixel_count: u32 = "u32",
-        pad: u32 = "u32",
+        /// Raster tiles per row of the sample grid: `ceil(sample_width / RASTER_TILE)`.
+        raster_tiles_x: u32 = "u32",
     }
 }
 
@@ -98,6 +113,7 @@ wgsl_struct! {
 pub(crate) fn preamble() -> String {
     let constants = WgslConstants::default()
         .u32("WORKGROUP", WORKGROUP)
+        .i32("RASTER_TILE", RASTER_TILE as i32)
         .u32("EMPTY", u32::MAX)
         .u32("FLAG_DOUBLE_SIDED", FLAG_DOUBLE_SIDED)
         .u32("FLAG_FLIP_WINDING", FLAG_FLIP_WINDING)
@@ -203,6 +219,48 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Loop back-edges one raster invocation may run beyond its tile's two loops: the
+    /// binary search of `item_of` (at most 32 halvings of a u32 range) and a margin.
+    const LOOP_SLACK: u32 = 64;
+
+    #[test]
+    fn raster_loop_budget_stays_under_the_llvmpipe_limit() {
+        // The tile's rows loop runs at most RASTER_TILE passes plus its exit test, and each
+        // pass runs the columns loop, RASTER_TILE passes plus its exit test: on llvmpipe the
+        // lanes of one SIMD vector share a count, so the longest lane's box sets it, and a
+        // tile bounds every lane.
+        let per_invocation = RASTER_TILE + 1 + RASTER_TILE * (RASTER_TILE + 1) + LOOP_SLACK;
+        assert!(
+            per_invocation < LLVMPIPE_LOOP_LIMIT,
+            "a {RASTER_TILE}-sample tile runs up to {per_invocation} loop passes; llvmpipe ends \
+             an invocation's loops after {LLVMPIPE_LOOP_LIMIT}"
+        );
+        // Dispatch z is the tile index over the whole sample grid: it must fit the
+        // 65535 workgroups per dimension every adapter offers (the WebGPU default limit).
+        let side = super::super::FrameSettings::MAX_SAMPLE_SIDE;
+        assert_eq!(side % RASTER_TILE, 0);
+        let tiles = (side / RASTER_TILE).pow(2);
+        assert!(
+            tiles <= wgpu::Limits::default().max_compute_workgroups_per_dimension,
+            "{tiles} tiles of a {side}x{side} grid"
+        );
+        assert!(tiles <= 65535);
+    }
+
+    #[test]
+    fn every_raster_pass_visits_one_tile_of_the_box() {
+        for (file, text) in &SHADERS[1..3] {
+            let boxes = text.matches("sample_box(").count();
+            let tiled = text.matches("tile_box(sample_box(s), gid.z)").count();
+            assert!(boxes > 0, "{file}: no raster pass");
+            assert_eq!(
+                boxes, tiled,
+                "{file}: a raster pass loops over a whole sample box"
+            );
+        }
+        assert!(preamble().contains(&format!("const RASTER_TILE: i32 = {RASTER_TILE}i;")));
     }
 
     /// The table in the module docs, as (WGSL function, Rust functions).
