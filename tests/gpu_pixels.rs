@@ -8,7 +8,12 @@
 //! channel off by more than 1. A failing case writes `cpu`, `gpu` and `diff` PNGs under
 //! `target/gpu-pixels/` and names them.
 //!
+//! The regression cases of issue 10 (`mod large_triangles`) are held to identical images and
+//! visibility keys.
+//!
 //! Without a usable adapter the tests print why and pass, unless `RIGBLEND_REQUIRE_GPU=1`.
+
+mod support;
 
 use std::path::PathBuf;
 
@@ -1120,5 +1125,208 @@ mod models {
                 panic!("{e}");
             }
         }
+    }
+}
+
+/// Issue 10: llvmpipe ends an invocation's loops after 65535 back-edges, which silently
+/// dropped the last rows of large triangles from the GPU image while the raster looped over
+/// a whole triangle's box in one invocation. These cases are held to identical images and
+/// identical visibility keys.
+mod large_triangles {
+    use super::*;
+    use rigblend::pipeline::FramePipeline;
+    use rigblend::raster::Framing;
+    use rigblend::skin::SkinningMethod;
+    use std::path::Path;
+
+    /// Number of differing pixels and of differing visibility keys.
+    fn differences(cpu: &RenderOutput, gpu: &RenderOutput) -> (usize, usize) {
+        assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
+        assert_eq!(cpu.rgba8.len(), gpu.rgba8.len(), "image sizes");
+        assert_eq!(
+            cpu.visibility.len(),
+            gpu.visibility.len(),
+            "visibility sizes"
+        );
+        let pixels = cpu
+            .rgba8
+            .chunks_exact(4)
+            .zip(gpu.rgba8.chunks_exact(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        let keys = cpu
+            .visibility
+            .iter()
+            .zip(&gpu.visibility)
+            .filter(|(a, b)| a != b)
+            .count();
+        (pixels, keys)
+    }
+
+    /// Prints the figures and fails (writing cpu, gpu and diff PNGs) unless the two frames
+    /// have identical images and identical visibility keys.
+    fn assert_identical(label: &str, cpu: &RenderOutput, gpu: &RenderOutput) {
+        let (pixels, keys) = differences(cpu, gpu);
+        let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
+        eprintln!(
+            "{label}: {pixels} of {} pixels and {keys} of {} visibility keys differ ({covered} covered samples)",
+            cpu.rgba8.len() / 4,
+            cpu.visibility.len()
+        );
+        if pixels != 0 || keys != 0 {
+            let files = write_failure_images(label, cpu, gpu);
+            panic!("{label}: {pixels} pixels and {keys} visibility keys differ; images: {files}");
+        }
+    }
+
+    /// One frame on the CPU and on every GPU visibility path, each held to identical
+    /// output; returns the number of covered samples.
+    fn assert_identical_on_every_path(
+        ctx: &GpuContext,
+        renderer: &mut GpuRenderer,
+        case: &str,
+        items: &[DrawItem],
+        view: &View,
+        settings: &FrameSettings,
+    ) -> usize {
+        let cpu = render_cpu(items, view, settings).expect("CPU render");
+        renderer.set_force_two_pass(false);
+        let mut paths = vec![VisibilityPath::TwoPass32];
+        if renderer.visibility_path() == VisibilityPath::Atomic64 {
+            paths.insert(0, VisibilityPath::Atomic64);
+        } else {
+            eprintln!("{case}: the adapter has no 64-bit atomics; only the two-pass path runs");
+        }
+        for path in paths {
+            renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
+            assert_eq!(renderer.visibility_path(), path);
+            let gpu = renderer
+                .render(ctx, items, view, settings)
+                .expect("GPU render");
+            assert_identical(&format!("{case}-{path:?}"), &cpu, &gpu);
+        }
+        renderer.set_force_two_pass(false);
+        cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
+    }
+
+    /// One triangle over the lower-left half of a 256 × 256 frame at ssaa 2 (512 × 512
+    /// samples): its sample box is the whole grid, 262 144 samples, four times what one
+    /// llvmpipe invocation could loop over.
+    #[test]
+    fn half_frame_triangle_matches_cpu_exactly() {
+        let Some(ctx) = context() else { return };
+        let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+        // NDC (-1, 1), (-1, -1), (1, -1) at z = 0.5: counter-clockwise, so front-facing.
+        let mut triangle = Mesh::plain(
+            vec![
+                Vec3::new(-1.0, 1.0, 0.5),
+                Vec3::new(-1.0, -1.0, 0.5),
+                Vec3::new(1.0, -1.0, 0.5),
+            ],
+            vec![0, 1, 2],
+        );
+        triangle.material.base_color_factor = Vec4::new(0.9, 0.6, 0.2, 1.0);
+        let view = View {
+            view_proj: Mat4::IDENTITY,
+            light_dirs: [Vec3::Z, Vec3::new(0.0, 0.6, 0.8)],
+        };
+        let settings = FrameSettings {
+            width: 256,
+            height: 256,
+            ssaa: 2,
+            background: opaque(),
+        };
+        let covered = assert_identical_on_every_path(
+            &ctx,
+            &mut renderer,
+            "half-frame-triangle",
+            &[triangle.item()],
+            &view,
+            &settings,
+        );
+        // Half the grid plus the diagonal's samples (the top-left rule decides it).
+        let side = 512;
+        assert!(
+            (side * (side - 1) / 2..=side * (side + 1) / 2).contains(&covered),
+            "the triangle covers {covered} samples, not half of {side}x{side}"
+        );
+    }
+
+    /// A sample model rendered as `rigblend render` does (default clip, DQS, the camera
+    /// framed over the clip) through `FramePipeline::cpu` and `FramePipeline::gpu` with one
+    /// camera; images and keys must be identical.
+    fn check_pipeline_case(
+        case: &str,
+        path: &Path,
+        time: f32,
+        framing: &Framing,
+        (width, height, ssaa): (u32, u32, u32),
+    ) {
+        let Some(ctx) = context() else { return };
+        let rig = support::load(path);
+        let clips = support::default_clips(&rig);
+        let method = SkinningMethod::Dqs;
+        let camera =
+            support::framed_camera(&rig, &clips, time, &[method], framing, (width, height));
+        let settings = FrameSettings {
+            width,
+            height,
+            ssaa,
+            background: Background::default(),
+        };
+        let request = rigblend::anim::PoseRequest::new(&clips, time);
+        let mut cpu = RenderOutput::default();
+        FramePipeline::cpu(&rig)
+            .render(&request, method, &camera, &settings, &mut cpu)
+            .unwrap_or_else(|e| panic!("{case}: CPU: {e}"));
+        let mut gpu = RenderOutput::default();
+        FramePipeline::gpu(&rig, &ctx)
+            .unwrap_or_else(|e| panic!("{case}: GPU pipeline: {e}"))
+            .render(&request, method, &camera, &settings, &mut gpu)
+            .unwrap_or_else(|e| panic!("{case}: GPU: {e}"));
+        assert!(
+            support::coverage(&cpu) > 0.05,
+            "{case}: the model covers too little to test anything"
+        );
+        assert_identical(case, &cpu, &gpu);
+    }
+
+    /// `rigblend render AnimatedMorphCube.glb --time 0 --size 256x256` (5.7% of the pixels
+    /// differed before the fix).
+    #[test]
+    fn animated_morph_cube_matches_cpu_exactly() {
+        let Some(dir) = support::samples_dir() else {
+            return;
+        };
+        check_pipeline_case(
+            "AnimatedMorphCube-t0-256x256",
+            &dir.join("AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb"),
+            0.0,
+            &Framing::default(),
+            (256, 256, 2),
+        );
+    }
+
+    /// `rigblend render BoxTextured.glb --time 0.813 --size 700x99 --ssaa 2 --yaw 84.3
+    /// --pitch 26.9 --fov 40 --distance 1.299` (3 383 of 69 300 pixels differed before the
+    /// fix): a close camera, so a few triangles cover most of a wide frame.
+    #[test]
+    fn box_textured_close_up_matches_cpu_exactly() {
+        let Some(dir) = support::features_dir() else {
+            return;
+        };
+        check_pipeline_case(
+            "BoxTextured-close-700x99",
+            &dir.join("BoxTextured/glTF-Binary/BoxTextured.glb"),
+            0.813,
+            &Framing {
+                yaw_deg: 84.3,
+                pitch_deg: 26.9,
+                fov_y_deg: 40.0,
+                distance: Some(1.299),
+                ..Framing::default()
+            },
+            (700, 99, 2),
+        );
     }
 }

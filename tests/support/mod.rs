@@ -32,10 +32,26 @@ pub fn asset(name: &str) -> PathBuf {
 /// # Panics
 /// When it is absent and `CI` is set: CI must run these tests, not skip them.
 pub fn samples_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/samples"
-    ));
+    shared_gltf_dir("samples")
+}
+
+/// `../shared/gltf/features` (single-feature models such as `BoxTextured`), or `None`
+/// (with a printed reason) when it is absent.
+///
+/// # Panics
+/// When it is absent and `CI` is set: CI must run these tests, not skip them.
+pub fn features_dir() -> Option<PathBuf> {
+    shared_gltf_dir("features")
+}
+
+/// `../shared/gltf/<corpus>`, or `None` (with a printed reason) when it is absent.
+///
+/// # Panics
+/// When it is absent and `CI` is set.
+fn shared_gltf_dir(corpus: &str) -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/gltf")
+        .join(corpus);
     if dir.is_dir() {
         return Some(dir);
     }
@@ -79,6 +95,45 @@ pub fn clips_end(rig: &Rig, clips: &[ClipWeight]) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// The clips `rigblend render` plays without `--clip`: the first clip, or none.
+pub fn default_clips(rig: &Rig) -> Vec<ClipWeight> {
+    if rig.clips.is_empty() {
+        Vec::new()
+    } else {
+        vec![ClipWeight {
+            clip: 0,
+            weight: 1.0,
+        }]
+    }
+}
+
+/// The fixed camera `rigblend render` places for a single frame at `time` without
+/// `--camera`: `framing` fitted to the posed bounds (`FramePipeline::clip_bounds` on the
+/// CPU) over 33 evenly spaced times of the clips in play (0 to their end) and `time`
+/// itself, under every method of `methods`, for a `width × height` frame.
+///
+/// # Panics
+/// On any library error, naming the step.
+pub fn framed_camera(
+    rig: &Rig,
+    clips: &[ClipWeight],
+    time: f32,
+    methods: &[SkinningMethod],
+    framing: &Framing,
+    (width, height): (u32, u32),
+) -> CameraSource {
+    let end = clips_end(rig, clips);
+    let framing_times: Vec<f32> = (0..=FRAMING_STEPS)
+        .map(|k| end * k as f32 / FRAMING_STEPS as f32)
+        .chain(std::iter::once(time))
+        .collect();
+    let bounds = FramePipeline::cpu(rig)
+        .clip_bounds(&PoseRequest::new(clips, time), &framing_times, methods)
+        .unwrap_or_else(|e| panic!("framing: {e}"));
+    CameraSource::framed(&bounds, framing, width, height)
+        .unwrap_or_else(|e| panic!("framing {bounds:?}: {e}"))
+}
+
 /// Renders one frame of `rig` on the CPU: `clips` at `time` (default play, interpolation
 /// and blend modes), skinned with `method`, `size` pixels at `ssaa`, on the default
 /// background.
@@ -99,22 +154,16 @@ pub fn render_rig(
     ssaa: u32,
 ) -> RenderOutput {
     let (width, height) = size;
+    let camera = framed_camera(
+        rig,
+        clips,
+        time,
+        &[SkinningMethod::Dqs, SkinningMethod::Lbs],
+        &Framing::default(),
+        size,
+    );
     let mut pipeline = FramePipeline::cpu(rig);
-    let end = clips_end(rig, clips);
-    let framing_times: Vec<f32> = (0..=FRAMING_STEPS)
-        .map(|k| end * k as f32 / FRAMING_STEPS as f32)
-        .chain(std::iter::once(time))
-        .collect();
     let request = PoseRequest::new(clips, time);
-    let bounds = pipeline
-        .clip_bounds(
-            &request,
-            &framing_times,
-            &[SkinningMethod::Dqs, SkinningMethod::Lbs],
-        )
-        .unwrap_or_else(|e| panic!("framing: {e}"));
-    let camera = CameraSource::framed(&bounds, &Framing::default(), width, height)
-        .unwrap_or_else(|e| panic!("framing {bounds:?}: {e}"));
     let settings = FrameSettings {
         width,
         height,
