@@ -144,14 +144,14 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         group.bench_function("gpu_with_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render(ctx, black_box(&gpu_items), &view, &settings)
+                    .render(ctx, black_box(gpu_items), &view, &settings)
                     .expect("GPU render")
             });
         });
         group.bench_function("gpu_without_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render_without_readback(ctx, black_box(&gpu_items), &view, &settings)
+                    .render_without_readback(ctx, black_box(gpu_items), &view, &settings)
                     .expect("GPU render");
             });
         });
@@ -159,7 +159,7 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         group.bench_function("gpu_two_pass_with_readback", |b| {
             b.iter(|| {
                 renderer
-                    .render(ctx, black_box(&gpu_items), &view, &settings)
+                    .render(ctx, black_box(gpu_items), &view, &settings)
                     .expect("GPU render")
             });
         });

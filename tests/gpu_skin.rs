@@ -221,7 +221,7 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
     let mut skinner = GpuSkinner::new(ctx, rig).expect("GPU skinner");
     skinner.skin(ctx, frame, method).expect("GPU skinning");
     let gpu = skinner.read_back(ctx).expect("readback");
-    let mut poser = ScenePoser::new(&rig);
+    let mut poser = ScenePoser::new(rig);
     let cpu = poser.pose(rig, frame, method).expect("CPU skinning");
     assert_eq!(gpu.len(), cpu.len(), "same instances on both paths");
     assert!(
