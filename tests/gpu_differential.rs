@@ -18,8 +18,11 @@
 //! - `overlap`: many small triangles at one depth, some exact duplicates, over several draw
 //!   items (lowest id wins every tie);
 //! - `guard`: vertices at the guard band `±2^22 / 256` samples, just inside and outside;
-//! - `soup`: a textured, vertex-coloured triangle cloud with odd normals, through a random
-//!   camera.
+//! - `soup`: a textured, vertex-coloured triangle cloud with odd normals (zero, tiny, huge)
+//!   and UVs (far outside [0, 1], up to where texel indices leave i32), through a random
+//!   camera;
+//! - `tiny`: triangles of world size down to 1e-30 scaled up to the frame by the
+//!   view-projection, so that face normals and normals come out tiny (subnormal products).
 //!
 //! Environment (all optional):
 //!
@@ -282,14 +285,16 @@ enum Synthetic {
     Overlap,
     Guard,
     Soup,
+    Tiny,
 }
 
-const SYNTHETIC: [Synthetic; 5] = [
+const SYNTHETIC: [Synthetic; 6] = [
     Synthetic::Large,
     Synthetic::Slivers,
     Synthetic::Overlap,
     Synthetic::Guard,
     Synthetic::Soup,
+    Synthetic::Tiny,
 ];
 
 /// Owned geometry of one synthetic draw item.
@@ -552,46 +557,97 @@ fn soup(rng: &mut Rng) -> Vec<Mesh> {
             ];
             mesh.push_triangle(p);
         }
-        let n = mesh.positions.len();
-        if rng.chance(0.7) {
-            mesh.normals = Some(
-                (0..n)
-                    .map(|_| {
-                        if rng.chance(0.05) {
-                            Vec3::ZERO
-                        } else {
-                            rng.direction() * rng.uniform(0.1, 3.0) as f32
-                        }
-                    })
-                    .collect(),
-            );
-        }
-        if rng.chance(0.5) {
-            colour_vertices(rng, &mut mesh);
-        }
-        if rng.chance(0.6) {
-            mesh.uvs = Some(
-                (0..n)
-                    .map(|_| {
-                        Vec2::new(rng.uniform(-2.0, 3.0) as f32, rng.uniform(-2.0, 3.0) as f32)
-                    })
-                    .collect(),
-            );
-            if rng.chance(0.8) {
-                let wraps = [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge];
-                mesh.material.base_color_texture = Some(TextureRef {
-                    image: 0,
-                    texcoord: 0,
-                    wrap_u: rng.pick(&wraps),
-                    wrap_v: rng.pick(&wraps),
-                    filter: rng.pick(&[Filter::Linear, Filter::Nearest]),
-                });
-                mesh.texture = Some(random_image(rng));
-            }
-        }
+        decorate(rng, &mut mesh, 1.0);
         meshes.push(mesh);
     }
     meshes
+}
+
+/// Random normals (some zero), vertex colours, UVs and a texture for `mesh`; normal
+/// magnitudes around `normal_scale`, sometimes spread over many decades.
+fn decorate(rng: &mut Rng, mesh: &mut Mesh, normal_scale: f64) {
+    let n = mesh.positions.len();
+    if rng.chance(0.7) {
+        let spread = rng.chance(0.3);
+        mesh.normals = Some(
+            (0..n)
+                .map(|_| {
+                    let magnitude = if spread {
+                        rng.log_uniform(1e-25, 1e25)
+                    } else {
+                        normal_scale * rng.uniform(0.1, 3.0)
+                    };
+                    if rng.chance(0.05) {
+                        Vec3::ZERO
+                    } else {
+                        rng.direction() * magnitude as f32
+                    }
+                })
+                .collect(),
+        );
+    }
+    if rng.chance(0.5) {
+        colour_vertices(rng, mesh);
+    }
+    if rng.chance(0.6) {
+        // Mostly a few periods around [0, 1]; sometimes far out, where the texel index
+        // `floor(u * width)` no longer fits an i32, and now and then not finite.
+        let reach = if rng.chance(0.4) {
+            rng.log_uniform(10.0, 1e12)
+        } else {
+            2.5
+        };
+        let odd = rng.chance(0.1);
+        let coordinate = |rng: &mut Rng| {
+            if odd && rng.chance(0.2) {
+                rng.pick(&[f32::NAN, f32::INFINITY, f32::NEG_INFINITY])
+            } else {
+                rng.uniform(-reach, reach) as f32
+            }
+        };
+        mesh.uvs = Some(
+            (0..n)
+                .map(|_| Vec2::new(coordinate(rng), coordinate(rng)))
+                .collect(),
+        );
+        if rng.chance(0.8) {
+            let wraps = [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge];
+            mesh.material.base_color_texture = Some(TextureRef {
+                image: 0,
+                texcoord: 0,
+                wrap_u: rng.pick(&wraps),
+                wrap_v: rng.pick(&wraps),
+                filter: rng.pick(&[Filter::Linear, Filter::Nearest]),
+            });
+            mesh.texture = Some(random_image(rng));
+        }
+    }
+}
+
+/// Triangles over the frame in a world of size `scale` (1 down to 1e-30), with the
+/// view-projection that scales them up to NDC: face normals (cross products of edges of
+/// size `scale`) and the given normals are tiny, their squared lengths often subnormal.
+fn tiny(rng: &mut Rng) -> (Vec<Mesh>, View, String) {
+    let scale = 10f64.powf(-rng.uniform(0.0, 30.0));
+    let mut mesh = Mesh::new(random_material(rng, 0.7));
+    for _ in 0..4 + rng.below(60) {
+        let centre = Vec2::new(rng.uniform(-1.0, 1.0) as f32, rng.uniform(-1.0, 1.0) as f32);
+        let size = rng.log_uniform(0.01, 2.0) as f32;
+        let mut corner = || {
+            let d = Vec2::new(rng.uniform(-1.0, 1.0) as f32, rng.uniform(-1.0, 1.0) as f32);
+            let p = (centre + d * size) * scale as f32;
+            Vec3::new(p.x, p.y, rng.unit() as f32)
+        };
+        let p = [corner(), corner(), corner()];
+        mesh.push_triangle(p);
+    }
+    decorate(rng, &mut mesh, scale * scale);
+    let inverse = (1.0 / scale) as f32;
+    let view = View {
+        view_proj: Mat4::from_scale(Vec3::new(inverse, inverse, 1.0)),
+        light_dirs: [rng.direction(), rng.direction()],
+    };
+    (vec![mesh], view, format!(" world scale {scale:e}"))
 }
 
 /// A random frame size within the sample budget.
@@ -1037,6 +1093,12 @@ fn cpu_and_gpu_agree_on_random_frames() {
                 Synthetic::Slivers => slivers(&mut rng, &settings),
                 Synthetic::Overlap => overlapping(&mut rng, &settings, config.overlap_triangles),
                 Synthetic::Guard => guard_band(&mut rng, &settings),
+                Synthetic::Tiny => {
+                    let (meshes, v, text) = tiny(&mut rng);
+                    view = v;
+                    camera = text;
+                    meshes
+                }
                 Synthetic::Soup => {
                     let meshes = soup(&mut rng);
                     let bounds = Aabb::from_points(&[Vec3::splat(-1.0), Vec3::splat(1.0)]);

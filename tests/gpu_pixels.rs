@@ -8,8 +8,8 @@
 //! channel off by more than 1. A failing case writes `cpu`, `gpu` and `diff` PNGs under
 //! `target/gpu-pixels/` and names them.
 //!
-//! The regression cases of issue 10 (`mod large_triangles`) are held to identical images and
-//! visibility keys.
+//! The regression cases of issue 10 (`mod large_triangles`) and of texture coordinates far
+//! outside [0, 1] are held to identical images and visibility keys.
 //!
 //! Without a usable adapter the tests print why and pass, unless `RIGBLEND_REQUIRE_GPU=1`.
 
@@ -483,8 +483,130 @@ fn check_items(
     cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
 }
 
+/// Number of differing pixels and of differing visibility keys.
+fn differences(cpu: &RenderOutput, gpu: &RenderOutput) -> (usize, usize) {
+    assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
+    assert_eq!(cpu.rgba8.len(), gpu.rgba8.len(), "image sizes");
+    assert_eq!(
+        cpu.visibility.len(),
+        gpu.visibility.len(),
+        "visibility sizes"
+    );
+    let pixels = cpu
+        .rgba8
+        .chunks_exact(4)
+        .zip(gpu.rgba8.chunks_exact(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    let keys = cpu
+        .visibility
+        .iter()
+        .zip(&gpu.visibility)
+        .filter(|(a, b)| a != b)
+        .count();
+    (pixels, keys)
+}
+
+/// Prints the figures and fails (writing cpu, gpu and diff PNGs) unless the two frames
+/// have identical images and identical visibility keys.
+fn assert_identical(label: &str, cpu: &RenderOutput, gpu: &RenderOutput) {
+    let (pixels, keys) = differences(cpu, gpu);
+    let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
+    eprintln!(
+        "{label}: {pixels} of {} pixels and {keys} of {} visibility keys differ ({covered} covered samples)",
+        cpu.rgba8.len() / 4,
+        cpu.visibility.len()
+    );
+    if pixels != 0 || keys != 0 {
+        let files = write_failure_images(label, cpu, gpu);
+        panic!("{label}: {pixels} pixels and {keys} visibility keys differ; images: {files}");
+    }
+}
+
+/// One frame on the CPU and on every GPU visibility path, each held to identical
+/// output; returns the number of covered samples.
+fn assert_identical_on_every_path(
+    ctx: &GpuContext,
+    renderer: &mut GpuRenderer,
+    case: &str,
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+) -> usize {
+    let cpu = render_cpu(items, view, settings).expect("CPU render");
+    renderer.set_force_two_pass(false);
+    let mut paths = vec![VisibilityPath::TwoPass32];
+    if renderer.visibility_path() == VisibilityPath::Atomic64 {
+        paths.insert(0, VisibilityPath::Atomic64);
+    } else {
+        eprintln!("{case}: the adapter has no 64-bit atomics; only the two-pass path runs");
+    }
+    for path in paths {
+        renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
+        assert_eq!(renderer.visibility_path(), path);
+        let gpu = renderer
+            .render(ctx, items, view, settings)
+            .expect("GPU render");
+        assert_identical(&format!("{case}-{path:?}"), &cpu, &gpu);
+    }
+    renderer.set_force_two_pass(false);
+    cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
+}
+
 fn opaque() -> Background {
     Background::Opaque(Vec4::new(0.05, 0.1, 0.2, 1.0))
+}
+
+/// UVs so far outside [0, 1] that `floor(u * w)` leaves i32, and non-finite UVs: the texel
+/// index conversion saturates (NaN to 0) on both paths. Before the shader spelled the
+/// conversion out, llvmpipe gave -2^31 for 2^31 and above and for NaN, so nearest sampling
+/// picked another texel than the CPU (found by `tests/gpu_differential.rs`).
+#[test]
+fn huge_and_non_finite_uvs_match_cpu_exactly() {
+    let Some(ctx) = context() else { return };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let view = View {
+        view_proj: Mat4::IDENTITY,
+        light_dirs: [Vec3::Z, Vec3::new(0.0, 0.6, 0.8)],
+    };
+    let settings = FrameSettings {
+        width: 32,
+        height: 32,
+        ssaa: 2,
+        background: Background::Transparent,
+    };
+    let values = [
+        1.0,
+        7.1e8,
+        1e9,
+        1e10,
+        1e12,
+        -1e10,
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    for u in values {
+        for filter in [Filter::Nearest, Filter::Linear] {
+            for wrap in [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge] {
+                let mut mesh = textured_quad(wrap, Wrap::Repeat, filter);
+                mesh.texture = Some(test_image(3, 2));
+                for uv in mesh.uvs.as_mut().expect("textured quad UVs") {
+                    *uv = Vec2::new(u, 0.3);
+                }
+                let case = format!("uv-{u:e}-{filter:?}-{wrap:?}");
+                let covered = assert_identical_on_every_path(
+                    &ctx,
+                    &mut renderer,
+                    &case,
+                    &[mesh.item()],
+                    &view,
+                    &settings,
+                );
+                assert!(covered > 0, "{case}: nothing covered");
+            }
+        }
+    }
 }
 
 #[test]
@@ -1138,76 +1260,6 @@ mod large_triangles {
     use rigblend::raster::Framing;
     use rigblend::skin::SkinningMethod;
     use std::path::Path;
-
-    /// Number of differing pixels and of differing visibility keys.
-    fn differences(cpu: &RenderOutput, gpu: &RenderOutput) -> (usize, usize) {
-        assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
-        assert_eq!(cpu.rgba8.len(), gpu.rgba8.len(), "image sizes");
-        assert_eq!(
-            cpu.visibility.len(),
-            gpu.visibility.len(),
-            "visibility sizes"
-        );
-        let pixels = cpu
-            .rgba8
-            .chunks_exact(4)
-            .zip(gpu.rgba8.chunks_exact(4))
-            .filter(|(a, b)| a != b)
-            .count();
-        let keys = cpu
-            .visibility
-            .iter()
-            .zip(&gpu.visibility)
-            .filter(|(a, b)| a != b)
-            .count();
-        (pixels, keys)
-    }
-
-    /// Prints the figures and fails (writing cpu, gpu and diff PNGs) unless the two frames
-    /// have identical images and identical visibility keys.
-    fn assert_identical(label: &str, cpu: &RenderOutput, gpu: &RenderOutput) {
-        let (pixels, keys) = differences(cpu, gpu);
-        let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
-        eprintln!(
-            "{label}: {pixels} of {} pixels and {keys} of {} visibility keys differ ({covered} covered samples)",
-            cpu.rgba8.len() / 4,
-            cpu.visibility.len()
-        );
-        if pixels != 0 || keys != 0 {
-            let files = write_failure_images(label, cpu, gpu);
-            panic!("{label}: {pixels} pixels and {keys} visibility keys differ; images: {files}");
-        }
-    }
-
-    /// One frame on the CPU and on every GPU visibility path, each held to identical
-    /// output; returns the number of covered samples.
-    fn assert_identical_on_every_path(
-        ctx: &GpuContext,
-        renderer: &mut GpuRenderer,
-        case: &str,
-        items: &[DrawItem],
-        view: &View,
-        settings: &FrameSettings,
-    ) -> usize {
-        let cpu = render_cpu(items, view, settings).expect("CPU render");
-        renderer.set_force_two_pass(false);
-        let mut paths = vec![VisibilityPath::TwoPass32];
-        if renderer.visibility_path() == VisibilityPath::Atomic64 {
-            paths.insert(0, VisibilityPath::Atomic64);
-        } else {
-            eprintln!("{case}: the adapter has no 64-bit atomics; only the two-pass path runs");
-        }
-        for path in paths {
-            renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
-            assert_eq!(renderer.visibility_path(), path);
-            let gpu = renderer
-                .render(ctx, items, view, settings)
-                .expect("GPU render");
-            assert_identical(&format!("{case}-{path:?}"), &cpu, &gpu);
-        }
-        renderer.set_force_two_pass(false);
-        cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
-    }
 
     /// One triangle over the lower-left half of a 256 × 256 frame at ssaa 2 (512 × 512
     /// samples): its sample box is the whole grid, 262 144 samples, four times what one

@@ -64,6 +64,26 @@ fn wrap(i: i32, n: i32, mode: u32) -> i32 {
     return ((i % n) + n) % n;
 }
 
+// The texel index of a floored coordinate, converted as Rust's saturating `as i32` does:
+// 2^31 and above to 2147483647, below -2^31 to -2147483648, NaN to 0. Written out because
+// WGSL's i32(f32) leaves NaN indeterminate and saturates to 2147483520, and the SPIR-V
+// conversion naga emits is undefined out of range (llvmpipe gives -2147483648 for 2^31 and
+// above and for NaN, so huge or non-finite UVs picked other texels than the CPU).
+// mirrors: shade::texel_coordinate
+fn texel_coordinate(x: f32) -> i32 {
+    if x >= 2147483648.0 {
+        return 2147483647;
+    }
+    if x >= -2147483648.0 {
+        return i32(x);
+    }
+    if x < -2147483648.0 {
+        return -2147483647 - 1;
+    }
+    // NaN fails every comparison above.
+    return 0;
+}
+
 // One decoded texel, wrapped.
 // mirrors: shade::sample_texture
 fn texel(item: Item, x: i32, y: i32) -> vec4<f32> {
@@ -86,7 +106,7 @@ fn sample_texture(item: Item, uv: vec2<f32>) -> vec4<f32> {
     let w = f32(item.tex_width);
     let h = f32(item.tex_height);
     if (item.flags & FLAG_NEAREST) != 0u {
-        return texel(item, i32(floor(uv.x * w)), i32(floor(uv.y * h)));
+        return texel(item, texel_coordinate(floor(uv.x * w)), texel_coordinate(floor(uv.y * h)));
     }
     let x = uv.x * w - 0.5;
     let y = uv.y * h - 0.5;
@@ -94,8 +114,9 @@ fn sample_texture(item: Item, uv: vec2<f32>) -> vec4<f32> {
     let y0 = floor(y);
     let fx = x - x0;
     let fy = y - y0;
-    let ix = i32(x0);
-    let iy = i32(y0);
+    // At most 2^31 - 2, so that `+ 1` cannot overflow.
+    let ix = min(texel_coordinate(x0), 2147483646);
+    let iy = min(texel_coordinate(y0), 2147483646);
     let t00 = texel(item, ix, iy);
     let t10 = texel(item, ix + 1, iy);
     let t01 = texel(item, ix, iy + 1);

@@ -78,8 +78,11 @@
 //! **Texture sampling.** Texel bytes are decoded through [`srgb::decode_table`] (alpha is
 //! `a / 255`). Bilinear: `x = u w - 0.5`, `x0 = floor(x)`, `fx = x - x0` (likewise y), the
 //! four texels wrapped per axis, `(t00 (1 - fx) + t10 fx)(1 - fy) + (t01 (1 - fx) + t11 fx)
-//! fy`. Nearest: `floor(u w)` wrapped. Repeat `((i % w) + w) % w`; clamp `clamp(i, 0,
-//! w - 1)`; mirrored repeat `m = ((i % 2w) + 2w) % 2w`, then `m < w ? m : 2w - 1 - m`.
+//! fy`. Nearest: `floor(u w)` wrapped. Floored coordinates become i32 texel indices by a
+//! saturating conversion (`≥ 2^31 → 2^31 − 1`, `< −2^31 → −2^31`, NaN → 0;
+//! [`shade::texel_coordinate`]), bilinear `x0`, `y0` then at most `2^31 − 2`. Repeat
+//! `((i % w) + w) % w`; clamp `clamp(i, 0, w - 1)`; mirrored repeat
+//! `m = ((i % 2w) + 2w) % 2w`, then `m < w ? m : 2w - 1 - m`.
 //!
 //! **Quantisation and resolve (integer).** `L = u32(floor(clamp(c, 0, 1) * 65535 + 0.5))`
 //! per channel; background samples take the background colour's `L`. With `n = ssaa²`:

@@ -42,6 +42,17 @@ pub fn wrap_index(i: i32, size: i32, wrap: Wrap) -> i32 {
     }
 }
 
+/// The texel index of a floored texture coordinate (`floor(u * w)`, or the bilinear `x0`):
+/// the saturating conversion to i32 of the render spec, Rust's `as i32`. Values of 2^31 and
+/// above give `i32::MAX`, values below -2^31 give `i32::MIN` and NaN gives 0, so UVs far
+/// outside [0, 1] (or not finite) still pick a defined texel. The shader writes the same
+/// rule out (WGSL's own conversion leaves NaN undefined and saturates differently).
+#[inline]
+#[must_use]
+pub fn texel_coordinate(x: f32) -> i32 {
+    x as i32
+}
+
 /// How a texture is sampled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct Sampler {
@@ -75,9 +86,17 @@ pub fn sample_texture(image: &Image, uv: Vec2, sampler: Sampler, decode: &[f32; 
     let h = image.height as i32;
     match sampler.filter {
         Filter::Nearest => {
-            // `as i32` saturates (and maps NaN to 0), so the wrap never sees overflow.
-            let x = wrap_index((uv.x * w as f32).floor() as i32, w, sampler.wrap_u);
-            let y = wrap_index((uv.y * h as f32).floor() as i32, h, sampler.wrap_v);
+            // The conversion saturates (and maps NaN to 0), so the wrap never sees overflow.
+            let x = wrap_index(
+                texel_coordinate((uv.x * w as f32).floor()),
+                w,
+                sampler.wrap_u,
+            );
+            let y = wrap_index(
+                texel_coordinate((uv.y * h as f32).floor()),
+                h,
+                sampler.wrap_v,
+            );
             texel(image, x, y, decode)
         }
         Filter::Linear => {
@@ -88,8 +107,8 @@ pub fn sample_texture(image: &Image, uv: Vec2, sampler: Sampler, decode: &[f32; 
             let fx = x - x0f;
             let fy = y - y0f;
             // Saturated to keep `+ 1` from overflowing.
-            let x0 = (x0f as i32).min(i32::MAX - 1);
-            let y0 = (y0f as i32).min(i32::MAX - 1);
+            let x0 = texel_coordinate(x0f).min(i32::MAX - 1);
+            let y0 = texel_coordinate(y0f).min(i32::MAX - 1);
             let xa = wrap_index(x0, w, sampler.wrap_u);
             let xb = wrap_index(x0 + 1, w, sampler.wrap_u);
             let ya = wrap_index(y0, h, sampler.wrap_v);

@@ -22,6 +22,7 @@
 //! | `quantise` | `shade::quantize` |
 //! | `wrap` | `shade::wrap_index` |
 //! | `texel`, `sample_texture` | `shade::sample_texture` |
+//! | `texel_coordinate` | `shade::texel_coordinate` |
 //! | `shade` | `cpu::shade_triangle_sample`, `shade::light_intensity` |
 //! | `downsample` | `shade::resolve_pixel` |
 
