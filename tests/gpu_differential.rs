@@ -1,8 +1,10 @@
 //! Differential test of the two render paths: seeded random frames of every sample model
-//! (`../shared/gltf/samples`), the rigs in `assets/` and synthetic worst cases, each rendered
-//! by the CPU renderer and by the GPU renderer on both visibility paths (64-bit `atomicMin`
-//! where the adapter has it, and the forced two-pass 32-bit fallback), and compared whole:
-//! every visibility key and every image byte must be identical.
+//! (`../shared/gltf/samples`), every single-feature model (`../shared/gltf/features`:
+//! textures and samplers, vertex colours, two-sided and mirrored meshes, cameras), the rigs
+//! in `assets/` and synthetic worst cases, each rendered by the CPU renderer and by the GPU
+//! renderer on both visibility paths (64-bit `atomicMin` where the adapter has it, and the
+//! forced two-pass 32-bit fallback), and compared whole: every visibility key and every
+//! image byte must be identical.
 //!
 //! A case draws its scene, a frame size (1×1 to 2048×2048, odd sizes, sizes around the GPU
 //! raster tile, extreme aspect ratios; the sample grid kept within a budget), ssaa 1, 2 or 4,
@@ -41,8 +43,8 @@
 //! `<target>/tmp/gpu_differential/`, and the test fails after all cases have run.
 //!
 //! Without a usable adapter the test prints why and passes, unless `RIGBLEND_REQUIRE_GPU=1`;
-//! without `../shared/gltf` the sample models are left out (with a printed reason), unless
-//! `CI` is set.
+//! without `../shared/gltf` its models are left out (with a printed reason), unless `CI` is
+//! set.
 
 mod support;
 
@@ -53,6 +55,7 @@ use std::time::Instant;
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::anim::{ClipWeight, Evaluator, PlayMode, PoseRequest};
 use rigblend::gpu::{gpu_required, GpuContext};
+use rigblend::pipeline::CameraSource;
 use rigblend::raster::{
     draw_items, posed_bounds, skinned_draw_items, Aabb, Background, Camera, CpuRenderer, DrawItem,
     FrameSettings, Framing, GpuRenderer, Projection, RenderOutput, Vertices, View, VisibilityPath,
@@ -213,7 +216,7 @@ struct Model {
     skinner: Option<GpuSkinner>,
 }
 
-/// The first `.gltf`/`.glb` of each `samples/<Name>/<variant>/` (the first variant with
+/// The first `.gltf`/`.glb` of each `<corpus>/<Name>/<variant>/` (the first variant with
 /// one), sorted by name.
 fn sample_model_files(dir: &Path) -> Vec<PathBuf> {
     let sorted = |dir: &Path| -> Vec<PathBuf> {
@@ -241,12 +244,19 @@ fn sample_model_files(dir: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// Every sample model, the loadable feature models (some require extensions rigblend
+/// refuses by design; those are left out with a printed reason) and the bundled rigs.
 fn load_models() -> Vec<Model> {
-    let mut files = Vec::new();
-    if let Some(dir) = support::samples_dir() {
+    // (file, whether an import error is a failure).
+    let mut files: Vec<(PathBuf, bool)> = Vec::new();
+    for (dir, must_load) in [
+        (support::samples_dir(), true),
+        (support::features_dir(), false),
+    ] {
+        let Some(dir) = dir else { continue };
         let found = sample_model_files(&dir);
         assert!(!found.is_empty(), "no models under {}", dir.display());
-        files.extend(found);
+        files.extend(found.into_iter().map(|f| (f, must_load)));
     }
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     let mut rigs: Vec<PathBuf> = std::fs::read_dir(&assets)
@@ -259,12 +269,19 @@ fn load_models() -> Vec<Model> {
         rigs.len() >= 3,
         "assets/ should hold twist, bend and character"
     );
-    files.extend(rigs);
+    files.extend(rigs.into_iter().map(|f| (f, true)));
     files
         .iter()
-        .map(|path| {
-            let rig = support::load(path);
-            Model {
+        .filter_map(|(path, must_load)| {
+            let rig = match rigblend::import::load(path) {
+                Ok(rig) => rig,
+                Err(e) if !must_load => {
+                    eprintln!("leaving out {}: {e}", path.display());
+                    return None;
+                }
+                Err(e) => panic!("{}: {e}", path.display()),
+            };
+            Some(Model {
                 name: path
                     .file_stem()
                     .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
@@ -272,7 +289,7 @@ fn load_models() -> Vec<Model> {
                 poser: ScenePoser::new(&rig),
                 skinner: None,
                 rig,
-            }
+            })
         })
         .collect()
 }
@@ -900,7 +917,22 @@ fn draw_model<'a>(
     if bounds.is_empty() {
         return Ok(None);
     }
-    let (view, camera) = random_view(rng, &bounds, settings)?;
+    let (view, camera) = if !rig.cameras.is_empty() && rng.chance(0.3) {
+        // One of the file's own cameras, placed by its node (as `rigblend render --camera`).
+        let index = rng.below(rig.cameras.len());
+        let text = format!("glTF camera {index}");
+        match CameraSource::gltf(rig, index) {
+            Ok(source) => (
+                source
+                    .view(rig, frame, settings)
+                    .map_err(|e| format!("{text}: {e}"))?,
+                text,
+            ),
+            Err(e) => return Err(format!("{text}: {e}")),
+        }
+    } else {
+        random_view(rng, &bounds, settings)?
+    };
     let cpu_items = draw_items(rig, posed);
     let gpu_items = if gpu_skinning {
         if model.skinner.is_none() {
