@@ -168,6 +168,19 @@ pub enum ImportError {
         /// What is wrong.
         reason: String,
     },
+    /// The file asks for more than a budget of [`LoadLimits`] allows; nothing was
+    /// allocated for it.
+    #[error("{at}: {value} {limit} exceed the limit of {max} (raise it with {})", limit.flag())]
+    Limit {
+        /// Which budget.
+        limit: Limit,
+        /// What the file asks for.
+        value: u64,
+        /// The budget.
+        max: u64,
+        /// JSON pointer (or `/`) of what asks for it.
+        at: String,
+    },
     /// An animation sampler or channel is inconsistent.
     #[error("/animations/{animation}/{part}: {reason}")]
     Animation {
@@ -211,6 +224,7 @@ impl ImportError {
             Self::JointOutOfRange { .. } => "joint_out_of_range",
             Self::Skin { .. } => "skin",
             Self::Animation { .. } => "animation",
+            Self::Limit { .. } => "limit",
         }
     }
 }

@@ -7,6 +7,7 @@ use super::*;
 impl<'a> Importer<'a> {
     pub(super) fn build(&mut self) -> Result<Rig, ImportError> {
         let doc = self.doc;
+        self.check_budgets()?;
         let (order, parent) = node_order(doc)?;
         let mut rig_of = vec![0usize; order.len()];
         for (rig_index, &file_index) in order.iter().enumerate() {
@@ -158,7 +159,12 @@ impl<'a> Importer<'a> {
             }
             gltf::buffer::Source::Uri(uri) => {
                 let pointer = format!("/buffers/{index}");
-                match resolve_uri(uri, self.base_dir, &pointer)? {
+                match resolve_uri(
+                    uri,
+                    self.base_dir,
+                    &pointer,
+                    self.options.allow_outside_paths,
+                )? {
                     UriData::Embedded(bytes) => Cow::Owned(bytes),
                     UriData::File(path) => {
                         let bytes = read_file(&path, Some(declared as u64))?;

@@ -23,7 +23,7 @@ impl Importer<'_> {
                 let slot = match image_slot.get(&file_image) {
                     Some(&s) => s,
                     None => {
-                        let s = match self.decode_image(&image) {
+                        let s = match self.decode_image(&image)? {
                             Ok(img) => {
                                 rig.images.push(img);
                                 Some(rig.images.len() - 1)
@@ -76,11 +76,69 @@ impl Importer<'_> {
         Ok(())
     }
 
-    /// Reads and decodes one image; the error is a reason for the warning.
-    pub(super) fn decode_image(&mut self, image: &gltf::Image) -> Result<Image, String> {
+    /// Reads and decodes one image. The inner error is a reason for the warning that drops
+    /// the texture; the outer one an exceeded budget, which fails the load.
+    ///
+    /// The PNG or JPEG header is read first: the image's size is checked against
+    /// [`LoadLimits::max_image_pixels`] and [`LoadLimits::max_total_image_pixels`] before
+    /// any pixel memory is allocated, and the decoder is then held to that size.
+    pub(super) fn decode_image(
+        &mut self,
+        image: &gltf::Image,
+    ) -> Result<Result<Image, String>, ImportError> {
         if self.prepared.malformed_images.contains(&image.index()) {
-            return Err("needs a uri, or a bufferView with a mimeType".into());
+            return Ok(Err("needs a uri, or a bufferView with a mimeType".into()));
         }
+        let (bytes, name) = match self.image_bytes(image) {
+            Ok(found) => found,
+            Err(reason) => return Ok(Err(reason)),
+        };
+        let reader = || {
+            image::io::Reader::new(Cursor::new(&bytes[..]))
+                .with_guessed_format()
+                .map_err(|e| e.to_string())
+        };
+        let (width, height) =
+            match reader().and_then(|r| r.into_dimensions().map_err(|e| e.to_string())) {
+                Ok(size) => size,
+                Err(reason) => return Ok(Err(reason)),
+            };
+        if width > MAX_IMAGE_SIDE || height > MAX_IMAGE_SIDE {
+            return Ok(Err(format!(
+                "{width}x{height} exceeds the largest accepted side of {MAX_IMAGE_SIDE}"
+            )));
+        }
+        let pixels = u64::from(width) * u64::from(height);
+        let at = || format!("/images/{}", image.index());
+        let limits = self.options.limits;
+        check_limit(&limits, Limit::ImagePixels, pixels, at)?;
+        let total = self.image_pixels.saturating_add(pixels);
+        check_limit(&limits, Limit::TotalImagePixels, total, at)?;
+        self.image_pixels = total;
+        let mut reader = match reader() {
+            Ok(r) => r,
+            Err(reason) => return Ok(Err(reason)),
+        };
+        let mut decode_limits = image::io::Limits::default();
+        decode_limits.max_image_width = Some(width);
+        decode_limits.max_image_height = Some(height);
+        // The RGBA8 result, plus the decoder's own buffer of the same size at most.
+        decode_limits.max_alloc = Some(pixels.saturating_mul(8).saturating_add(1 << 20));
+        reader.limits(decode_limits);
+        let decoded = match reader.decode() {
+            Ok(d) => d.to_rgba8(),
+            Err(e) => return Ok(Err(e.to_string())),
+        };
+        Ok(Ok(Image {
+            name,
+            width: decoded.width(),
+            height: decoded.height(),
+            rgba8: decoded.into_raw(),
+        }))
+    }
+
+    /// The encoded bytes of an image and its name; the error is a reason for a warning.
+    fn image_bytes(&mut self, image: &gltf::Image) -> Result<(Vec<u8>, Option<String>), String> {
         let (bytes, name): (Cow<[u8]>, Option<String>) = match image.source() {
             gltf::image::Source::View { view, .. } => (
                 Cow::Owned(self.view_bytes(&view).map_err(|e| e.to_string())?.to_vec()),
@@ -88,11 +146,19 @@ impl Importer<'_> {
             ),
             gltf::image::Source::Uri { uri, .. } => {
                 let pointer = format!("/images/{}", image.index());
-                let data =
-                    match resolve_uri(uri, self.base_dir, &pointer).map_err(|e| e.to_string())? {
-                        UriData::Embedded(b) => b,
-                        UriData::File(path) => read_file(&path, None).map_err(|e| e.to_string())?,
-                    };
+                let data = match resolve_uri(
+                    uri,
+                    self.base_dir,
+                    &pointer,
+                    self.options.allow_outside_paths,
+                )
+                .map_err(|e| e.to_string())?
+                {
+                    UriData::Embedded(b) => b,
+                    UriData::File(path) => {
+                        read_file(&path, Some(MAX_IMAGE_FILE_BYTES)).map_err(|e| with_cause(&e))?
+                    }
+                };
                 let name = image
                     .name()
                     .map(str::to_string)
@@ -100,20 +166,14 @@ impl Importer<'_> {
                 (Cow::Owned(data), name)
             }
         };
-        let mut reader = image::io::Reader::new(Cursor::new(&bytes[..]))
-            .with_guessed_format()
-            .map_err(|e| e.to_string())?;
-        let mut limits = image::io::Limits::default();
-        limits.max_image_width = Some(MAX_IMAGE_SIDE);
-        limits.max_image_height = Some(MAX_IMAGE_SIDE);
-        limits.max_alloc = Some(u64::from(MAX_IMAGE_SIDE) * u64::from(MAX_IMAGE_SIDE) * 4);
-        reader.limits(limits);
-        let decoded = reader.decode().map_err(|e| e.to_string())?.to_rgba8();
-        Ok(Image {
-            name,
-            width: decoded.width(),
-            height: decoded.height(),
-            rgba8: decoded.into_raw(),
-        })
+        Ok((bytes.into_owned(), name))
+    }
+}
+
+/// `e` and its cause on one line, for a warning.
+fn with_cause(e: &ImportError) -> String {
+    match std::error::Error::source(e) {
+        Some(cause) => format!("{e}: {cause}"),
+        None => e.to_string(),
     }
 }

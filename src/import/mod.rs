@@ -85,6 +85,7 @@ mod error;
 pub(crate) mod glb;
 mod importer;
 mod json;
+mod limits;
 mod materials;
 mod meshes;
 mod nodes;
@@ -96,6 +97,8 @@ use accessor::{
 };
 pub use error::{ImportError, ImportWarning};
 use json::{prepare_json, validate, Prepared};
+use limits::check_limit;
+pub use limits::{Limit, LoadLimits, LoadOptions};
 use meshes::check_joint_ranges;
 use nodes::{camera, node_order, node_transform};
 use skins::check_skin_scenes;
@@ -112,6 +115,10 @@ pub const MAX_ZERO_FILLED_COMPONENTS: usize = 1 << 24;
 /// of [`MAX_ZERO_FILLED_COMPONENTS`]. Accessors may alias the same bytes; this bounds the
 /// memory a small file can make the importer use. Real files need 1 to 3.
 pub const DECODED_NUMBERS_PER_INPUT_BYTE: usize = 16;
+
+/// Most bytes read from an external image file (larger files are cut there, and fail to
+/// decode).
+pub const MAX_IMAGE_FILE_BYTES: u64 = 1 << 28;
 
 /// Largest accepted file (model, external buffer or image) in bytes.
 pub const MAX_FILE_BYTES: u64 = 1 << 31;
@@ -130,9 +137,24 @@ pub fn load(path: &Path) -> Result<Rig, ImportError> {
 /// # Errors
 /// As [`load`].
 pub fn load_with_warnings(path: &Path) -> Result<(Rig, Vec<ImportWarning>), ImportError> {
+    load_with_options(path, &LoadOptions::default())
+}
+
+/// Like [`load_with_warnings`], under `options` (budgets, file access). External files are
+/// confined to the model's folder unless [`LoadOptions::allow_outside_paths`].
+///
+/// # Errors
+/// As [`load`], and [`ImportError::Limit`] when a budget is exceeded.
+pub fn load_with_options(
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<(Rig, Vec<ImportWarning>), ImportError> {
     let bytes = read_file(path, None)?;
-    let base_dir = path.parent().unwrap_or(Path::new("."));
-    load_slice_with_warnings(&bytes, Some(base_dir))
+    let base_dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    load_slice_with_options(&bytes, Some(base_dir), options)
 }
 
 /// Loads glTF from memory: GLB when it starts with `glTF`, JSON otherwise. External URIs are
@@ -151,6 +173,18 @@ pub fn load_slice(bytes: &[u8], base_dir: Option<&Path>) -> Result<Rig, ImportEr
 pub fn load_slice_with_warnings(
     bytes: &[u8],
     base_dir: Option<&Path>,
+) -> Result<(Rig, Vec<ImportWarning>), ImportError> {
+    load_slice_with_options(bytes, base_dir, &LoadOptions::default())
+}
+
+/// Like [`load_slice_with_warnings`], under `options`.
+///
+/// # Errors
+/// As [`load_with_options`].
+pub fn load_slice_with_options(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    options: &LoadOptions,
 ) -> Result<(Rig, Vec<ImportWarning>), ImportError> {
     let is_glb = bytes.starts_with(&glb::MAGIC.to_le_bytes());
     let (json, blob) = if is_glb {
@@ -174,6 +208,8 @@ pub fn load_slice_with_warnings(
         is_glb,
         blob,
         base_dir,
+        options: *options,
+        image_pixels: 0,
         buffers: HashMap::new(),
         prepared,
         unreadable_accessors,
@@ -191,6 +227,10 @@ struct Importer<'a> {
     is_glb: bool,
     blob: Option<&'a [u8]>,
     base_dir: Option<&'a Path>,
+    /// Budgets and file access.
+    options: LoadOptions,
+    /// Pixels of the images decoded so far (see [`LoadLimits::max_total_image_pixels`]).
+    image_pixels: u64,
     /// Buffers read so far, truncated to their declared `byteLength`.
     buffers: HashMap<usize, Cow<'a, [u8]>>,
     /// Textures and images the `gltf` crate must not be asked about.

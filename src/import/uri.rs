@@ -1,27 +1,114 @@
 //! URIs: data URIs and files next to the model.
 
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use super::{ImportError, MAX_FILE_BYTES};
 
-/// Reads a whole file, refusing files over `limit` (or [`MAX_FILE_BYTES`]) before reading.
+/// Reads a whole regular file, at most `limit` bytes (or [`MAX_FILE_BYTES`]).
+///
+/// The file's metadata is checked before it is opened: a FIFO, a device, a socket or a
+/// directory is refused without being opened (opening a FIFO for reading blocks until a
+/// writer appears; `/dev/zero` never ends), and a file over the limit is refused before
+/// any byte is read. The opened file is checked again, so a swap between the two checks
+/// cannot slip a special file in.
 pub(super) fn read_file(path: &Path, limit: Option<u64>) -> Result<Vec<u8>, ImportError> {
     let io = |source| ImportError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let len = file.metadata().map_err(io)?.len();
     let limit = limit.unwrap_or(MAX_FILE_BYTES).min(MAX_FILE_BYTES);
-    if len > MAX_FILE_BYTES {
-        return Err(io(std::io::Error::other(format!(
-            "file of {len} bytes exceeds the {MAX_FILE_BYTES}-byte limit"
-        ))));
-    }
-    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
+    let check = |meta: &std::fs::Metadata| -> Result<u64, ImportError> {
+        if !meta.is_file() {
+            return Err(io(std::io::Error::other(format!(
+                "not a regular file ({})",
+                file_kind(meta)
+            ))));
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(io(std::io::Error::other(format!(
+                "file of {} bytes exceeds the {MAX_FILE_BYTES}-byte limit",
+                meta.len()
+            ))));
+        }
+        Ok(meta.len())
+    };
+    check(&std::fs::metadata(path).map_err(io)?)?;
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = check(&file.metadata().map_err(io)?)?;
+    let mut bytes = Vec::new();
+    bytes
+        .try_reserve_exact(len.min(limit) as usize)
+        .map_err(|_| {
+            io(std::io::Error::other(format!(
+                "cannot allocate {len} bytes"
+            )))
+        })?;
     file.take(limit).read_to_end(&mut bytes).map_err(io)?;
     Ok(bytes)
+}
+
+/// What kind of non-regular file `meta` describes, for error messages.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return "a device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if meta.is_dir() {
+        "a directory"
+    } else {
+        "not a plain file"
+    }
+}
+
+/// The file a relative URI names, confined to the model's folder `base` unless
+/// `allow_outside`: the path may not contain `..`, and once symbolic links are resolved
+/// (canonicalised) it must still lie inside `base` canonicalised, so neither `../` nor a
+/// link pointing away can reach other files. A file that does not exist is an
+/// [`ImportError::Io`] naming it.
+pub(super) fn confine(
+    base: &Path,
+    relative: &str,
+    allow_outside: bool,
+    err: &dyn Fn(&str) -> ImportError,
+) -> Result<PathBuf, ImportError> {
+    let rel = Path::new(relative);
+    if !allow_outside
+        && rel
+            .components()
+            .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir))
+    {
+        return Err(err(
+            "leaves the model's folder (`..` or an absolute path; --allow-outside-paths permits it)",
+        ));
+    }
+    let joined = base.join(rel);
+    if allow_outside {
+        return Ok(joined);
+    }
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ImportError::Io { path, source }
+    };
+    let root = base.canonicalize().map_err(io(base))?;
+    let real = joined.canonicalize().map_err(io(&joined))?;
+    if !real.starts_with(&root) {
+        return Err(err(&format!(
+            "a symbolic link leads outside the model's folder, to {} (--allow-outside-paths permits it)",
+            real.display()
+        )));
+    }
+    Ok(real)
 }
 
 pub(super) fn short_uri(uri: &str) -> String {
@@ -98,6 +185,7 @@ pub(super) fn resolve_uri(
     uri: &str,
     base_dir: Option<&Path>,
     pointer: &str,
+    allow_outside: bool,
 ) -> Result<UriData, ImportError> {
     let err = |reason: &str| ImportError::Uri {
         pointer: pointer.to_string(),
@@ -127,7 +215,7 @@ pub(super) fn resolve_uri(
             return Err(err("only data URIs and relative paths are supported"));
         }
     }
-    if uri.starts_with('/') || uri.starts_with('\\') {
+    if !allow_outside && (uri.starts_with('/') || uri.starts_with('\\')) {
         return Err(err("absolute paths are not relative URIs"));
     }
     let base = base_dir.ok_or_else(|| err("external file but no base directory was given"))?;
@@ -136,7 +224,13 @@ pub(super) fn resolve_uri(
     if decoded.is_empty() {
         return Err(err("empty path"));
     }
-    Ok(UriData::File(base.join(decoded)))
+    // A backslash is a path separator on Windows; treat it as one everywhere so `..\\`
+    // cannot pass for a file name.
+    let decoded = decoded.replace('\\', "/");
+    if decoded.contains('\0') {
+        return Err(err("NUL in the path"));
+    }
+    Ok(UriData::File(confine(base, &decoded, allow_outside, &err)?))
 }
 
 #[cfg(test)]
