@@ -1,14 +1,13 @@
 //! Image and animation output: PNG, animated GIF, APNG and numbered PNG sequences.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use image::codecs::gif::{GifEncoder, Repeat};
 use image::{Delay, Frame, RgbaImage};
 
-use super::OutputError;
+use super::{AtomicFile, OutputError, OutputOptions};
 use crate::raster::RenderOutput;
 
 /// `NeuQuant` sampling factor for GIF palettes: 1 is best and slowest, 30 fastest; 10 keeps
@@ -71,7 +70,8 @@ impl RenderOutput {
     }
 }
 
-/// Writes an RGBA8 image (`width * height * 4` bytes, rows top to bottom) as a PNG file.
+/// Writes an RGBA8 image (`width * height * 4` bytes, rows top to bottom) as a PNG file,
+/// atomically (an [`AtomicFile`]: on failure the previous file is kept).
 ///
 /// # Errors
 /// [`OutputError::FrameSize`] when the buffer does not match the size,
@@ -81,6 +81,20 @@ pub fn write_png_rgba(
     width: u32,
     height: u32,
     rgba8: &[u8],
+) -> Result<(), OutputError> {
+    write_png_rgba_with(path, width, height, rgba8, &OutputOptions::default())
+}
+
+/// [`write_png_rgba`] under `options`.
+///
+/// # Errors
+/// As [`write_png_rgba`].
+pub fn write_png_rgba_with(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgba8: &[u8],
+    options: &OutputOptions,
 ) -> Result<(), OutputError> {
     if width == 0 || height == 0 || rgba8.len() != width as usize * height as usize * 4 {
         return Err(OutputError::FrameSize {
@@ -92,15 +106,16 @@ pub fn write_png_rgba(
             expected_height: height,
         });
     }
-    let file = File::create(path).map_err(|e| io_error(path, e))?;
-    let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+    let mut file = AtomicFile::create_with(path, options)?;
+    let mut encoder = png::Encoder::new(&mut file, width, height);
     encoder.set_color(png::ColorType::Rgba);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header().map_err(|e| png_error(path, e))?;
     writer
         .write_image_data(rgba8)
         .map_err(|e| png_error(path, e))?;
-    writer.finish().map_err(|e| png_error(path, e))
+    writer.finish().map_err(|e| png_error(path, e))?;
+    file.commit()
 }
 
 /// Writes a rendered frame as a PNG file.
@@ -108,7 +123,19 @@ pub fn write_png_rgba(
 /// # Errors
 /// As [`write_png_rgba`].
 pub fn write_png(path: &Path, frame: &RenderOutput) -> Result<(), OutputError> {
-    write_png_rgba(path, frame.width, frame.height, &frame.rgba8)
+    write_png_with(path, frame, &OutputOptions::default())
+}
+
+/// [`write_png`] under `options`.
+///
+/// # Errors
+/// As [`write_png_rgba`].
+pub fn write_png_with(
+    path: &Path,
+    frame: &RenderOutput,
+    options: &OutputOptions,
+) -> Result<(), OutputError> {
+    write_png_rgba_with(path, frame.width, frame.height, &frame.rgba8, options)
 }
 
 /// A parsed frame-sequence pattern: text before and after one `%d` or `%0Nd`.
@@ -194,40 +221,78 @@ impl AnimationFormat {
     }
 }
 
-/// A byte buffer the GIF encoder writes into and the writer reads back after the encoder
-/// is dropped (the encoder owns its sink and only writes its trailer on drop).
-#[derive(Clone, Default)]
-struct SharedBytes(Arc<Mutex<Vec<u8>>>);
+/// The animation's [`AtomicFile`], shared between its encoder (which owns its sink, and
+/// the GIF encoder writes its trailer only when dropped) and the writer, which takes it
+/// back to commit once the encoder is gone.
+#[derive(Clone)]
+struct SharedFile(Arc<Mutex<AtomicFile>>);
 
-impl Write for SharedBytes {
+impl SharedFile {
+    fn new(file: AtomicFile) -> Self {
+        Self(Arc::new(Mutex::new(file)))
+    }
+
+    /// Commits the file once every other handle (the encoder's) has been dropped.
+    fn commit(self) -> Result<(), OutputError> {
+        match Arc::try_unwrap(self.0) {
+            Ok(file) => file
+                .into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .commit(),
+            Err(shared) => {
+                let path = shared
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .target()
+                    .to_path_buf();
+                Err(io_error(
+                    &path,
+                    std::io::Error::other("the encoder still holds the file"),
+                ))
+            }
+        }
+    }
+}
+
+impl Write for SharedFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let mut bytes = self.0.lock().unwrap_or_else(PoisonError::into_inner);
-        bytes.extend_from_slice(buf);
-        Ok(buf.len())
+        self.0
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .write(buf)
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
+        self.0
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .flush()
     }
 }
 
 enum Sink {
     Gif {
-        encoder: GifEncoder<SharedBytes>,
-        bytes: SharedBytes,
+        encoder: GifEncoder<SharedFile>,
+        file: SharedFile,
         delay: Delay,
     },
-    Apng(png::Writer<BufWriter<File>>),
+    Apng {
+        writer: png::Writer<SharedFile>,
+        file: SharedFile,
+    },
     Sequence(FramePattern),
 }
 
 /// Writes an animation frame by frame, so a long clip never has to be held in memory.
 ///
-/// GIF frames are quantised to a palette by the `image` crate's `NeuQuant` quantiser and
-/// kept in memory until [`AnimationWriter::finish`] writes the file; APNG frames stream
-/// to the file; sequences write one PNG per [`AnimationWriter::push`].
+/// GIF frames are quantised to a palette by the `image` crate's `NeuQuant` quantiser; GIF
+/// and APNG frames stream into an [`AtomicFile`] that [`AnimationWriter::finish`]
+/// commits, so the previous file stays whole until the new one is complete (a failure, or
+/// a writer dropped unfinished, leaves it untouched). Sequences write one PNG per
+/// [`AnimationWriter::push`], each atomically.
 pub struct AnimationWriter {
     sink: Sink,
+    options: OutputOptions,
     path: String,
     width: u32,
     height: u32,
@@ -264,6 +329,28 @@ impl AnimationWriter {
         fps: u32,
         frame_count: usize,
     ) -> Result<Self, OutputError> {
+        Self::create_with(
+            path,
+            format,
+            (width, height),
+            fps,
+            frame_count,
+            &OutputOptions::default(),
+        )
+    }
+
+    /// [`AnimationWriter::create`] under `options`, with the size as `(width, height)`.
+    ///
+    /// # Errors
+    /// As [`AnimationWriter::create`].
+    pub fn create_with(
+        path: &str,
+        format: AnimationFormat,
+        (width, height): (u32, u32),
+        fps: u32,
+        frame_count: usize,
+        options: &OutputOptions,
+    ) -> Result<Self, OutputError> {
         check_fps(fps)?;
         if frame_count == 0 {
             return Err(OutputError::FrameCount {
@@ -273,8 +360,8 @@ impl AnimationWriter {
         }
         let sink = match format {
             AnimationFormat::Gif => {
-                let bytes = SharedBytes::default();
-                let mut encoder = GifEncoder::new_with_speed(bytes.clone(), GIF_QUANTIZER_SPEED);
+                let file = SharedFile::new(AtomicFile::create_with(Path::new(path), options)?);
+                let mut encoder = GifEncoder::new_with_speed(file.clone(), GIF_QUANTIZER_SPEED);
                 encoder
                     .set_repeat(Repeat::Infinite)
                     .map_err(|source| OutputError::Gif {
@@ -283,14 +370,14 @@ impl AnimationWriter {
                     })?;
                 Sink::Gif {
                     encoder,
-                    bytes,
+                    file,
                     delay: Delay::from_numer_denom_ms(1000, fps),
                 }
             }
             AnimationFormat::Apng => {
                 let file_path = Path::new(path);
-                let file = File::create(file_path).map_err(|e| io_error(file_path, e))?;
-                let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+                let file = SharedFile::new(AtomicFile::create_with(file_path, options)?);
+                let mut encoder = png::Encoder::new(file.clone(), width, height);
                 encoder.set_color(png::ColorType::Rgba);
                 encoder.set_depth(png::BitDepth::Eight);
                 let frames = u32::try_from(frame_count).unwrap_or(u32::MAX);
@@ -298,16 +385,16 @@ impl AnimationWriter {
                     .set_animated(frames, 0)
                     .and_then(|()| encoder.set_frame_delay(1, fps as u16))
                     .map_err(|e| png_error(file_path, e))?;
-                Sink::Apng(
-                    encoder
-                        .write_header()
-                        .map_err(|e| png_error(file_path, e))?,
-                )
+                let writer = encoder
+                    .write_header()
+                    .map_err(|e| png_error(file_path, e))?;
+                Sink::Apng { writer, file }
             }
             AnimationFormat::PngSequence => Sink::Sequence(FramePattern::parse(path)?),
         };
         Ok(Self {
             sink,
+            options: options.clone(),
             path: path.to_string(),
             width,
             height,
@@ -347,10 +434,12 @@ impl AnimationWriter {
                         source,
                     })?;
             }
-            Sink::Apng(writer) => writer
+            Sink::Apng { writer, .. } => writer
                 .write_image_data(&frame.rgba8)
                 .map_err(|e| png_error(Path::new(&self.path), e))?,
-            Sink::Sequence(pattern) => write_png(&pattern.path(self.written), frame)?,
+            Sink::Sequence(pattern) => {
+                write_png_with(&pattern.path(self.written), frame, &self.options)?;
+            }
         }
         self.written += 1;
         Ok(())
@@ -370,14 +459,16 @@ impl AnimationWriter {
         }
         let path = Path::new(&self.path);
         match self.sink {
-            Sink::Gif { encoder, bytes, .. } => {
-                // Dropping the encoder writes the GIF trailer into `bytes`.
+            Sink::Gif { encoder, file, .. } => {
+                // Dropping the encoder writes the GIF trailer; a failure there is remembered
+                // by the file, whose commit then fails.
                 drop(encoder);
-                let data =
-                    std::mem::take(&mut *bytes.0.lock().unwrap_or_else(PoisonError::into_inner));
-                std::fs::write(path, data).map_err(|e| io_error(path, e))
+                file.commit()
             }
-            Sink::Apng(writer) => writer.finish().map_err(|e| png_error(path, e)),
+            Sink::Apng { writer, file } => {
+                writer.finish().map_err(|e| png_error(path, e))?;
+                file.commit()
+            }
             Sink::Sequence(_) => Ok(()),
         }
     }
