@@ -2,7 +2,10 @@
 
 use anyhow::{bail, Context};
 
+use std::path::Path;
+
 use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode, PoseRequest};
+use rigblend::import::{ImportWarning, LoadLimits, LoadOptions};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
@@ -22,6 +25,10 @@ pub struct AnimArgs {
     /// How the time maps into each clip.
     #[arg(long, value_enum, default_value_t = PlayArg::Clamp)]
     pub play: PlayArg,
+    /// Accept clip weights that are all zero (a warning, and the rest pose) instead of
+    /// failing.
+    #[arg(long)]
+    pub lenient: bool,
 }
 
 impl AnimArgs {
@@ -38,7 +45,21 @@ impl AnimArgs {
                 }]
             });
         }
-        self.clips.iter().map(|a| parse_clip(rig, a)).collect()
+        let weights = self
+            .clips
+            .iter()
+            .map(|a| parse_clip(rig, a))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        if weights.iter().all(|w| w.weight == 0.0) {
+            if !self.lenient {
+                bail!(
+                    "every --clip weight is 0, which would show the rest pose: give one a \
+                     positive weight (or pass --lenient)"
+                );
+            }
+            eprintln!("warning: every --clip weight is 0: showing the rest pose");
+        }
+        Ok(weights)
     }
 
     /// A pose request at `time` with these modes.
@@ -173,4 +194,85 @@ pub fn check_time(flag: &str, t: f32) -> anyhow::Result<f32> {
         bail!("{flag} must be a finite number of seconds, got {t}");
     }
     Ok(t)
+}
+
+/// How a model file is loaded: file access and the budgets of
+/// [`rigblend::import::LoadLimits`] (each flag raises one; the defaults are documented
+/// there).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct LoadArgs {
+    /// Let buffer and image URIs reach files outside the model's folder (`..`, absolute
+    /// paths, symbolic links leading out).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
+    /// Most pixels of one decoded image (default 67108864 = 8192²).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_image_pixels: Option<u64>,
+    /// Most pixels of all decoded images together (default 134217728).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_total_image_pixels: Option<u64>,
+    /// Most vertices after instancing (default 8388608).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_vertices: Option<u64>,
+    /// Most nodes (default 131072).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_nodes: Option<u64>,
+    /// Most animation keyframes in total (default 16777216).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_keys: Option<u64>,
+    /// Most morph targets of one primitive (default 256).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_morph_targets: Option<u64>,
+}
+
+impl LoadArgs {
+    /// The library options these flags ask for.
+    pub fn options(&self) -> LoadOptions {
+        let d = LoadLimits::default();
+        LoadOptions {
+            limits: LoadLimits {
+                max_image_pixels: self.max_image_pixels.unwrap_or(d.max_image_pixels),
+                max_total_image_pixels: self
+                    .max_total_image_pixels
+                    .unwrap_or(d.max_total_image_pixels),
+                max_instanced_vertices: self.max_vertices.unwrap_or(d.max_instanced_vertices),
+                max_nodes: self.max_nodes.unwrap_or(d.max_nodes),
+                max_keys: self.max_keys.unwrap_or(d.max_keys),
+                max_morph_targets: self.max_morph_targets.unwrap_or(d.max_morph_targets),
+            },
+            allow_outside_paths: self.allow_outside_paths,
+        }
+    }
+
+    /// Loads `path` under these options; errors say `"{doing} {path}"` first.
+    pub fn load(&self, path: &Path, doing: &str) -> anyhow::Result<(Rig, Vec<ImportWarning>)> {
+        rigblend::import::load_with_options(path, &self.options())
+            .with_context(|| format!("{doing} {}", path.display()))
+    }
+}
+
+/// A budget given on the command line: a whole number ≥ 1.
+pub fn parse_limit(s: &str) -> Result<u64, String> {
+    s.trim()
+        .parse::<u64>()
+        .ok()
+        .filter(|&v| v >= 1)
+        .ok_or_else(|| format!("expected a whole number of at least 1, got {s:?}"))
+}
+
+/// A whole number in `range`, for flags whose value may be typed negative (`--fps -24`
+/// must say what range is allowed, not that `-2` is an unknown flag).
+pub fn parse_in_range(s: &str, range: std::ops::RangeInclusive<u32>) -> Result<u32, String> {
+    s.trim()
+        .parse::<i64>()
+        .ok()
+        .filter(|v| (i64::from(*range.start())..=i64::from(*range.end())).contains(v))
+        .map(|v| v as u32)
+        .ok_or_else(|| {
+            format!(
+                "must be a whole number from {} to {}, got {s:?}",
+                range.start(),
+                range.end()
+            )
+        })
 }

@@ -69,7 +69,8 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<ExitCode> {
         .collect::<anyhow::Result<Vec<f64>>>()?;
     let out = convert_named(from, to, &values)?;
     let text: Vec<String> = out.iter().map(f32::to_string).collect();
-    println!("{}", text.join(" "));
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{}", text.join(" ")).context("writing stdout")?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -35,13 +35,13 @@
 //! }
 //! ```
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use serde::Serialize;
 
-use rigblend::import;
+use super::args::LoadArgs;
 use rigblend::scene::{AlphaMode, Interpolation, Primitive, Rig, Topology};
 
 /// Arguments of `rigblend info`.
@@ -52,6 +52,8 @@ pub struct InfoArgs {
     /// Print one JSON object instead of text (schema in the module docs).
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub load: LoadArgs,
 }
 
 #[derive(Serialize)]
@@ -345,80 +347,86 @@ fn name_or(name: &Option<String>, fallback: &str) -> String {
         .map_or_else(|| fallback.to_string(), |n| format!("{n:?}"))
 }
 
-fn print_text(info: &Info) {
-    println!("{}", info.file);
+fn print_text(out: &mut impl Write, info: &Info) -> std::io::Result<()> {
+    writeln!(out, "{}", info.file)?;
     let default = info
         .default_scene
         .map_or_else(|| "none".to_string(), |s| s.to_string());
-    println!("scenes: {} (default {default})", info.scenes.len());
+    writeln!(out, "scenes: {} (default {default})", info.scenes.len())?;
     for s in &info.scenes {
-        println!(
+        writeln!(
+            out,
             "  scene {} {}: roots {:?}, {} nodes",
             s.index,
             name_or(&s.name, "(unnamed)"),
             s.roots,
             s.node_count
-        );
+        )?;
     }
-    println!("nodes: {}", info.nodes.len());
-    println!("skins: {}", info.skins.len());
+    writeln!(out, "nodes: {}", info.nodes.len())?;
+    writeln!(out, "skins: {}", info.skins.len())?;
     for s in &info.skins {
-        println!(
+        writeln!(
+            out,
             "  skin {} {}: {} joints: {}",
             s.index,
             name_or(&s.name, "(unnamed)"),
             s.joint_count,
             s.joints.join(", ")
-        );
+        )?;
     }
-    println!("meshes: {}", info.meshes.len());
+    writeln!(out, "meshes: {}", info.meshes.len())?;
     for m in &info.meshes {
-        println!(
+        writeln!(
+            out,
             "  mesh {} {}: {} primitives, {} morph targets",
             m.index,
             name_or(&m.name, "(unnamed)"),
             m.primitives.len(),
             m.morph_targets
-        );
+        )?;
         for p in &m.primitives {
             let material = p
                 .material
                 .map_or_else(|| "default".to_string(), |i| i.to_string());
-            println!(
+            writeln!(
+                out,
                 "    primitive {}: {} vertices, {} triangles ({}), {}, material {material}",
                 p.index,
                 p.vertices,
                 p.triangles,
                 p.topology,
                 p.attributes.join(" ")
-            );
+            )?;
         }
     }
-    println!("materials: {}", info.materials.len());
+    writeln!(out, "materials: {}", info.materials.len())?;
     for m in &info.materials {
         let texture = m
             .base_color_texture
             .map_or_else(String::new, |i| format!(", texture image {i}"));
         let [r, g, b, a] = m.base_color_factor;
-        println!(
+        writeln!(
+            out,
             "  material {} {}: base colour [{r}, {g}, {b}, {a}]{texture}, {}{}",
             m.index,
             name_or(&m.name, "(unnamed)"),
             m.alpha_mode,
             if m.double_sided { ", double-sided" } else { "" }
-        );
+        )?;
     }
-    println!("images: {}", info.images.len());
+    writeln!(out, "images: {}", info.images.len())?;
     for i in &info.images {
-        println!(
+        writeln!(
+            out,
             "  image {} {}: {}x{}",
             i.index,
             name_or(&i.name, "(unnamed)"),
             i.width,
             i.height
-        );
+        )?;
     }
-    println!("clips: {}", info.clips.len());
+    writeln!(out, "clips: {}", info.clips.len())?;
     for c in &info.clips {
         let modes: Vec<String> = [
             ("STEP", c.interpolations.step),
@@ -429,7 +437,8 @@ fn print_text(info: &Info) {
         .filter(|(_, n)| *n > 0)
         .map(|(m, n)| format!("{m}×{n}"))
         .collect();
-        println!(
+        writeln!(
+            out,
             "  clip {} {}: {:.3} s ({:.3} to {:.3}), {} channels, {}",
             c.index,
             name_or(&c.name, "(unnamed)"),
@@ -442,30 +451,29 @@ fn print_text(info: &Info) {
             } else {
                 modes.join(" ")
             }
-        );
+        )?;
     }
-    println!("cameras: {}", info.cameras);
+    writeln!(out, "cameras: {}", info.cameras)?;
     for w in &info.warnings {
-        println!("warning: {w}");
+        writeln!(out, "warning: {w}")?;
     }
+    Ok(())
 }
 
-/// Runs the subcommand.
-///
-/// # Errors
-/// The file cannot be loaded (missing, malformed, or rejected by the importer).
 pub fn run(args: InfoArgs) -> anyhow::Result<ExitCode> {
-    let (rig, warnings) = import::load_with_warnings(&args.file)
-        .with_context(|| format!("loading {}", args.file.display()))?;
+    let (rig, warnings) = args.load.load(&args.file, "loading")?;
     let info = describe(
         args.file.display().to_string(),
         &rig,
         warnings.iter().map(ToString::to_string).collect(),
     );
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&info)?);
+        serde_json::to_writer_pretty(&mut out, &info)?;
+        writeln!(out)?;
     } else {
-        print_text(&info);
+        print_text(&mut out, &info)?;
     }
+    out.flush()?;
     Ok(ExitCode::SUCCESS)
 }

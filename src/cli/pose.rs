@@ -44,7 +44,7 @@ use serde::ser::{Serialize, SerializeMap, Serializer};
 use rigblend::anim::Evaluator;
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
-use super::args::{check_time, AnimArgs, SkinningArg};
+use super::args::{check_time, AnimArgs, LoadArgs, SkinningArg};
 
 /// Arguments of `rigblend pose`.
 #[derive(clap::Args)]
@@ -65,6 +65,8 @@ pub struct PoseArgs {
     /// Print JSON (the schema is in the module documentation).
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub load: LoadArgs,
 }
 
 /// `{"<node>": [...]}` in node order (a plain map would sort the keys as strings).
@@ -107,8 +109,7 @@ struct PoseOut<'a> {
 /// Runs the subcommand.
 pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
     let time = check_time("--time", args.time)?;
-    let rig = rigblend::import::load(&args.file)
-        .with_context(|| format!("cannot load {}", args.file.display()))?;
+    let (rig, _) = args.load.load(&args.file, "cannot load")?;
     let clips = args.anim.clip_weights(&rig)?;
     let request = args.anim.request(&clips, time);
     let mut evaluator = Evaluator::new(&rig);

@@ -30,7 +30,7 @@ use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
-use super::args::{check_time, AnimArgs, SkinningArg};
+use super::args::{check_time, parse_in_range, AnimArgs, LoadArgs, SkinningArg};
 
 /// Arguments of `rigblend render`.
 #[derive(clap::Args)]
@@ -47,22 +47,22 @@ pub struct RenderArgs {
     #[arg(short = 'o', long)]
     pub output: Option<String>,
     /// Output size in pixels.
-    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    #[arg(long, default_value = "512x512", value_parser = parse_size, allow_hyphen_values = true)]
     pub size: (u32, u32),
     /// Skinning method.
     #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
     pub skinning: SkinningArg,
     /// Supersampling per axis (1, 2 or 4).
-    #[arg(long, default_value_t = 2, value_parser = parse_ssaa)]
+    #[arg(long, default_value_t = 2, value_parser = parse_ssaa, allow_negative_numbers = true)]
     pub ssaa: u32,
     /// Where to render: `auto` uses a hardware GPU when one exists, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
     /// Frames to render, `A..B` (B excluded) or `A..=B`; frame k is at t = k / fps.
-    #[arg(long, value_parser = parse_frames)]
+    #[arg(long, value_parser = parse_frames, allow_hyphen_values = true)]
     pub frames: Option<(u32, u32)>,
-    /// Frames per second of a sequence.
-    #[arg(long, default_value_t = 24)]
+    /// Frames per second of a sequence (1 to 1000).
+    #[arg(long, default_value_t = 24, value_parser = parse_fps, allow_negative_numbers = true)]
     pub fps: u32,
     /// Render two skinning methods side by side: `dqs,lbs`.
     #[arg(long, value_parser = parse_compare)]
@@ -74,17 +74,19 @@ pub struct RenderArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub pitch: Option<f32>,
     /// Vertical field of view in degrees (default 40).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub fov: Option<f32>,
     /// Camera distance from the model's centre (default: fit the bounds).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub distance: Option<f32>,
     /// Look through the file's camera N (the first node that carries it).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_camera, allow_negative_numbers = true)]
     pub camera: Option<usize>,
     /// Background: `#rrggbb` (sRGB) or `transparent`.
     #[arg(long, default_value = "#333333", value_parser = parse_background)]
     pub background: Background,
+    #[command(flatten)]
+    pub load: LoadArgs,
 }
 
 /// `--backend` values.
@@ -110,6 +112,16 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
             .ok_or_else(|| format!("size {t:?} is not a whole number from 1 to 8192"))
     };
     Ok((dim(w)?, dim(h)?))
+}
+
+fn parse_fps(s: &str) -> Result<u32, String> {
+    parse_in_range(s, 1..=1000)
+}
+
+fn parse_camera(s: &str) -> Result<usize, String> {
+    s.trim()
+        .parse::<usize>()
+        .map_err(|_| format!("expected a camera index (a whole number from 0), got {s:?}"))
 }
 
 fn parse_ssaa(s: &str) -> Result<u32, String> {
@@ -262,11 +274,17 @@ fn check_output_dir(output: &str) -> anyhow::Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => return Ok(()),
     };
-    if !dir.is_dir() {
-        bail!(
+    match std::fs::metadata(dir) {
+        Ok(meta) if meta.is_dir() => {}
+        Ok(_) => bail!(
             "cannot write {output}: {} is not a directory",
             dir.display()
-        );
+        ),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => bail!(
+            "cannot write {output}: the directory {} does not exist",
+            dir.display()
+        ),
+        Err(e) => bail!("cannot write {output}: {}: {e}", dir.display()),
     }
     Ok(())
 }
@@ -313,8 +331,7 @@ fn side_by_side(a: &RenderOutput, b: &RenderOutput) -> RenderOutput {
 
 /// Runs the subcommand.
 pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
-    let rig = rigblend::import::load(&args.file)
-        .with_context(|| format!("cannot load {}", args.file.display()))?;
+    let (rig, _) = args.load.load(&args.file, "cannot load")?;
     let clips = args.anim.clip_weights(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
     let methods: Vec<SkinningMethod> = match args.compare {
