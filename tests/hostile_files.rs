@@ -531,3 +531,67 @@ mod disk {
         }
     }
 }
+
+// ---- CPU ≡ GPU at the limits -----------------------------------------------------------
+
+/// A triangle with `targets` morph targets, loaded with the morph budget raised to fit.
+fn many_targets_rig(targets: usize) -> rigblend::scene::Rig {
+    let list = vec![r#"{"POSITION":0}"#; targets].join(",");
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"targets":[{list}]}}]}}],
+        "buffers":[{{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}}],
+        "bufferViews":[{{"buffer":0,"byteLength":36}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}]}}"#
+    );
+    let mut options = LoadOptions::default();
+    options.limits.max_morph_targets = u64::MAX;
+    import::load_slice_with_options(json.as_bytes(), None, &options)
+        .unwrap()
+        .0
+}
+
+#[test]
+fn more_morph_targets_than_the_gpu_supports_fail_on_both_paths() {
+    use rigblend::anim::{Evaluator, PoseRequest};
+    use rigblend::skin::{ScenePoser, SkinError, SkinningMethod, MAX_MORPH_TARGETS};
+    let rig = many_targets_rig(MAX_MORPH_TARGETS + 1);
+    let mut evaluator = Evaluator::new(&rig);
+    let frame = evaluator
+        .evaluate(&rig, &PoseRequest::new(&[], 0.0))
+        .unwrap();
+    let err = ScenePoser::new(&rig)
+        .pose(&rig, frame, SkinningMethod::Dqs)
+        .unwrap_err();
+    let SkinError::InPrimitive { error, .. } = &err else {
+        panic!("{err}")
+    };
+    assert_eq!(
+        **error,
+        SkinError::TooManyMorphTargets {
+            count: MAX_MORPH_TARGETS + 1
+        }
+    );
+    #[cfg(feature = "gpu")]
+    {
+        let ctx = match rigblend::gpu::GpuContext::new_blocking() {
+            Ok(ctx) => ctx,
+            Err(e) if std::env::var_os("RIGBLEND_REQUIRE_GPU").is_none() => {
+                eprintln!("skipping the GPU half: {e}");
+                return;
+            }
+            Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no GPU context: {e}"),
+        };
+        let Err(err) = rigblend::skin::GpuSkinner::new(&ctx, &rig) else {
+            panic!(
+                "the GPU skinner accepted {} morph targets",
+                MAX_MORPH_TARGETS + 1
+            )
+        };
+        assert!(
+            err.to_string()
+                .contains("morph targets, more than the 65536"),
+            "{err}"
+        );
+    }
+}

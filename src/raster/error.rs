@@ -60,6 +60,21 @@ pub enum RenderError {
         /// Bytes given.
         actual: usize,
     },
+    /// A texture coordinate or vertex colour is non-finite or too large to shade alike on
+    /// both paths.
+    #[error("draw item {item}: {attribute}[{vertex}] = {value} is outside ±{max} (the range both render paths compute alike)")]
+    AttributeRange {
+        /// Draw item index.
+        item: usize,
+        /// `"uvs"` or `"colors"`.
+        attribute: &'static str,
+        /// Vertex index.
+        vertex: usize,
+        /// The offending component.
+        value: f32,
+        /// The bound, [`super::MAX_ATTRIBUTE_MAGNITUDE`].
+        max: f32,
+    },
     /// More triangles than 32-bit triangle ids can name.
     #[error("frame has {count} triangles, more than the {max} a 32-bit id allows")]
     TooManyTriangles {

@@ -9,6 +9,12 @@ use super::{DrawItem, FrameSettings, RenderError};
 /// which the GPU's two-pass visibility path reserves for "no triangle".
 pub const MAX_TRIANGLES: u64 = u32::MAX as u64 - 1;
 
+/// Largest magnitude of a texture coordinate or vertex colour component (2²⁴). Beyond it
+/// the shading arithmetic (a coordinate times the texture size, a colour times the light)
+/// can overflow to infinity, where the CPU and the GPU disagree; no real model comes
+/// near it, so both paths reject such items through this one rule.
+pub const MAX_ATTRIBUTE_MAGNITUDE: f32 = 16_777_216.0;
+
 /// Checks settings and draw items before rendering, in this order, returning the first
 /// rule broken:
 ///
@@ -16,7 +22,8 @@ pub const MAX_TRIANGLES: u64 = u32::MAX as u64 - 1;
 /// 2. a non-empty frame (`width, height > 0`);
 /// 3. at most [`FrameSettings::MAX_SAMPLE_SIDE`] samples per side;
 /// 4. per item, in item order: whole triangles (`indices.len() % 3 == 0`), every index
-///    below the vertex count, normals, UVs and colours as long as the vertices, and a
+///    below the vertex count, normals, UVs and colours as long as the vertices, every UV
+///    and colour component finite and within ±[`MAX_ATTRIBUTE_MAGNITUDE`], and a
 ///    texture whose bytes match its non-zero size;
 /// 5. at most [`MAX_TRIANGLES`] triangles and fewer than `u32::MAX` vertices in the frame.
 ///
@@ -80,6 +87,31 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
                 });
             }
         }
+        let uvs = item.uvs.and_then(|u| {
+            first_out_of_range(
+                u.iter()
+                    .enumerate()
+                    .flat_map(|(i, v)| v.to_array().map(|c| (i, c))),
+            )
+        });
+        let colors = item.colors.and_then(|c| {
+            first_out_of_range(
+                c.iter()
+                    .enumerate()
+                    .flat_map(|(i, v)| v.to_array().map(|c| (i, c))),
+            )
+        });
+        for (attribute, found) in [("uvs", uvs), ("colors", colors)] {
+            if let Some((vertex, value)) = found {
+                return Err(RenderError::AttributeRange {
+                    item: index,
+                    attribute,
+                    vertex,
+                    value,
+                    max: MAX_ATTRIBUTE_MAGNITUDE,
+                });
+            }
+        }
         if let Some(image) = item.texture {
             let expected = u64::from(image.width) * u64::from(image.height) * 4;
             if image.width == 0 || image.height == 0 || image.rgba8.len() as u64 != expected {
@@ -101,6 +133,14 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
         });
     }
     Ok(())
+}
+
+/// The first `(vertex, component)` that is non-finite or beyond
+/// [`MAX_ATTRIBUTE_MAGNITUDE`].
+fn first_out_of_range(components: impl Iterator<Item = (usize, f32)>) -> Option<(usize, f32)> {
+    components
+        .into_iter()
+        .find(|&(_, c)| !c.is_finite() || c.abs() > MAX_ATTRIBUTE_MAGNITUDE)
 }
 
 #[cfg(test)]
@@ -134,6 +174,66 @@ mod tests {
         let err = validate_frame(&[], &settings(8192, 4, 4)).unwrap_err();
         assert!(err.to_string().ends_with("must be at most 16384"));
         assert!(validate_frame(&[], &settings(4096, 4, 4)).is_ok());
+    }
+
+    #[test]
+    fn huge_uvs_and_colours_are_rejected_for_both_paths() {
+        let positions = [Vec3::ZERO; 3];
+        let material = Material::default();
+        let uvs = [Vec2::ZERO, Vec2::new(0.5, 3e38), Vec2::ONE];
+        let item = DrawItem {
+            vertices: Vertices::Host {
+                positions: &positions,
+                normals: None,
+            },
+            uvs: Some(&uvs),
+            colors: None,
+            indices: &[0, 1, 2],
+            material: &material,
+            texture: None,
+            flip_winding: false,
+        };
+        let err = validate_frame(&[item], &settings(4, 4, 1)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RenderError::AttributeRange {
+                    item: 0,
+                    attribute: "uvs",
+                    vertex: 1,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let colors = [Vec4::ONE, Vec4::ONE, Vec4::splat(f32::NAN)];
+        let item = DrawItem {
+            uvs: None,
+            colors: Some(&colors),
+            ..item
+        };
+        let err = validate_frame(&[item], &settings(4, 4, 1)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RenderError::AttributeRange {
+                    attribute: "colors",
+                    vertex: 2,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let uvs = [Vec2::splat(MAX_ATTRIBUTE_MAGNITUDE); 3];
+        let item = DrawItem {
+            uvs: Some(&uvs),
+            colors: None,
+            ..item
+        };
+        assert!(
+            validate_frame(&[item], &settings(4, 4, 1)).is_ok(),
+            "the bound itself is fine"
+        );
     }
 
     #[test]

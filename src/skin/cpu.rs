@@ -53,6 +53,7 @@ impl<'a> SkinJob<'a> {
     /// - output positions have one entry per input position;
     /// - input normals, when given, have one per vertex, and output normals are given exactly
     ///   when input normals are, with one per vertex;
+    /// - at most [`super::MAX_MORPH_TARGETS`] morph targets (the rule the GPU path shares);
     /// - one morph weight per target, and each target's position and normal deltas (where
     ///   present) have one per vertex;
     /// - influences: at most 8 slots, joint and weight arrays with one entry per vertex, and
@@ -73,6 +74,7 @@ impl<'a> SkinJob<'a> {
                 })
             }
         }
+        SkinError::check_morph_targets(self.targets.len())?;
         if self.morph_weights.len() != self.targets.len() {
             return Err(SkinError::MorphWeightCount {
                 expected: self.targets.len(),

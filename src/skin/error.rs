@@ -24,9 +24,21 @@ impl std::fmt::Display for Attribute {
     }
 }
 
+/// Most morph targets of one primitive that either skinning path accepts. The GPU path
+/// indexes targets within one dispatch and gave a blank frame beyond this; the CPU path
+/// shares the rule (through [`SkinError::check_morph_targets`]) so that both reject the
+/// same primitives with the same error.
+pub const MAX_MORPH_TARGETS: usize = 65_536;
+
 /// Errors of the skinning jobs and the scene poser.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SkinError {
+    /// A primitive has more morph targets than [`MAX_MORPH_TARGETS`].
+    #[error("{count} morph targets, more than the {MAX_MORPH_TARGETS} skinning supports")]
+    TooManyMorphTargets {
+        /// How many the primitive has.
+        count: usize,
+    },
     /// An input or output array does not have one entry per vertex.
     #[error("{what} {attribute}: {actual} entries for {expected} vertices")]
     LengthMismatch {
@@ -154,5 +166,18 @@ impl SkinError {
                 actual: len,
             })
         }
+    }
+}
+
+impl SkinError {
+    /// The one morph-target-count rule of both skinning paths.
+    ///
+    /// # Errors
+    /// [`SkinError::TooManyMorphTargets`] above [`MAX_MORPH_TARGETS`].
+    pub fn check_morph_targets(count: usize) -> Result<(), Self> {
+        if count > MAX_MORPH_TARGETS {
+            return Err(Self::TooManyMorphTargets { count });
+        }
+        Ok(())
     }
 }

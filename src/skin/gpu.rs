@@ -423,6 +423,7 @@ impl GpuSkinner {
             requested: n as u64,
             limit: u64::from(u32::MAX),
         })?;
+        SkinError::check_morph_targets(prim.targets.len())?;
         if let Some(normals) = &prim.normals {
             SkinError::check_length("input", Attribute::Normals, n, normals.len())?;
         }

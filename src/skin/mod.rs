@@ -50,7 +50,7 @@ mod poser;
 #[cfg(feature = "gpu")]
 pub(crate) use cpu::validate_influences;
 pub use cpu::{Deform, SkinJob};
-pub use error::{Attribute, SkinError};
+pub use error::{Attribute, SkinError, MAX_MORPH_TARGETS};
 #[cfg(feature = "gpu")]
 pub use gpu::{GpuSkinner, SkinnedVertex};
 pub use poser::{PosedPrimitive, ScenePoser};
