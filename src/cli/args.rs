@@ -214,6 +214,9 @@ pub struct LoadArgs {
     /// Most vertices after instancing (default 8388608).
     #[arg(long, value_name = "N", value_parser = parse_limit)]
     pub max_vertices: Option<u64>,
+    /// Most triangles after instancing (default 524288).
+    #[arg(long, value_name = "N", value_parser = parse_limit)]
+    pub max_triangles: Option<u64>,
     /// Most nodes (default 131072).
     #[arg(long, value_name = "N", value_parser = parse_limit)]
     pub max_nodes: Option<u64>,
@@ -236,6 +239,7 @@ impl LoadArgs {
                     .max_total_image_pixels
                     .unwrap_or(d.max_total_image_pixels),
                 max_instanced_vertices: self.max_vertices.unwrap_or(d.max_instanced_vertices),
+                max_instanced_triangles: self.max_triangles.unwrap_or(d.max_instanced_triangles),
                 max_nodes: self.max_nodes.unwrap_or(d.max_nodes),
                 max_keys: self.max_keys.unwrap_or(d.max_keys),
                 max_morph_targets: self.max_morph_targets.unwrap_or(d.max_morph_targets),

@@ -25,6 +25,11 @@ pub struct LoadLimits {
     /// `pose` and `render`. Default 2²³ (8,388,608); the samples need at most a few
     /// tens of thousands.
     pub max_instanced_vertices: u64,
+    /// Most triangles after instancing, counted like the vertices (each mesh's triangles
+    /// times its instances). Rendering a frame costs up to triangles × samples, so this
+    /// is what keeps a small file of stacked screen-sized triangles from taking minutes
+    /// a frame. Default 2¹⁹ (524,288); the largest sample (`DamagedHelmet`) has 46,356.
+    pub max_instanced_triangles: u64,
     /// Most nodes. Default 2¹⁷ (131,072); the samples have at most a few hundred.
     pub max_nodes: u64,
     /// Most keyframes, summed over every animation sampler. Default 2²⁴.
@@ -39,6 +44,7 @@ impl Default for LoadLimits {
             max_image_pixels: 1 << 26,
             max_total_image_pixels: 1 << 27,
             max_instanced_vertices: 1 << 23,
+            max_instanced_triangles: 1 << 19,
             max_nodes: 1 << 17,
             max_keys: 1 << 24,
             max_morph_targets: 256,
@@ -54,6 +60,7 @@ impl LoadLimits {
             max_image_pixels: u64::MAX,
             max_total_image_pixels: u64::MAX,
             max_instanced_vertices: u64::MAX,
+            max_instanced_triangles: u64::MAX,
             max_nodes: u64::MAX,
             max_keys: u64::MAX,
             max_morph_targets: u64::MAX,
@@ -81,6 +88,8 @@ pub enum Limit {
     TotalImagePixels,
     /// [`LoadLimits::max_instanced_vertices`].
     InstancedVertices,
+    /// [`LoadLimits::max_instanced_triangles`].
+    InstancedTriangles,
     /// [`LoadLimits::max_nodes`].
     Nodes,
     /// [`LoadLimits::max_keys`].
@@ -97,6 +106,7 @@ impl Limit {
             Self::ImagePixels => "image pixels",
             Self::TotalImagePixels => "decoded image pixels in total",
             Self::InstancedVertices => "vertices after instancing",
+            Self::InstancedTriangles => "triangles after instancing",
             Self::Nodes => "nodes",
             Self::Keys => "animation keyframes",
             Self::MorphTargets => "morph targets of one primitive",
@@ -110,6 +120,7 @@ impl Limit {
             Self::ImagePixels => "--max-image-pixels",
             Self::TotalImagePixels => "--max-total-image-pixels",
             Self::InstancedVertices => "--max-vertices",
+            Self::InstancedTriangles => "--max-triangles",
             Self::Nodes => "--max-nodes",
             Self::Keys => "--max-keys",
             Self::MorphTargets => "--max-morph-targets",
@@ -123,6 +134,7 @@ impl Limit {
             Self::ImagePixels => limits.max_image_pixels,
             Self::TotalImagePixels => limits.max_total_image_pixels,
             Self::InstancedVertices => limits.max_instanced_vertices,
+            Self::InstancedTriangles => limits.max_instanced_triangles,
             Self::Nodes => limits.max_nodes,
             Self::Keys => limits.max_keys,
             Self::MorphTargets => limits.max_morph_targets,
@@ -156,8 +168,8 @@ pub(super) fn check_limit(
 }
 
 impl Importer<'_> {
-    /// Checks the budgets that the JSON alone decides (nodes, morph targets, vertices
-    /// after instancing, keyframes) before anything is read or allocated for them.
+    /// Checks the budgets that the JSON alone decides (nodes, morph targets, vertices and
+    /// triangles after instancing, keyframes) before anything is read or allocated for them.
     pub(super) fn check_budgets(&self) -> Result<(), ImportError> {
         let doc = self.doc;
         let limits = &self.options.limits;
@@ -167,6 +179,7 @@ impl Importer<'_> {
         let mut mesh_vertices = Vec::new();
         for mesh in doc.meshes() {
             let mut vertices = 0u64;
+            let mut triangles = 0u64;
             for p in mesh.primitives() {
                 check_limit(
                     limits,
@@ -174,19 +187,28 @@ impl Importer<'_> {
                     p.morph_targets().len() as u64,
                     || format!("/meshes/{}/primitives/{}", mesh.index(), p.index()),
                 )?;
-                if let Some(a) = p.get(&gltf::mesh::Semantic::Positions) {
-                    vertices = vertices.saturating_add(a.count() as u64);
-                }
+                let position_count = p
+                    .get(&gltf::mesh::Semantic::Positions)
+                    .map_or(0, |a| a.count() as u64);
+                vertices = vertices.saturating_add(position_count);
+                let corners = p.indices().map_or(position_count, |a| a.count() as u64);
+                use gltf::mesh::Mode;
+                triangles = triangles.saturating_add(match p.mode() {
+                    Mode::Triangles => corners / 3,
+                    Mode::TriangleStrip | Mode::TriangleFan => corners.saturating_sub(2),
+                    _ => 0,
+                });
             }
-            mesh_vertices.push(vertices);
+            mesh_vertices.push((vertices, triangles));
         }
-        let mut instanced = 0u64;
+        let (mut vertices, mut triangles) = (0u64, 0u64);
         for node in doc.nodes() {
-            if let Some(&v) = node.mesh().and_then(|m| mesh_vertices.get(m.index())) {
-                instanced = instanced.saturating_add(v);
-                check_limit(limits, Limit::InstancedVertices, instanced, || {
-                    format!("/nodes/{}", node.index())
-                })?;
+            if let Some(&(v, t)) = node.mesh().and_then(|m| mesh_vertices.get(m.index())) {
+                vertices = vertices.saturating_add(v);
+                triangles = triangles.saturating_add(t);
+                let at = || format!("/nodes/{}", node.index());
+                check_limit(limits, Limit::InstancedVertices, vertices, at)?;
+                check_limit(limits, Limit::InstancedTriangles, triangles, at)?;
             }
         }
         let mut keys = 0u64;
