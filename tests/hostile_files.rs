@@ -357,7 +357,7 @@ fn instancing_counts_against_the_vertex_budget() {
     let file = instanced_glb(100_000, 20_000);
     let err = import::load_slice(&file, None).unwrap_err();
     assert_eq!(limit_of(&err), Some(Limit::InstancedTriangles), "{err}");
-    assert!(err.to_string().contains("/nodes/15"), "{err}");
+    assert!(err.to_string().contains("/nodes/62"), "{err}");
     let mut options = LoadOptions::default();
     options.limits.max_instanced_triangles = u64::MAX;
     let err = import::load_slice_with_options(&file, None, &options).unwrap_err();
@@ -603,24 +603,24 @@ fn more_morph_targets_than_the_gpu_supports_fail_on_both_paths() {
 
 #[test]
 fn stacked_triangles_are_budgeted_before_rendering() {
-    // One million triangles over three shared vertices (12 MB of indices): rejected at
-    // load, before a frame could spend seconds on them.
-    let triangles = 1_000_000usize;
+    // A strip of 2.2 million triangles over three shared vertices (8.8 MB of indices):
+    // rejected at load, from the index count, before anything is read.
+    let indices = 2_200_002usize;
     let mut bin = triangle_bin();
-    bin.extend((0..triangles * 3).flat_map(|i| ((i % 3) as u32).to_le_bytes()));
+    bin.extend((0..indices).flat_map(|i| ((i % 3) as u32).to_le_bytes()));
     let json = format!(
         r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
-        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"mode":5}}]}}],
         "buffers":[{{"byteLength":{}}}],
         "bufferViews":[{{"buffer":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":{}}}],
         "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
-                     {{"bufferView":1,"componentType":5125,"count":{},"type":"SCALAR"}}]}}"#,
+                     {{"bufferView":1,"componentType":5125,"count":{indices},"type":"SCALAR"}}]}}"#,
         bin.len(),
-        triangles * 12,
-        triangles * 3
+        indices * 4,
     );
     let file = glb(&json, &bin);
     let err = import::load_slice(&file, None).unwrap_err();
     assert_eq!(limit_of(&err), Some(Limit::InstancedTriangles), "{err}");
+    assert!(err.to_string().contains("2200000 triangles"), "{err}");
     assert!(err.to_string().contains("--max-triangles"), "{err}");
 }

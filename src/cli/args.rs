@@ -214,7 +214,7 @@ pub struct LoadArgs {
     /// Most vertices after instancing (default 8388608).
     #[arg(long, value_name = "N", value_parser = parse_limit)]
     pub max_vertices: Option<u64>,
-    /// Most triangles after instancing (default 524288).
+    /// Most triangles after instancing (default 2097152).
     #[arg(long, value_name = "N", value_parser = parse_limit)]
     pub max_triangles: Option<u64>,
     /// Most nodes (default 131072).

@@ -28,7 +28,8 @@ pub struct LoadLimits {
     /// Most triangles after instancing, counted like the vertices (each mesh's triangles
     /// times its instances). Rendering a frame costs up to triangles × samples, so this
     /// is what keeps a small file of stacked screen-sized triangles from taking minutes
-    /// a frame. Default 2¹⁹ (524,288); the largest sample (`DamagedHelmet`) has 46,356.
+    /// a frame. Default 2²¹ (2,097,152); the most any sample model needs is 530,000
+    /// (`MetalRoughSpheresNoTextures`, 98 instanced spheres).
     pub max_instanced_triangles: u64,
     /// Most nodes. Default 2¹⁷ (131,072); the samples have at most a few hundred.
     pub max_nodes: u64,
@@ -44,7 +45,7 @@ impl Default for LoadLimits {
             max_image_pixels: 1 << 26,
             max_total_image_pixels: 1 << 27,
             max_instanced_vertices: 1 << 23,
-            max_instanced_triangles: 1 << 19,
+            max_instanced_triangles: 1 << 21,
             max_nodes: 1 << 17,
             max_keys: 1 << 24,
             max_morph_targets: 256,
