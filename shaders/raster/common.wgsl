@@ -188,3 +188,31 @@ fn tile_box(bb: vec4<i32>, tile: u32) -> vec4<i32> {
     let j0 = bb.y + i32(tile / frame.raster_tiles_x) * RASTER_TILE;
     return vec4<i32>(i0, j0, min(bb.z, i0 + RASTER_TILE - 1), min(bb.w, j0 + RASTER_TILE - 1));
 }
+
+// What one raster invocation works on: triangle `tri` after setup and the tile of its sample
+// box this invocation visits (dispatch z is the tile); `keep` is false when there is nothing
+// to do (past the last triangle, dropped by setup, or an empty tile).
+struct RasterJob {
+    keep: bool,
+    tri: u32,
+    s: Setup,
+    bb: vec4<i32>,
+}
+
+// gpu only: dispatch bookkeeping around rules::raster_triangle (the CPU bins by rows).
+fn raster_job(gid: vec3<u32>, groups: vec3<u32>) -> RasterJob {
+    var job: RasterJob;
+    job.keep = false;
+    job.tri = linear_index(gid, groups);
+    if job.tri >= frame.triangle_count {
+        return job;
+    }
+    job.s = setup_triangle(job.tri, items[item_of(job.tri)]);
+    if !job.s.keep {
+        return job;
+    }
+    // One RASTER_TILE-square tile of the box per invocation.
+    job.bb = tile_box(sample_box(job.s), gid.z);
+    job.keep = job.bb.x <= job.bb.z && job.bb.y <= job.bb.w;
+    return job;
+}

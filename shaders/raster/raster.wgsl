@@ -59,60 +59,41 @@ fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     projected[v] = out;
 }
 
+// The two-pass fallback's raster loop: pass 1 (`id_pass` false) keeps the minimum depth
+// per sample in the key's high word, pass 2 the lowest triangle id at that depth in its low
+// word.
+// mirrors: rules::raster_triangle, rules::visibility_key
+fn raster_two_pass(gid: vec3<u32>, groups: vec3<u32>, id_pass: bool) {
+    let job = raster_job(gid, groups);
+    if !job.keep {
+        return;
+    }
+    for (var j = job.bb.y; j <= job.bb.w; j++) {
+        for (var i = job.bb.x; i <= job.bb.z; i++) {
+            let w = weights_at(job.s, u32(i), u32(j));
+            if w.covered {
+                let sample = u32(j) * frame.sample_width + u32(i);
+                let depth = depth_at(job.s, w);
+                if !id_pass {
+                    atomicMin(&visibility[2u * sample + 1u], depth);
+                } else if atomicLoad(&visibility[2u * sample + 1u]) == depth {
+                    atomicMin(&visibility[2u * sample], job.tri);
+                }
+            }
+        }
+    }
+}
+
 // Fallback pass 1: the minimum depth per sample.
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_depth(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let tri = linear_index(gid, groups);
-    if tri >= frame.triangle_count {
-        return;
-    }
-    let s = setup_triangle(tri, items[item_of(tri)]);
-    if !s.keep {
-        return;
-    }
-    // One RASTER_TILE-square tile of the box per invocation (dispatch z is the tile).
-    let bb = tile_box(sample_box(s), gid.z);
-    if bb.x > bb.z || bb.y > bb.w {
-        return;
-    }
-    for (var j = bb.y; j <= bb.w; j++) {
-        for (var i = bb.x; i <= bb.z; i++) {
-            let w = weights_at(s, u32(i), u32(j));
-            if w.covered {
-                let sample = u32(j) * frame.sample_width + u32(i);
-                atomicMin(&visibility[2u * sample + 1u], depth_at(s, w));
-            }
-        }
-    }
+    raster_two_pass(gid, groups, false);
 }
 
 // Fallback pass 2: the lowest triangle id among the fragments at the minimum depth.
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_id(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let tri = linear_index(gid, groups);
-    if tri >= frame.triangle_count {
-        return;
-    }
-    let s = setup_triangle(tri, items[item_of(tri)]);
-    if !s.keep {
-        return;
-    }
-    // One RASTER_TILE-square tile of the box per invocation (dispatch z is the tile).
-    let bb = tile_box(sample_box(s), gid.z);
-    if bb.x > bb.z || bb.y > bb.w {
-        return;
-    }
-    for (var j = bb.y; j <= bb.w; j++) {
-        for (var i = bb.x; i <= bb.z; i++) {
-            let w = weights_at(s, u32(i), u32(j));
-            if w.covered {
-                let sample = u32(j) * frame.sample_width + u32(i);
-                if atomicLoad(&visibility[2u * sample + 1u]) == depth_at(s, w) {
-                    atomicMin(&visibility[2u * sample], tri);
-                }
-            }
-        }
-    }
+    raster_two_pass(gid, groups, true);
 }

@@ -8,26 +8,16 @@
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn raster_key(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let tri = linear_index(gid, groups);
-    if tri >= frame.triangle_count {
+    let job = raster_job(gid, groups);
+    if !job.keep {
         return;
     }
-    let s = setup_triangle(tri, items[item_of(tri)]);
-    if !s.keep {
-        return;
-    }
-    // One RASTER_TILE-square tile of the box per invocation (dispatch z is the tile).
-    let bb = tile_box(sample_box(s), gid.z);
-    if bb.x > bb.z || bb.y > bb.w {
-        return;
-    }
-    for (var j = bb.y; j <= bb.w; j++) {
-        for (var i = bb.x; i <= bb.z; i++) {
-            let w = weights_at(s, u32(i), u32(j));
+    for (var j = job.bb.y; j <= job.bb.w; j++) {
+        for (var i = job.bb.x; i <= job.bb.z; i++) {
+            let w = weights_at(job.s, u32(i), u32(j));
             if w.covered {
-                let sample = u32(j) * frame.sample_width + u32(i);
-                let key = (u64(depth_at(s, w)) << 32u) | u64(tri);
-                atomicMin(&visibility[sample], key);
+                let key = (u64(depth_at(job.s, w)) << 32u) | u64(job.tri);
+                atomicMin(&visibility[u32(j) * frame.sample_width + u32(i)], key);
             }
         }
     }

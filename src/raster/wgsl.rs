@@ -16,7 +16,7 @@
 //! | `inside`, `weights_at` | `rules::covers`, `rules::edge_weights` |
 //! | `depth_at` | `rules::sample_depth` |
 //! | `sample_box` | `rules::sample_bounds` |
-//! | `raster_key`, `raster_depth`, `raster_id` | `rules::raster_triangle`, `rules::visibility_key` |
+//! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
 //! | `dot3`, `normalize3` | `shade::normalize_or_zero` |
 //! | `cross3` | `shade::face_normal` |
 //! | `quantise` | `shade::quantize` |
