@@ -138,6 +138,7 @@ fn bench_case(c: &mut Criterion, name: &str, rig: &Rig, clips: [usize; 2]) {
                     play: PlayMode::Loop,
                     interp: Default::default(),
                     blend,
+                    ik: &[],
                 };
                 let frame = evaluator.evaluate(rig, &req).expect("valid request");
                 black_box(frame.palettes[0][0].rigid);

@@ -304,6 +304,7 @@ fn all_models_pose_finitely_at_several_times_in_every_mode() {
                             play: PlayMode::Loop,
                             interp,
                             blend,
+                            ik: &[],
                         };
                         let frame = ev
                             .evaluate(&rig, &req)

@@ -144,4 +144,34 @@ pub enum AnimError {
         /// Number of inverse bind matrices of the skin.
         inverse_bind: usize,
     },
+    /// An IK solve names a joint outside the rig.
+    #[error("IK joint {joint} does not exist ({nodes} nodes)")]
+    IkJoint {
+        /// The joint's node index.
+        joint: usize,
+        /// Node count of the rig.
+        nodes: usize,
+    },
+    /// A two-bone IK chain is not a chain: `start` must be an ancestor of `mid` and `mid`
+    /// of `end`.
+    #[error(
+        "two-bone IK: nodes {start}, {mid}, {end} are not a chain (each an ancestor of the next)"
+    )]
+    IkChain {
+        /// The start joint.
+        start: usize,
+        /// The middle joint.
+        mid: usize,
+        /// The end effector.
+        end: usize,
+    },
+    /// An IK setting is out of range: a non-finite target, pole or offset, a zero axis, or a
+    /// weight or soften factor outside `[0, 1]`.
+    #[error("{what} is out of range: {value:?}")]
+    IkSetting {
+        /// Which setting.
+        what: &'static str,
+        /// Its value (a scalar setting in the first component).
+        value: [f32; 3],
+    },
 }

@@ -2,11 +2,12 @@
 //! [`FramePose`], reusing every buffer.
 //!
 //! ```text
-//!  PoseRequest ─▶ validate ─▶ SampleJob per weighted clip ─▶ blend ─▶ WorldJob ─▶ PaletteJob
-//!                                 (per-clip LocalPose)        (LocalPose)   (world)   (palettes)
+//!  PoseRequest ─▶ validate ─▶ SampleJob per weighted clip ─▶ blend ─▶ IK ─▶ WorldJob ─▶ PaletteJob
+//!                                 (per-clip LocalPose)      (LocalPose)      (world)   (palettes)
 //! ```
 
 use crate::anim::blend::{blend_layers, validate_layers, BlendMode, Layer};
+use crate::anim::ik::IkSolve;
 use crate::anim::pose::{FramePose, PaletteJob, WorldJob};
 use crate::anim::sample::{ClipBindings, InterpMode, LocalPose, PlayMode, SampleJob};
 use crate::anim::AnimError;
@@ -35,10 +36,12 @@ pub struct PoseRequest<'a> {
     pub interp: InterpMode,
     /// Blend mode.
     pub blend: BlendMode,
+    /// IK solves applied in order to the blended pose, before the world pose.
+    pub ik: &'a [IkSolve],
 }
 
 impl<'a> PoseRequest<'a> {
-    /// A request with default modes (Clamp, Spec, Sclerp).
+    /// A request with default modes (Clamp, Spec, Sclerp) and no IK.
     #[must_use]
     pub fn new(clips: &'a [ClipWeight], time: f32) -> Self {
         Self {
@@ -47,6 +50,7 @@ impl<'a> PoseRequest<'a> {
             play: PlayMode::default(),
             interp: InterpMode::default(),
             blend: BlendMode::default(),
+            ik: &[],
         }
     }
 }
@@ -102,7 +106,8 @@ impl Evaluator {
 
     /// Validates the request (clip indices, finite time, finite weights `≥ 0`, the rig's
     /// shape against the one this evaluator was built for), samples every clip with a
-    /// positive weight, blends, and computes world matrices and skin palettes.
+    /// positive weight, blends, applies the IK solves in order, and computes world
+    /// matrices and skin palettes.
     pub fn evaluate(&mut self, rig: &Rig, req: &PoseRequest) -> Result<&FramePose, AnimError> {
         self.rest
             .validate_for(rig, "evaluator rig (built for another rig)")?;
@@ -161,6 +166,9 @@ impl Evaluator {
             &mut self.blended,
             &mut self.scratch,
         );
+        for solve in req.ik {
+            solve.apply(rig, &mut self.blended)?;
+        }
 
         let frame = &mut self.frame;
         frame.locals.copy_from_slice(&self.blended.locals);

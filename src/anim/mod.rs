@@ -6,8 +6,9 @@
 //! ```
 //!
 //! The stages are also public jobs for embedders who drive them separately:
-//! [`SampleJob`], [`BlendJob`], [`WorldJob`] and [`PaletteJob`], each a struct of borrowed
-//! inputs and caller-owned outputs with `validate()` and `run()`.
+//! [`SampleJob`], [`BlendJob`], [`TwoBoneIkJob`], [`AimIkJob`], [`WorldJob`] and
+//! [`PaletteJob`], each a struct of borrowed inputs and caller-owned outputs with
+//! `validate()` and `run()`.
 //!
 //! ```
 //! use rigblend::anim::*;
@@ -44,6 +45,7 @@
 mod blend;
 mod error;
 mod eval;
+mod ik;
 mod pose;
 mod sample;
 #[cfg(test)]
@@ -52,6 +54,7 @@ pub(crate) mod test_rigs;
 pub use blend::{BlendJob, BlendMode, CrossFade, Layer};
 pub use error::AnimError;
 pub use eval::{ClipWeight, Evaluator, PoseRequest};
+pub use ik::{AimIk, AimIkJob, IkSolve, TwoBoneIk, TwoBoneIkJob};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, LocalPose,
