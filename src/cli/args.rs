@@ -1,8 +1,12 @@
-//! Arguments shared by the subcommands that evaluate a rig (`pose`, `render`).
+//! Arguments shared by the subcommands that evaluate a rig (`pose`, `render`, `bake`).
 
 use anyhow::{bail, Context};
 
-use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode, PoseRequest};
+use glam::Vec3;
+
+use rigblend::anim::{
+    AimIk, BlendMode, ClipWeight, IkSolve, InterpMode, PlayMode, PoseRequest, TwoBoneIk,
+};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
@@ -22,6 +26,23 @@ pub struct AnimArgs {
     /// How the time maps into each clip.
     #[arg(long, value_enum, default_value_t = PlayArg::Clamp)]
     pub play: PlayArg,
+    /// Two-bone IK after blending: joints by name or glTF node index, a world-space target
+    /// and an optional pole direction the middle joint bends toward. Repeatable; applied
+    /// in order, before `--aim`.
+    #[arg(
+        long = "ik-two-bone",
+        value_name = "START,MID,END:X,Y,Z[:PX,PY,PZ]",
+        allow_hyphen_values = true
+    )]
+    pub ik_two_bone: Vec<String>,
+    /// Aim IK after blending: turns a joint so its forward axis (default +Y, the glTF bone
+    /// direction most exporters use) points at a world-space target. Repeatable.
+    #[arg(
+        long = "aim",
+        value_name = "JOINT:X,Y,Z[:FX,FY,FZ]",
+        allow_hyphen_values = true
+    )]
+    pub aim: Vec<String>,
 }
 
 impl AnimArgs {
@@ -41,14 +62,33 @@ impl AnimArgs {
         self.clips.iter().map(|a| parse_clip(rig, a)).collect()
     }
 
-    /// A pose request at `time` with these modes.
-    pub fn request<'a>(&self, clips: &'a [ClipWeight], time: f32) -> PoseRequest<'a> {
+    /// The IK solves the arguments name, resolved against `rig`: every `--ik-two-bone`,
+    /// then every `--aim`.
+    pub fn ik_solves(&self, rig: &Rig) -> anyhow::Result<Vec<IkSolve>> {
+        let mut out = Vec::new();
+        for arg in &self.ik_two_bone {
+            out.push(parse_two_bone(rig, arg).with_context(|| format!("--ik-two-bone {arg:?}"))?);
+        }
+        for arg in &self.aim {
+            out.push(parse_aim(rig, arg).with_context(|| format!("--aim {arg:?}"))?);
+        }
+        Ok(out)
+    }
+
+    /// A pose request at `time` with these modes and IK solves.
+    pub fn request<'a>(
+        &self,
+        clips: &'a [ClipWeight],
+        ik: &'a [IkSolve],
+        time: f32,
+    ) -> PoseRequest<'a> {
         PoseRequest {
             clips,
             time,
             play: self.play.into(),
             interp: self.interp.into(),
             blend: self.blend.into(),
+            ik,
         }
     }
 }
@@ -173,4 +213,111 @@ pub fn check_time(flag: &str, t: f32) -> anyhow::Result<f32> {
         bail!("{flag} must be a finite number of seconds, got {t}");
     }
     Ok(t)
+}
+
+/// Resolves a node by name, else by glTF node index, to its rig index.
+pub fn find_node(rig: &Rig, key: &str) -> anyhow::Result<usize> {
+    if let Some(n) = rig
+        .nodes
+        .iter()
+        .position(|n| n.name.as_deref() == Some(key))
+    {
+        return Ok(n);
+    }
+    if let Ok(index) = key.parse::<usize>() {
+        if let Some(n) = rig.nodes.iter().position(|n| n.gltf_index == index) {
+            return Ok(n);
+        }
+    }
+    bail!(
+        "no node named {key:?} and no node with that glTF index ({} nodes)",
+        rig.nodes.len()
+    )
+}
+
+/// `x,y,z` as a finite vector.
+fn parse_vec3(text: &str) -> Option<Vec3> {
+    let parts: Vec<f32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .ok()?;
+    match parts[..] {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Some(Vec3::new(x, y, z)),
+        _ => None,
+    }
+}
+
+/// Splits `NODES:X,Y,Z[:A,B,C]` from the right, so node names may contain `:` (as
+/// `mixamorig:Hips` does): the nodes, the first vector and the optional second.
+fn split_vectors(arg: &str) -> anyhow::Result<(&str, Vec3, Option<Vec3>)> {
+    let Some((head, last)) = arg.rsplit_once(':') else {
+        bail!("expected NODES:X,Y,Z");
+    };
+    let last_vec =
+        parse_vec3(last).with_context(|| format!("{last:?} is not three finite numbers x,y,z"))?;
+    if let Some((nodes, middle)) = head.rsplit_once(':') {
+        if let Some(first) = parse_vec3(middle) {
+            return Ok((nodes, first, Some(last_vec)));
+        }
+    }
+    Ok((head, last_vec, None))
+}
+
+/// `START,MID,END:X,Y,Z[:PX,PY,PZ]`.
+fn parse_two_bone(rig: &Rig, arg: &str) -> anyhow::Result<IkSolve> {
+    let (nodes, target, pole) = split_vectors(arg)?;
+    let joints: Vec<&str> = nodes.split(',').collect();
+    let [start, mid, end] = joints[..] else {
+        bail!("expected three joints START,MID,END before the target, got {nodes:?}");
+    };
+    Ok(IkSolve::TwoBone(TwoBoneIk {
+        pole,
+        ..TwoBoneIk::new(
+            find_node(rig, start)?,
+            find_node(rig, mid)?,
+            find_node(rig, end)?,
+            target,
+        )
+    }))
+}
+
+/// `JOINT:X,Y,Z[:FX,FY,FZ]`.
+fn parse_aim(rig: &Rig, arg: &str) -> anyhow::Result<IkSolve> {
+    let (joint, target, forward) = split_vectors(arg)?;
+    let forward = forward.unwrap_or(Vec3::Y);
+    if forward.length_squared() <= 1e-12 {
+        bail!("the forward axis must not be zero");
+    }
+    Ok(IkSolve::Aim(AimIk::new(
+        find_node(rig, joint)?,
+        target,
+        forward,
+    )))
+}
+
+/// `--frames A..B` (B excluded) or `A..=B` (B included): the half-open range `(A, end)`.
+pub fn parse_frames(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected frames as A..B or A..=B with whole numbers, got {s:?}");
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let a: u32 = a.trim().parse().map_err(|_| bad())?;
+    let b: u32 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive {
+        b.checked_add(1).ok_or_else(bad)?
+    } else {
+        b
+    };
+    if end <= a {
+        return Err(format!("the frame range {s:?} is empty"));
+    }
+    if end - a > 100_000 {
+        return Err(format!("the frame range {s:?} has more than 100000 frames"));
+    }
+    Ok((a, end))
 }

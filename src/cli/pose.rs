@@ -4,8 +4,14 @@
 //! ```text
 //! rigblend pose FILE [--clip NAME_OR_INDEX[:WEIGHT]]... [--time T] [--blend sclerp|dlb]
 //!                    [--interp spec|screw] [--play clamp|loop|pingpong]
+//!                    [--ik-two-bone START,MID,END:X,Y,Z[:PX,PY,PZ]]... [--aim JOINT:X,Y,Z[:F]]...
+//!                    [--frames A..B --fps N]
 //!                    [--skinning dqs|lbs] [--vertices] [--json]
 //! ```
+//!
+//! With `--frames A..B` (B excluded; `A..=B` includes it) the output is a pose stream: one
+//! JSON object per line (JSON Lines), frame k at t = k / fps, each with the schema below
+//! plus `"time": t` (seconds); `--json` is implied.
 //!
 //! With `--json`, one JSON object on stdout:
 //!
@@ -38,13 +44,15 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
 use rigblend::anim::Evaluator;
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
-use super::args::{check_time, AnimArgs, SkinningArg};
+use rigblend::scene::Rig;
+
+use super::args::{check_time, parse_frames, AnimArgs, SkinningArg};
 
 /// Arguments of `rigblend pose`.
 #[derive(clap::Args)]
@@ -65,6 +73,13 @@ pub struct PoseArgs {
     /// Print JSON (the schema is in the module documentation).
     #[arg(long)]
     pub json: bool,
+    /// A pose stream: frames `A..B` (B excluded) or `A..=B`, frame k at t = k / fps, one
+    /// JSON line each.
+    #[arg(long, value_parser = parse_frames)]
+    pub frames: Option<(u32, u32)>,
+    /// Frames per second of a pose stream.
+    #[arg(long, default_value_t = 24)]
+    pub fps: u32,
 }
 
 /// `{"<node>": [...]}` in node order (a plain map would sort the keys as strings).
@@ -98,6 +113,8 @@ struct MeshOut {
 
 #[derive(serde::Serialize)]
 struct PoseOut<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time: Option<f32>,
     nodes: Vec<NodeOut<'a>>,
     morph_weights: OrderedWeights,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -107,15 +124,57 @@ struct PoseOut<'a> {
 /// Runs the subcommand.
 pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
     let time = check_time("--time", args.time)?;
+    if args.fps == 0 || args.fps > 1000 {
+        bail!("--fps must be from 1 to 1000, got {}", args.fps);
+    }
     let rig = rigblend::import::load(&args.file)
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
-    let request = args.anim.request(&clips, time);
+    let ik = args.anim.ik_solves(&rig)?;
     let mut evaluator = Evaluator::new(&rig);
-    let frame = evaluator
-        .evaluate(&rig, &request)
-        .with_context(|| format!("cannot pose {}", args.file.display()))?;
+    let mut poser = args.vertices.then(|| ScenePoser::new(&rig));
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let Some((a, b)) = args.frames else {
+        let request = args.anim.request(&clips, &ik, time);
+        let doc = pose_doc(&args, &rig, &mut evaluator, poser.as_mut(), &request, None)?;
+        write_doc(&mut out, &doc, args.json)?;
+        out.flush()?;
+        return Ok(ExitCode::SUCCESS);
+    };
+    for k in a..b {
+        let t = k as f32 / args.fps as f32;
+        let request = args.anim.request(&clips, &ik, t);
+        let doc = pose_doc(
+            &args,
+            &rig,
+            &mut evaluator,
+            poser.as_mut(),
+            &request,
+            Some(t),
+        )?;
+        write_doc(&mut out, &doc, true)?;
+    }
+    out.flush()?;
+    Ok(ExitCode::SUCCESS)
+}
 
+/// Evaluates one request into the output document.
+fn pose_doc<'r>(
+    args: &PoseArgs,
+    rig: &'r Rig,
+    evaluator: &mut Evaluator,
+    poser: Option<&mut ScenePoser>,
+    request: &rigblend::anim::PoseRequest,
+    time: Option<f32>,
+) -> anyhow::Result<PoseOut<'r>> {
+    let frame = evaluator.evaluate(rig, request).with_context(|| {
+        format!(
+            "cannot pose {} at t = {}",
+            args.file.display(),
+            request.time
+        )
+    })?;
     let scene = rig.scene_nodes();
     let nodes: Vec<NodeOut> = scene
         .iter()
@@ -137,11 +196,10 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
             })
             .collect(),
     );
-    let meshes = if args.vertices {
+    let meshes = if let Some(poser) = poser {
         let method: SkinningMethod = args.skinning.into();
-        let mut poser = ScenePoser::new(&rig);
         let posed = poser
-            .pose(&rig, frame, method)
+            .pose(rig, frame, method)
             .with_context(|| format!("cannot skin {}", args.file.display()))?;
         Some(
             posed
@@ -159,50 +217,58 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
         None
     };
 
-    let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    if args.json {
-        let doc = PoseOut {
-            nodes,
-            morph_weights,
-            meshes,
-        };
-        serde_json::to_writer(&mut out, &doc)?;
+    Ok(PoseOut {
+        time,
+        nodes,
+        morph_weights,
+        meshes,
+    })
+}
+
+/// Writes one document: a JSON line, or the plain table.
+fn write_doc(out: &mut impl Write, doc: &PoseOut, json: bool) -> anyhow::Result<()> {
+    if json {
+        serde_json::to_writer(&mut *out, doc)?;
         writeln!(out)?;
-    } else {
+        return Ok(());
+    }
+    let PoseOut {
+        nodes,
+        morph_weights,
+        meshes,
+        ..
+    } = doc;
+    writeln!(
+        out,
+        "{:>6}  {:<24} {:>12} {:>12} {:>12}",
+        "node", "name", "x", "y", "z"
+    )?;
+    for n in nodes {
         writeln!(
             out,
-            "{:>6}  {:<24} {:>12} {:>12} {:>12}",
-            "node", "name", "x", "y", "z"
+            "{:>6}  {:<24} {:>12.6} {:>12.6} {:>12.6}",
+            n.index,
+            n.name.unwrap_or("-"),
+            n.world[12],
+            n.world[13],
+            n.world[14]
         )?;
-        for n in &nodes {
+    }
+    for (node, w) in &morph_weights.0 {
+        writeln!(out, "morph weights of node {node}: {w:?}")?;
+    }
+    if let Some(meshes) = meshes {
+        for m in meshes {
             writeln!(
                 out,
-                "{:>6}  {:<24} {:>12.6} {:>12.6} {:>12.6}",
-                n.index,
-                n.name.unwrap_or("-"),
-                n.world[12],
-                n.world[13],
-                n.world[14]
+                "node {} mesh {} primitive {}: {} vertices{}",
+                m.node,
+                m.mesh,
+                m.primitive,
+                m.positions.len(),
+                if m.skinned { " (skinned)" } else { "" }
             )?;
         }
-        for (node, w) in &morph_weights.0 {
-            writeln!(out, "morph weights of node {node}: {w:?}")?;
-        }
-        if let Some(meshes) = &meshes {
-            for m in meshes {
-                writeln!(
-                    out,
-                    "node {} mesh {} primitive {}: {} vertices{}",
-                    m.node,
-                    m.mesh,
-                    m.primitive,
-                    m.positions.len(),
-                    if m.skinned { " (skinned)" } else { "" }
-                )?;
-            }
-        }
     }
-    out.flush()?;
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

@@ -22,7 +22,7 @@ use anyhow::{bail, Context};
 use glam::Vec4;
 use rayon::prelude::*;
 
-use rigblend::anim::ClipWeight;
+use rigblend::anim::{ClipWeight, IkSolve};
 use rigblend::gpu::GpuContext;
 use rigblend::output::{self, AnimationFormat, AnimationWriter};
 use rigblend::pipeline::{CameraSource, FramePipeline, PipelineError};
@@ -30,7 +30,7 @@ use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
-use super::args::{check_time, AnimArgs, SkinningArg};
+use super::args::{check_time, parse_frames, AnimArgs, SkinningArg};
 
 /// Arguments of `rigblend render`.
 #[derive(clap::Args)]
@@ -119,31 +119,6 @@ fn parse_ssaa(s: &str) -> Result<u32, String> {
         "4" => Ok(4),
         _ => Err(format!("supersampling must be 1, 2 or 4, got {s:?}")),
     }
-}
-
-fn parse_frames(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("expected frames as A..B or A..=B with whole numbers, got {s:?}");
-    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
-        (a, b, true)
-    } else if let Some((a, b)) = s.split_once("..") {
-        (a, b, false)
-    } else {
-        return Err(bad());
-    };
-    let a: u32 = a.trim().parse().map_err(|_| bad())?;
-    let b: u32 = b.trim().parse().map_err(|_| bad())?;
-    let end = if inclusive {
-        b.checked_add(1).ok_or_else(bad)?
-    } else {
-        b
-    };
-    if end <= a {
-        return Err(format!("the frame range {s:?} is empty"));
-    }
-    if end - a > 100_000 {
-        return Err(format!("the frame range {s:?} has more than 100000 frames"));
-    }
-    Ok((a, end))
 }
 
 fn parse_compare(s: &str) -> Result<(SkinningArg, SkinningArg), String> {
@@ -276,6 +251,7 @@ struct Job<'a> {
     rig: &'a Rig,
     anim: &'a AnimArgs,
     clips: Vec<ClipWeight>,
+    ik: Vec<IkSolve>,
     settings: FrameSettings,
     camera: CameraSource,
 }
@@ -290,7 +266,7 @@ impl Job<'_> {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> Result<(), PipelineError> {
-        let request = self.anim.request(&self.clips, time);
+        let request = self.anim.request(&self.clips, &self.ik, time);
         pipeline.render(&request, method, &self.camera, &self.settings, out)
     }
 }
@@ -316,6 +292,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     let rig = rigblend::import::load(&args.file)
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
+    let ik = args.anim.ik_solves(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
     let methods: Vec<SkinningMethod> = match args.compare {
         Some((a, b)) => vec![a.into(), b.into()],
@@ -349,7 +326,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
                 t.push(plan.times[0]);
                 t
             };
-            let request = args.anim.request(&clips, 0.0);
+            let request = args.anim.request(&clips, &ik, 0.0);
             let bounds = FramePipeline::cpu(&rig).clip_bounds(&request, &times, &methods)?;
             let mut framing = Framing::default();
             if let Some(y) = args.yaw {
@@ -369,6 +346,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         rig: &rig,
         anim: &args.anim,
         clips,
+        ik,
         settings,
         camera,
     };
