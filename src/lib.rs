@@ -24,7 +24,9 @@
 //!   and its one instance list.
 //! - [`import`]: glTF and GLB in (the only module that uses the `gltf` crate), and the GLB
 //!   container shared with [`authoring`].
-//! - [`anim`]: clip sampling, pose blending, world poses and skin palettes.
+//! - [`anim`]: clip sampling, pose blending, IK, world poses and skin palettes.
+//! - [`bake`]: a request evaluated at a fixed rate into keyframe tracks, keyframe
+//!   reduction with a world-space bound, and the copy of the source glTF it is written into.
 //! - [`skin`]: morph targets, LBS and two-phase DQS: the CPU job and the GPU skinner.
 //! - [`raster`]: the frame contract ([`raster::DrawItem`], [`raster::FrameSettings`], one
 //!   validation), the camera, the fixed-point raster rules, shading, and the CPU and GPU
@@ -100,6 +102,7 @@
 
 pub mod anim;
 pub mod authoring;
+pub mod bake;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod import;

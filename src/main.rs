@@ -25,6 +25,8 @@ enum Command {
     Pose(cli::pose::PoseArgs),
     /// Render frames of a glTF file to PNG, GIF or APNG.
     Render(cli::render::RenderArgs),
+    /// Bake blended clips (with IK) into a new animation of a copy of a glTF file.
+    Bake(cli::bake::BakeArgs),
     /// List GPU adapters and the features rigblend uses.
     GpuInfo(cli::gpu_info::GpuInfoArgs),
 }
@@ -60,6 +62,7 @@ fn main() -> ExitCode {
         Command::Info(args) => cli::info::run(args),
         Command::Pose(args) => cli::pose::run(args),
         Command::Render(args) => cli::render::run(args),
+        Command::Bake(args) => cli::bake::run(args),
         Command::GpuInfo(args) => cli::gpu_info::run(args),
     };
     match result {
