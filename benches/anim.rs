@@ -139,6 +139,7 @@ fn bench_case(c: &mut Criterion, name: &str, rig: &Rig, clips: [usize; 2]) {
                     interp: Default::default(),
                     blend,
                     ik: &[],
+                    root_motion: None,
                 };
                 let frame = evaluator.evaluate(rig, &req).expect("valid request");
                 black_box(frame.palettes[0][0].rigid);

@@ -305,6 +305,7 @@ fn all_models_pose_finitely_at_several_times_in_every_mode() {
                             interp,
                             blend,
                             ik: &[],
+                            root_motion: None,
                         };
                         let frame = ev
                             .evaluate(&rig, &req)

@@ -125,3 +125,52 @@ fn pose_stream_has_one_line_per_frame_matching_single_poses() {
         assert_eq!(without_time, single[0], "frame {k}");
     }
 }
+
+#[test]
+fn root_motion_extract_writes_a_continuous_trajectory() {
+    let Some(samples) = support::samples_dir() else {
+        return;
+    };
+    let file = samples.join("CesiumMan/glTF-Binary/CesiumMan.glb");
+    let dir = support::scratch_dir("pose_root_motion");
+    let json = dir.join("root.json");
+    let node = "Skeleton_torso_joint_1";
+    let docs = pose(&[
+        file.to_str().unwrap(),
+        "--play",
+        "loop",
+        "--frames",
+        "0..=180",
+        "--fps",
+        "30",
+        "--root-motion",
+        node,
+        "--root-motion-mode",
+        "extract",
+        "--root-motion-out",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(docs.len(), 181);
+    let doc: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let frames = doc["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 181);
+    // Chaining the per-frame deltas gives the total (three loops of a 1.96 s clip).
+    let (mut x, mut z, mut yaw) = (0.0f64, 0.0f64, 0.0f64);
+    for f in &frames[1..] {
+        let d = &f["delta"];
+        let (dx, dz, dy) = (
+            d["x"].as_f64().unwrap(),
+            d["z"].as_f64().unwrap(),
+            d["yaw"].as_f64().unwrap(),
+        );
+        x += dx * yaw.cos() + dz * yaw.sin();
+        z += -dx * yaw.sin() + dz * yaw.cos();
+        yaw += dy;
+        assert!(dx.hypot(dz) < 0.05, "jump at t = {}", f["time"]);
+    }
+    let total = &doc["total"];
+    assert!((x - total["x"].as_f64().unwrap()).abs() < 1e-4);
+    assert!((z - total["z"].as_f64().unwrap()).abs() < 1e-4);
+    assert!((yaw - total["yaw"].as_f64().unwrap()).abs() < 1e-4);
+    eprintln!("CesiumMan root motion over 3 loops: {total}");
+}

@@ -174,4 +174,12 @@ pub enum AnimError {
         /// Its value (a scalar setting in the first component).
         value: [f32; 3],
     },
+    /// The root-motion node is outside the rig.
+    #[error("root-motion node {node} does not exist ({nodes} nodes)")]
+    RootMotionNode {
+        /// The node index.
+        node: usize,
+        /// Node count of the rig.
+        nodes: usize,
+    },
 }

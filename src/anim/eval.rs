@@ -38,6 +38,10 @@ pub struct PoseRequest<'a> {
     pub blend: BlendMode,
     /// IK solves applied in order to the blended pose, before the world pose.
     pub ik: &'a [IkSolve],
+    /// Play this node in place: its horizontal translation and yaw are taken out after
+    /// blending, before IK (see [`root_trajectory`](crate::anim::root_trajectory) for the
+    /// motion taken out).
+    pub root_motion: Option<usize>,
 }
 
 impl<'a> PoseRequest<'a> {
@@ -51,6 +55,7 @@ impl<'a> PoseRequest<'a> {
             interp: InterpMode::default(),
             blend: BlendMode::default(),
             ik: &[],
+            root_motion: None,
         }
     }
 }
@@ -106,8 +111,8 @@ impl Evaluator {
 
     /// Validates the request (clip indices, finite time, finite weights `≥ 0`, the rig's
     /// shape against the one this evaluator was built for), samples every clip with a
-    /// positive weight, blends, applies the IK solves in order, and computes world
-    /// matrices and skin palettes.
+    /// positive weight, blends, takes out root motion, applies the IK solves in order, and
+    /// computes world matrices and skin palettes.
     pub fn evaluate(&mut self, rig: &Rig, req: &PoseRequest) -> Result<&FramePose, AnimError> {
         self.rest
             .validate_for(rig, "evaluator rig (built for another rig)")?;
@@ -166,6 +171,16 @@ impl Evaluator {
             &mut self.blended,
             &mut self.scratch,
         );
+        if let Some(node) = req.root_motion {
+            if node >= rig.nodes.len() {
+                return Err(AnimError::RootMotionNode {
+                    node,
+                    nodes: rig.nodes.len(),
+                });
+            }
+            crate::anim::remove_root_motion(&mut self.blended.locals[node], &rig.nodes[node].rest);
+            self.blended.animated[node] = true;
+        }
         for solve in req.ik {
             solve.apply(rig, &mut self.blended)?;
         }

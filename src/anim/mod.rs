@@ -47,6 +47,7 @@ mod error;
 mod eval;
 mod ik;
 mod pose;
+mod root_motion;
 mod sample;
 #[cfg(test)]
 pub(crate) mod test_rigs;
@@ -56,6 +57,7 @@ pub use error::AnimError;
 pub use eval::{ClipWeight, Evaluator, PoseRequest};
 pub use ik::{AimIk, AimIkJob, IkSolve, TwoBoneIk, TwoBoneIkJob};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
+pub use root_motion::{remove_root_motion, root_trajectory, yaw_of, PlanarMotion};
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, LocalPose,
     PlayMode, RigidTrack, SampleJob,

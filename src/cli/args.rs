@@ -5,7 +5,8 @@ use anyhow::{bail, Context};
 use glam::Vec3;
 
 use rigblend::anim::{
-    AimIk, BlendMode, ClipWeight, IkSolve, InterpMode, PlayMode, PoseRequest, TwoBoneIk,
+    root_trajectory, AimIk, BlendMode, ClipWeight, IkSolve, InterpMode, PlanarMotion, PlayMode,
+    PoseRequest, TwoBoneIk,
 };
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
@@ -43,6 +44,26 @@ pub struct AnimArgs {
         allow_hyphen_values = true
     )]
     pub aim: Vec<String>,
+    /// Root motion of this node (name or glTF index): its horizontal translation and yaw
+    /// are taken out of playback (in place).
+    #[arg(long = "root-motion", value_name = "NODE")]
+    pub root_motion: Option<String>,
+    /// `in-place` only plays in place; `extract` also writes the trajectory (accumulated
+    /// over loops, with per-frame deltas) as JSON to `--root-motion-out`.
+    #[arg(long, value_enum, default_value_t = RootMotionArg::InPlace, requires = "root_motion")]
+    pub root_motion_mode: RootMotionArg,
+    /// Where `--root-motion-mode extract` writes the trajectory JSON.
+    #[arg(long, value_name = "FILE.json", requires = "root_motion")]
+    pub root_motion_out: Option<std::path::PathBuf>,
+}
+
+/// `--root-motion-mode` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RootMotionArg {
+    /// Take the motion out of playback.
+    InPlace,
+    /// Take it out and write it as JSON.
+    Extract,
 }
 
 impl AnimArgs {
@@ -75,6 +96,69 @@ impl AnimArgs {
         Ok(out)
     }
 
+    /// The root-motion node, resolved against `rig`; checks that `extract` has an output.
+    pub fn root_motion_node(&self, rig: &Rig) -> anyhow::Result<Option<usize>> {
+        let Some(key) = &self.root_motion else {
+            return Ok(None);
+        };
+        if self.root_motion_mode == RootMotionArg::Extract && self.root_motion_out.is_none() {
+            bail!("--root-motion-mode extract needs --root-motion-out FILE.json");
+        }
+        Ok(Some(find_node(rig, key).context("--root-motion")?))
+    }
+
+    /// With `--root-motion-mode extract`, writes the root trajectory of `request` at
+    /// `times` to `--root-motion-out`: `{"node", "name", "frames": [{"time", "x", "z",
+    /// "yaw", "delta": {"x", "z", "yaw"}}], "total": {"x", "z", "yaw"}}`, positions in
+    /// metres in the node's parent space, yaw in radians about +Y; `delta` is the motion
+    /// since the previous frame in that frame's own heading, `total` from the first frame
+    /// to the last.
+    pub fn write_root_motion(
+        &self,
+        rig: &Rig,
+        request: &PoseRequest,
+        times: &[f32],
+    ) -> anyhow::Result<()> {
+        let (Some(node), RootMotionArg::Extract, Some(path)) = (
+            request.root_motion,
+            self.root_motion_mode,
+            self.root_motion_out.as_ref(),
+        ) else {
+            return Ok(());
+        };
+        let mut evaluator = rigblend::anim::Evaluator::new(rig);
+        let trajectory = root_trajectory(rig, &mut evaluator, request, node, times)?;
+        let motion = |m: PlanarMotion| serde_json::json!({ "x": m.x, "z": m.z, "yaw": m.yaw });
+        let frames: Vec<serde_json::Value> = times
+            .iter()
+            .zip(&trajectory)
+            .enumerate()
+            .map(|(k, (&time, &m))| {
+                let delta = if k == 0 {
+                    PlanarMotion::IDENTITY
+                } else {
+                    trajectory[k - 1].inverse().then(m)
+                };
+                serde_json::json!({
+                    "time": time, "x": m.x, "z": m.z, "yaw": m.yaw, "delta": motion(delta)
+                })
+            })
+            .collect();
+        let total = match (trajectory.first(), trajectory.last()) {
+            (Some(a), Some(b)) => a.inverse().then(*b),
+            _ => PlanarMotion::IDENTITY,
+        };
+        let doc = serde_json::json!({
+            "node": rig.nodes[node].gltf_index,
+            "name": rig.nodes[node].name,
+            "frames": frames,
+            "total": motion(total),
+        });
+        let mut text = serde_json::to_vec_pretty(&doc)?;
+        text.push(b'\n');
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+    }
+
     /// A pose request at `time` with these modes and IK solves.
     pub fn request<'a>(
         &self,
@@ -89,6 +173,7 @@ impl AnimArgs {
             interp: self.interp.into(),
             blend: self.blend.into(),
             ik,
+            root_motion: None,
         }
     }
 }

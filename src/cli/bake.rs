@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! rigblend bake FILE [--clip NAME_OR_INDEX[:WEIGHT]]... [--blend ..] [--interp ..] [--play ..]
-//!                    [--ik-two-bone ..]... [--aim ..]...
+//!                    [--ik-two-bone ..]... [--aim ..]... [--root-motion NODE ..]
 //!                    [--fps N] [--frames A..B] [--name NAME] [--replace]
 //!                    [--tolerance M[,RAD]] [--no-reduce] -o OUT.glb|OUT.gltf
 //! ```
@@ -23,7 +23,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 
-use rigblend::anim::Evaluator;
+use rigblend::anim::{Evaluator, PoseRequest};
 use rigblend::bake::{bake_clip, write_baked, BakeTarget, Tolerance};
 
 use super::args::{parse_frames, AnimArgs};
@@ -156,7 +156,10 @@ pub fn run(args: BakeArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
-    let request = args.anim.request(&clips, &ik, 0.0);
+    let request = PoseRequest {
+        root_motion: args.anim.root_motion_node(&rig)?,
+        ..args.anim.request(&clips, &ik, 0.0)
+    };
     let in_play: Vec<usize> = clips
         .iter()
         .filter(|c| c.weight > 0.0)
@@ -181,6 +184,7 @@ pub fn run(args: BakeArgs) -> anyhow::Result<ExitCode> {
     };
     let times: Vec<f32> = (a..b).map(|k| k as f32 / args.fps as f32).collect();
 
+    args.anim.write_root_motion(&rig, &request, &times)?;
     let mut evaluator = Evaluator::new(&rig);
     let mut baked = bake_clip(&rig, &mut evaluator, &request, &times)
         .with_context(|| format!("cannot bake {}", args.file.display()))?;

@@ -5,7 +5,8 @@
 //! rigblend pose FILE [--clip NAME_OR_INDEX[:WEIGHT]]... [--time T] [--blend sclerp|dlb]
 //!                    [--interp spec|screw] [--play clamp|loop|pingpong]
 //!                    [--ik-two-bone START,MID,END:X,Y,Z[:PX,PY,PZ]]... [--aim JOINT:X,Y,Z[:F]]...
-//!                    [--frames A..B --fps N]
+//!                    [--frames A..B --fps N] [--root-motion NODE [--root-motion-mode
+//!                    in-place|extract --root-motion-out FILE.json]]
 //!                    [--skinning dqs|lbs] [--vertices] [--json]
 //! ```
 //!
@@ -47,7 +48,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use serde::ser::{Serialize, SerializeMap, Serializer};
 
-use rigblend::anim::Evaluator;
+use rigblend::anim::{Evaluator, PoseRequest};
 use rigblend::skin::{ScenePoser, SkinningMethod};
 
 use rigblend::scene::Rig;
@@ -131,20 +132,28 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
+    let root_motion = args.anim.root_motion_node(&rig)?;
+    let request_at = |t: f32| PoseRequest {
+        root_motion,
+        ..args.anim.request(&clips, &ik, t)
+    };
     let mut evaluator = Evaluator::new(&rig);
     let mut poser = args.vertices.then(|| ScenePoser::new(&rig));
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let Some((a, b)) = args.frames else {
-        let request = args.anim.request(&clips, &ik, time);
+        let request = request_at(time);
+        args.anim.write_root_motion(&rig, &request, &[time])?;
         let doc = pose_doc(&args, &rig, &mut evaluator, poser.as_mut(), &request, None)?;
         write_doc(&mut out, &doc, args.json)?;
         out.flush()?;
         return Ok(ExitCode::SUCCESS);
     };
-    for k in a..b {
-        let t = k as f32 / args.fps as f32;
-        let request = args.anim.request(&clips, &ik, t);
+    let times: Vec<f32> = (a..b).map(|k| k as f32 / args.fps as f32).collect();
+    args.anim
+        .write_root_motion(&rig, &request_at(0.0), &times)?;
+    for &t in &times {
+        let request = request_at(t);
         let doc = pose_doc(
             &args,
             &rig,
@@ -165,7 +174,7 @@ fn pose_doc<'r>(
     rig: &'r Rig,
     evaluator: &mut Evaluator,
     poser: Option<&mut ScenePoser>,
-    request: &rigblend::anim::PoseRequest,
+    request: &PoseRequest,
     time: Option<f32>,
 ) -> anyhow::Result<PoseOut<'r>> {
     let frame = evaluator.evaluate(rig, request).with_context(|| {

@@ -22,7 +22,7 @@ use anyhow::{bail, Context};
 use glam::Vec4;
 use rayon::prelude::*;
 
-use rigblend::anim::{ClipWeight, IkSolve};
+use rigblend::anim::{ClipWeight, IkSolve, PoseRequest};
 use rigblend::gpu::GpuContext;
 use rigblend::output::{self, AnimationFormat, AnimationWriter};
 use rigblend::pipeline::{CameraSource, FramePipeline, PipelineError};
@@ -252,6 +252,7 @@ struct Job<'a> {
     anim: &'a AnimArgs,
     clips: Vec<ClipWeight>,
     ik: Vec<IkSolve>,
+    root_motion: Option<usize>,
     settings: FrameSettings,
     camera: CameraSource,
 }
@@ -266,7 +267,10 @@ impl Job<'_> {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> Result<(), PipelineError> {
-        let request = self.anim.request(&self.clips, &self.ik, time);
+        let request = PoseRequest {
+            root_motion: self.root_motion,
+            ..self.anim.request(&self.clips, &self.ik, time)
+        };
         pipeline.render(&request, method, &self.camera, &self.settings, out)
     }
 }
@@ -293,6 +297,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
+    let root_motion = args.anim.root_motion_node(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
     let methods: Vec<SkinningMethod> = match args.compare {
         Some((a, b)) => vec![a.into(), b.into()],
@@ -326,7 +331,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
                 t.push(plan.times[0]);
                 t
             };
-            let request = args.anim.request(&clips, &ik, 0.0);
+            let request = PoseRequest {
+                root_motion,
+                ..args.anim.request(&clips, &ik, 0.0)
+            };
             let bounds = FramePipeline::cpu(&rig).clip_bounds(&request, &times, &methods)?;
             let mut framing = Framing::default();
             if let Some(y) = args.yaw {
@@ -342,11 +350,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             CameraSource::framed(&bounds, &framing, width, height)?
         }
     };
+    args.anim.write_root_motion(
+        &rig,
+        &PoseRequest {
+            root_motion,
+            ..args.anim.request(&clips, &ik, 0.0)
+        },
+        &plan.times,
+    )?;
     let job = Job {
         rig: &rig,
         anim: &args.anim,
         clips,
         ik,
+        root_motion,
         settings,
         camera,
     };
