@@ -6,8 +6,9 @@
 //! ```
 //!
 //! The stages are also public jobs for embedders who drive them separately:
-//! [`SampleJob`], [`BlendJob`], [`WorldJob`] and [`PaletteJob`], each a struct of borrowed
-//! inputs and caller-owned outputs with `validate()` and `run()`.
+//! [`SampleJob`], [`BlendJob`], [`TwoBoneIkJob`], [`AimIkJob`], [`WorldJob`] and
+//! [`PaletteJob`], each a struct of borrowed inputs and caller-owned outputs with
+//! `validate()` and `run()`.
 //!
 //! ```
 //! use rigblend::anim::*;
@@ -44,7 +45,9 @@
 mod blend;
 mod error;
 mod eval;
+mod ik;
 mod pose;
+mod root_motion;
 mod sample;
 #[cfg(test)]
 pub(crate) mod test_rigs;
@@ -52,7 +55,9 @@ pub(crate) mod test_rigs;
 pub use blend::{BlendJob, BlendMode, CrossFade, Layer};
 pub use error::AnimError;
 pub use eval::{ClipWeight, Evaluator, PoseRequest};
+pub use ik::{AimIk, AimIkJob, IkSolve, TwoBoneIk, TwoBoneIkJob};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
+pub use root_motion::{remove_root_motion, root_trajectory, yaw_of, PlanarMotion};
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, LocalPose,
     PlayMode, RigidTrack, SampleJob,

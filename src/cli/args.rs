@@ -1,10 +1,15 @@
-//! Arguments shared by the subcommands that evaluate a rig (`pose`, `render`).
+//! Arguments shared by the subcommands that evaluate a rig (`pose`, `render`, `bake`).
 
 use anyhow::{bail, Context};
 
 use std::path::Path;
 
-use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode, PoseRequest};
+use glam::Vec3;
+
+use rigblend::anim::{
+    root_trajectory, AimIk, BlendMode, ClipWeight, IkSolve, InterpMode, PlanarMotion, PlayMode,
+    PoseRequest, TwoBoneIk,
+};
 use rigblend::import::{ImportWarning, LoadLimits, LoadOptions};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
@@ -29,6 +34,43 @@ pub struct AnimArgs {
     /// failing.
     #[arg(long)]
     pub lenient: bool,
+    /// Two-bone IK after blending: joints by name or glTF node index, a world-space target
+    /// and an optional pole direction the middle joint bends toward. Repeatable; applied
+    /// in order, before `--aim`.
+    #[arg(
+        long = "ik-two-bone",
+        value_name = "START,MID,END:X,Y,Z[:PX,PY,PZ]",
+        allow_hyphen_values = true
+    )]
+    pub ik_two_bone: Vec<String>,
+    /// Aim IK after blending: turns a joint so its forward axis (default +Y, the glTF bone
+    /// direction most exporters use) points at a world-space target. Repeatable.
+    #[arg(
+        long = "aim",
+        value_name = "JOINT:X,Y,Z[:FX,FY,FZ]",
+        allow_hyphen_values = true
+    )]
+    pub aim: Vec<String>,
+    /// Root motion of this node (name or glTF index): its horizontal translation and yaw
+    /// are taken out of playback (in place).
+    #[arg(long = "root-motion", value_name = "NODE")]
+    pub root_motion: Option<String>,
+    /// `in-place` only plays in place; `extract` also writes the trajectory (accumulated
+    /// over loops, with per-frame deltas) as JSON to `--root-motion-out`.
+    #[arg(long, value_enum, default_value_t = RootMotionArg::InPlace, requires = "root_motion")]
+    pub root_motion_mode: RootMotionArg,
+    /// Where `--root-motion-mode extract` writes the trajectory JSON.
+    #[arg(long, value_name = "FILE.json", requires = "root_motion")]
+    pub root_motion_out: Option<std::path::PathBuf>,
+}
+
+/// `--root-motion-mode` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RootMotionArg {
+    /// Take the motion out of playback.
+    InPlace,
+    /// Take it out and write it as JSON.
+    Extract,
 }
 
 impl AnimArgs {
@@ -62,14 +104,97 @@ impl AnimArgs {
         Ok(weights)
     }
 
-    /// A pose request at `time` with these modes.
-    pub fn request<'a>(&self, clips: &'a [ClipWeight], time: f32) -> PoseRequest<'a> {
+    /// The IK solves the arguments name, resolved against `rig`: every `--ik-two-bone`,
+    /// then every `--aim`.
+    pub fn ik_solves(&self, rig: &Rig) -> anyhow::Result<Vec<IkSolve>> {
+        let mut out = Vec::new();
+        for arg in &self.ik_two_bone {
+            out.push(parse_two_bone(rig, arg).with_context(|| format!("--ik-two-bone {arg:?}"))?);
+        }
+        for arg in &self.aim {
+            out.push(parse_aim(rig, arg).with_context(|| format!("--aim {arg:?}"))?);
+        }
+        Ok(out)
+    }
+
+    /// The root-motion node, resolved against `rig`; checks that `extract` has an output.
+    pub fn root_motion_node(&self, rig: &Rig) -> anyhow::Result<Option<usize>> {
+        let Some(key) = &self.root_motion else {
+            return Ok(None);
+        };
+        if self.root_motion_mode == RootMotionArg::Extract && self.root_motion_out.is_none() {
+            bail!("--root-motion-mode extract needs --root-motion-out FILE.json");
+        }
+        Ok(Some(find_node(rig, key).context("--root-motion")?))
+    }
+
+    /// With `--root-motion-mode extract`, writes the root trajectory of `request` at
+    /// `times` to `--root-motion-out`: `{"node", "name", "frames": [{"time", "x", "z",
+    /// "yaw", "delta": {"x", "z", "yaw"}}], "total": {"x", "z", "yaw"}}`, positions in
+    /// metres in the node's parent space, yaw in radians about +Y; `delta` is the motion
+    /// since the previous frame in that frame's own heading, `total` from the first frame
+    /// to the last.
+    pub fn write_root_motion(
+        &self,
+        rig: &Rig,
+        request: &PoseRequest,
+        times: &[f32],
+    ) -> anyhow::Result<()> {
+        let (Some(node), RootMotionArg::Extract, Some(path)) = (
+            request.root_motion,
+            self.root_motion_mode,
+            self.root_motion_out.as_ref(),
+        ) else {
+            return Ok(());
+        };
+        let mut evaluator = rigblend::anim::Evaluator::new(rig);
+        let trajectory = root_trajectory(rig, &mut evaluator, request, node, times)?;
+        let motion = |m: PlanarMotion| serde_json::json!({ "x": m.x, "z": m.z, "yaw": m.yaw });
+        let frames: Vec<serde_json::Value> = times
+            .iter()
+            .zip(&trajectory)
+            .enumerate()
+            .map(|(k, (&time, &m))| {
+                let delta = if k == 0 {
+                    PlanarMotion::IDENTITY
+                } else {
+                    trajectory[k - 1].inverse().then(m)
+                };
+                serde_json::json!({
+                    "time": time, "x": m.x, "z": m.z, "yaw": m.yaw, "delta": motion(delta)
+                })
+            })
+            .collect();
+        let total = match (trajectory.first(), trajectory.last()) {
+            (Some(a), Some(b)) => a.inverse().then(*b),
+            _ => PlanarMotion::IDENTITY,
+        };
+        let doc = serde_json::json!({
+            "node": rig.nodes[node].gltf_index,
+            "name": rig.nodes[node].name,
+            "frames": frames,
+            "total": motion(total),
+        });
+        let mut text = serde_json::to_vec_pretty(&doc)?;
+        text.push(b'\n');
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+    }
+
+    /// A pose request at `time` with these modes and IK solves.
+    pub fn request<'a>(
+        &self,
+        clips: &'a [ClipWeight],
+        ik: &'a [IkSolve],
+        time: f32,
+    ) -> PoseRequest<'a> {
         PoseRequest {
             clips,
             time,
             play: self.play.into(),
             interp: self.interp.into(),
             blend: self.blend.into(),
+            ik,
+            root_motion: None,
         }
     }
 }
@@ -279,4 +404,111 @@ pub fn parse_in_range(s: &str, range: std::ops::RangeInclusive<u32>) -> Result<u
                 range.end()
             )
         })
+}
+
+/// Resolves a node by name, else by glTF node index, to its rig index.
+pub fn find_node(rig: &Rig, key: &str) -> anyhow::Result<usize> {
+    if let Some(n) = rig
+        .nodes
+        .iter()
+        .position(|n| n.name.as_deref() == Some(key))
+    {
+        return Ok(n);
+    }
+    if let Ok(index) = key.parse::<usize>() {
+        if let Some(n) = rig.nodes.iter().position(|n| n.gltf_index == index) {
+            return Ok(n);
+        }
+    }
+    bail!(
+        "no node named {key:?} and no node with that glTF index ({} nodes)",
+        rig.nodes.len()
+    )
+}
+
+/// `x,y,z` as a finite vector.
+fn parse_vec3(text: &str) -> Option<Vec3> {
+    let parts: Vec<f32> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .ok()?;
+    match parts[..] {
+        [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => Some(Vec3::new(x, y, z)),
+        _ => None,
+    }
+}
+
+/// Splits `NODES:X,Y,Z[:A,B,C]` from the right, so node names may contain `:` (as
+/// `mixamorig:Hips` does): the nodes, the first vector and the optional second.
+fn split_vectors(arg: &str) -> anyhow::Result<(&str, Vec3, Option<Vec3>)> {
+    let Some((head, last)) = arg.rsplit_once(':') else {
+        bail!("expected NODES:X,Y,Z");
+    };
+    let last_vec =
+        parse_vec3(last).with_context(|| format!("{last:?} is not three finite numbers x,y,z"))?;
+    if let Some((nodes, middle)) = head.rsplit_once(':') {
+        if let Some(first) = parse_vec3(middle) {
+            return Ok((nodes, first, Some(last_vec)));
+        }
+    }
+    Ok((head, last_vec, None))
+}
+
+/// `START,MID,END:X,Y,Z[:PX,PY,PZ]`.
+fn parse_two_bone(rig: &Rig, arg: &str) -> anyhow::Result<IkSolve> {
+    let (nodes, target, pole) = split_vectors(arg)?;
+    let joints: Vec<&str> = nodes.split(',').collect();
+    let [start, mid, end] = joints[..] else {
+        bail!("expected three joints START,MID,END before the target, got {nodes:?}");
+    };
+    Ok(IkSolve::TwoBone(TwoBoneIk {
+        pole,
+        ..TwoBoneIk::new(
+            find_node(rig, start)?,
+            find_node(rig, mid)?,
+            find_node(rig, end)?,
+            target,
+        )
+    }))
+}
+
+/// `JOINT:X,Y,Z[:FX,FY,FZ]`.
+fn parse_aim(rig: &Rig, arg: &str) -> anyhow::Result<IkSolve> {
+    let (joint, target, forward) = split_vectors(arg)?;
+    let forward = forward.unwrap_or(Vec3::Y);
+    if forward.length_squared() <= 1e-12 {
+        bail!("the forward axis must not be zero");
+    }
+    Ok(IkSolve::Aim(AimIk::new(
+        find_node(rig, joint)?,
+        target,
+        forward,
+    )))
+}
+
+/// `--frames A..B` (B excluded) or `A..=B` (B included): the half-open range `(A, end)`.
+pub fn parse_frames(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected frames as A..B or A..=B with whole numbers, got {s:?}");
+    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
+        (a, b, true)
+    } else if let Some((a, b)) = s.split_once("..") {
+        (a, b, false)
+    } else {
+        return Err(bad());
+    };
+    let a: u32 = a.trim().parse().map_err(|_| bad())?;
+    let b: u32 = b.trim().parse().map_err(|_| bad())?;
+    let end = if inclusive {
+        b.checked_add(1).ok_or_else(bad)?
+    } else {
+        b
+    };
+    if end <= a {
+        return Err(format!("the frame range {s:?} is empty"));
+    }
+    if end - a > 100_000 {
+        return Err(format!("the frame range {s:?} has more than 100000 frames"));
+    }
+    Ok((a, end))
 }

@@ -22,7 +22,7 @@ use anyhow::{bail, Context};
 use glam::Vec4;
 use rayon::prelude::*;
 
-use rigblend::anim::ClipWeight;
+use rigblend::anim::{ClipWeight, IkSolve, PoseRequest};
 use rigblend::gpu::GpuContext;
 use rigblend::output::{self, AnimationFormat, AnimationWriter};
 use rigblend::pipeline::{CameraSource, FramePipeline, PipelineError};
@@ -30,7 +30,7 @@ use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
-use super::args::{check_time, parse_in_range, AnimArgs, LoadArgs, SkinningArg};
+use super::args::{check_time, parse_frames, parse_in_range, AnimArgs, LoadArgs, SkinningArg};
 
 /// Arguments of `rigblend render`.
 #[derive(clap::Args)]
@@ -131,31 +131,6 @@ fn parse_ssaa(s: &str) -> Result<u32, String> {
         "4" => Ok(4),
         _ => Err(format!("supersampling must be 1, 2 or 4, got {s:?}")),
     }
-}
-
-fn parse_frames(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("expected frames as A..B or A..=B with whole numbers, got {s:?}");
-    let (a, b, inclusive) = if let Some((a, b)) = s.split_once("..=") {
-        (a, b, true)
-    } else if let Some((a, b)) = s.split_once("..") {
-        (a, b, false)
-    } else {
-        return Err(bad());
-    };
-    let a: u32 = a.trim().parse().map_err(|_| bad())?;
-    let b: u32 = b.trim().parse().map_err(|_| bad())?;
-    let end = if inclusive {
-        b.checked_add(1).ok_or_else(bad)?
-    } else {
-        b
-    };
-    if end <= a {
-        return Err(format!("the frame range {s:?} is empty"));
-    }
-    if end - a > 100_000 {
-        return Err(format!("the frame range {s:?} has more than 100000 frames"));
-    }
-    Ok((a, end))
 }
 
 fn parse_compare(s: &str) -> Result<(SkinningArg, SkinningArg), String> {
@@ -294,6 +269,8 @@ struct Job<'a> {
     rig: &'a Rig,
     anim: &'a AnimArgs,
     clips: Vec<ClipWeight>,
+    ik: Vec<IkSolve>,
+    root_motion: Option<usize>,
     settings: FrameSettings,
     camera: CameraSource,
 }
@@ -308,7 +285,10 @@ impl Job<'_> {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> Result<(), PipelineError> {
-        let request = self.anim.request(&self.clips, time);
+        let request = PoseRequest {
+            root_motion: self.root_motion,
+            ..self.anim.request(&self.clips, &self.ik, time)
+        };
         pipeline.render(&request, method, &self.camera, &self.settings, out)
     }
 }
@@ -333,6 +313,8 @@ fn side_by_side(a: &RenderOutput, b: &RenderOutput) -> RenderOutput {
 pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     let (rig, _) = args.load.load(&args.file, "cannot load")?;
     let clips = args.anim.clip_weights(&rig)?;
+    let ik = args.anim.ik_solves(&rig)?;
+    let root_motion = args.anim.root_motion_node(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
     let methods: Vec<SkinningMethod> = match args.compare {
         Some((a, b)) => vec![a.into(), b.into()],
@@ -366,7 +348,10 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
                 t.push(plan.times[0]);
                 t
             };
-            let request = args.anim.request(&clips, 0.0);
+            let request = PoseRequest {
+                root_motion,
+                ..args.anim.request(&clips, &ik, 0.0)
+            };
             let bounds = FramePipeline::cpu(&rig).clip_bounds(&request, &times, &methods)?;
             let mut framing = Framing::default();
             if let Some(y) = args.yaw {
@@ -382,10 +367,20 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             CameraSource::framed(&bounds, &framing, width, height)?
         }
     };
+    args.anim.write_root_motion(
+        &rig,
+        &PoseRequest {
+            root_motion,
+            ..args.anim.request(&clips, &ik, 0.0)
+        },
+        &plan.times,
+    )?;
     let job = Job {
         rig: &rig,
         anim: &args.anim,
         clips,
+        ik,
+        root_motion,
         settings,
         camera,
     };
