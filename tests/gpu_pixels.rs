@@ -575,17 +575,20 @@ fn huge_and_non_finite_uvs_match_cpu_exactly() {
         ssaa: 2,
         background: Background::Transparent,
     };
-    let values = [
-        1.0,
-        7.1e8,
-        1e9,
-        1e10,
-        1e12,
-        -1e10,
-        f32::NAN,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-    ];
+    // Non-finite coordinates are refused by the shared validation, identically.
+    for u in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut mesh = textured_quad(Wrap::Repeat, Wrap::Repeat, Filter::Nearest);
+        mesh.texture = Some(test_image(3, 2));
+        for uv in mesh.uvs.as_mut().expect("textured quad UVs") {
+            *uv = Vec2::new(u, 0.3);
+        }
+        let cpu = render_cpu(&[mesh.item()], &view, &settings).expect_err("CPU refuses");
+        let gpu = renderer
+            .render(&ctx, &[mesh.item()], &view, &settings)
+            .expect_err("GPU refuses");
+        assert_eq!(cpu.to_string(), gpu.to_string(), "u = {u}");
+    }
+    let values = [1.0, 7.1e8, 1e9, 1e10, 1e12, -1e10, 1e30, -1e30];
     for u in values {
         for filter in [Filter::Nearest, Filter::Linear] {
             for wrap in [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge] {

@@ -72,7 +72,7 @@ pub enum RenderError {
         vertex: usize,
         /// The offending component.
         value: f32,
-        /// The bound, [`super::MAX_ATTRIBUTE_MAGNITUDE`].
+        /// The bound, [`super::MAX_UV_MAGNITUDE`] or [`super::MAX_COLOR_MAGNITUDE`].
         max: f32,
     },
     /// More triangles than 32-bit triangle ids can name.

@@ -120,7 +120,7 @@ pub(crate) use items::extend_draw_items;
 #[cfg(feature = "gpu")]
 pub use items::skinned_draw_items;
 pub use items::{draw_items, posed_bounds, primitive_material};
-pub use validate::{validate_frame, MAX_ATTRIBUTE_MAGNITUDE, MAX_TRIANGLES};
+pub use validate::{validate_frame, MAX_COLOR_MAGNITUDE, MAX_TRIANGLES, MAX_UV_MAGNITUDE};
 
 /// Where a draw item's world-space vertices are.
 #[derive(Clone, Copy, Debug)]

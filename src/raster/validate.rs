@@ -9,11 +9,15 @@ use super::{DrawItem, FrameSettings, RenderError};
 /// which the GPU's two-pass visibility path reserves for "no triangle".
 pub const MAX_TRIANGLES: u64 = u32::MAX as u64 - 1;
 
-/// Largest magnitude of a texture coordinate or vertex colour component (2²⁴). Beyond it
-/// the shading arithmetic (a coordinate times the texture size, a colour times the light)
-/// can overflow to infinity, where the CPU and the GPU disagree; no real model comes
-/// near it, so both paths reject such items through this one rule.
-pub const MAX_ATTRIBUTE_MAGNITUDE: f32 = 16_777_216.0;
+/// Largest magnitude of a texture coordinate component (10³⁰): a coordinate times the
+/// largest texture side (2¹⁴) stays finite, and finite coordinates of any size map to the
+/// same texel on both paths (the spec's saturating texel conversion). Non-finite values are
+/// rejected: WGSL lets a GPU assume there are none, so the two paths could disagree.
+pub const MAX_UV_MAGNITUDE: f32 = 1e30;
+
+/// Largest magnitude of a vertex colour component (2²⁴): a colour times the base colour
+/// factor and the light stays finite. Non-finite values are rejected, as for UVs.
+pub const MAX_COLOR_MAGNITUDE: f32 = 16_777_216.0;
 
 /// Checks settings and draw items before rendering, in this order, returning the first
 /// rule broken:
@@ -23,7 +27,8 @@ pub const MAX_ATTRIBUTE_MAGNITUDE: f32 = 16_777_216.0;
 /// 3. at most [`FrameSettings::MAX_SAMPLE_SIDE`] samples per side;
 /// 4. per item, in item order: whole triangles (`indices.len() % 3 == 0`), every index
 ///    below the vertex count, normals, UVs and colours as long as the vertices, every UV
-///    and colour component finite and within ±[`MAX_ATTRIBUTE_MAGNITUDE`], and a
+///    component finite and within ±[`MAX_UV_MAGNITUDE`] and every colour component
+///    within ±[`MAX_COLOR_MAGNITUDE`], and a
 ///    texture whose bytes match its non-zero size;
 /// 5. at most [`MAX_TRIANGLES`] triangles and fewer than `u32::MAX` vertices in the frame.
 ///
@@ -89,6 +94,7 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
         }
         let uvs = item.uvs.and_then(|u| {
             first_out_of_range(
+                MAX_UV_MAGNITUDE,
                 u.iter()
                     .enumerate()
                     .flat_map(|(i, v)| v.to_array().map(|c| (i, c))),
@@ -96,19 +102,24 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
         });
         let colors = item.colors.and_then(|c| {
             first_out_of_range(
+                MAX_COLOR_MAGNITUDE,
                 c.iter()
                     .enumerate()
                     .flat_map(|(i, v)| v.to_array().map(|c| (i, c))),
             )
         });
-        for (attribute, found) in [("uvs", uvs), ("colors", colors)] {
+        let checks = [
+            ("uvs", uvs, MAX_UV_MAGNITUDE),
+            ("colors", colors, MAX_COLOR_MAGNITUDE),
+        ];
+        for (attribute, found, max) in checks {
             if let Some((vertex, value)) = found {
                 return Err(RenderError::AttributeRange {
                     item: index,
                     attribute,
                     vertex,
                     value,
-                    max: MAX_ATTRIBUTE_MAGNITUDE,
+                    max,
                 });
             }
         }
@@ -135,12 +146,14 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
     Ok(())
 }
 
-/// The first `(vertex, component)` that is non-finite or beyond
-/// [`MAX_ATTRIBUTE_MAGNITUDE`].
-fn first_out_of_range(components: impl Iterator<Item = (usize, f32)>) -> Option<(usize, f32)> {
+/// The first `(vertex, component)` that is non-finite or beyond `max`.
+fn first_out_of_range(
+    max: f32,
+    components: impl Iterator<Item = (usize, f32)>,
+) -> Option<(usize, f32)> {
     components
         .into_iter()
-        .find(|&(_, c)| !c.is_finite() || c.abs() > MAX_ATTRIBUTE_MAGNITUDE)
+        .find(|&(_, c)| !c.is_finite() || c.abs() > max)
 }
 
 #[cfg(test)]
@@ -224,7 +237,7 @@ mod tests {
             ),
             "{err}"
         );
-        let uvs = [Vec2::splat(MAX_ATTRIBUTE_MAGNITUDE); 3];
+        let uvs = [Vec2::splat(MAX_UV_MAGNITUDE); 3];
         let item = DrawItem {
             uvs: Some(&uvs),
             colors: None,

@@ -252,12 +252,22 @@ mod tests {
 
     #[test]
     fn every_raster_pass_visits_one_tile_of_the_box() {
+        // The passes take their triangle and tile from `raster_job` (common.wgsl), which
+        // cuts the sample box into the dispatch's tile; none loops over a whole box.
+        let (_, common) = SHADERS[0];
+        assert_eq!(
+            common.matches("sample_box(").count(),
+            2,
+            "definition and raster_job"
+        );
+        assert!(common.contains("job.bb = tile_box(sample_box(job.s), gid.z);"));
         for (file, text) in &SHADERS[1..3] {
-            let boxes = text.matches("sample_box(").count();
-            let tiled = text.matches("tile_box(sample_box(s), gid.z)").count();
-            assert!(boxes > 0, "{file}: no raster pass");
-            assert_eq!(
-                boxes, tiled,
+            assert!(
+                text.contains("raster_job(gid, groups)"),
+                "{file}: no raster pass"
+            );
+            assert!(
+                !text.contains("sample_box("),
                 "{file}: a raster pass loops over a whole sample box"
             );
         }
