@@ -38,7 +38,7 @@ pub struct PoseRequest<'a> {
     pub blend: BlendMode,
     /// IK solves applied in order to the blended pose, before the world pose.
     pub ik: &'a [IkSolve],
-    /// Play this node in place: its horizontal translation and yaw are taken out after
+    /// Play this node in place: its world-horizontal translation and yaw about +Y are taken out after
     /// blending, before IK (see [`root_trajectory`](crate::anim::root_trajectory) for the
     /// motion taken out).
     pub root_motion: Option<usize>,
@@ -178,7 +178,13 @@ impl Evaluator {
                     nodes: rig.nodes.len(),
                 });
             }
-            crate::anim::remove_root_motion(&mut self.blended.locals[node], &rig.nodes[node].rest);
+            let parent =
+                crate::anim::parent_world(rig, &self.blended.locals, &self.blended.animated, node);
+            crate::anim::remove_root_motion_in(
+                &mut self.blended.locals[node],
+                &rig.nodes[node].rest,
+                &parent,
+            );
             self.blended.animated[node] = true;
         }
         for solve in req.ik {

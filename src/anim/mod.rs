@@ -57,7 +57,9 @@ pub use error::AnimError;
 pub use eval::{ClipWeight, Evaluator, PoseRequest};
 pub use ik::{AimIk, AimIkJob, IkSolve, TwoBoneIk, TwoBoneIkJob};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
-pub use root_motion::{remove_root_motion, root_trajectory, yaw_of, PlanarMotion};
+pub use root_motion::{
+    parent_world, remove_root_motion, remove_root_motion_in, root_trajectory, yaw_of, PlanarMotion,
+};
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, LocalPose,
     PlayMode, RigidTrack, SampleJob,

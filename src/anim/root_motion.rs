@@ -1,18 +1,23 @@
 //! Root motion: the horizontal travel (translation in X and Z, yaw about +Y) of one node,
-//! in its parent's space, taken out of playback and handed to the caller as a trajectory.
+//! measured in world space, taken out of playback and handed to the caller as a trajectory.
 //!
 //! ```text
-//!  blended pose ──▶ root: M(t) = T(x, z) · Ry(yaw − yaw_rest) · T(−x_rest, −z_rest)
-//!                   in place: x, z ← rest; rotation ← Ry(yaw_rest − yaw) · rotation
+//!  world:        W = P · local,  P = the parent's world transform (this frame)
+//!  blended pose ──▶ root: M(t) = T(x − x_rest, z − z_rest) · Ry(yaw − yaw_rest)
+//!                   (x, z, yaw of W; x_rest, z_rest, yaw_rest of P · rest)
+//!                   in place: world x, z ← rest; world rotation ← Ry(yaw_rest − yaw) · it,
+//!                   mapped back through P⁻¹ to the local transform
 //!  trajectory:     A(t) = L^n · M(τ),  L = M(end) · M(start)⁻¹,  n = completed loops
 //! ```
 //!
-//! Height (Y) and the swing part of the rotation (pitch, roll) stay in the pose. A looping
+//! "Horizontal" is the world's: glTF's up is +Y, and skeletons often sit under rotated
+//! nodes (a Z-up export's −90° about X), where the parent's X–Z plane is not the ground.
+//! Height (world Y) and the swing part of the rotation (pitch, roll) stay in the pose. A looping
 //! request accumulates: each completed loop adds the clip's start-to-end motion `L`, so a
 //! walk keeps walking instead of jumping back every cycle. The loop period is that of the
 //! first clip in play (a blend of clips of one length, as locomotion sets are, is exact).
 
-use glam::{Quat, Vec2, Vec3};
+use glam::{Mat4, Quat, Vec2, Vec3};
 
 use crate::anim::{map_time, AnimError, Evaluator, PlayMode, PoseRequest};
 use crate::scene::{Rig, Trs};
@@ -71,20 +76,23 @@ impl PlanarMotion {
         }
     }
 
-    /// The motion taken out of `pose` by [`remove_root_motion`] (relative to `rest`):
-    /// `T(x, z) · Ry(yaw − yaw_rest) · T(−x_rest, −z_rest)`.
+    /// The motion taken out of `pose` by [`remove_root_motion`] (relative to `rest`), as the
+    /// motion of a frame at the rest place: `T(x − x_rest, z − z_rest) · Ry(yaw − yaw_rest)`
+    /// (the travel of the node from its rest place, then its turn about itself).
     #[must_use]
     pub fn removed_from(pose: &Trs, rest: &Trs) -> Self {
-        let travel = Self {
-            x: pose.translation.x,
-            z: pose.translation.z,
+        Self {
+            x: pose.translation.x - rest.translation.x,
+            z: pose.translation.z - rest.translation.z,
             yaw: yaw_of(pose.rotation) - yaw_of(rest.rotation),
-        };
-        travel.then(Self {
-            x: -rest.translation.x,
-            z: -rest.translation.z,
-            yaw: 0.0,
-        })
+        }
+    }
+
+    /// [`PlanarMotion::removed_from`] measured in world space under the parent world
+    /// transform `parent` (see [`remove_root_motion_in`]).
+    #[must_use]
+    pub fn removed_from_in(pose: &Trs, rest: &Trs, parent: &Mat4) -> Self {
+        Self::removed_from(&world_of(pose, parent), &world_of(rest, parent))
     }
 
     /// `self` applied `n` times.
@@ -100,6 +108,63 @@ pub fn remove_root_motion(pose: &mut Trs, rest: &Trs) {
     let yaw = yaw_of(pose.rotation) - yaw_of(rest.rotation);
     pose.rotation = (Quat::from_rotation_y(-yaw) * pose.rotation).normalize();
     pose.translation = Vec3::new(rest.translation.x, pose.translation.y, rest.translation.z);
+}
+
+/// The rotation part of a parent world transform (the polar rotation for a scaled one).
+fn rotation_of(parent: &Mat4) -> Quat {
+    crate::anim::PaletteEntry::from_matrix(*parent)
+        .rigid
+        .rotation()
+}
+
+/// `local` carried to world space under `parent`: translation and rotation (scale kept as
+/// the local one; only translation and rotation enter the horizontal motion).
+fn world_of(local: &Trs, parent: &Mat4) -> Trs {
+    Trs {
+        translation: parent.transform_point3(local.translation),
+        rotation: (rotation_of(parent) * local.rotation).normalize(),
+        scale: local.scale,
+    }
+}
+
+/// Puts `pose` in place in world space under the parent world transform `parent`: the
+/// world X and Z of its translation go back to those of `rest` under the same parent, and
+/// its world yaw about +Y to the rest's world yaw, keeping world height, pitch and roll;
+/// the result is mapped back to the parent's space. A singular `parent` (a zero scale)
+/// leaves `pose` unchanged: nothing under it moves in the world anyway.
+pub fn remove_root_motion_in(pose: &mut Trs, rest: &Trs, parent: &Mat4) {
+    let inverse = parent.inverse();
+    if !parent.determinant().is_normal() || !inverse.is_finite() {
+        return;
+    }
+    let world = world_of(pose, parent);
+    let rest_world = world_of(rest, parent);
+    let pr = rotation_of(parent);
+    let yaw = yaw_of(world.rotation) - yaw_of(rest_world.rotation);
+    let rotation = Quat::from_rotation_y(-yaw) * world.rotation;
+    pose.rotation = (pr.inverse() * rotation).normalize();
+    pose.translation = inverse.transform_point3(Vec3::new(
+        rest_world.translation.x,
+        world.translation.y,
+        rest_world.translation.z,
+    ));
+}
+
+/// The world transform of `node`'s parent under `locals` (a node's `rest_matrix` where it
+/// is not `animated`, as [`WorldJob`](crate::anim::WorldJob) does); identity for a root.
+#[must_use]
+pub fn parent_world(rig: &Rig, locals: &[Trs], animated: &[bool], node: usize) -> Mat4 {
+    let mut m = Mat4::IDENTITY;
+    let mut at = rig.nodes[node].parent;
+    while let Some(p) = at {
+        let local = match rig.nodes[p].rest_matrix {
+            Some(r) if !animated.get(p).copied().unwrap_or(false) => r,
+            _ => locals[p].to_mat4(),
+        };
+        m = local * m;
+        at = rig.nodes[p].parent;
+    }
+    m
 }
 
 /// The accumulated root motion of `node` under `request` (its `time` and `root_motion`
@@ -129,7 +194,14 @@ pub fn root_trajectory(
     };
     let mut at = |time: f32, play: PlayMode| -> Result<PlanarMotion, AnimError> {
         let frame = evaluator.evaluate(rig, &PoseRequest { time, play, ..base })?;
-        Ok(PlanarMotion::removed_from(&frame.locals[node], &rest))
+        let parent = rig.nodes[node]
+            .parent
+            .map_or(Mat4::IDENTITY, |p| frame.world[p]);
+        Ok(PlanarMotion::removed_from_in(
+            &frame.locals[node],
+            &rest,
+            &parent,
+        ))
     };
     let period = request
         .clips
@@ -250,13 +322,14 @@ mod tests {
         let traj = root_trajectory(&rig, &mut ev, &req, 1, &times).unwrap();
         // Each loop: L = M(1) · M(0)⁻¹ = forward 0.6 then a quarter turn. Four loops
         // come back to the start, having turned a full circle.
-        let lap = PlanarMotion::removed_from(
+        let lap = PlanarMotion::removed_from_in(
             &Trs {
                 translation: Vec3::new(0.6, 1.0, 0.0),
                 rotation: Quat::from_rotation_y(std::f32::consts::FRAC_PI_2),
                 scale: Vec3::ONE,
             },
             &rig.nodes[1].rest,
+            &rig.nodes[0].rest.to_mat4(),
         );
         for (k, t) in times.iter().enumerate() {
             let expected_yaw = t * std::f32::consts::FRAC_PI_2;
@@ -287,6 +360,84 @@ mod tests {
         let req = PoseRequest::new(&clips, 0.0);
         let traj = root_trajectory(&rig, &mut ev, &req, 1, &times).unwrap();
         assert_eq!(traj[40], traj[10]);
+    }
+
+    /// `chain(2)` with its root turned −90° about X (a Z-up export: local Z is world up)
+    /// and a clip (index 2) moving joint 1 0.6 m along X (world-horizontal), 0.2 m up its
+    /// parent's Z (world height) and turning it 90° about that Z (world yaw) over 1 s.
+    fn z_up_walker() -> Rig {
+        let mut rig = chain(2);
+        rig.nodes[0].rest.rotation = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+        let q = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
+        rig.clips.push(crate::anim::test_rigs::clip(vec![
+            channel(
+                1,
+                Property::Translation,
+                Interpolation::Linear,
+                &[0.0, 1.0],
+                &[0.0, 1.0, 0.0, 0.6, 1.0, 0.2],
+            ),
+            channel(
+                1,
+                Property::Rotation,
+                Interpolation::Linear,
+                &[0.0, 1.0],
+                &[0.0, 0.0, 0.0, 1.0, q.x, q.y, q.z, q.w],
+            ),
+        ]));
+        rig
+    }
+
+    #[test]
+    fn horizontal_is_measured_in_world_space_under_a_rotated_parent() {
+        let rig = z_up_walker();
+        let mut ev = Evaluator::new(&rig);
+        let clips = [ClipWeight {
+            clip: 2,
+            weight: 1.0,
+        }];
+        let req = PoseRequest {
+            root_motion: Some(1),
+            ..PoseRequest::new(&clips, 1.0)
+        };
+        let frame = ev.evaluate(&rig, &req).unwrap();
+        // Rest world place of joint 1: (0, 0, 2) + Rx(−90°)·(0, 1, 0) = (0, 0, 1). In place
+        // it keeps world X and Z and rises with the 0.2 m of world height.
+        let p = frame.world[1].w_axis.truncate();
+        assert!(p.abs_diff_eq(Vec3::new(0.0, 0.2, 1.0), 1e-5), "{p}");
+        let (_, world_rotation, _) = frame.world[1].to_scale_rotation_translation();
+        // (Up to a whole turn: `q` and `−q` differ by 2π in `yaw_of`.)
+        let yaw = yaw_of(world_rotation);
+        assert!(
+            yaw.sin().abs() < 1e-5 && yaw.cos() > 0.0,
+            "{world_rotation}"
+        );
+        // The motion taken out: world travel 0.6 along X and a quarter turn about +Y.
+        let traj = root_trajectory(&rig, &mut ev, &req, 1, &[0.0, 1.0]).unwrap();
+        let expected = PlanarMotion {
+            x: 0.6,
+            z: 0.0,
+            yaw: std::f32::consts::FRAC_PI_2,
+        };
+        let got = traj[0].inverse().then(traj[1]);
+        assert!(
+            (got.x - expected.x).abs() < 1e-5
+                && (got.z - expected.z).abs() < 1e-5
+                && (got.yaw - expected.yaw).abs() < 1e-5,
+            "{got:?} vs {expected:?}"
+        );
+        // Height alone (no X travel, no turn) is no root motion.
+        let mut rig = z_up_walker();
+        rig.clips[2].channels.truncate(1);
+        rig.clips[2].channels[0].values = vec![0.0, 1.0, 0.0, 0.0, 1.0, 0.2];
+        let mut ev = Evaluator::new(&rig);
+        let traj = root_trajectory(&rig, &mut ev, &req, 1, &[0.0, 0.5, 1.0]).unwrap();
+        for m in traj {
+            assert!(
+                m.x.abs() < 1e-6 && m.z.abs() < 1e-6 && m.yaw.abs() < 1e-6,
+                "{m:?}"
+            );
+        }
     }
 
     #[test]

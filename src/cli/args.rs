@@ -51,7 +51,7 @@ pub struct AnimArgs {
         allow_hyphen_values = true
     )]
     pub aim: Vec<String>,
-    /// Root motion of this node (name or glTF index): its horizontal translation and yaw
+    /// Root motion of this node (name or glTF index): its world-horizontal translation and yaw
     /// are taken out of playback (in place).
     #[arg(long = "root-motion", value_name = "NODE")]
     pub root_motion: Option<String>,
@@ -131,8 +131,9 @@ impl AnimArgs {
     /// With `--root-motion-mode extract`, writes the root trajectory of `request` at
     /// `times` to `--root-motion-out`: `{"node", "name", "frames": [{"time", "x", "z",
     /// "yaw", "delta": {"x", "z", "yaw"}}], "total": {"x", "z", "yaw"}}`, positions in
-    /// metres in the node's parent space, yaw in radians about +Y; `delta` is the motion
-    /// since the previous frame in that frame's own heading, `total` from the first frame
+    /// metres in world space (the horizontal plane X–Z, glTF up +Y), yaw in radians about
+    /// world +Y; `delta` is the motion since the previous frame in that frame's own
+    /// heading, `total` from the first frame
     /// to the last.
     pub fn write_root_motion(
         &self,
