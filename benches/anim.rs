@@ -140,6 +140,7 @@ fn bench_case(c: &mut Criterion, name: &str, rig: &Rig, clips: [usize; 2]) {
                     blend,
                     ik: &[],
                     root_motion: None,
+                    layers: &[],
                 };
                 let frame = evaluator.evaluate(rig, &req).expect("valid request");
                 black_box(frame.palettes[0][0].rigid);

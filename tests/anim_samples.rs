@@ -306,6 +306,7 @@ fn all_models_pose_finitely_at_several_times_in_every_mode() {
                             blend,
                             ik: &[],
                             root_motion: None,
+                            layers: &[],
                         };
                         let frame = ev
                             .evaluate(&rig, &req)

@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::{Mat4, Vec3};
-use rigblend::anim::{ClipWeight, Evaluator, IkSolve, PlayMode, PoseRequest, TwoBoneIk};
+use rigblend::anim::{
+    AdditiveReference, ClipLayer, ClipWeight, Evaluator, IkSolve, PlayMode, PoseRequest, TwoBoneIk,
+};
 use rigblend::scene::Rig;
 use serde_json::Value;
 
@@ -443,5 +445,97 @@ fn baked_blend_with_ik_and_loop_plays_back() {
     assert!(
         p <= 1e-4 / 1.0 + 1e-5 && r <= 1e-4 + 1e-5,
         "reduced: {p} × extent, basis {r}"
+    );
+}
+
+#[test]
+fn baked_masked_and_additive_layers_play_back_and_validate() {
+    let dir = support::scratch_dir("bake_layers");
+    let model = support::asset("character.glb");
+    let out = dir.join("layers.glb");
+    bake(
+        &model,
+        &out,
+        &[
+            "--name",
+            "baked-for-test",
+            "--clip",
+            "walk",
+            "--clip",
+            "wave@mask=upper_arm.L",
+            "--additive",
+            "wave:0.5@ref=rest",
+            "--no-reduce",
+        ],
+    );
+    let rig = support::load(&model);
+    let (walk, wave) = (support::clip(&rig, "walk"), support::clip(&rig, "wave"));
+    let arm = rig
+        .nodes
+        .iter()
+        .position(|n| n.name.as_deref() == Some("upper_arm.L"))
+        .unwrap();
+    let mut mask = vec![0.0f32; rig.nodes.len()];
+    for (n, node) in rig.nodes.iter().enumerate() {
+        if n == arm || node.parent.is_some_and(|p| mask[p] > 0.0) {
+            mask[n] = 1.0;
+        }
+    }
+    let layers = [
+        ClipLayer {
+            clip: wave,
+            weight: 1.0,
+            mask: Some(&mask),
+            additive: None,
+        },
+        ClipLayer {
+            clip: wave,
+            weight: 0.5,
+            mask: None,
+            additive: Some(AdditiveReference::Rest),
+        },
+    ];
+    let clips = [ClipWeight {
+        clip: walk,
+        weight: 1.0,
+    }];
+    let end = rig.clips[walk].end.max(rig.clips[wave].end);
+    let times: Vec<f32> = (0..=(end * FPS).round() as u32)
+        .map(|k| k as f32 / FPS)
+        .collect();
+    let mut ev = Evaluator::new(&rig);
+    let live: Vec<Vec<Mat4>> = times
+        .iter()
+        .map(|&time| {
+            let req = PoseRequest {
+                layers: &layers,
+                ..PoseRequest::new(&clips, time)
+            };
+            ev.evaluate(&rig, &req).unwrap().world.clone()
+        })
+        .collect();
+    let baked = support::load(&out);
+    let clip = support::clip(&baked, "baked-for-test");
+    let played = worlds(
+        &baked,
+        &[ClipWeight { clip, weight: 1.0 }],
+        &[],
+        PlayMode::Clamp,
+        &times,
+    );
+    let (p, r) = worst(&live, &played, extent(&live));
+    eprintln!("masked + additive bake, every key: position {p:e} × extent, basis {r:e}");
+    assert!(p <= 1e-5 && r <= 1e-5, "{p} × extent, basis {r}");
+    let Some(script) = validator() else {
+        return;
+    };
+    let reports = validate(&script, std::slice::from_ref(&out));
+    let errors = issues(&reports[0], 0);
+    assert!(errors.is_empty(), "validator errors: {errors:?}");
+    eprintln!(
+        "validator: {}: {} errors, {} warnings",
+        out.display(),
+        reports[0]["errors"],
+        reports[0]["warnings"]
     );
 }

@@ -23,6 +23,31 @@ pub struct ClipWeight {
     pub weight: f32,
 }
 
+/// The reference pose an additive [`ClipLayer`] is measured against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AdditiveReference {
+    /// The rig's rest pose.
+    Rest,
+    /// This clip (index in the rig) at its start time.
+    ClipStart(usize),
+}
+
+/// A clip layer with a per-node mask and/or applied additively, on top of
+/// [`PoseRequest::clips`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClipLayer<'a> {
+    /// Clip index in the rig.
+    pub clip: usize,
+    /// Weight, finite and `≥ 0`.
+    pub weight: f32,
+    /// Per-node factor (one per node, finite, `≥ 0`) multiplied into the weight; `None`
+    /// for every node at full weight.
+    pub mask: Option<&'a [f32]>,
+    /// `Some`: an additive layer, `pose · (reference⁻¹ · clip)^weight` per node after the
+    /// normal layers; `None`: a normal layer blended with [`PoseRequest::clips`].
+    pub additive: Option<AdditiveReference>,
+}
+
 /// What to evaluate: clips with weights at one time.
 #[derive(Clone, Copy, Debug)]
 pub struct PoseRequest<'a> {
@@ -42,6 +67,8 @@ pub struct PoseRequest<'a> {
     /// blending, before IK (see [`root_trajectory`](crate::anim::root_trajectory) for the
     /// motion taken out).
     pub root_motion: Option<usize>,
+    /// Masked and additive clip layers, after `clips` (additive ones apply in order).
+    pub layers: &'a [ClipLayer<'a>],
 }
 
 impl<'a> PoseRequest<'a> {
@@ -56,6 +83,7 @@ impl<'a> PoseRequest<'a> {
             blend: BlendMode::default(),
             ik: &[],
             root_motion: None,
+            layers: &[],
         }
     }
 }
@@ -67,6 +95,7 @@ impl<'a> PoseRequest<'a> {
 pub struct Evaluator {
     bindings: Vec<Result<ClipBindings, AnimError>>,
     sampled: Vec<LocalPose>,
+    references: Vec<LocalPose>,
     rest: LocalPose,
     blended: LocalPose,
     frame: FramePose,
@@ -84,6 +113,7 @@ impl Evaluator {
                 .map(|c| ClipBindings::new(rig, c))
                 .collect(),
             sampled: vec![rest.clone(); rig.clips.len()],
+            references: vec![rest.clone(); rig.clips.len()],
             blended: rest.clone(),
             rest,
             frame: FramePose::sized_for(rig),
@@ -126,25 +156,43 @@ impl Evaluator {
         if !req.time.is_finite() {
             return Err(AnimError::NonFiniteTime { time: req.time });
         }
-        for (entry, cw) in req.clips.iter().enumerate() {
-            if cw.clip >= rig.clips.len() {
+        let entries = req
+            .clips
+            .iter()
+            .map(|c| (c.clip, c.weight))
+            .chain(req.layers.iter().map(|l| (l.clip, l.weight)));
+        let references = req.layers.iter().filter_map(|l| match l.additive {
+            Some(AdditiveReference::ClipStart(c)) => Some(c),
+            _ => None,
+        });
+        for (entry, (clip, weight)) in entries.clone().enumerate() {
+            if clip >= rig.clips.len() {
                 return Err(AnimError::ClipOutOfRange {
-                    clip: cw.clip,
+                    clip,
                     count: rig.clips.len(),
                 });
             }
-            if !cw.weight.is_finite() || cw.weight < 0.0 {
-                return Err(AnimError::BadWeight {
-                    entry,
-                    weight: cw.weight,
-                });
+            if !weight.is_finite() || weight < 0.0 {
+                return Err(AnimError::BadWeight { entry, weight });
             }
-            if let Err(e) = &self.bindings[cw.clip] {
+            if let Err(e) = &self.bindings[clip] {
                 return Err(e.clone());
             }
         }
-        for cw in req.clips.iter().filter(|c| c.weight > 0.0) {
-            let Ok(bindings) = &self.bindings[cw.clip] else {
+        for clip in references.clone() {
+            match self.bindings.get(clip) {
+                None => {
+                    return Err(AnimError::ClipOutOfRange {
+                        clip,
+                        count: rig.clips.len(),
+                    })
+                }
+                Some(Err(e)) => return Err(e.clone()),
+                Some(Ok(_)) => {}
+            }
+        }
+        for (clip, _) in entries.filter(|&(_, w)| w > 0.0) {
+            let Ok(bindings) = &self.bindings[clip] else {
                 continue;
             };
             SampleJob {
@@ -153,16 +201,43 @@ impl Evaluator {
                 time: req.time,
                 play: req.play,
                 interp: req.interp,
-                output: &mut self.sampled[cw.clip],
+                output: &mut self.sampled[clip],
+            }
+            .run()?;
+        }
+        for clip in references {
+            let Ok(bindings) = &self.bindings[clip] else {
+                continue;
+            };
+            SampleJob {
+                rig,
+                bindings,
+                time: rig.clips[clip].start,
+                play: PlayMode::Clamp,
+                interp: req.interp,
+                output: &mut self.references[clip],
             }
             .run()?;
         }
         let sampled = &self.sampled;
+        let reference_poses = &self.references;
+        let rest = &self.rest;
         let layers = req
             .clips
             .iter()
             .filter(|c| c.weight > 0.0)
-            .map(|c| Layer::new(&sampled[c.clip], c.weight));
+            .map(|c| Layer::new(&sampled[c.clip], c.weight))
+            .chain(req.layers.iter().filter(|l| l.weight > 0.0).map(|l| Layer {
+                pose: &sampled[l.clip],
+                weight: l.weight,
+                mask: l.mask,
+                additive: l.additive.is_some(),
+                reference: match l.additive {
+                    Some(AdditiveReference::ClipStart(c)) => Some(&reference_poses[c]),
+                    Some(AdditiveReference::Rest) => Some(rest),
+                    None => None,
+                },
+            }));
         validate_layers(rig, layers.clone())?;
         blend_layers(
             layers,
@@ -330,6 +405,102 @@ mod tests {
         assert!(matches!(
             ev.evaluate(&other, &PoseRequest::new(&ok, 0.0)),
             Err(AnimError::BufferLength { .. })
+        ));
+    }
+
+    #[test]
+    fn masked_layers_leave_other_joints_as_the_base_clip() {
+        let rig = chain(3);
+        let mut ev = Evaluator::new(&rig);
+        let base = [ClipWeight {
+            clip: 0,
+            weight: 1.0,
+        }];
+        let alone = ev
+            .evaluate(&rig, &PoseRequest::new(&base, 0.6))
+            .unwrap()
+            .clone();
+        // Clip 1 only below joint 2 (nodes 2 and 3).
+        let mask = [0.0, 0.0, 1.0, 1.0];
+        let layers = [ClipLayer {
+            clip: 1,
+            weight: 1.0,
+            mask: Some(&mask),
+            additive: None,
+        }];
+        let req = PoseRequest {
+            layers: &layers,
+            ..PoseRequest::new(&base, 0.6)
+        };
+        let masked = ev.evaluate(&rig, &req).unwrap().clone();
+        for n in 0..2 {
+            assert_eq!(masked.locals[n], alone.locals[n], "node {n}");
+            assert_eq!(masked.world[n], alone.world[n], "node {n}");
+        }
+        let clip1 = ev.sampled_clip(1).unwrap().locals.clone();
+        for (n, c) in clip1.iter().enumerate().skip(2) {
+            assert_ne!(masked.locals[n], alone.locals[n], "node {n} moved");
+            let expected = sclerp(
+                DualQuat::from_rotation_translation(
+                    alone.locals[n].rotation,
+                    alone.locals[n].translation,
+                ),
+                DualQuat::from_rotation_translation(c.rotation, c.translation),
+                0.5,
+            );
+            assert!(rotation_distance(masked.locals[n].rotation, expected.rotation()) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn additive_layers_of_weight_zero_are_the_identity() {
+        let rig = chain(3);
+        let mut ev = Evaluator::new(&rig);
+        let base = [ClipWeight {
+            clip: 0,
+            weight: 1.0,
+        }];
+        let alone = ev
+            .evaluate(&rig, &PoseRequest::new(&base, 0.6))
+            .unwrap()
+            .clone();
+        for reference in [AdditiveReference::Rest, AdditiveReference::ClipStart(1)] {
+            let layers = [ClipLayer {
+                clip: 1,
+                weight: 0.0,
+                mask: None,
+                additive: Some(reference),
+            }];
+            let req = PoseRequest {
+                layers: &layers,
+                ..PoseRequest::new(&base, 0.6)
+            };
+            assert_eq!(*ev.evaluate(&rig, &req).unwrap(), alone, "{reference:?}");
+            // Weight 1 against the clip's own start adds clip 1's motion since then.
+            let layers = [ClipLayer {
+                weight: 1.0,
+                ..layers[0]
+            }];
+            let req = PoseRequest {
+                layers: &layers,
+                ..PoseRequest::new(&base, 0.6)
+            };
+            assert_ne!(ev.evaluate(&rig, &req).unwrap().locals, alone.locals);
+        }
+        // A bad reference clip is reported.
+        let layers = [ClipLayer {
+            clip: 1,
+            weight: 1.0,
+            mask: None,
+            additive: Some(AdditiveReference::ClipStart(9)),
+        }];
+        let req = PoseRequest {
+            layers: &layers,
+            ..PoseRequest::new(&base, 0.6)
+        };
+        assert!(matches!(
+            ev.evaluate(&rig, &req),
+            Err(AnimError::ClipOutOfRange { clip: 9, .. })
         ));
     }
 

@@ -54,7 +54,7 @@ pub(crate) mod test_rigs;
 
 pub use blend::{BlendJob, BlendMode, CrossFade, Layer};
 pub use error::AnimError;
-pub use eval::{ClipWeight, Evaluator, PoseRequest};
+pub use eval::{AdditiveReference, ClipLayer, ClipWeight, Evaluator, PoseRequest};
 pub use ik::{AimIk, AimIkJob, IkSolve, TwoBoneIk, TwoBoneIkJob};
 pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
 pub use root_motion::{

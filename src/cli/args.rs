@@ -7,8 +7,8 @@ use std::path::Path;
 use glam::Vec3;
 
 use rigblend::anim::{
-    root_trajectory, AimIk, BlendMode, ClipWeight, IkSolve, InterpMode, PlanarMotion, PlayMode,
-    PoseRequest, TwoBoneIk,
+    root_trajectory, AdditiveReference, AimIk, BlendMode, ClipLayer, ClipWeight, IkSolve,
+    InterpMode, PlanarMotion, PlayMode, PoseRequest, TwoBoneIk,
 };
 use rigblend::import::{ImportWarning, LoadLimits, LoadOptions};
 use rigblend::scene::Rig;
@@ -17,10 +17,20 @@ use rigblend::skin::SkinningMethod;
 /// How to evaluate the rig's clips: which clips with which weights, and the modes.
 #[derive(clap::Args, Clone, Debug)]
 pub struct AnimArgs {
-    /// A clip to play, by name or index, with an optional weight: `Walk`, `2`, `Run:0.5`.
-    /// Repeat to blend several clips. Default: the first clip.
-    #[arg(long = "clip", value_name = "NAME_OR_INDEX[:WEIGHT]")]
+    /// A clip to play, by name or index, with an optional weight: `Walk`, `2`, `Run:0.5`,
+    /// and an optional mask `@mask=JOINT` (the clip then weighs only in that joint's
+    /// subtree: `Wave@mask=UpperArm_R`). Repeat to blend several clips. Default: the first
+    /// clip.
+    #[arg(long = "clip", value_name = "NAME_OR_INDEX[:WEIGHT][@mask=JOINT]")]
     pub clips: Vec<String>,
+    /// An additive layer: `pose · (reference⁻¹ · clip)^WEIGHT` per node after the blend,
+    /// the reference being another clip's start (`@ref=CLIP`), the rest pose (`@ref=rest`)
+    /// or, by default, the layer clip's own start. Repeatable; applied in order.
+    #[arg(
+        long = "additive",
+        value_name = "NAME_OR_INDEX[:WEIGHT][@ref=CLIP|@ref=rest]"
+    )]
+    pub additive: Vec<String>,
     /// How the rigid parts of several clips are blended.
     #[arg(long, value_enum, default_value_t = BlendArg::Sclerp)]
     pub blend: BlendArg,
@@ -90,9 +100,11 @@ impl AnimArgs {
         let weights = self
             .clips
             .iter()
+            .filter(|a| split_mask(a).1.is_none())
             .map(|a| parse_clip(rig, a))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        if weights.iter().all(|w| w.weight == 0.0) {
+        let layered = self.clips.iter().any(|a| split_mask(a).1.is_some());
+        if !layered && weights.iter().all(|w| w.weight == 0.0) {
             if !self.lenient {
                 bail!(
                     "every --clip weight is 0, which would show the rest pose: give one a \
@@ -102,6 +114,41 @@ impl AnimArgs {
             eprintln!("warning: every --clip weight is 0: showing the rest pose");
         }
         Ok(weights)
+    }
+
+    /// The masked `--clip` layers and the `--additive` layers, resolved against `rig`.
+    pub fn clip_layers(&self, rig: &Rig) -> anyhow::Result<LayerSet> {
+        let mut set = LayerSet::default();
+        for arg in &self.clips {
+            let (clip_arg, Some(joint)) = split_mask(arg) else {
+                continue;
+            };
+            let cw = parse_clip(rig, clip_arg).with_context(|| format!("--clip {arg:?}"))?;
+            let node = find_node(rig, joint).with_context(|| format!("--clip {arg:?} mask"))?;
+            set.masks.push(subtree_mask(rig, node));
+            set.entries
+                .push((cw.clip, cw.weight, Some(set.masks.len() - 1), None));
+        }
+        for arg in &self.additive {
+            let (clip_arg, reference) = match arg.rsplit_once("@ref=") {
+                Some((c, r)) => (c, Some(r)),
+                None => (arg.as_str(), None),
+            };
+            let cw = parse_clip(rig, clip_arg).with_context(|| format!("--additive {arg:?}"))?;
+            let reference = match reference {
+                None => AdditiveReference::ClipStart(cw.clip),
+                Some("rest") => AdditiveReference::Rest,
+                Some(r) => AdditiveReference::ClipStart(rig.find_clip(r).with_context(|| {
+                    format!(
+                        "--additive {arg:?}: unknown reference clip {r:?} ({})",
+                        clip_list(rig)
+                    )
+                })?),
+            };
+            set.entries
+                .push((cw.clip, cw.weight, None, Some(reference)));
+        }
+        Ok(set)
     }
 
     /// The IK solves the arguments name, resolved against `rig`: every `--ik-two-bone`,
@@ -181,11 +228,12 @@ impl AnimArgs {
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
     }
 
-    /// A pose request at `time` with these modes and IK solves.
+    /// A pose request at `time` with these modes, IK solves and clip layers.
     pub fn request<'a>(
         &self,
         clips: &'a [ClipWeight],
         ik: &'a [IkSolve],
+        layers: &'a [ClipLayer<'a>],
         time: f32,
     ) -> PoseRequest<'a> {
         PoseRequest {
@@ -196,8 +244,52 @@ impl AnimArgs {
             blend: self.blend.into(),
             ik,
             root_motion: None,
+            layers,
         }
     }
+}
+
+/// The masked and additive layers of the arguments, owning their masks.
+#[derive(Clone, Debug, Default)]
+pub struct LayerSet {
+    masks: Vec<Vec<f32>>,
+    /// (clip, weight, mask index, additive reference).
+    entries: Vec<(usize, f32, Option<usize>, Option<AdditiveReference>)>,
+}
+
+impl LayerSet {
+    /// The layers, borrowing the masks.
+    #[must_use]
+    pub fn layers(&self) -> Vec<ClipLayer<'_>> {
+        self.entries
+            .iter()
+            .map(|&(clip, weight, mask, additive)| ClipLayer {
+                clip,
+                weight,
+                mask: mask.map(|m| self.masks[m].as_slice()),
+                additive,
+            })
+            .collect()
+    }
+}
+
+/// Splits `NAME[:W]@mask=JOINT` into the clip part and the joint.
+fn split_mask(arg: &str) -> (&str, Option<&str>) {
+    match arg.rsplit_once("@mask=") {
+        Some((clip, joint)) => (clip, Some(joint)),
+        None => (arg, None),
+    }
+}
+
+/// 1 on `root` and every node below it, 0 elsewhere (nodes are parent before child).
+pub fn subtree_mask(rig: &Rig, root: usize) -> Vec<f32> {
+    let mut mask = vec![0.0f32; rig.nodes.len()];
+    for (n, node) in rig.nodes.iter().enumerate() {
+        if n == root || node.parent.is_some_and(|p| mask[p] > 0.0) {
+            mask[n] = 1.0;
+        }
+    }
+    mask
 }
 
 /// `--blend` values.

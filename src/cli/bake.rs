@@ -156,15 +156,23 @@ pub fn run(args: BakeArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot load {}", args.file.display()))?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
+    let layer_set = args.anim.clip_layers(&rig)?;
+    let layers = layer_set.layers();
     let request = PoseRequest {
         root_motion: args.anim.root_motion_node(&rig)?,
-        ..args.anim.request(&clips, &ik, 0.0)
+        ..args.anim.request(&clips, &ik, &layers, 0.0)
     };
-    let in_play: Vec<usize> = clips
+    let mut in_play: Vec<usize> = Vec::new();
+    for clip in clips
         .iter()
         .filter(|c| c.weight > 0.0)
         .map(|c| c.clip)
-        .collect();
+        .chain(layers.iter().filter(|l| l.weight > 0.0).map(|l| l.clip))
+    {
+        if !in_play.contains(&clip) {
+            in_play.push(clip);
+        }
+    }
     let (a, b) = match args.frames {
         Some(f) => f,
         None => {

@@ -133,10 +133,12 @@ pub fn run(args: PoseArgs) -> anyhow::Result<ExitCode> {
     let (rig, _) = args.load.load(&args.file, "cannot load")?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
+    let layer_set = args.anim.clip_layers(&rig)?;
+    let layers = layer_set.layers();
     let root_motion = args.anim.root_motion_node(&rig)?;
     let request_at = |t: f32| PoseRequest {
         root_motion,
-        ..args.anim.request(&clips, &ik, t)
+        ..args.anim.request(&clips, &ik, &layers, t)
     };
     let mut evaluator = Evaluator::new(&rig);
     let mut poser = args.vertices.then(|| ScenePoser::new(&rig));

@@ -270,6 +270,7 @@ struct Job<'a> {
     anim: &'a AnimArgs,
     clips: Vec<ClipWeight>,
     ik: Vec<IkSolve>,
+    layers: &'a [rigblend::anim::ClipLayer<'a>],
     root_motion: Option<usize>,
     settings: FrameSettings,
     camera: CameraSource,
@@ -287,7 +288,7 @@ impl Job<'_> {
     ) -> Result<(), PipelineError> {
         let request = PoseRequest {
             root_motion: self.root_motion,
-            ..self.anim.request(&self.clips, &self.ik, time)
+            ..self.anim.request(&self.clips, &self.ik, self.layers, time)
         };
         pipeline.render(&request, method, &self.camera, &self.settings, out)
     }
@@ -314,6 +315,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     let (rig, _) = args.load.load(&args.file, "cannot load")?;
     let clips = args.anim.clip_weights(&rig)?;
     let ik = args.anim.ik_solves(&rig)?;
+    let layer_set = args.anim.clip_layers(&rig)?;
+    let layers = layer_set.layers();
     let root_motion = args.anim.root_motion_node(&rig)?;
     let plan = plan(&args, &rig, &clips)?;
     let methods: Vec<SkinningMethod> = match args.compare {
@@ -350,7 +353,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             };
             let request = PoseRequest {
                 root_motion,
-                ..args.anim.request(&clips, &ik, 0.0)
+                ..args.anim.request(&clips, &ik, &layers, 0.0)
             };
             let bounds = FramePipeline::cpu(&rig).clip_bounds(&request, &times, &methods)?;
             let mut framing = Framing::default();
@@ -371,7 +374,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         &rig,
         &PoseRequest {
             root_motion,
-            ..args.anim.request(&clips, &ik, 0.0)
+            ..args.anim.request(&clips, &ik, &layers, 0.0)
         },
         &plan.times,
     )?;
@@ -380,6 +383,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         anim: &args.anim,
         clips,
         ik,
+        layers: &layers,
         root_motion,
         settings,
         camera,
