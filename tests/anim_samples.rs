@@ -619,3 +619,59 @@ fn pose_cli_prints_every_scene_node_and_rejects_bad_input() {
         .unwrap();
     assert_eq!(missing.status.code(), Some(2));
 }
+
+/// Root motion is measured in world space: on Fox (the hip under `b_Root_00`, −90° about X)
+/// and `CesiumMan` (a Z-up armature) the in-place root holds its world X and Z while its
+/// world height keeps moving.
+#[test]
+fn root_motion_in_place_holds_world_horizontal_and_keeps_height() {
+    let Some(dir) = samples() else { return };
+    for (rel, clip, root) in [
+        (FOX, "Run", "b_Hip_01"),
+        (FOX, "Walk", "b_Hip_01"),
+        (
+            "CesiumMan/glTF-Binary/CesiumMan.glb",
+            "0",
+            "Skeleton_torso_joint_1",
+        ),
+    ] {
+        let rig = load(&dir, rel);
+        let clip = rig.find_clip(clip).unwrap();
+        let node = rig
+            .nodes
+            .iter()
+            .position(|n| n.name.as_deref() == Some(root))
+            .unwrap();
+        let clips = [ClipWeight { clip, weight: 1.0 }];
+        let mut ev = Evaluator::new(&rig);
+        let (start, end) = (rig.clips[clip].start, rig.clips[clip].end);
+        let mut places = Vec::new();
+        for k in 0..=24 {
+            let time = start + (end - start) * k as f32 / 24.0;
+            let req = PoseRequest {
+                root_motion: Some(node),
+                ..PoseRequest::new(&clips, time)
+            };
+            places.push(
+                ev.evaluate(&rig, &req).unwrap().world[node]
+                    .w_axis
+                    .truncate(),
+            );
+        }
+        let (lo, hi) = places.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let range = hi - lo;
+        let scale = places[0].length().max(1.0);
+        eprintln!("{rel} {root}: in-place world range {range}");
+        assert!(
+            range.x <= 1e-4 * scale && range.z <= 1e-4 * scale,
+            "{rel}: world X-Z moves in place: {range}"
+        );
+        assert!(
+            range.y > 1e-3 * scale,
+            "{rel}: the height bob is gone: {range}"
+        );
+    }
+}
