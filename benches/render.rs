@@ -153,6 +153,7 @@ fn bench_scene(c: &mut Criterion, name: &str, meshes: &[Mesh]) {
             height: 512,
             ssaa,
             background: Background::default(),
+            ..FrameSettings::default()
         };
         c.bench_function(
             &format!("render/{name}_{triangles}tris/512_ssaa{ssaa}"),

@@ -704,6 +704,7 @@ fn random_settings(rng: &mut Rng, max_samples: u64) -> FrameSettings {
         height: h,
         ssaa,
         background,
+        ..FrameSettings::default()
     }
 }
 

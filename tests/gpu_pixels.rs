@@ -370,6 +370,7 @@ fn check_case(
             height: 72,
             ssaa,
             background,
+            ..FrameSettings::default()
         };
         let view = view_from(eye, 96.0 / 72.0);
         check_frame(
@@ -574,6 +575,7 @@ fn huge_and_non_finite_uvs_match_cpu_exactly() {
         height: 32,
         ssaa: 2,
         background: Background::Transparent,
+        ..FrameSettings::default()
     };
     let values = [
         1.0,
@@ -728,6 +730,7 @@ fn exact_sample_centre_ties_match_cpu() {
             height: 64,
             ssaa,
             background: Background::Transparent,
+            ..FrameSettings::default()
         };
         let mut front = centred_fan_grid(64 * ssaa, 6, 8 * ssaa);
         front.material.double_sided = true;
@@ -831,12 +834,14 @@ fn buffers_are_reused_across_frame_sizes() {
         height: 64,
         ssaa: 2,
         background: opaque(),
+        ..FrameSettings::default()
     };
     let tiny = FrameSettings {
         width: 8,
         height: 8,
         ssaa: 1,
         background: Background::Transparent,
+        ..FrameSettings::default()
     };
     let first = renderer
         .render(&ctx, &big_items, &view, &large)
@@ -870,6 +875,7 @@ fn invalid_input_is_an_error_not_a_panic() {
         height: 8,
         ssaa: 1,
         background: opaque(),
+        ..FrameSettings::default()
     };
     let mut bad = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
     bad.indices[4] = 9;
@@ -954,6 +960,7 @@ fn skinned_buffer_items_render_like_host_items() {
         height: 48,
         ssaa: 2,
         background: opaque(),
+        ..FrameSettings::default()
     };
     let a = renderer
         .render(&ctx, &[other.item(), host], &view, &settings)
@@ -1171,6 +1178,7 @@ mod models {
                         height,
                         ssaa,
                         background: opaque(),
+                        ..FrameSettings::default()
                     };
                     let label = format!("{name}{clip_name}-t{time:.3}-{method:?}-ssaa{ssaa}");
                     // The raster alone: the GPU renderer on the CPU-posed vertices.
@@ -1287,6 +1295,7 @@ mod large_triangles {
             height: 256,
             ssaa: 2,
             background: opaque(),
+            ..FrameSettings::default()
         };
         let covered = assert_identical_on_every_path(
             &ctx,
@@ -1325,6 +1334,7 @@ mod large_triangles {
             height,
             ssaa,
             background: Background::default(),
+            ..FrameSettings::default()
         };
         let request = rigblend::anim::PoseRequest::new(&clips, time);
         let mut cpu = RenderOutput::default();

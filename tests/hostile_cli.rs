@@ -336,3 +336,45 @@ fn killed_run_keeps_the_previous_animation() {
         );
     }
 }
+
+/// `--max-raster-work` sets the per-frame raster budget; beyond it the frame fails with
+/// one line naming the limit and its value, and no output file is left.
+#[test]
+fn raster_work_budget_is_named_and_settable() {
+    let dir = support::scratch_dir("hostile_cli_raster_work");
+    let out = rigblend(
+        &dir,
+        &[
+            "render",
+            &twist(),
+            "--size",
+            "32x32",
+            "--backend",
+            "cpu",
+            "--max-raster-work",
+            "10",
+            "-o",
+            "a.png",
+        ],
+    );
+    assert_one_line_error(&out, &["max_raster_work = 10", "--max-raster-work"]);
+    assert!(entries(&dir).is_empty(), "{:?}", entries(&dir));
+    let out = rigblend(
+        &dir,
+        &[
+            "render",
+            &twist(),
+            "--size",
+            "32x32",
+            "--backend",
+            "cpu",
+            "-o",
+            "a.png",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -624,3 +624,93 @@ fn stacked_triangles_are_budgeted_before_rendering() {
     assert!(err.to_string().contains("2200000 triangles"), "{err}");
     assert!(err.to_string().contains("--max-triangles"), "{err}");
 }
+
+/// The issue's stacked file: one triangle over the whole frame drawn `count` times through
+/// an index buffer of `3 × count` u32 (12 bytes a triangle: 12 MB for a million).
+fn stacked_triangles_glb(count: usize) -> Vec<u8> {
+    let mut bin = f32s(&[-1.0, -1.0, 0.0, 3.0, -1.0, 0.0, -1.0, 3.0, 0.0]);
+    bin.extend(
+        (0..count)
+            .flat_map(|_| [0u32, 1, 2])
+            .flat_map(u32::to_le_bytes),
+    );
+    let index_bytes = 12 * count;
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":0}}]}}],
+        "materials":[{{"doubleSided":true}}],
+        "buffers":[{{"byteLength":{}}}],
+        "bufferViews":[{{"buffer":0,"byteLength":36}},
+                       {{"buffer":0,"byteOffset":36,"byteLength":{index_bytes}}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",
+                       "min":[-1,-1,0],"max":[3,3,0]}},
+                     {{"bufferView":1,"componentType":5125,"count":{},"type":"SCALAR"}}]}}"#,
+        36 + index_bytes,
+        3 * count
+    );
+    glb(&json, &bin)
+}
+
+/// Issue 14: a million stacked triangles (12 MB) took 4.5 s at 64 × 64 and over 20 s at
+/// the default size; under the default raster budget the frame fails fast, naming it.
+#[test]
+fn a_million_stacked_triangles_exceed_the_raster_budget_fast() {
+    use rigblend::anim::PoseRequest;
+    use rigblend::pipeline::{CameraSource, FramePipeline};
+    use rigblend::raster::{FrameSettings, Framing, RenderError, RenderLimits, RenderOutput};
+    use rigblend::skin::SkinningMethod;
+
+    let bytes = stacked_triangles_glb(1_000_000);
+    assert!(bytes.len() > 12_000_000);
+    let rig = import::load_slice(&bytes, None).expect("the stacked file loads");
+    let mut pipeline = FramePipeline::cpu(&rig);
+    let request = PoseRequest::new(&[], 0.0);
+    let bounds = pipeline
+        .clip_bounds(&request, &[0.0], &[SkinningMethod::Dqs])
+        .unwrap();
+    let camera = CameraSource::framed(&bounds, &Framing::default(), 512, 512).unwrap();
+    for (width, ssaa) in [(64, 1), (64, 2), (512, 2)] {
+        let settings = FrameSettings {
+            width,
+            height: width,
+            ssaa,
+            ..FrameSettings::default()
+        };
+        let started = Instant::now();
+        let mut out = RenderOutput::default();
+        let err = pipeline
+            .render(&request, SkinningMethod::Dqs, &camera, &settings, &mut out)
+            .unwrap_err();
+        let elapsed = started.elapsed();
+        let rigblend::pipeline::PipelineError::Render { source, .. } = &err else {
+            panic!("{width}: expected a render error, got {err}");
+        };
+        assert!(
+            matches!(source, RenderError::RasterWork { max, .. }
+                if *max == RenderLimits::DEFAULT_MAX_RASTER_WORK),
+            "{width}: {source}"
+        );
+        assert!(source.to_string().contains("max_raster_work"), "{source}");
+        assert!(
+            elapsed < Duration::from_secs(4),
+            "{width}: the budget took {elapsed:?} to fail"
+        );
+    }
+    // A small stack renders under the same budget.
+    let small = import::load_slice(&stacked_triangles_glb(16), None).unwrap();
+    let mut pipeline = FramePipeline::cpu(&small);
+    let settings = FrameSettings {
+        width: 64,
+        height: 64,
+        ..FrameSettings::default()
+    };
+    pipeline
+        .render(
+            &request,
+            SkinningMethod::Dqs,
+            &camera,
+            &settings,
+            &mut RenderOutput::default(),
+        )
+        .expect("16 stacked triangles are within the budget");
+}

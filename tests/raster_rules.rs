@@ -127,6 +127,7 @@ fn settings(width: u32, height: u32, ssaa: u32) -> FrameSettings {
         height,
         ssaa,
         background: Background::Opaque(Vec4::new(0.0, 0.0, 0.0, 1.0)),
+        ..FrameSettings::default()
     }
 }
 

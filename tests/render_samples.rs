@@ -101,3 +101,87 @@ fn every_sample_renders_with_coverage_in_range() {
     assert_eq!(rendered, 2 * MODELS.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Every `.gltf` and `.glb` under `dir`.
+fn model_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            model_files(&path, out);
+        } else if matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("gltf" | "glb")
+        ) {
+            out.push(path);
+        }
+    }
+}
+
+/// The default raster budget leaves room: every sample and feature model, framed as
+/// `rigblend render` frames it, needs under a quarter of it at 2048 × 2048, ssaa 2, at t = 0
+/// and the middle of its first clip.
+#[test]
+fn every_sample_and_feature_model_fits_the_raster_budget_at_2048_ssaa_2() {
+    use rigblend::anim::PoseRequest;
+    use rigblend::pipeline::FramePipeline;
+    use rigblend::raster::{self, FrameSettings, Framing, RenderLimits};
+
+    let mut files = Vec::new();
+    for dir in [support::samples_dir(), support::features_dir()]
+        .into_iter()
+        .flatten()
+    {
+        model_files(&dir, &mut files);
+    }
+    files.sort();
+    let settings = FrameSettings {
+        width: 2048,
+        height: 2048,
+        ssaa: 2,
+        ..FrameSettings::default()
+    };
+    let room = RenderLimits::DEFAULT_MAX_RASTER_WORK / 4;
+    let mut largest = (0u64, String::new());
+    let mut skipped = 0;
+    for path in &files {
+        // Variants with extensions the importer refuses (quantized meshes, Draco) are
+        // covered by the import tests; here only what loads is rendered.
+        let Ok(rig) = rigblend::import::load(path) else {
+            skipped += 1;
+            continue;
+        };
+        let clips = support::default_clips(&rig);
+        let end = support::clips_end(&rig, &clips);
+        for time in [0.0, end * 0.5] {
+            let camera = support::framed_camera(
+                &rig,
+                &clips,
+                time,
+                &[SkinningMethod::Dqs],
+                &Framing::default(),
+                (2048, 2048),
+            );
+            let mut pipeline = FramePipeline::cpu(&rig);
+            let request = PoseRequest::new(&clips, time);
+            let frame = pipeline.evaluate(&request).unwrap().clone();
+            let view = camera.view(&rig, &frame, &settings).unwrap();
+            let posed = pipeline.pose(&request, SkinningMethod::Dqs).unwrap();
+            let items = raster::draw_items(&rig, posed);
+            let work = raster::frame_raster_work(&items, &view, &settings, u64::MAX);
+            assert!(
+                work <= room,
+                "{} at t = {time}: {work} samples of raster work, over a quarter of the default",
+                path.display()
+            );
+            if work > largest.0 {
+                largest = (work, format!("{} at t = {time}", path.display()));
+            }
+        }
+    }
+    println!(
+        "{} models ({skipped} not loading); largest raster work at 2048x2048 ssaa 2: {} ({})",
+        files.len(),
+        largest.0,
+        largest.1
+    );
+}

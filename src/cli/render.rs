@@ -55,6 +55,10 @@ pub struct RenderArgs {
     /// Supersampling per axis (1, 2 or 4).
     #[arg(long, default_value_t = 2, value_parser = parse_ssaa, allow_negative_numbers = true)]
     pub ssaa: u32,
+    /// Most raster work per frame: samples in the bounding boxes of the triangles drawn,
+    /// summed (default 1073741824, 64 full layers of 2048x2048 at ssaa 2).
+    #[arg(long, value_name = "N", value_parser = crate::cli::args::parse_limit)]
+    pub max_raster_work: Option<u64>,
     /// Where to render: `auto` uses a hardware GPU when one exists, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     pub backend: BackendArg,
@@ -326,6 +330,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         height,
         ssaa: args.ssaa,
         background: args.background,
+        limits: raster::RenderLimits {
+            max_raster_work: args
+                .max_raster_work
+                .unwrap_or(raster::RenderLimits::DEFAULT_MAX_RASTER_WORK),
+        },
     };
 
     let camera = match args.camera {

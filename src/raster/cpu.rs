@@ -69,7 +69,7 @@ impl CpuRenderer {
         settings: &FrameSettings,
         out: &mut RenderOutput,
     ) -> Result<(), RenderError> {
-        validate_frame(items, settings)?;
+        validate_frame(items, view, settings)?;
         #[cfg(feature = "gpu")]
         if let Some(item) = items
             .iter()

@@ -83,6 +83,16 @@ pub enum RenderError {
         /// The limit.
         max: u64,
     },
+    /// The frame's raster work is beyond [`super::RenderLimits::max_raster_work`].
+    #[error(
+        "frame needs at least {work} samples of raster work, more than the limit max_raster_work = {max} (raise it with --max-raster-work)"
+    )]
+    RasterWork {
+        /// The work counted when the limit was passed (a lower bound of the frame's work).
+        work: u64,
+        /// The limit.
+        max: u64,
+    },
     /// A camera parameter is unusable.
     #[error("invalid camera: {what} = {value}")]
     InvalidCamera {

@@ -497,7 +497,7 @@ impl GpuRenderer {
         settings: &FrameSettings,
         copy_out: bool,
     ) -> Result<(u64, u64), GpuError> {
-        validate_frame(items, settings)?;
+        validate_frame(items, view, settings)?;
         for (index, item) in items.iter().enumerate() {
             check_device_vertices(index, item)?;
         }

@@ -120,7 +120,7 @@ pub(crate) use items::extend_draw_items;
 #[cfg(feature = "gpu")]
 pub use items::skinned_draw_items;
 pub use items::{draw_items, posed_bounds, primitive_material};
-pub use validate::{validate_frame, MAX_ATTRIBUTE_MAGNITUDE, MAX_TRIANGLES};
+pub use validate::{frame_raster_work, validate_frame, MAX_ATTRIBUTE_MAGNITUDE, MAX_TRIANGLES};
 
 /// Where a draw item's world-space vertices are.
 #[derive(Clone, Copy, Debug)]
@@ -244,16 +244,52 @@ pub struct FrameSettings {
     pub ssaa: u32,
     /// Background of uncovered samples.
     pub background: Background,
+    /// Work budgets of the frame (checked by [`validate_frame`]).
+    pub limits: RenderLimits,
 }
 
 impl Default for FrameSettings {
-    /// 512 × 512, 2 × 2 supersampling, the default background.
+    /// 512 × 512, 2 × 2 supersampling, the default background and limits.
     fn default() -> Self {
         Self {
             width: 512,
             height: 512,
             ssaa: 2,
             background: Background::default(),
+            limits: RenderLimits::default(),
+        }
+    }
+}
+
+/// Per-frame raster budgets, so that a small file cannot make one frame take unbounded
+/// time (a million triangles stacked over the whole frame, say).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RenderLimits {
+    /// Most raster work in one frame: the sum, over the triangles that survive setup
+    /// (valid vertices, not degenerate, not culled), of the samples in their bounding box
+    /// clamped to the frame, which is what both renderers visit. Triangles on device
+    /// vertices (GPU skinning output) are not counted: their positions are not on the host.
+    pub max_raster_work: u64,
+}
+
+impl RenderLimits {
+    /// The default [`RenderLimits::max_raster_work`]: 2³⁰ samples, 64 full layers of a
+    /// 2048 × 2048 frame at ssaa 2; every sample and feature model needs far less.
+    pub const DEFAULT_MAX_RASTER_WORK: u64 = 1 << 30;
+
+    /// No budget.
+    #[must_use]
+    pub fn unlimited() -> Self {
+        Self {
+            max_raster_work: u64::MAX,
+        }
+    }
+}
+
+impl Default for RenderLimits {
+    fn default() -> Self {
+        Self {
+            max_raster_work: Self::DEFAULT_MAX_RASTER_WORK,
         }
     }
 }

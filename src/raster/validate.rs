@@ -3,7 +3,8 @@
 
 use glam::{Vec2, Vec4};
 
-use super::{DrawItem, FrameSettings, RenderError};
+use super::rules::{project_vertex, setup_triangle};
+use super::{DrawItem, FrameSettings, RenderError, View};
 
 /// Most triangles in one frame: ids run from 0 to `MAX_TRIANGLES − 1`, below `u32::MAX`,
 /// which the GPU's two-pass visibility path reserves for "no triangle".
@@ -25,14 +26,20 @@ pub const MAX_ATTRIBUTE_MAGNITUDE: f32 = 16_777_216.0;
 ///    below the vertex count, normals, UVs and colours as long as the vertices, every UV
 ///    and colour component finite and within ±[`MAX_ATTRIBUTE_MAGNITUDE`], and a
 ///    texture whose bytes match its non-zero size;
-/// 5. at most [`MAX_TRIANGLES`] triangles and fewer than `u32::MAX` vertices in the frame.
+/// 5. at most [`MAX_TRIANGLES`] triangles and fewer than `u32::MAX` vertices in the frame;
+/// 6. raster work ([`frame_raster_work`]) within
+///    [`RenderLimits::max_raster_work`](super::RenderLimits::max_raster_work).
 ///
 /// GPU vertex buffers are further checked by the GPU renderer against the device (usage,
 /// size); the CPU renderer rejects them with [`RenderError::DeviceVertices`].
 ///
 /// # Errors
 /// The first rule broken, as a [`RenderError`].
-pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<(), RenderError> {
+pub fn validate_frame(
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+) -> Result<(), RenderError> {
     let bad = |reason| RenderError::InvalidSettings {
         width: settings.width,
         height: settings.height,
@@ -132,7 +139,61 @@ pub fn validate_frame(items: &[DrawItem], settings: &FrameSettings) -> Result<()
             max: MAX_TRIANGLES,
         });
     }
+    let max = settings.limits.max_raster_work;
+    let work = frame_raster_work(items, view, settings, max);
+    if work > max {
+        return Err(RenderError::RasterWork { work, max });
+    }
     Ok(())
+}
+
+/// The raster work of a frame of valid `items`: the sum over the triangles that survive
+/// setup (the rules' projection, snapping, culling and clamped sample bounds) of the samples
+/// in their bounding box. Counting stops as soon as the sum passes `stop_above`, so the
+/// cost is one projection per vertex at most. Items on device vertices count 0.
+#[must_use]
+pub fn frame_raster_work(
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+    stop_above: u64,
+) -> u64 {
+    let (sw, sh) = (settings.sample_width(), settings.sample_height());
+    let mut work = 0u64;
+    let mut snapped = Vec::new();
+    for item in items {
+        // Empty for device vertices.
+        let positions = item.positions();
+        snapped.clear();
+        snapped.extend(
+            positions
+                .iter()
+                .map(|&p| project_vertex(&view.view_proj, p, sw, sh).snapped),
+        );
+        for tri in item.indices.chunks_exact(3) {
+            let vertex = |k: usize| snapped.get(tri[k] as usize).copied().flatten();
+            let (Some(a), Some(b), Some(c)) = (vertex(0), vertex(1), vertex(2)) else {
+                continue;
+            };
+            let Some(setup) = setup_triangle(
+                [a, b, c],
+                item.flip_winding,
+                item.material.double_sided,
+                sw,
+                sh,
+            ) else {
+                continue;
+            };
+            let r = setup.bounds;
+            work = work.saturating_add(
+                (u64::from(r.x1 - r.x0) + 1).saturating_mul(u64::from(r.y1 - r.y0) + 1),
+            );
+            if work > stop_above {
+                return work;
+            }
+        }
+    }
+    work
 }
 
 /// The first `(vertex, component)` that is non-finite or beyond
@@ -150,6 +211,17 @@ mod tests {
     use crate::scene::Material;
     use glam::Vec3;
 
+    /// An orthographic view of the unit square (x, y ∈ [−1, 1], z = 0.5 in front).
+    const VIEW: View = View {
+        view_proj: glam::Mat4::from_cols(
+            Vec4::new(1.0, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 1.0, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, -1.0, 0.0),
+            Vec4::new(0.0, 0.0, 0.0, 1.0),
+        ),
+        light_dirs: [Vec3::Z, Vec3::Y],
+    };
+
     fn settings(width: u32, height: u32, ssaa: u32) -> FrameSettings {
         FrameSettings {
             width,
@@ -162,18 +234,18 @@ mod tests {
     #[test]
     fn settings_rules_apply_in_their_documented_order() {
         // Both an empty frame and a bad ssaa: the ssaa rule comes first, on every backend.
-        let err = validate_frame(&[], &settings(0, 4, 3)).unwrap_err();
+        let err = validate_frame(&[], &VIEW, &settings(0, 4, 3)).unwrap_err();
         assert_eq!(
             err.to_string(),
             "invalid frame settings 0x4 ssaa 3: ssaa must be 1, 2 or 4"
         );
-        let err = validate_frame(&[], &settings(0, 4, 2)).unwrap_err();
+        let err = validate_frame(&[], &VIEW, &settings(0, 4, 2)).unwrap_err();
         assert!(err
             .to_string()
             .ends_with("width and height must be positive"));
-        let err = validate_frame(&[], &settings(8192, 4, 4)).unwrap_err();
+        let err = validate_frame(&[], &VIEW, &settings(8192, 4, 4)).unwrap_err();
         assert!(err.to_string().ends_with("must be at most 16384"));
-        assert!(validate_frame(&[], &settings(4096, 4, 4)).is_ok());
+        assert!(validate_frame(&[], &VIEW, &settings(4096, 4, 4)).is_ok());
     }
 
     #[test]
@@ -193,7 +265,7 @@ mod tests {
             texture: None,
             flip_winding: false,
         };
-        let err = validate_frame(&[item], &settings(4, 4, 1)).unwrap_err();
+        let err = validate_frame(&[item], &VIEW, &settings(4, 4, 1)).unwrap_err();
         assert!(
             matches!(
                 err,
@@ -212,7 +284,7 @@ mod tests {
             colors: Some(&colors),
             ..item
         };
-        let err = validate_frame(&[item], &settings(4, 4, 1)).unwrap_err();
+        let err = validate_frame(&[item], &VIEW, &settings(4, 4, 1)).unwrap_err();
         assert!(
             matches!(
                 err,
@@ -231,7 +303,7 @@ mod tests {
             ..item
         };
         assert!(
-            validate_frame(&[item], &settings(4, 4, 1)).is_ok(),
+            validate_frame(&[item], &VIEW, &settings(4, 4, 1)).is_ok(),
             "the bound itself is fine"
         );
     }
@@ -252,7 +324,7 @@ mod tests {
             texture: None,
             flip_winding: false,
         };
-        let err = validate_frame(&[item, item], &settings(4, 4, 1)).unwrap_err();
+        let err = validate_frame(&[item, item], &VIEW, &settings(4, 4, 1)).unwrap_err();
         assert!(matches!(
             err,
             RenderError::AttributeLength {
@@ -269,8 +341,57 @@ mod tests {
             ..item
         };
         assert!(matches!(
-            validate_frame(&[item], &settings(4, 4, 1)),
+            validate_frame(&[item], &VIEW, &settings(4, 4, 1)),
             Err(RenderError::IndexOutOfRange { index: 3, .. })
         ));
+    }
+
+    #[test]
+    fn raster_work_is_the_clamped_bounding_boxes_and_is_budgeted() {
+        // A triangle over the whole frame, twice, and one behind the camera (dropped).
+        let positions = [
+            Vec3::new(-1.0, -1.0, -0.5),
+            Vec3::new(3.0, -1.0, -0.5),
+            Vec3::new(-1.0, 3.0, -0.5),
+            Vec3::new(0.0, 0.0, 2.0),
+        ];
+        let material = Material {
+            double_sided: true,
+            ..Material::default()
+        };
+        let item = DrawItem {
+            vertices: Vertices::Host {
+                positions: &positions,
+                normals: None,
+            },
+            uvs: None,
+            colors: None,
+            indices: &[0, 1, 2, 0, 2, 1, 0, 1, 3],
+            material: &material,
+            texture: None,
+            flip_winding: false,
+        };
+        let mut frame = settings(4, 4, 2);
+        assert_eq!(frame_raster_work(&[item], &VIEW, &frame, u64::MAX), 128);
+        assert_eq!(
+            frame_raster_work(&[item], &VIEW, &frame, 10),
+            64,
+            "stops early"
+        );
+        frame.limits.max_raster_work = 128;
+        assert!(validate_frame(&[item], &VIEW, &frame).is_ok());
+        frame.limits.max_raster_work = 127;
+        let err = validate_frame(&[item], &VIEW, &frame).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                RenderError::RasterWork {
+                    work: 128,
+                    max: 127
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("max_raster_work = 127"), "{err}");
     }
 }

@@ -169,6 +169,7 @@ pub fn render_rig(
         height,
         ssaa,
         background: Background::default(),
+        ..FrameSettings::default()
     };
     let mut out = RenderOutput::default();
     pipeline
