@@ -356,6 +356,23 @@ fn mutate(rng: &mut Rng, original: &[u8]) -> (String, Vec<u8>) {
                 ("no nodes: unchanged".to_owned(), original.to_vec())
             }
         }
+        (5, Some(mut value)) if rng.below(2) == 0 => {
+            // Remove an object member: a required field or an object its sibling names.
+            let mut paths = Vec::new();
+            value_paths(&value, &mut Vec::new(), &mut paths);
+            let path = paths[rng.below(paths.len())].clone();
+            let removed = match path.split_last() {
+                Some((Value::String(key), parent)) => value_at(&mut value, parent)
+                    .and_then(Value::as_object_mut)
+                    .and_then(|o| o.remove(key))
+                    .is_some(),
+                _ => false,
+            };
+            (
+                format!("json {path:?} removed ({removed})"),
+                rebuild(&value),
+            )
+        }
         (5, _) => {
             let cut = rng.below(original.len().max(1));
             (format!("truncated to {cut}"), original[..cut].to_vec())

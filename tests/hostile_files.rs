@@ -714,3 +714,26 @@ fn a_million_stacked_triangles_exceed_the_raster_budget_fast() {
         )
         .expect("16 stacked triangles are within the budget");
 }
+
+/// Found by the `import_bytes` fuzz target: a camera of type `perspective` without its
+/// `perspective` object panicked in the `gltf` crate; it is now a validation error naming
+/// the missing object.
+#[test]
+fn camera_without_its_projection_object_is_a_validation_error() {
+    for (kind, other) in [
+        ("perspective", "orthographic"),
+        ("orthographic", "perspective"),
+    ] {
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"cameras":[{{"type":"{kind}",
+            "{other}":{{"znear":1,"zfar":10,"yfov":1.5,"aspectRatio":1,"ymag":1,"xmag":1}}}}]}}"#
+        );
+        let err = import::load_slice(json.as_bytes(), None).unwrap_err();
+        match &err {
+            ImportError::Validation { pointer, .. } => {
+                assert_eq!(pointer, &format!("/cameras/0/{kind}"), "{err}");
+            }
+            _ => panic!("{kind}: expected a validation error, got {err}"),
+        }
+    }
+}

@@ -15,6 +15,18 @@ pub(super) fn validate(root: &gltf::json::Root) -> Result<Vec<usize>, ImportErro
     root.validate(root, gltf::json::Path::new, &mut |path, error| {
         errors.push((json_pointer(&path().0), error));
     });
+    // The crate's validation does not check that a camera has the object its type names,
+    // and `Camera::projection` unwraps it (found by the `import_bytes` fuzz target).
+    for (index, camera) in root.cameras.iter().enumerate() {
+        use gltf::json::camera::Type;
+        use gltf::json::validation::Checked;
+        let missing = match camera.type_ {
+            Checked::Valid(Type::Perspective) if camera.perspective.is_none() => "perspective",
+            Checked::Valid(Type::Orthographic) if camera.orthographic.is_none() => "orthographic",
+            _ => continue,
+        };
+        errors.push((format!("/cameras/{index}/{missing}"), V::Missing));
+    }
     let mut unreadable = Vec::new();
     errors.retain(|(pointer, error)| {
         let parts: Vec<&str> = pointer.split('/').collect();
