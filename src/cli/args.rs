@@ -225,7 +225,8 @@ impl AnimArgs {
         });
         let mut text = serde_json::to_vec_pretty(&doc)?;
         text.push(b'\n');
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+        rigblend::output::write_file(path, &text, &rigblend::output::OutputOptions::default())
+            .map_err(anyhow::Error::from)
     }
 
     /// A pose request at `time` with these modes, IK solves and clip layers.

@@ -82,8 +82,10 @@ fn parse_tolerance(s: &str) -> Result<Tolerance, String> {
 }
 
 /// Writes one output file. Kept in one place so every file `bake` writes goes through it.
+/// Writes through the atomic writer: on any failure the previous file stays as it was.
 fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    rigblend::output::write_file(path, bytes, &rigblend::output::OutputOptions::default())?;
+    Ok(())
 }
 
 /// `%XX` escapes of a relative URI decoded into a relative path; `None` for anything that
