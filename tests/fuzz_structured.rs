@@ -6,8 +6,9 @@
 //! CPU render. Every case must end in `Ok` or a typed error within a per-case time bound
 //! (a watchdog reports the case that overruns); a panic or an overrun fails the test.
 //!
-//! The run is bounded in time (`RIGBLEND_FUZZ_SECONDS`, default 30) and in cases
-//! (`RIGBLEND_FUZZ_CASES`, default unbounded); `RIGBLEND_FUZZ_SEED` picks another sequence.
+//! The run is bounded in cases (`RIGBLEND_FUZZ_CASES`, default 40000, so a run covers the
+//! same cases on any machine and CI stays repeatable) and in time (`RIGBLEND_FUZZ_SECONDS`,
+//! default 120, a safety cap); `RIGBLEND_FUZZ_SEED` picks another sequence.
 //! Without `../shared/gltf` only the synthesised files run (and `CI` makes that a failure).
 
 use std::collections::BTreeMap;
@@ -542,8 +543,8 @@ fn synthesised() -> Vec<Case> {
 #[test]
 fn mutated_and_hostile_models_end_in_ok_or_a_typed_error() {
     let seed = env_u64("RIGBLEND_FUZZ_SEED").unwrap_or(0x5EED_0014);
-    let max_cases = env_u64("RIGBLEND_FUZZ_CASES").unwrap_or(u64::MAX);
-    let budget = Duration::from_secs(env_u64("RIGBLEND_FUZZ_SECONDS").unwrap_or(30));
+    let max_cases = env_u64("RIGBLEND_FUZZ_CASES").unwrap_or(40_000);
+    let budget = Duration::from_secs(env_u64("RIGBLEND_FUZZ_SECONDS").unwrap_or(120));
     let started = Instant::now();
     let mut tally: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut failures = Vec::new();

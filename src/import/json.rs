@@ -240,9 +240,12 @@ pub(super) fn prepare_json(
     let mut malformed_images = Vec::new();
     if let Some(Value::Array(images)) = root.get("images") {
         for (i, image) in images.iter().enumerate() {
-            let usable = match (image.get("bufferView"), image.get("uri")) {
-                (Some(_), _) => image.get("mimeType").is_some(),
-                (None, uri) => uri.is_some(),
+            // A member set to `null` deserialises as absent, so it counts as absent here.
+            let present = |key: &str| image.get(key).is_some_and(|v| !v.is_null());
+            let usable = if present("bufferView") {
+                present("mimeType")
+            } else {
+                present("uri")
             };
             if !usable {
                 malformed_images.push(i);

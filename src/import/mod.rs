@@ -250,6 +250,31 @@ mod tests {
     use crate::scene::Topology;
 
     #[test]
+    fn image_members_set_to_null_drop_the_image_instead_of_panicking() {
+        // Found by tests/fuzz_structured.rs: `"bufferView": null` made gltf 1.4 unwrap.
+        for image in [
+            r#"{"bufferView": null, "mimeType": "image/png"}"#,
+            r#"{"bufferView": 0, "mimeType": null}"#,
+            r#"{"uri": null}"#,
+        ] {
+            let json = format!(
+                r#"{{"asset": {{"version": "2.0"}},
+                "buffers": [{{"byteLength": 4, "uri": "data:application/octet-stream;base64,AAAAAA=="}}],
+                "bufferViews": [{{"buffer": 0, "byteLength": 4}}],
+                "images": [{image}], "textures": [{{"source": 0}}],
+                "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}]}}"#
+            );
+            let (rig, warnings) = load_slice_with_warnings(json.as_bytes(), None)
+                .unwrap_or_else(|e| panic!("{image}: {e}"));
+            assert!(rig.images.is_empty() || rig.materials[0].base_color_texture.is_none());
+            assert!(
+                !warnings.is_empty(),
+                "{image}: the dropped image is reported"
+            );
+        }
+    }
+
+    #[test]
     fn strips_and_fans_follow_the_specification() {
         use gltf::mesh::Mode;
         let (t, i) = triangulate(Mode::TriangleStrip, None, 5);
