@@ -1282,16 +1282,6 @@ fn cpu_and_gpu_agree_on_random_frames() {
         let meshes: Vec<Mesh>;
         let drawn = if scene < models.len() {
             let gpu_skinning = exact_gpu_skinning && rng.chance(0.5);
-            if settings.shading == Shading::Pbr {
-                // Model frames stay off PBR for now: llvmpipe evaluates the PBR light in the
-                // last bits differently from the CPU for about a quarter of its inputs
-                // (src/raster/gpu_arith.rs measures it per function), and a steep highlight
-                // turns that into a pixel now and then (with PBR on every model frame, 1 of
-                // 120 cases of seed 0x1010d1ff differed: TwoSidedPlane, 3 of 225 610
-                // pixels, one level of red). The synthetic scenes cover PBR with every
-                // texture and filter.
-                settings.shading = Shading::Lambert;
-            }
             match draw_model(&mut rng, &ctx, &mut models[scene], &settings, gpu_skinning) {
                 Ok(Some(d)) => d,
                 Ok(None) => {

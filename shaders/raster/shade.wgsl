@@ -282,8 +282,8 @@ fn perturbed_normal(n: vec3<f32>, t: vec4<f32>, m: vec4<f32>, scale: f32) -> vec
 // mirrors: shade::environment
 fn environment(d: vec3<f32>) -> vec3<f32> {
     let t = 0.5 * d.y + 0.5;
-    let sky = vec3<f32>(PBR_SKY_R, PBR_SKY_G, PBR_SKY_B);
-    let ground = vec3<f32>(PBR_GROUND_R, PBR_GROUND_G, PBR_GROUND_B);
+    let sky = frame.pbr_sky.xyz;
+    let ground = frame.pbr_ground.xyz;
     return ground + (sky - ground) * t;
 }
 
@@ -307,13 +307,14 @@ fn pbr_light(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, irradiance: f32, c_diff: 
     let n_dot_h = max(dot3(n, h), 0.0);
     let v_dot_h = max(dot3(v, h), 0.0);
     let fresnel = f0 + (vec3<f32>(1.0, 1.0, 1.0) - f0) * one_minus_pow5(v_dot_h);
-    let d = (n_dot_h * n_dot_h) * (a2 - 1.0) + 1.0;
-    let distribution = (a2 * INV_PI) / (d * d);
+    let x = n_dot_h * n_dot_h;
+    let d = (1.0 - x) + a2 * x;
+    let distribution = (a2 * frame.pbr_constants.x) / (d * d);
     let gv = (n_dot_l * n_dot_l) * (1.0 - a2) + a2;
     let gl = (n_dot_v * n_dot_v) * (1.0 - a2) + a2;
     let visibility = 0.5 / (n_dot_l * sqrt(gl) + n_dot_v * sqrt(gv));
     let specular = fresnel * (distribution * visibility);
-    let diffuse = (vec3<f32>(1.0, 1.0, 1.0) - fresnel) * (c_diff * INV_PI);
+    let diffuse = (vec3<f32>(1.0, 1.0, 1.0) - fresnel) * (c_diff * frame.pbr_constants.x);
     return (diffuse + specular) * (irradiance * n_dot_l);
 }
 
@@ -325,15 +326,16 @@ fn pbr_colour(n: vec3<f32>, v: vec3<f32>, base: vec3<f32>, metallic_in: f32, rou
     let a = roughness * roughness;
     let a2 = a * a;
     let c_diff = base * (1.0 - metallic);
-    let f0 = vec3<f32>(0.04 * (1.0 - metallic)) + base * metallic;
+    let f0 = vec3<f32>(frame.pbr_constants.w * (1.0 - metallic)) + base * metallic;
     let n_dot_v = max(dot3(n, v), 0.0);
     let r = n * (2.0 * n_dot_v) - v;
     let gloss = max(vec3<f32>(1.0 - roughness), f0);
     let f_env = f0 + (gloss - f0) * one_minus_pow5(n_dot_v);
-    let env = environment(n) * c_diff + environment(r) * f_env;
-    let key = pbr_light(n, v, frame.light1.xyz, PBR_KEY, c_diff, f0, a2);
-    let fill = pbr_light(n, v, frame.light2.xyz, PBR_FILL, c_diff, f0, a2);
-    return ((env + key) + fill) * clamp(occlusion, 0.0, 1.0);
+    let env_diffuse = environment(n) * c_diff;
+    let env_specular = environment(r) * f_env;
+    let key = pbr_light(n, v, frame.light1.xyz, frame.pbr_constants.y, c_diff, f0, a2);
+    let fill = pbr_light(n, v, frame.light2.xyz, frame.pbr_constants.z, c_diff, f0, a2);
+    return (((env_diffuse + key) + env_specular) + fill) * clamp(occlusion, 0.0, 1.0);
 }
 
 // A UV of the set staged at attribute word `base`.

@@ -65,7 +65,7 @@ use super::{
 use crate::gpu::{GpuContext, GpuError};
 use crate::scene::{AlphaMode, Filter, MinFilter, TextureRef, UvTransform, Wrap};
 
-use super::shade::{Sampler, MAX_LAYERS};
+use super::shade::{self, Sampler, MAX_LAYERS};
 
 /// Bytes of one vertex in the GPU skinner's layout (`SkinnedVertex`).
 pub const SKINNED_VERTEX_BYTES: u64 = 32;
@@ -900,6 +900,14 @@ impl GpuRenderer {
             viewer: view.viewer_direction().extend(0.0).to_array(),
             background,
             background_linear,
+            pbr_constants: [
+                shade::INV_PI,
+                shade::PBR_KEY,
+                shade::PBR_FILL,
+                shade::DIELECTRIC_F0,
+            ],
+            pbr_sky: shade::PBR_SKY.extend(0.0).to_array(),
+            pbr_ground: shade::PBR_GROUND.extend(0.0).to_array(),
             sample_width,
             sample_height,
             width: settings.width,

@@ -3,10 +3,12 @@
 //!
 //! The frame tests see an f32 difference only when it happens to move a quantised level,
 //! which for a last-bit difference is rare (one pixel in 10⁵ or so); this test sees every
-//! one, over 65 536 random inputs per function, and names the function. It found that
-//! llvmpipe evaluates the PBR light (`pbr_light`) differently from the CPU in about a
-//! quarter of its inputs (see that probe), which is why PBR frames of real models can
-//! differ in a pixel.
+//! one, over 65 536 random inputs per function, and names the function. It found the three
+//! rewrites llvmpipe's compiler applies to the PBR rule (render spec, "Shading arithmetic
+//! on llvmpipe"), which the rule is now written around: before, `pbr_light` differed from
+//! the CPU on 17 408 inputs and `pbr_colour` on 21 144. Inputs come from memory, as in the
+//! shade pass: a probe that folds a literal into the arithmetic tests a different program
+//! from the one the renderer runs.
 //!
 //! Each probe is a small WGSL function over one input `vec4<f32>` appended to the shade
 //! module's source (the preamble, `common.wgsl`, `shade.wgsl`), returning four f32 whose
@@ -24,14 +26,20 @@ use crate::gpu::{gpu_required, GpuContext};
 const INPUTS: usize = 1 << 16;
 
 /// A probe: its WGSL body (input `p`, input index `i`, result `vec4<f32>`), and the CPU
-/// reference.
+/// reference (given the input and its third vector of extra randoms, `probe_units[3i + 2]`).
 struct Probe {
     name: &'static str,
     wgsl: &'static str,
-    cpu: fn(Vec4) -> Vec4,
-    /// How far the GPU may be from the CPU, relative to the larger magnitude (or to 1 below
-    /// it): 0, bit identical, for every rule but the known gap below.
-    tolerance: f32,
+    cpu: fn(Vec4, Vec4) -> Vec4,
+}
+
+/// The probes' light directions (the frame uniform's `light1`, `light2`): two unit vectors
+/// of no special form.
+fn probe_lights() -> [Vec3; 2] {
+    [
+        shade::normalize_or_zero(Vec3::new(-0.4, 0.8, 0.45)),
+        shade::normalize_or_zero(Vec3::new(0.7, 0.2, 0.3)),
+    ]
 }
 
 /// A unit vector from two angles in `p`'s components.
@@ -45,13 +53,12 @@ const PROBES: &[Probe] = &[
     Probe {
         name: "environment",
         wgsl: "let d = vec3<f32>(p.x, p.y * 2.0 - 1.0, p.z); return vec4<f32>(environment(d), 0.0);",
-        cpu: |p| shade::environment(Vec3::new(p.x, p.y * 2.0 - 1.0, p.z)).extend(0.0),
-        tolerance: 0.0,
+        cpu: |p, _| shade::environment(Vec3::new(p.x, p.y * 2.0 - 1.0, p.z)).extend(0.0),
     },
     Probe {
         name: "one_minus_pow5",
         wgsl: "return vec4<f32>(one_minus_pow5(p.x), one_minus_pow5(p.y), one_minus_pow5(p.z), one_minus_pow5(p.w));",
-        cpu: |p| {
+        cpu: |p, _| {
             Vec4::new(
                 shade::one_minus_pow5(p.x),
                 shade::one_minus_pow5(p.y),
@@ -59,45 +66,41 @@ const PROBES: &[Probe] = &[
                 shade::one_minus_pow5(p.w),
             )
         },
-        tolerance: 0.0,
     },
     Probe {
         name: "pbr_light",
-        // n and l from the input's angles, v fixed, base and f0 from the input, a2 = p.w⁴.
-        wgsl: "let n = probe_units[2u * i].xyz; let l = probe_units[2u * i + 1u].xyz;
+        // As pbr_colour calls it: n and l from the input's angles, v fixed, c_diff, F0 and
+        // the irradiance from memory (no input the compiler can fold), a2 = p.w⁴.
+        wgsl: "let n = probe_units[3u * i].xyz; let l = probe_units[3u * i + 1u].xyz;
                let v = normalize3(vec3<f32>(0.3, 0.5, 0.8));
-               let base = vec3<f32>(p.x, p.y, p.z);
                let a = p.w * p.w;
-               return vec4<f32>(pbr_light(n, v, l, 2.4, base * (1.0 - p.z), vec3<f32>(0.04) + base * p.z, a * a), 0.0);",
-        cpu: |p| {
+               return vec4<f32>(pbr_light(n, v, l, frame.pbr_constants.y, p.xyz, probe_units[3u * i + 2u].xyz, a * a), 0.0);",
+        cpu: |p, m| {
             let n = unit(p.x, p.y);
             let l = unit(p.z, p.w);
             let v = shade::normalize_or_zero(Vec3::new(0.3, 0.5, 0.8));
-            let base = Vec3::new(p.x, p.y, p.z);
             let a = p.w * p.w;
-            shade::pbr_light(
-                n,
-                v,
-                l,
-                2.4,
-                base * (1.0 - p.z),
-                Vec3::splat(0.04) + base * p.z,
-                a * a,
-            )
-            .extend(0.0)
+            shade::pbr_light(n, v, l, shade::PBR_KEY, p.truncate(), m.truncate(), a * a)
+                .extend(0.0)
         },
-        // The known gap (issue 11): on llvmpipe about one input in four gives a BRDF value
-        // that is not the CPU's in the last bits. Which operation rounds differently is not
-        // found yet: every sub-term (GGX `D`, the visibility, Fresnel, `(1 − F) c_diff / π`)
-        // agrees bit for bit when it is also an output of the probe, and only the whole
-        // function, each term used once, differs, so the compiler rearranges something it
-        // is allowed to. Near a mirror highlight at low roughness `D` is ill-conditioned
-        // (`d = 1 − n·h²` cancels), which makes a last-bit difference 4·10⁻⁵ relative.
-        // Frames then differ in about one pixel in 10⁵; the model frames of
-        // tests/gpu_differential.rs stay off PBR for that reason. The bound catches any
-        // real divergence of the two implementations (a changed formula is off by 10⁻²
-        // or more).
-        tolerance: 1e-4,
+    },
+    Probe {
+        name: "pbr_colour",
+        // As the shade pass calls it: every input from memory (normal, viewer, base colour,
+        // metallic, roughness, occlusion), the light directions from the frame uniform.
+        wgsl: "let n = probe_units[3u * i].xyz; let v = probe_units[3u * i + 1u].xyz;
+               let m = probe_units[3u * i + 2u];
+               return vec4<f32>(pbr_colour(n, v, p.xyz, m.x, m.y, m.z + 0.5), 0.0);",
+        cpu: |p, m| {
+            let (n, v) = (unit(p.x, p.y), unit(p.z, p.w));
+            let inputs = shade::PbrInputs {
+                base: p.truncate(),
+                metallic: m.x,
+                roughness: m.y,
+                occlusion: m.z + 0.5,
+            };
+            shade::pbr_colour(n, v, &probe_lights(), &inputs).extend(0.0)
+        },
     },
     Probe {
         name: "near_intersection",
@@ -108,7 +111,7 @@ const PROBES: &[Probe] = &[
                f.b = vec3<f32>(1.0, 0.0, 0.0); b.b = vec3<f32>(0.0, 1.0, 0.0);
                let o = near_intersection(f, b);
                return vec4<f32>(o.c.x, o.c.y, o.c.w, o.b.x);",
-        cpu: |p| {
+        cpu: |p, _| {
             let f = Vec4::new(p.x * 40.0 - 20.0, p.y * 9.0, p.z + 0.001, p.w * 3.0 + 0.1);
             let b = Vec4::new(
                 p.y * 30.0 - 7.0,
@@ -119,7 +122,6 @@ const PROBES: &[Probe] = &[
             let (c, t) = super::rules::near_intersection(f, b);
             Vec4::new(c.x, c.y, c.w, 1.0 - t)
         },
-        tolerance: 0.0,
     },
 ];
 
@@ -183,8 +185,15 @@ fn probe_inputs() -> (Vec<Vec4>, Vec<Vec4>) {
         .collect();
     let units = inputs
         .iter()
-        .flat_map(|p| [unit(p.x, p.y).extend(0.0), unit(p.z, p.w).extend(0.0)])
-        .collect();
+        .map(|p| {
+            [
+                unit(p.x, p.y).extend(0.0),
+                unit(p.z, p.w).extend(0.0),
+                Vec4::new(next(), next(), next(), 0.0),
+            ]
+        })
+        .collect::<Vec<_>>()
+        .concat();
     (inputs, units)
 }
 
@@ -207,13 +216,14 @@ fn bytes_of(v: &[Vec4]) -> Vec<u8> {
         .collect()
 }
 
-#[test]
-fn shader_arithmetic_is_bit_identical_to_the_cpu() {
+/// Every probe's GPU results (four f32 per input), in probe order; `None` (with a printed
+/// reason) when there is no GPU and none is required.
+fn gpu_results() -> Option<(Vec<Vec4>, Vec<Vec4>, Vec<Vec<[f32; 4]>>)> {
     let ctx = match GpuContext::new_blocking() {
         Ok(ctx) => ctx,
         Err(e) if !gpu_required() => {
             eprintln!("skipping the GPU arithmetic probes: {e}");
-            return;
+            return None;
         }
         Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
     };
@@ -239,6 +249,25 @@ fn shader_arithmetic_is_bit_identical_to_the_cpu() {
         })
     };
     let input_buffer = storage("probe inputs", &bytes_of(&inputs));
+    let lights = probe_lights();
+    let frame = wgsl::FrameUniform {
+        light1: lights[0].extend(0.0).to_array(),
+        light2: lights[1].extend(0.0).to_array(),
+        pbr_constants: [
+            shade::INV_PI,
+            shade::PBR_KEY,
+            shade::PBR_FILL,
+            shade::DIELECTRIC_F0,
+        ],
+        pbr_sky: shade::PBR_SKY.extend(0.0).to_array(),
+        pbr_ground: shade::PBR_GROUND.extend(0.0).to_array(),
+        ..Default::default()
+    };
+    let frame_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("probe frame"),
+        contents: bytemuck::bytes_of(&frame),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
     let unit_buffer = storage("probe unit vectors", &bytes_of(&units));
     let out_size = (INPUTS * 16) as u64;
     let output = device.create_buffer(&wgpu::BufferDescriptor {
@@ -247,8 +276,8 @@ fn shader_arithmetic_is_bit_identical_to_the_cpu() {
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     });
-    let mut failures = Vec::new();
-    for (k, probe) in PROBES.iter().enumerate() {
+    let mut results = Vec::new();
+    for k in 0..PROBES.len() {
         let which = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("probe selector"),
             contents: &[k as u32, 0, 0, 0]
@@ -261,6 +290,10 @@ fn shader_arithmetic_is_bit_identical_to_the_cpu() {
             label: Some("probe bindings"),
             layout: &pipeline.get_bind_group_layout(0),
             entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: frame_buffer.as_entire_binding(),
+                },
                 wgpu::BindGroupEntry {
                     binding: 20,
                     resource: input_buffer.as_entire_binding(),
@@ -292,31 +325,48 @@ fn shader_arithmetic_is_bit_identical_to_the_cpu() {
         let bytes = ctx
             .read_buffer("probe results", &output, out_size)
             .expect("read the probe results");
+        results.push(
+            (0..INPUTS)
+                .map(|i| {
+                    std::array::from_fn(|c| {
+                        let o = i * 16 + c * 4;
+                        f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]])
+                    })
+                })
+                .collect(),
+        );
+    }
+    Some((inputs, units, results))
+}
+
+#[test]
+fn shader_arithmetic_is_bit_identical_to_the_cpu() {
+    let Some((inputs, units, results)) = gpu_results() else {
+        return;
+    };
+    let mut failures = Vec::new();
+    for (probe, gpu) in PROBES.iter().zip(&results) {
         let mut differing = 0usize;
         let mut worst = 0f32;
         let mut first = None;
-        for (i, p) in inputs.iter().enumerate() {
-            let want = (probe.cpu)(*p).to_array();
-            let got: [f32; 4] = std::array::from_fn(|c| {
-                let o = i * 16 + c * 4;
-                f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]])
-            });
+        for (i, (p, got)) in inputs.iter().zip(gpu).enumerate() {
+            let want = (probe.cpu)(*p, units[3 * i + 2]).to_array();
             let far = want
                 .iter()
-                .zip(&got)
+                .zip(got)
                 .map(|(a, b)| distance(*a, *b))
                 .fold(0.0, f32::max);
             worst = worst.max(far);
             if far > 0.0 {
                 differing += 1;
-                first.get_or_insert((i, *p, want, got));
+                first.get_or_insert((i, *p, want, *got));
             }
         }
         eprintln!(
-            "{}: {differing} of {INPUTS} inputs differ, by at most {worst:e} (allowed {:e})",
-            probe.name, probe.tolerance
+            "{}: {differing} of {INPUTS} inputs differ, by at most {worst:e}",
+            probe.name
         );
-        if let (Some((i, p, want, got)), true) = (first, worst > probe.tolerance) {
+        if let Some((i, p, want, got)) = first {
             failures.push(format!(
                 "{}: {differing} of {INPUTS} inputs differ, by at most {worst:e}; first, input {i} = {p:?}: cpu {want:?}, gpu {got:?}",
                 probe.name

@@ -354,6 +354,10 @@ pub const PBR_GROUND: Vec3 = Vec3::new(0.22, 0.20, 0.18);
 /// `1 / π` as f32.
 pub const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
 
+/// The specular reflectance at normal incidence of a dielectric (`F0` of the glTF BRDF at
+/// metallic 0).
+pub const DIELECTRIC_F0: f32 = 0.04;
+
 /// What the PBR rule reads of a material at one sample (all linear).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PbrInputs {
@@ -408,7 +412,8 @@ pub fn pbr_light(
     let n_dot_h = n.dot(h).max(0.0);
     let v_dot_h = v.dot(h).max(0.0);
     let fresnel = f0 + (Vec3::ONE - f0) * one_minus_pow5(v_dot_h);
-    let d = (n_dot_h * n_dot_h) * (a2 - 1.0) + 1.0;
+    let x = n_dot_h * n_dot_h;
+    let d = (1.0 - x) + a2 * x;
     let distribution = (a2 * INV_PI) / (d * d);
     let gv = (n_dot_l * n_dot_l) * (1.0 - a2) + a2;
     let gl = (n_dot_v * n_dot_v) * (1.0 - a2) + a2;
@@ -428,16 +433,17 @@ pub fn pbr_colour(n: Vec3, v: Vec3, light_dirs: &[Vec3; 2], m: &PbrInputs) -> Ve
     let a = roughness * roughness;
     let a2 = a * a;
     let c_diff = m.base * (1.0 - metallic);
-    let f0 = Vec3::splat(0.04 * (1.0 - metallic)) + m.base * metallic;
+    let f0 = Vec3::splat(DIELECTRIC_F0 * (1.0 - metallic)) + m.base * metallic;
     let n_dot_v = n.dot(v).max(0.0);
     // The reflected view direction r = 2 (n·v) n − v.
     let r = n * (2.0 * n_dot_v) - v;
     let gloss = Vec3::splat(1.0 - roughness).max(f0);
     let f_env = f0 + (gloss - f0) * one_minus_pow5(n_dot_v);
-    let env = environment(n) * c_diff + environment(r) * f_env;
+    let env_diffuse = environment(n) * c_diff;
+    let env_specular = environment(r) * f_env;
     let key = pbr_light(n, v, light_dirs[0], PBR_KEY, c_diff, f0, a2);
     let fill = pbr_light(n, v, light_dirs[1], PBR_FILL, c_diff, f0, a2);
-    ((env + key) + fill) * m.occlusion.clamp(0.0, 1.0)
+    (((env_diffuse + key) + env_specular) + fill) * m.occlusion.clamp(0.0, 1.0)
 }
 
 /// The largest 16-bit level of a quantised linear channel.

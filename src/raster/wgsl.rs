@@ -54,9 +54,7 @@
 //! | `pbr_colour` | `shade::pbr_colour` |
 
 use super::rules::{BARYCENTRIC_BITS, DEPTH_MAX, GUARD_BAND, SUBPIXEL_BITS, SUBPIXEL_SCALE};
-use super::shade::{
-    AMBIENT, FILL_WEIGHT, INV_PI, KEY_WEIGHT, LEVEL_MAX, PBR_FILL, PBR_GROUND, PBR_KEY, PBR_SKY,
-};
+use super::shade::{AMBIENT, FILL_WEIGHT, KEY_WEIGHT, LEVEL_MAX};
 use super::srgb;
 use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
 
@@ -126,6 +124,14 @@ wgsl_struct! {
         /// The opaque background's linear colour (zero when transparent), for compositing
         /// translucent samples over it.
         background_linear: [f32; 4],
+        /// The PBR rule's numbers: `INV_PI`, `PBR_KEY`, `PBR_FILL`, `DIELECTRIC_F0`. They
+        /// reach the shader as data, not as WGSL constants, because llvmpipe's compiler
+        /// regroups products with a constant factor (render spec, "Shading arithmetic").
+        pbr_constants: [f32; 4],
+        /// `PBR_SKY`, w unused (data for the same reason).
+        pbr_sky: [f32; 4],
+        /// `PBR_GROUND`, w unused.
+        pbr_ground: [f32; 4],
         sample_width: u32,
         sample_height: u32,
         width: u32,
@@ -244,15 +250,6 @@ pub(crate) fn preamble() -> String {
         .f32("AMBIENT", AMBIENT)
         .f32("KEY_WEIGHT", KEY_WEIGHT)
         .f32("FILL_WEIGHT", FILL_WEIGHT)
-        .f32("PBR_KEY", PBR_KEY)
-        .f32("PBR_FILL", PBR_FILL)
-        .f32("PBR_SKY_R", PBR_SKY.x)
-        .f32("PBR_SKY_G", PBR_SKY.y)
-        .f32("PBR_SKY_B", PBR_SKY.z)
-        .f32("PBR_GROUND_R", PBR_GROUND.x)
-        .f32("PBR_GROUND_G", PBR_GROUND.y)
-        .f32("PBR_GROUND_B", PBR_GROUND.z)
-        .f32("INV_PI", INV_PI)
         .u32("ENCODE_BASE", DECODE_TABLE_LEN as u32)
         .finish();
     format!(
