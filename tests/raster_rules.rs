@@ -5,8 +5,9 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::output::{write_animation, write_png, AnimationFormat, OutputError};
 use rigblend::raster::rules::{
-    raster_triangle, raster_triangle_reference, setup_triangle, SnappedVertex, TriangleSetup,
-    EMPTY_KEY, GUARD_BAND,
+    covers, edge_weights, raster_layer_with, raster_triangle, raster_triangle_reference,
+    raster_triangle_with, sample_center, sample_depth, setup_triangle, visibility_key,
+    RasterKernel, SnappedVertex, TriangleSetup, EMPTY_KEY, GUARD_BAND,
 };
 use rigblend::raster::shade::{quantize, AMBIENT};
 use rigblend::raster::{
@@ -109,6 +110,148 @@ fn fast_raster_equals_the_per_sample_rule() {
         }
         assert_eq!(fast, reference, "case {case}: {tri:?} in {w}x{h}");
         covered += reference.iter().filter(|&&k| k & 0xFFFF_FFFF == 9).count();
+    }
+    assert!(covered > 100_000, "the cases cover samples: {covered}");
+}
+
+/// A random triangle for the kernel comparisons, by `case`: small, medium, large and
+/// guard-band-spanning reaches; slivers along the first edge; vertices on sample centres
+/// (top-left ties); axis-aligned edges through a row or column of centres (exact zero
+/// weights along a whole row); vertices at the guard band itself.
+fn hostile_triangle(rng: &mut Lcg, case: u32) -> [SnappedVertex; 3] {
+    let band = GUARD_BAND as i32;
+    let reach = match case % 5 {
+        0 => 4 * 256,
+        1 => 48 * 256,
+        2 => 300 * 256,
+        3 => 2000 * 256,
+        _ => band,
+    };
+    let centre = |v: i32| v.div_euclid(256) * 256 + 128;
+    let vertex = |rng: &mut Lcg| {
+        let (mut x, mut y) = (rng.range(-reach, reach), rng.range(-reach, reach));
+        if rng.next() % 3 == 0 {
+            (x, y) = (centre(x), centre(y));
+        }
+        sv(x, y, rng.next() % (1 << 24))
+    };
+    let mut tri = [vertex(rng), vertex(rng), vertex(rng)];
+    match case % 7 {
+        0 => {
+            // A sliver: the third vertex close to the first edge.
+            let [a, b, _] = tri;
+            tri[2] = sv(
+                (a.x / 2 + b.x / 2).saturating_add(rng.range(-300, 300)),
+                (a.y / 2 + b.y / 2).saturating_add(rng.range(-300, 300)),
+                rng.next() % (1 << 24),
+            );
+        }
+        1 => {
+            // A horizontal and a vertical edge through sample centres.
+            tri[1].y = tri[0].y;
+            tri[2].x = tri[0].x;
+        }
+        2 => {
+            // Vertices on the guard band's edge.
+            for v in &mut tri {
+                if rng.next() % 2 == 0 {
+                    v.x = if rng.next() % 2 == 0 { band } else { -band };
+                }
+                if rng.next() % 2 == 0 {
+                    v.y = if rng.next() % 2 == 0 { band } else { -band };
+                }
+            }
+        }
+        _ => {}
+    }
+    tri
+}
+
+/// Every raster kernel (the scalar path and each SIMD width this CPU runs) gives exactly
+/// the per-sample rule's keys, for the visibility buffer and for a peeled layer's lower
+/// bounds: random and hostile triangles (see [`hostile_triangle`]) in frames from 1 to 140
+/// samples wide (both the block-tested narrow boxes and the covered-run wide ones, and
+/// partial blocks), over random prior keys, in bands of random height.
+#[test]
+fn every_raster_kernel_equals_the_per_sample_rule() {
+    let kernels = RasterKernel::available();
+    assert!(kernels.len() >= 2, "{kernels:?}");
+    let mut rng = Lcg(0x5eed_0b10);
+    let mut covered = 0usize;
+    for case in 0..6000u32 {
+        let (w, h) = match case % 3 {
+            0 => (1 + rng.next() % 40, 1 + rng.next() % 40),
+            1 => (1 + rng.next() % 140, 1 + rng.next() % 24),
+            _ => (1 + rng.next() % 9, 1 + rng.next() % 9),
+        };
+        let tri = hostile_triangle(&mut rng, case);
+        let Some(setup) = setup_triangle(tri, false, true, w, h) else {
+            continue;
+        };
+        let id = rng.next() >> 1;
+        let prior: Vec<u64> = (0..w * h)
+            .map(|_| match rng.next() % 3 {
+                0 => EMPTY_KEY,
+                _ => (u64::from(rng.next() % (1 << 24)) << 32) | 3,
+            })
+            .collect();
+        let lower: Vec<u64> = (0..w * h)
+            .map(|_| match rng.next() % 4 {
+                0 => 0,
+                1 => EMPTY_KEY,
+                _ => (u64::from(rng.next() % (1 << 24)) << 32) | u64::from(rng.next()),
+            })
+            .collect();
+        // The rule, sample by sample.
+        let mut reference = prior.clone();
+        let mut layer = prior.clone();
+        for j in 0..h {
+            for i in 0..w {
+                let (px, py) = sample_center(i, j);
+                let weights = edge_weights(&setup, px, py);
+                let inside = (setup.bounds.x0..=setup.bounds.x1).contains(&i)
+                    && (setup.bounds.y0..=setup.bounds.y1).contains(&j);
+                if inside && covers(&setup, weights) {
+                    let at = (j * w + i) as usize;
+                    let key = visibility_key(sample_depth(&setup, weights), id);
+                    reference[at] = reference[at].min(key);
+                    if key >= lower[at] {
+                        layer[at] = layer[at].min(key);
+                    }
+                }
+            }
+        }
+        let band_rows = 1 + rng.next() % h;
+        for &kernel in &kernels {
+            let mut keys = prior.clone();
+            let mut peeled = prior.clone();
+            for row0 in (0..h).step_by(band_rows as usize) {
+                let rows = band_rows.min(h - row0);
+                let range = (row0 * w) as usize..((row0 + rows) * w) as usize;
+                raster_triangle_with(kernel, &setup, id, &mut keys[range.clone()], row0, w);
+                raster_layer_with(
+                    kernel,
+                    &setup,
+                    id,
+                    &mut peeled[range.clone()],
+                    &lower[range],
+                    row0,
+                    w,
+                );
+            }
+            assert_eq!(
+                keys, reference,
+                "{kernel:?}, case {case}: {tri:?} in {w}x{h}"
+            );
+            assert_eq!(
+                peeled, layer,
+                "{kernel:?} layer, case {case}: {tri:?} in {w}x{h}"
+            );
+        }
+        covered += reference
+            .iter()
+            .filter(|&&k| k & 0xFFFF_FFFF == u64::from(id))
+            .count();
     }
     assert!(covered > 100_000, "the cases cover samples: {covered}");
 }
@@ -638,4 +781,53 @@ fn encoders_round_trip_and_name_unwritable_paths() {
         other => panic!("expected an Io error naming the path, got {other:?}"),
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The CPU renderer counts the raster budget from its own setups: for random frames
+/// (triangles in front of, across and behind the near plane, culled, off-screen) and
+/// budgets just below, at and above their work, it fails exactly when
+/// `frame_raster_work` passes the budget, with the same figure (the first partial sum
+/// above it), and renders otherwise.
+#[test]
+fn cpu_raster_budget_equals_frame_raster_work() {
+    let mut rng = Lcg(0xb0d9_e7);
+    let mut over = 0;
+    for case in 0..300 {
+        let n = 1 + rng.next() % 40;
+        let coordinate = |rng: &mut Lcg| rng.range(-1500, 1500) as f32 / 1000.0;
+        let positions: Vec<Vec3> = (0..3 * n)
+            .map(|_| {
+                let (x, y) = (coordinate(&mut rng), coordinate(&mut rng));
+                Vec3::new(x, y, rng.range(-300, 1200) as f32 / 1000.0)
+            })
+            .collect();
+        let indices: Vec<u32> = (0..3 * n).collect();
+        let m = material(Vec4::ONE, case % 2 == 0);
+        let items = [item(&positions, &indices, &m)];
+        let view = identity_view();
+        let mut frame = settings(1 + rng.next() % 64, 1 + rng.next() % 64, 1 << (case % 3));
+        let work = rigblend::raster::frame_raster_work(&items, &view, &frame, u64::MAX);
+        for max in [
+            work.saturating_sub(1 + u64::from(rng.next() % 500)),
+            work.saturating_sub(1),
+            work,
+            work + 1,
+        ] {
+            frame.limits.max_raster_work = max;
+            let expected = rigblend::raster::frame_raster_work(&items, &view, &frame, max);
+            match render_cpu(&items, &view, &frame) {
+                Err(RenderError::RasterWork { work: got, max: m }) => {
+                    assert!(
+                        expected > max,
+                        "case {case}: over budget only when counted so"
+                    );
+                    assert_eq!((got, m), (expected, max), "case {case}");
+                    over += 1;
+                }
+                Ok(_) => assert!(expected <= max, "case {case}: {expected} > {max} rendered"),
+                Err(e) => panic!("case {case}: {e}"),
+            }
+        }
+    }
+    assert!(over > 200, "budgets were exceeded: {over}");
 }

@@ -10,9 +10,8 @@ use super::rules::{
 use super::shade::{self, Composite, Sampler, MAX_LAYERS};
 use crate::scene::{AlphaMode, UvTransform};
 
-use super::{
-    srgb, validate_frame, DrawItem, FrameSettings, RenderError, RenderOutput, Shading, View,
-};
+use super::validate::{box_samples, validate_inputs};
+use super::{srgb, DrawItem, FrameSettings, RenderError, RenderOutput, Shading, View};
 
 /// Sample rows per raster band: the unit of parallel work of the visibility pass.
 const BAND_ROWS: u32 = 16;
@@ -134,7 +133,7 @@ impl CpuRenderer {
     ///
     /// # Errors
     /// [`RenderError`] for unusable settings or inconsistent draw items (see
-    /// [`validate_frame`]); `out` is then left unspecified.
+    /// [`super::validate_frame`]); `out` is then left unspecified.
     pub fn render(
         &mut self,
         items: &[DrawItem],
@@ -142,18 +141,28 @@ impl CpuRenderer {
         settings: &FrameSettings,
         out: &mut RenderOutput,
     ) -> Result<(), RenderError> {
-        validate_frame(items, view, settings)?;
+        // `validate_frame`'s rules, in its order: the raster-work budget last, counted from
+        // this renderer's own setups (the same figure as `frame_raster_work`, without a
+        // second, serial projection and setup of every triangle).
+        validate_inputs(items, settings)?;
         #[cfg(feature = "gpu")]
         if let Some(item) = items
             .iter()
             .position(|i| matches!(i.vertices, super::Vertices::Device { .. }))
         {
+            // Not drawn here; an over-budget frame still reports its budget first.
+            super::validate_frame(items, view, settings)?;
             return Err(RenderError::DeviceVertices { item });
         }
         let sw = settings.sample_width();
         let sh = settings.sample_height();
         self.project(items, view, sw, sh);
         self.setup(items, sw, sh);
+        let max = settings.limits.max_raster_work;
+        let work = self.raster_work(max);
+        if work > max {
+            return Err(RenderError::RasterWork { work, max });
+        }
         self.bin(sh);
         self.rasterize(&mut out.visibility, None, sw, sh);
         self.frame.shading = settings.shading;
@@ -275,6 +284,36 @@ impl CpuRenderer {
                     pieces: None,
                 });
             });
+    }
+
+    /// The frame's raster work as [`super::frame_raster_work`] counts it (with
+    /// `stop_above`): the sample boxes of every surviving triangle or piece, summed in
+    /// triangle order, or the first partial sum above `stop_above`.
+    fn raster_work(&self, stop_above: u64) -> u64 {
+        let work = |record: &Option<TriangleRecord>| {
+            record.as_ref().map_or(0, |r| {
+                r.setups()
+                    .map(|s| box_samples(s.bounds))
+                    .fold(0, u64::saturating_add)
+            })
+        };
+        // Saturating sums of non-negative terms do not depend on the order.
+        let total = self
+            .triangles
+            .par_iter()
+            .map(work)
+            .reduce(|| 0, u64::saturating_add);
+        if total <= stop_above {
+            return total;
+        }
+        let mut sum = 0u64;
+        for record in &self.triangles {
+            sum = sum.saturating_add(work(record));
+            if sum > stop_above {
+                break;
+            }
+        }
+        sum
     }
 
     fn bin(&mut self, sh: u32) {

@@ -45,6 +45,22 @@ pub fn validate_frame(
     view: &View,
     settings: &FrameSettings,
 ) -> Result<(), RenderError> {
+    validate_inputs(items, settings)?;
+    let max = settings.limits.max_raster_work;
+    let work = frame_raster_work(items, view, settings, max);
+    if work > max {
+        return Err(RenderError::RasterWork { work, max });
+    }
+    Ok(())
+}
+
+/// Rules 1 to 5 of [`validate_frame`]: everything but the raster-work budget, which the CPU
+/// renderer counts from its own (parallel) setup instead of a second projection and setup
+/// of every triangle, to the same figure.
+pub(super) fn validate_inputs(
+    items: &[DrawItem],
+    settings: &FrameSettings,
+) -> Result<(), RenderError> {
     let bad = |reason| RenderError::InvalidSettings {
         width: settings.width,
         height: settings.height,
@@ -183,12 +199,13 @@ pub fn validate_frame(
             max: MAX_TRIANGLES,
         });
     }
-    let max = settings.limits.max_raster_work;
-    let work = frame_raster_work(items, view, settings, max);
-    if work > max {
-        return Err(RenderError::RasterWork { work, max });
-    }
     Ok(())
+}
+
+/// The samples of a clamped sample box: one triangle's (or piece's) raster work.
+#[inline]
+pub(super) fn box_samples(r: SampleRect) -> u64 {
+    (u64::from(r.x1 - r.x0) + 1) * (u64::from(r.y1 - r.y0) + 1)
 }
 
 /// The raster work of a frame of valid `items`: the sum over the triangles that survive
@@ -225,7 +242,6 @@ pub fn frame_raster_work(
                 .map(|&p| project_vertex(&view.view_proj, p, sw, sh)),
         );
         let (flip, double_sided) = (item.flip_winding, item.material.double_sided);
-        let area = |r: SampleRect| (u64::from(r.x1 - r.x0) + 1) * (u64::from(r.y1 - r.y0) + 1);
         for tri in item.indices.chunks_exact(3) {
             // Indices were validated; `get` keeps this safe for any input.
             let vertex = |k: usize| projected.get(tri[k] as usize).copied();
@@ -237,12 +253,12 @@ pub fn frame_raster_work(
                 Some(polygon) => clip_pieces(&polygon, flip, double_sided, sw, sh)
                     .iter()
                     .flatten()
-                    .map(|p| area(p.setup.bounds))
+                    .map(|p| box_samples(p.setup.bounds))
                     .sum(),
                 None => match (a.snapped, b.snapped, c.snapped) {
                     (Some(a), Some(b), Some(c)) => {
                         setup_triangle([a, b, c], flip, double_sided, sw, sh)
-                            .map_or(0, |s| area(s.bounds))
+                            .map_or(0, |s| box_samples(s.bounds))
                     }
                     _ => 0,
                 },
