@@ -5,9 +5,9 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::output::{write_animation, write_png, AnimationFormat, OutputError};
 use rigblend::raster::rules::{
-    covers, edge_weights, raster_layer_with, raster_triangle, raster_triangle_reference,
-    raster_triangle_with, sample_center, sample_depth, setup_triangle, visibility_key,
-    RasterKernel, SnappedVertex, TriangleSetup, EMPTY_KEY, GUARD_BAND,
+    covers, edge_weights, raster_layer, raster_triangle, raster_triangle_reference, sample_center,
+    sample_depth, setup_triangle, visibility_key, SnappedVertex, TriangleSetup, EMPTY_KEY,
+    GUARD_BAND,
 };
 use rigblend::raster::shade::{quantize, AMBIENT};
 use rigblend::raster::{
@@ -114,7 +114,7 @@ fn fast_raster_equals_the_per_sample_rule() {
     assert!(covered > 100_000, "the cases cover samples: {covered}");
 }
 
-/// A random triangle for the kernel comparisons, by `case`: small, medium, large and
+/// A random triangle for the raster comparisons, by `case`: small, medium, large and
 /// guard-band-spanning reaches; slivers along the first edge; vertices on sample centres
 /// (top-left ties); axis-aligned edges through a row or column of centres (exact zero
 /// weights along a whole row); vertices at the guard band itself.
@@ -167,15 +167,13 @@ fn hostile_triangle(rng: &mut Lcg, case: u32) -> [SnappedVertex; 3] {
     tri
 }
 
-/// Every raster kernel (the scalar path and each SIMD width this CPU runs) gives exactly
-/// the per-sample rule's keys, for the visibility buffer and for a peeled layer's lower
-/// bounds: random and hostile triangles (see [`hostile_triangle`]) in frames from 1 to 140
-/// samples wide (both the block-tested narrow boxes and the covered-run wide ones, and
-/// partial blocks), over random prior keys, in bands of random height.
+/// The raster ([`raster_triangle`]) and the layer raster ([`raster_layer`]) give exactly
+/// the per-sample rule's keys, the layer's over random lower bounds: random and hostile
+/// triangles (see [`hostile_triangle`]) in frames from 1 to 140 samples wide (narrow boxes
+/// tested per sample and wide ones by covered runs), over random prior keys, in bands of
+/// random height.
 #[test]
-fn every_raster_kernel_equals_the_per_sample_rule() {
-    let kernels = RasterKernel::available();
-    assert!(kernels.len() >= 2, "{kernels:?}");
+fn raster_and_layer_equal_the_per_sample_rule_on_hostile_triangles() {
     let mut rng = Lcg(0x5eed_0b10);
     let mut covered = 0usize;
     for case in 0..6000u32 {
@@ -222,32 +220,23 @@ fn every_raster_kernel_equals_the_per_sample_rule() {
             }
         }
         let band_rows = 1 + rng.next() % h;
-        for &kernel in &kernels {
-            let mut keys = prior.clone();
-            let mut peeled = prior.clone();
-            for row0 in (0..h).step_by(band_rows as usize) {
-                let rows = band_rows.min(h - row0);
-                let range = (row0 * w) as usize..((row0 + rows) * w) as usize;
-                raster_triangle_with(kernel, &setup, id, &mut keys[range.clone()], row0, w);
-                raster_layer_with(
-                    kernel,
-                    &setup,
-                    id,
-                    &mut peeled[range.clone()],
-                    &lower[range],
-                    row0,
-                    w,
-                );
-            }
-            assert_eq!(
-                keys, reference,
-                "{kernel:?}, case {case}: {tri:?} in {w}x{h}"
-            );
-            assert_eq!(
-                peeled, layer,
-                "{kernel:?} layer, case {case}: {tri:?} in {w}x{h}"
+        let mut keys = prior.clone();
+        let mut peeled = prior.clone();
+        for row0 in (0..h).step_by(band_rows as usize) {
+            let rows = band_rows.min(h - row0);
+            let range = (row0 * w) as usize..((row0 + rows) * w) as usize;
+            raster_triangle(&setup, id, &mut keys[range.clone()], row0, w);
+            raster_layer(
+                &setup,
+                id,
+                &mut peeled[range.clone()],
+                &lower[range],
+                row0,
+                w,
             );
         }
+        assert_eq!(keys, reference, "case {case}: {tri:?} in {w}x{h}");
+        assert_eq!(peeled, layer, "layer, case {case}: {tri:?} in {w}x{h}");
         covered += reference
             .iter()
             .filter(|&&k| k & 0xFFFF_FFFF == u64::from(id))
@@ -790,7 +779,7 @@ fn encoders_round_trip_and_name_unwritable_paths() {
 /// above it), and renders otherwise.
 #[test]
 fn cpu_raster_budget_equals_frame_raster_work() {
-    let mut rng = Lcg(0xb0d9_e7);
+    let mut rng = Lcg(0x00b0_d9e7);
     let mut over = 0;
     for case in 0..300 {
         let n = 1 + rng.next() % 40;

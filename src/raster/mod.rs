@@ -121,8 +121,6 @@ use glam::{Mat4, Vec2, Vec3, Vec4};
 
 use crate::scene::{Image, Material};
 
-#[doc(hidden)]
-pub mod blocks;
 mod camera;
 mod cpu;
 mod error;

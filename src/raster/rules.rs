@@ -6,9 +6,6 @@
 
 use glam::{Mat4, Vec3, Vec4};
 
-pub use super::blocks::RasterKernel;
-use super::blocks::{self, Bound};
-
 /// Subpixel bits of the snapped grid: 256 units per sample.
 pub const SUBPIXEL_BITS: u32 = 8;
 /// Fixed-point units per sample.
@@ -446,15 +443,10 @@ const RUN_MIN_WIDTH: u32 = 16;
 ///   covers are one run, found per row with one integer division per edge
 ///   ([`covered_run`]) instead of a test per sample;
 /// - (boxes narrower than `RUN_MIN_WIDTH` samples keep the per-sample test, with the edge
-///   weights stepped along the row, which costs less there; the quotients below are
-///   divided at a row's first covered sample and stepped from there, and the row ends
-///   with its run);
+///   weights stepped along the row, which costs less there);
 /// - along the run, the barycentric quotients `(w << 16) / A` are stepped with their
 ///   remainders, which gives the same integers as dividing at every
 ///   sample, without a division per sample.
-///
-/// The kernel is [`RasterKernel::current`]: the block kernels of [`super::blocks`] (4 or 8
-/// samples at once) or the scalar path described above; all give the same keys.
 pub fn raster_triangle(
     tri: &TriangleSetup,
     triangle_id: u32,
@@ -462,39 +454,7 @@ pub fn raster_triangle(
     row0: u32,
     sample_width: u32,
 ) {
-    raster_triangle_with(
-        RasterKernel::current(),
-        tri,
-        triangle_id,
-        band,
-        row0,
-        sample_width,
-    );
-}
-
-/// [`raster_triangle`] with the given kernel (the tests run every width).
-pub fn raster_triangle_with(
-    kernel: RasterKernel,
-    tri: &TriangleSetup,
-    triangle_id: u32,
-    band: &mut [u64],
-    row0: u32,
-    sample_width: u32,
-) {
-    match kernel {
-        RasterKernel::Scalar => {
-            raster_triangle_above(tri, triangle_id, band, row0, sample_width, |_, _| true);
-        }
-        _ => blocks::raster(
-            kernel,
-            tri,
-            triangle_id,
-            band,
-            row0,
-            sample_width,
-            Bound::All,
-        ),
-    }
+    raster_triangle_above(tri, triangle_id, band, row0, sample_width, |_, _| true);
 }
 
 /// [`raster_triangle`] for a depth-peeling layer (spec: "Alpha"): only keys at or above
@@ -509,43 +469,9 @@ pub fn raster_layer(
     row0: u32,
     sample_width: u32,
 ) {
-    raster_layer_with(
-        RasterKernel::current(),
-        tri,
-        triangle_id,
-        band,
-        lower,
-        row0,
-        sample_width,
-    );
-}
-
-/// [`raster_layer`] with the given kernel (the tests run every width).
-pub fn raster_layer_with(
-    kernel: RasterKernel,
-    tri: &TriangleSetup,
-    triangle_id: u32,
-    band: &mut [u64],
-    lower: &[u64],
-    row0: u32,
-    sample_width: u32,
-) {
-    match kernel {
-        RasterKernel::Scalar => {
-            raster_triangle_above(tri, triangle_id, band, row0, sample_width, |at, key| {
-                key >= lower[at]
-            });
-        }
-        _ => blocks::raster(
-            kernel,
-            tri,
-            triangle_id,
-            band,
-            row0,
-            sample_width,
-            Bound::Lower(lower),
-        ),
-    }
+    raster_triangle_above(tri, triangle_id, band, row0, sample_width, |at, key| {
+        key >= lower[at]
+    });
 }
 
 /// The raster loop, keeping a key at band index `at` only where `keep(at, key)`: always for
@@ -571,14 +497,7 @@ fn raster_triangle_above(
     ];
     if tri.bounds.x1 - tri.bounds.x0 + 1 < RUN_MIN_WIDTH {
         // A narrow box: the per-sample test, edge weights stepped along the row, costs
-        // less than finding the run (five divisions a row). The row's covered samples are
-        // one run: its first sample's quotients are divided, the next ones stepped, and
-        // the row ends with the run.
-        let [z0, z1, z2] = tri.v.map(|s| i64::from(s.z));
-        let (dz1, dz2) = (z1 - z0, z2 - z0);
-        // The quotient steps, computed at the first covered sample (tiny triangles may
-        // cover none).
-        let mut steps: Option<(FloorStep, FloorStep)> = None;
+        // less than finding the run (five divisions a row).
         for j in y_start..=y_end {
             let row_start = ((j - row0) * sample_width) as usize;
             let row =
@@ -586,32 +505,12 @@ fn raster_triangle_above(
             let (px, py) = sample_center(tri.bounds.x0, j);
             let mut w = edge_weights(tri, px, py);
             let at0 = row_start + tri.bounds.x0 as usize;
-            let mut run: Option<(FloorQuotient, FloorQuotient)> = None;
             for (at, slot) in (at0..).zip(row) {
                 if covers(tri, w) {
-                    // Covered: w1, w2 ∈ [0, A], so `<< 16` fits and floor is the rule's `/`.
-                    let (b1, b2) = run.get_or_insert_with(|| {
-                        (
-                            FloorQuotient::new(w[1] << BARYCENTRIC_BITS, tri.area),
-                            FloorQuotient::new(w[2] << BARYCENTRIC_BITS, tri.area),
-                        )
-                    });
-                    let z = z0 + ((b1.q * dz1 + b2.q * dz2) >> BARYCENTRIC_BITS);
-                    let depth = z.clamp(0, i64::from(DEPTH_MAX)) as u32;
-                    let key = visibility_key(depth, triangle_id);
-                    if key < *slot && keep(at, key) {
-                        *slot = key;
+                    let key = visibility_key(sample_depth(tri, w), triangle_id);
+                    if keep(at, key) {
+                        *slot = (*slot).min(key);
                     }
-                    let (s1, s2) = *steps.get_or_insert_with(|| {
-                        (
-                            FloorStep::new(step[1] << BARYCENTRIC_BITS, tri.area),
-                            FloorStep::new(step[2] << BARYCENTRIC_BITS, tri.area),
-                        )
-                    });
-                    b1.advance(s1, tri.area);
-                    b2.advance(s2, tri.area);
-                } else if run.is_some() {
-                    break;
                 }
                 w[0] += step[0];
                 w[1] += step[1];
@@ -655,7 +554,7 @@ fn raster_triangle_above(
 
 /// The rows `(first, last)` of the triangle's box inside a band of `band_len` samples
 /// starting at row `row0` of a `sample_width`-wide buffer, or `None` when they do not meet.
-pub(super) fn band_rows(
+fn band_rows(
     tri: &TriangleSetup,
     band_len: usize,
     row0: u32,
@@ -719,13 +618,13 @@ pub fn covered_run(w: [i64; 3], step: [i64; 3], least: [i64; 3], len: i64) -> Op
 /// The step of a floor quotient `floor(N / A)` when `N` grows by a constant: its quotient
 /// and remainder by `A` (`A > 0`).
 #[derive(Clone, Copy, Debug)]
-pub(super) struct FloorStep {
-    pub(super) q: i64,
-    pub(super) r: i64,
+struct FloorStep {
+    q: i64,
+    r: i64,
 }
 
 impl FloorStep {
-    pub(super) fn new(step: i64, area: i64) -> Self {
+    fn new(step: i64, area: i64) -> Self {
         Self {
             q: step.div_euclid(area),
             r: step.rem_euclid(area),
