@@ -147,6 +147,14 @@ pub enum AuthoringError {
         /// The width it had to fit.
         bits: u32,
     },
+    /// `EXT_mesh_gpu_instancing` asked of a node without a mesh, or with no instance.
+    #[error("node {node}: EXT_mesh_gpu_instancing {reason}")]
+    Instancing {
+        /// The node.
+        node: usize,
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// No scene was set, so a reader would show nothing.
     #[error("no scene set")]
     NoScene,

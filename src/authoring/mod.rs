@@ -171,6 +171,8 @@ pub struct ChannelSpec<'a> {
 #[serde(rename_all = "camelCase")]
 struct DocJson<'a> {
     asset: AssetJson,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    extensions_used: &'a [&'static str],
     scene: usize,
     scenes: [&'a SceneJson; 1],
     nodes: &'a [NodeJson],
@@ -214,6 +216,27 @@ struct NodeJson {
     rotation: Option<[f32; 4]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     scale: Option<[f32; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    extensions: Option<NodeExtensionsJson>,
+}
+
+#[derive(Serialize)]
+struct NodeExtensionsJson {
+    #[serde(rename = "EXT_mesh_gpu_instancing")]
+    gpu_instancing: InstancingJson,
+}
+
+#[derive(Serialize)]
+struct InstancingJson {
+    attributes: InstancingAttributesJson,
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "UPPERCASE")]
+struct InstancingAttributesJson {
+    translation: usize,
+    rotation: usize,
+    scale: usize,
 }
 
 #[derive(Serialize)]
@@ -360,6 +383,7 @@ impl GltfBuilder {
             translation: (trs.translation != Vec3::ZERO).then(|| trs.translation.to_array()),
             rotation: (rotation != Quat::IDENTITY).then(|| rotation.to_array()),
             scale: (trs.scale != Vec3::ONE).then(|| trs.scale.to_array()),
+            extensions: None,
         });
         self.parents.push(None);
         Ok(self.nodes.len() - 1)
@@ -406,6 +430,70 @@ impl GltfBuilder {
         }
         self.nodes[node].mesh = Some(mesh);
         self.nodes[node].skin = skin;
+        Ok(())
+    }
+
+    /// Draws the node's mesh once per instance with `EXT_mesh_gpu_instancing`: each
+    /// instance's transform (applied before the node's world transform, as the extension
+    /// says) is written as `TRANSLATION`, `ROTATION` and `SCALE` accessors, and the file
+    /// lists the extension in `extensionsUsed`. Call after [`GltfBuilder::set_mesh`];
+    /// calling again replaces the instances.
+    pub fn set_gpu_instances(
+        &mut self,
+        node: usize,
+        instances: &[Trs],
+    ) -> Result<(), AuthoringError> {
+        self.check_node(node)?;
+        let refuse = |reason| AuthoringError::Instancing { node, reason };
+        if self.nodes[node].mesh.is_none() {
+            return Err(refuse("needs a mesh on the node"));
+        }
+        if instances.is_empty() {
+            return Err(refuse("needs at least one instance"));
+        }
+        let mut rotations = Vec::with_capacity(instances.len());
+        for (k, trs) in instances.iter().enumerate() {
+            let what = || format!("node {node} instance {k}");
+            check_finite(&trs.translation.to_array(), what)?;
+            check_finite(&trs.scale.to_array(), what)?;
+            rotations.push(unit_quat(trs.rotation, what)?);
+        }
+        let translations: Vec<Vec3> = instances.iter().map(|t| t.translation).collect();
+        let scales: Vec<Vec3> = instances.iter().map(|t| t.scale).collect();
+        let count = instances.len();
+        let translation = self.push_accessor(
+            &vec3_bytes(&translations),
+            None,
+            COMPONENT_F32,
+            count,
+            "VEC3",
+            None,
+        );
+        let rotation = self.push_accessor(
+            &floats_bytes(rotations.iter().flat_map(|q| q.to_array())),
+            None,
+            COMPONENT_F32,
+            count,
+            "VEC4",
+            None,
+        );
+        let scale = self.push_accessor(
+            &vec3_bytes(&scales),
+            None,
+            COMPONENT_F32,
+            count,
+            "VEC3",
+            None,
+        );
+        self.nodes[node].extensions = Some(NodeExtensionsJson {
+            gpu_instancing: InstancingJson {
+                attributes: InstancingAttributesJson {
+                    translation,
+                    rotation,
+                    scale,
+                },
+            },
+        });
         Ok(())
     }
 
@@ -680,6 +768,11 @@ impl GltfBuilder {
             asset: AssetJson {
                 version: "2.0",
                 generator: "rigblend authoring",
+            },
+            extensions_used: if self.nodes.iter().any(|n| n.extensions.is_some()) {
+                &["EXT_mesh_gpu_instancing"]
+            } else {
+                &[]
             },
             scene: 0,
             scenes: [scene],
