@@ -62,6 +62,7 @@ fn generated_rig(joints: usize, keys: usize) -> Rig {
             skin: None,
             camera: None,
             weights: None,
+            gpu_instances: Vec::new(),
         });
         if let Some(p) = parent {
             nodes[p].children.push(j);

@@ -321,6 +321,7 @@ fn synthetic_skin() -> (Rig, FramePose) {
         skin,
         camera: None,
         weights: None,
+        gpu_instances: Vec::new(),
     };
     let mut nodes = vec![node(Some(0), Some(0))];
     nodes.extend((0..support::JOINTS).map(|_| node(None, None)));

@@ -125,6 +125,7 @@ fn synthetic(rng: &mut Stream, joints: usize, vertices: usize) -> (Rig, FramePos
         skin,
         camera: None,
         weights: None,
+        gpu_instances: Vec::new(),
     };
     let mut nodes = vec![node(Some(0), Some(0), vec![]), node(Some(1), None, vec![])];
     for _ in 0..joints {

@@ -23,6 +23,7 @@ fn node(name: &str, parent: Option<usize>, rest: Trs) -> Node {
         skin: None,
         camera: None,
         weights: None,
+        gpu_instances: Vec::new(),
     }
 }
 

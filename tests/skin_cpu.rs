@@ -425,6 +425,7 @@ fn scene_rig() -> (Rig, FramePose) {
         skin,
         camera: None,
         weights: None,
+        gpu_instances: Vec::new(),
     };
     let rig = Rig {
         nodes: vec![

@@ -193,6 +193,9 @@ typedef struct RbInstanceInfo {
   size_t vertex_count;
   // 1 when the primitive has normals, else 0.
   uint32_t has_normals;
+  // The `EXT_mesh_gpu_instancing` copy of a skinned mesh this instance is (0, 1, ...),
+  // or -1 for a primitive drawn once.
+  int64_t copy;
 } RbInstanceInfo;
 
 // One clip of a request and its weight.

@@ -523,7 +523,9 @@ impl EvaluatorHandle {
     /// `normals`. Returns whether normals were written.
     ///
     /// The rules are [`rigblend::skin::ScenePoser`]'s: a skinned instance by its skin's
-    /// palette, an unskinned one by its node's world matrix, morph weights from the pose.
+    /// palette, an unskinned one by its node's world matrix, morph weights from the pose;
+    /// an `EXT_mesh_gpu_instancing` copy of a skinned primitive is then moved by its
+    /// [`Instance::copy_matrix`](rigblend::scene::Instance::copy_matrix).
     pub fn skin_primitive(
         &mut self,
         instance: usize,
@@ -585,7 +587,10 @@ impl EvaluatorHandle {
                 palette: &frame.palettes[skin],
                 method,
             },
-            _ => Deform::Matrix(frame.world[inst.node]),
+            _ => Deform::Matrix(
+                inst.vertex_matrix(&frame.world)
+                    .unwrap_or(frame.world[inst.node]),
+            ),
         };
         out_positions.resize(count, Vec3::ZERO);
         out_normals.resize(if prim.normals.is_some() { count } else { 0 }, Vec3::ZERO);
@@ -601,6 +606,26 @@ impl EvaluatorHandle {
             out_normals: prim.normals.as_ref().map(|_| &mut out_normals[..]),
         }
         .run()
+        .and_then(|()| {
+            // An EXT_mesh_gpu_instancing copy of a skinned primitive: the skinned result
+            // moved by the copy's matrix, as ScenePoser does.
+            let Some(copy) = inst.copy_matrix(&frame.world) else {
+                return Ok(());
+            };
+            let skinned = (out_positions.clone(), out_normals.clone());
+            SkinJob {
+                out_tangents: None,
+                tangents: None,
+                positions: &skinned.0,
+                normals: prim.normals.as_ref().map(|_| &skinned.1[..]),
+                targets: &[],
+                morph_weights: &[],
+                deform: Deform::Matrix(copy),
+                out_positions,
+                out_normals: prim.normals.as_ref().map(|_| &mut out_normals[..]),
+            }
+            .run()
+        })
         .map_err(|e| skin_err(&e));
         if result.is_ok() {
             for (v, dst) in out_positions.iter().zip(positions.chunks_exact_mut(3)) {

@@ -118,6 +118,9 @@ pub struct RbInstanceInfo {
     pub vertex_count: usize,
     /// 1 when the primitive has normals, else 0.
     pub has_normals: u32,
+    /// The `EXT_mesh_gpu_instancing` copy of a skinned mesh this instance is (0, 1, ...),
+    /// or -1 for a primitive drawn once.
+    pub copy: i64,
 }
 
 thread_local! {
@@ -443,6 +446,7 @@ pub extern "C" fn rb_rig_instance(
             skin: inst.skin.map_or(-1, |s| s as i64),
             vertex_count: prim.positions.len(),
             has_normals: u32::from(prim.normals.is_some()),
+            copy: inst.copy.map_or(-1, |(k, _)| k as i64),
         };
         Ok(())
     })

@@ -265,7 +265,8 @@ impl Rig {
     }
 
     /// The mesh instances of the default scene, what `skin(instance=...)` indexes: dicts
-    /// with node, mesh, primitive, skin (or None), vertices, has_normals.
+    /// with node, mesh, primitive, skin (or None), vertices, has_normals, copy (the
+    /// EXT_mesh_gpu_instancing copy of a skinned mesh, or None).
     #[getter]
     fn meshes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let rig = &self.handle.rig;
@@ -280,6 +281,7 @@ impl Rig {
             d.set_item("skin", inst.skin)?;
             d.set_item("vertices", prim.positions.len())?;
             d.set_item("has_normals", prim.normals.is_some())?;
+            d.set_item("copy", inst.copy.map(|(k, _)| k))?;
             list.append(d)?;
         }
         Ok(list)

@@ -20,6 +20,7 @@
 //!     nodes: vec![Node {
 //!         name: None, gltf_index: 0, parent: None, children: vec![], rest: Trs::IDENTITY,
 //!         rest_matrix: None, mesh: None, skin: None, camera: None, weights: None,
+//!         gpu_instances: vec![],
 //!     }],
 //!     clips: vec![Clip {
 //!         name: Some("turn".into()),

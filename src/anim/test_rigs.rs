@@ -17,6 +17,7 @@ pub fn node(parent: Option<usize>, rest: Trs) -> Node {
         skin: None,
         camera: None,
         weights: None,
+        gpu_instances: Vec::new(),
     }
 }
 

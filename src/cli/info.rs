@@ -87,6 +87,15 @@ struct NodeInfo {
     mesh: Option<usize>,
     skin: Option<usize>,
     camera: Option<usize>,
+    /// `EXT_mesh_gpu_instancing` copies of a skinned mesh (unskinned instances are child
+    /// nodes); absent when the node has none.
+    #[serde(skip_serializing_if = "is_zero")]
+    gpu_instances: usize,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 #[derive(Serialize)]
@@ -195,6 +204,7 @@ fn describe(file: String, rig: &Rig, warnings: Vec<String>) -> Info {
             mesh: n.mesh,
             skin: n.skin,
             camera: n.camera,
+            gpu_instances: n.gpu_instances.len(),
         })
         .collect();
     nodes.sort_by_key(|n| n.index);

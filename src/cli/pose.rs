@@ -31,6 +31,7 @@
 //!      "mesh": 0,                    glTF-order mesh index (rigblend keeps file order)
 //!      "primitive": 0,               primitive index within the mesh
 //!      "skinned": true,              skinned (else moved by the node's world matrix)
+//!      "copy": 2,                    only on EXT_mesh_gpu_instancing copies of a skinned mesh
 //!      "positions": [[x, y, z], ...]}  world space, after morph targets and skinning
 //!   ]
 //! }
@@ -114,6 +115,9 @@ struct MeshOut {
     mesh: usize,
     primitive: usize,
     skinned: bool,
+    /// The `EXT_mesh_gpu_instancing` copy, when the node instances its mesh.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    copy: Option<usize>,
     positions: Vec<[f32; 3]>,
 }
 
@@ -229,6 +233,7 @@ fn pose_doc<'r>(
                     mesh: p.mesh,
                     primitive: p.primitive,
                     skinned: p.skinned,
+                    copy: p.copy,
                     positions: p.positions.iter().map(|v| v.to_array()).collect(),
                 })
                 .collect(),
@@ -281,10 +286,11 @@ fn write_doc(out: &mut impl Write, doc: &PoseOut, json: bool) -> anyhow::Result<
         for m in meshes {
             writeln!(
                 out,
-                "node {} mesh {} primitive {}: {} vertices{}",
+                "node {} mesh {} primitive {}{}: {} vertices{}",
                 m.node,
                 m.mesh,
                 m.primitive,
+                m.copy.map(|k| format!(" copy {k}")).unwrap_or_default(),
                 m.positions.len(),
                 if m.skinned { " (skinned)" } else { "" }
             )?;

@@ -290,15 +290,6 @@ pub enum ImportWarning {
         /// Camera index.
         camera: usize,
     },
-    /// `EXT_mesh_gpu_instancing` on a node whose mesh is skinned: a skinned mesh ignores its
-    /// node's transform, so the instance transforms have no defined place; the mesh is drawn
-    /// once, as without the extension.
-    SkinnedInstancingIgnored {
-        /// Node index (file numbering).
-        node: usize,
-        /// Instances the extension asked for.
-        instances: usize,
-    },
 }
 
 /// A material property that rigblend reads or could read but does not render. Each one a
@@ -380,7 +371,6 @@ impl ImportWarning {
             Self::PrimitiveNotDrawn { .. } => "primitive_not_drawn",
             Self::MaterialFeatureIgnored { .. } => "material_feature_ignored",
             Self::CameraWithoutNode { .. } => "camera_without_node",
-            Self::SkinnedInstancingIgnored { .. } => "skinned_instancing_ignored",
         }
     }
 }
@@ -403,7 +393,10 @@ impl fmt::Display for ImportWarning {
                 write!(f, "/images/{image}: texture dropped: {reason}")
             }
             Self::UnsupportedExtension { name } => {
-                write!(f, "extension {name} is not supported: what it adds is ignored")
+                write!(
+                    f,
+                    "extension {name} is not supported: what it adds is ignored"
+                )
             }
             Self::PrimitiveNotDrawn {
                 mesh,
@@ -417,12 +410,11 @@ impl fmt::Display for ImportWarning {
                 write!(f, "/materials/{material}: {feature} is not rendered")
             }
             Self::CameraWithoutNode { camera } => {
-                write!(f, "/cameras/{camera}: no node carries it, so it cannot be used")
+                write!(
+                    f,
+                    "/cameras/{camera}: no node carries it, so it cannot be used"
+                )
             }
-            Self::SkinnedInstancingIgnored { node, instances } => write!(
-                f,
-                "/nodes/{node}: EXT_mesh_gpu_instancing on a skinned mesh is not supported: 1 of {instances} instances drawn"
-            ),
         }
     }
 }

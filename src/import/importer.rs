@@ -57,6 +57,7 @@ impl<'a> Importer<'a> {
                 skin: n.skin().map(|s| s.index()),
                 camera: n.camera().map(|c| c.index()),
                 weights,
+                gpu_instances: Vec::new(),
             });
         }
 
@@ -115,8 +116,10 @@ impl<'a> Importer<'a> {
     /// the instancing node whose rest transform is the instance's TRS (appended after the
     /// file's nodes, named `<node>#<k>`, with the file index of the instancing node), and the
     /// instancing node keeps no mesh. A child's world matrix is the node's times the
-    /// instance's, which is the extension's rule. Skinned meshes are drawn once, with a
-    /// warning ([`ImportWarning::SkinnedInstancingIgnored`]).
+    /// instance's, which is the extension's rule. A node whose mesh is skinned keeps its
+    /// mesh and gets the instance matrices as [`Node::gpu_instances`]: each copy is the
+    /// skinned result moved by the instance transform in the node's frame (the rule and
+    /// why: [`crate::scene::Instance`]'s module docs).
     fn expand_instancing(
         &mut self,
         nodes: &mut Vec<Node>,
@@ -169,13 +172,6 @@ impl<'a> Importer<'a> {
                 && meshes
                     .get(mesh)
                     .is_some_and(|m| m.primitives.iter().any(|p| p.influences.is_some()));
-            if skinned {
-                self.warnings.push(ImportWarning::SkinnedInstancingIgnored {
-                    node: file_node,
-                    instances: count,
-                });
-                continue;
-            }
             let [t, q, s] = &columns;
             let base_name = nodes[r]
                 .name
@@ -198,6 +194,16 @@ impl<'a> Importer<'a> {
                     }
                     None => Quat::IDENTITY,
                 };
+                if skinned {
+                    nodes[r]
+                        .gpu_instances
+                        .push(Mat4::from_scale_rotation_translation(
+                            scale,
+                            rotation,
+                            translation,
+                        ));
+                    continue;
+                }
                 let child = nodes.len();
                 nodes.push(Node {
                     name: Some(format!("{base_name}#{i}")),
@@ -214,10 +220,14 @@ impl<'a> Importer<'a> {
                     skin: None,
                     camera: None,
                     weights: nodes[r].weights.clone(),
+                    gpu_instances: Vec::new(),
                 });
                 nodes[r].children.push(child);
             }
-            nodes[r].mesh = None;
+            // No copy at all draws nothing, skinned or not.
+            if !skinned || count == 0 {
+                nodes[r].mesh = None;
+            }
         }
         self.prepared.instancing = instancing;
         Ok(())

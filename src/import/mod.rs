@@ -53,8 +53,10 @@
 //!   each an [`ImportWarning`].
 //! - `EXT_mesh_gpu_instancing`: each instance of an unskinned mesh becomes a child node of
 //!   the instancing node (rest transform = the instance's TRS, name `<node>#<k>`, appended
-//!   after the file's nodes with the instancing node's file index); a skinned mesh is drawn
-//!   once, with a warning.
+//!   after the file's nodes with the instancing node's file index); a node whose mesh is
+//!   skinned keeps its mesh and the instance matrices ([`crate::scene::Node::gpu_instances`]),
+//!   and each copy is the skinned result moved by its instance transform in the node's
+//!   frame ([`crate::scene::Instance`]).
 //! - `KHR_mesh_quantization`: when the file uses it, positions and texture coordinates may
 //!   be any 8/16-bit integer (normalised or not), morph position deltas signed ones, normals
 //!   and normal deltas normalised signed ones.

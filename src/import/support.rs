@@ -15,7 +15,8 @@ use serde_json::Value;
 /// glTF extensions rigblend implements; any other one a file uses is a warning, and any
 /// other one it requires an error.
 pub const SUPPORTED_EXTENSIONS: &[&str] = &[
-    // Instance transforms per node (unskinned meshes; see ImportWarning::SkinnedInstancingIgnored).
+    // Instance transforms per node: child nodes for unskinned meshes, Node::gpu_instances
+    // (copies of the skinned result) for skinned ones.
     "EXT_mesh_gpu_instancing",
     // Integer and normalised integer vertex attributes.
     "KHR_mesh_quantization",
@@ -462,15 +463,46 @@ mod tests {
         let (rig, warnings) = load_slice_with_warnings(&skinned, None).unwrap();
         assert_eq!(
             warnings,
-            [ImportWarning::SkinnedInstancingIgnored {
-                node: 0,
-                instances: 2
-            }],
-            "a skinned instanced mesh is drawn once, and says so"
+            [],
+            "a skinned instanced mesh is drawn per instance"
+        );
+        // The node keeps its mesh and skin, and one matrix per instance; no child nodes.
+        let n = rig.nodes.iter().position(|n| n.gltf_index == 0).unwrap();
+        assert_eq!(
+            rig.nodes.len(),
+            2,
+            "no node added for a skinned mesh's instances"
+        );
+        assert!(rig.nodes[n].mesh.is_some() && rig.nodes[n].skin.is_some());
+        assert_eq!(
+            rig.nodes[n].gpu_instances,
+            [
+                Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0)),
+                Mat4::from_translation(Vec3::new(4.0, 5.0, 6.0))
+            ]
         );
         let instances = rig.instances().unwrap();
-        assert_eq!(instances.len(), 1);
-        assert!(instances[0].is_skinned());
+        assert_eq!(instances.len(), 2, "one instance per copy");
+        for (k, inst) in instances.iter().enumerate() {
+            assert!(inst.is_skinned());
+            assert_eq!(inst.copy.map(|(c, _)| c), Some(k));
+            assert_eq!(
+                inst.copy.map(|(_, m)| m),
+                Some(rig.nodes[n].gpu_instances[k])
+            );
+        }
+        let zero_length = instanced(
+            &[0u8; 32],
+            r#",{"bufferView":1,"componentType":5126,"count":2,"type":"VEC4"}"#,
+            r#""ROTATION":1"#,
+            true,
+        );
+        let err = load_slice(&zero_length, None).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("ROTATION of instance 0 has zero length"),
+            "malformed data on a skinned mesh stays an error: {err}"
+        );
     }
 
     #[test]

@@ -1,15 +1,40 @@
 //! The instance list: every mesh primitive a scene draws, in one order, with the rules that
 //! decide how it is deformed and wound. The CPU poser ([`crate::skin::ScenePoser`]), the GPU
 //! skinner and the draw-item builders all take their instances from [`Rig::instances`], so
-//! "is this primitive skinned, which morph weights does it use, is its winding flipped" is
-//! decided here and nowhere else.
+//! "is this primitive skinned, which morph weights does it use, is its winding flipped,
+//! which `EXT_mesh_gpu_instancing` copy is it" is decided here and nowhere else.
+//!
+//! # Instanced copies of skinned meshes
+//!
+//! `EXT_mesh_gpu_instancing` gives a node per-instance `TRANSLATION`, `ROTATION` and
+//! `SCALE` and places each copy at `NodeWorldXform · InstanceXform · VertexPosition`
+//! (the extension's "Transformation Order", column vectors); the non-instanced mesh is not
+//! drawn. For an unskinned mesh the importer expands the copies into child nodes, which is
+//! that rule as it stands. For a skinned mesh glTF ignores the node's transform (the joint
+//! matrices put the vertices in world space), so rigblend reads the rule with the skinned
+//! vertex expressed in the node's frame, `VertexPosition = NodeWorldXform⁻¹ · skinned`,
+//! which is what the Khronos sample viewer draws (its joint matrices are relative to the
+//! mesh node, and the node's world matrix and the instance matrix follow in the vertex
+//! shader):
+//!
+//! ```text
+//! copyₖ = W · Iₖ · W⁻¹ · skinned        W: the node's world matrix this frame
+//!                                      Iₖ: instance k's T · R · S
+//! ```
+//!
+//! With the node at the origin (`W = I`) a copy is `Iₖ · skinned`. A node whose world
+//! matrix is not invertible (a zero scale) uses `Iₖ · skinned`. The primitive is skinned
+//! once per frame and each copy is that result moved by its [`Instance::copy_matrix`]
+//! (a skinned copy's winding flips when that matrix mirrors). An unskinned primitive of
+//! the same mesh is moved by `W · Iₖ`.
 
 use glam::{Mat3, Mat4};
 
 use super::{Rig, SceneError};
 
-/// One primitive of one mesh placed by one node of the default scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One primitive of one mesh placed by one node of the default scene (one copy of it, when
+/// the node carries [`Node::gpu_instances`](super::Node::gpu_instances)).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Instance {
     /// The node instancing the mesh.
     pub node: usize,
@@ -21,6 +46,11 @@ pub struct Instance {
     /// influences. `None`: the primitive moves with its node's world matrix (a skinned
     /// primitive ignores its node's transform, as glTF requires).
     pub skin: Option<usize>,
+    /// `EXT_mesh_gpu_instancing` copy `k` of a node with
+    /// [`gpu_instances`](super::Node::gpu_instances), and that instance's transform
+    /// (`T · R · S`); `None` for a primitive drawn once. Copies of one primitive are
+    /// consecutive in the instance list, in the file's instance order.
+    pub copy: Option<(usize, Mat4)>,
 }
 
 impl Instance {
@@ -31,16 +61,68 @@ impl Instance {
         self.skin.is_some()
     }
 
+    /// An instance drawn once (no `EXT_mesh_gpu_instancing` copy).
+    #[must_use]
+    pub fn new(node: usize, mesh: usize, primitive: usize, skin: Option<usize>) -> Self {
+        Self {
+            node,
+            mesh,
+            primitive,
+            skin,
+            copy: None,
+        }
+    }
+
+    /// The matrix that moves an unskinned instance's vertices in a frame with these node
+    /// world matrices: its node's world matrix, times the instance transform for a copy
+    /// (`W · Iₖ`, the extension's rule). `None` for a skinned instance or a node missing
+    /// from `world`.
+    #[must_use]
+    pub fn vertex_matrix(&self, world: &[Mat4]) -> Option<Mat4> {
+        if self.is_skinned() {
+            return None;
+        }
+        let w = *world.get(self.node)?;
+        Some(match self.copy {
+            Some((_, i)) => w * i,
+            None => w,
+        })
+    }
+
+    /// The matrix that moves a skinned copy's vertices after skinning (see the module
+    /// docs): `W · Iₖ · W⁻¹` with `W` its node's world matrix in `world`, or `Iₖ` when `W`
+    /// is not invertible or the node is missing from `world`. `None` for an instance that
+    /// is not a skinned copy.
+    #[must_use]
+    pub fn copy_matrix(&self, world: &[Mat4]) -> Option<Mat4> {
+        let (_, i) = self.copy.filter(|_| self.is_skinned())?;
+        let Some(&w) = world.get(self.node) else {
+            return Some(i);
+        };
+        let det = w.determinant();
+        if det == 0.0 || !det.is_finite() {
+            return Some(i);
+        }
+        let inverse = w.inverse();
+        if !inverse.is_finite() {
+            return Some(i);
+        }
+        Some(w * i * inverse)
+    }
+
     /// Whether the primitive's triangles must be wound the other way in a frame with these
-    /// node world matrices: an unskinned instance whose node's world matrix mirrors
-    /// (negative determinant). Skinned instances never flip (their node transform is
-    /// ignored), nor does a node missing from `world`.
+    /// node world matrices: the matrix that places it mirrors (negative determinant). For
+    /// an unskinned instance that is [`Instance::vertex_matrix`]; a skinned one is placed
+    /// by its joints and never flips, except a copy whose [`Instance::copy_matrix`]
+    /// mirrors. A node missing from `world` does not flip.
     #[must_use]
     pub fn flip_winding(&self, world: &[Mat4]) -> bool {
-        !self.is_skinned()
-            && world
-                .get(self.node)
-                .is_some_and(|w| Mat3::from_mat4(*w).determinant() < 0.0)
+        let placing = if self.is_skinned() {
+            self.copy_matrix(world).filter(|_| world.len() > self.node)
+        } else {
+            self.vertex_matrix(world)
+        };
+        placing.is_some_and(|m| Mat3::from_mat4(m).determinant() < 0.0)
     }
 
     /// The morph weights the instance uses in a frame whose per-node morph weights are
@@ -109,7 +191,8 @@ impl Instance {
 
 impl Rig {
     /// The instance list of the default scene: one [`Instance`] per primitive of every mesh
-    /// instanced by a node of the scene, in rig node order, then primitive order. Nodes are
+    /// instanced by a node of the scene, in rig node order, then primitive order, then (for
+    /// a node with [`gpu_instances`](super::Node::gpu_instances)) copy order. Nodes are
     /// those of [`Rig::default_scene_membership`].
     ///
     /// # Errors
@@ -131,12 +214,15 @@ impl Rig {
             };
             for (primitive, p) in m.primitives.iter().enumerate() {
                 let skin = n.skin.filter(|_| p.influences.is_some());
-                instances.push(Instance {
-                    node,
-                    mesh,
-                    primitive,
-                    skin,
-                });
+                let once = Instance::new(node, mesh, primitive, skin);
+                if n.gpu_instances.is_empty() {
+                    instances.push(once);
+                } else {
+                    instances.extend(n.gpu_instances.iter().enumerate().map(|(k, &i)| Instance {
+                        copy: Some((k, i)),
+                        ..once
+                    }));
+                }
             }
         }
         Ok(instances)
@@ -218,6 +304,70 @@ mod tests {
 
         assert!(got[0].check(&rig).is_ok());
         assert!(got[0].check(&Rig::default()).is_err());
+    }
+
+    #[test]
+    fn gpu_instances_make_one_instance_per_copy_placed_in_the_nodes_frame() {
+        let copies = vec![
+            Mat4::from_translation(Vec3::new(3.0, 0.0, 0.0)),
+            Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+        ];
+        let rig = Rig {
+            nodes: vec![Node {
+                gpu_instances: copies.clone(),
+                ..node(Some(0), Some(0), vec![])
+            }],
+            meshes: vec![Mesh {
+                // A skinned primitive and an unskinned one in the same mesh.
+                primitives: vec![primitive(true, 0), primitive(false, 0)],
+                ..Mesh::default()
+            }],
+            ..Rig::default()
+        };
+        let got = rig.instances().unwrap();
+        let summary: Vec<_> = got
+            .iter()
+            .map(|i| (i.primitive, i.skin, i.copy.map(|(k, _)| k)))
+            .collect();
+        // Primitive order, then copy order; the skin still only where there are influences.
+        assert_eq!(
+            summary,
+            [
+                (0, Some(0), Some(0)),
+                (0, Some(0), Some(1)),
+                (1, None, Some(0)),
+                (1, None, Some(1))
+            ]
+        );
+        assert_eq!(got[1].copy.map(|(_, m)| m), Some(copies[1]));
+
+        // The node turned a quarter about Z and moved: a copy's offset turns with it, and
+        // the skinned result is moved in the node's frame (W · I · W⁻¹).
+        let w = Mat4::from_translation(Vec3::new(10.0, 0.0, 0.0))
+            * Mat4::from_rotation_z(std::f32::consts::FRAC_PI_2);
+        let m = got[0].copy_matrix(&[w]).unwrap();
+        assert!(
+            m.transform_point3(Vec3::ZERO)
+                .abs_diff_eq(Vec3::new(0.0, 3.0, 0.0), 1e-5),
+            "{m}"
+        );
+        assert!(m.abs_diff_eq(w * copies[0] * w.inverse(), 1e-6));
+        // At the origin the copy matrix is the instance transform.
+        assert_eq!(got[0].copy_matrix(&[Mat4::IDENTITY]), Some(copies[0]));
+        // A node that cannot be inverted: the instance transform alone.
+        assert_eq!(got[0].copy_matrix(&[Mat4::ZERO]), Some(copies[0]));
+        // The unskinned primitive follows the extension's rule as written: W · I.
+        assert_eq!(got[2].copy_matrix(&[w]), None);
+        assert_eq!(got[2].vertex_matrix(&[w]), Some(w * copies[0]));
+        assert_eq!(got[0].vertex_matrix(&[w]), None);
+
+        // Winding: only the mirroring copy flips, skinned or not, whatever W is.
+        let flips: Vec<_> = got.iter().map(|i| i.flip_winding(&[w])).collect();
+        assert_eq!(flips, [false, true, false, true]);
+        assert!(
+            !got[1].flip_winding(&[]),
+            "a node missing from the frame never flips"
+        );
     }
 
     #[test]

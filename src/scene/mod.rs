@@ -73,6 +73,12 @@ pub struct Node {
     pub camera: Option<usize>,
     /// Morph weights of this node's instance of its mesh, overriding the mesh defaults.
     pub weights: Option<Vec<f32>>,
+    /// `EXT_mesh_gpu_instancing` on a node whose mesh is skinned: one instance transform
+    /// (`T · R · S`) per copy, each drawn in the node's frame (see
+    /// [`Instance::copy_matrix`](crate::scene::Instance::copy_matrix)). Empty when the
+    /// node is not instanced; the importer expands instances of unskinned meshes into
+    /// child nodes instead, so this is set only where a skin is involved.
+    pub gpu_instances: Vec<Mat4>,
 }
 
 /// A scene: a set of root nodes.

@@ -12,6 +12,15 @@
 //! Unskinned instances get their node's world matrix as a one-entry palette, applied with
 //! the same formulas as LBS with a single influence of weight 1 (what the CPU does too).
 //!
+//! `EXT_mesh_gpu_instancing` copies of a skinned primitive ([`Instance::copy`]) are skinned
+//! once: a hidden base entry skins the primitive into its own buffer (not among
+//! [`GpuSkinner::outputs`]), and each copy is one more dispatch of the same shader that
+//! reads the base's output as its input vertices and moves them by the copy's
+//! [`Instance::copy_matrix`] as a one-entry palette, the unskinned path above; the CPU
+//! ([`crate::skin::ScenePoser`]) moves its skinned result by the same matrix with the same
+//! formulas. So every copy has its own output buffer, in instance order, like any other
+//! posed primitive.
+//!
 //! The shader's structs and constants are generated from the definitions below. Which WGSL
 //! function mirrors which CPU function of `src/skin/cpu.rs` (tagged `// mirrors:` in the
 //! shader; a test checks both lists):
@@ -28,6 +37,7 @@
 //! | `skin_main` | `morph_vertex`, `skin_vertex` |
 
 use bytemuck::{Pod, Zeroable};
+use glam::Mat4;
 use wgpu::util::DeviceExt;
 
 use crate::anim::FramePose;
@@ -177,6 +187,11 @@ struct GpuInstance {
     params: GpuParams,
     /// Morph weights used when the frame has none for the node.
     default_weights: Vec<f32>,
+    /// For a skinned copy: the index (in [`GpuSkinner::instances`]'s storage) of the hidden
+    /// base entry whose output it moves by its copy matrix.
+    copy_of: Option<usize>,
+    /// A base entry skinned for copies only: not a posed primitive, not in the outputs.
+    hidden: bool,
     params_buffer: wgpu::Buffer,
     output: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -192,6 +207,9 @@ struct GpuInstance {
 pub struct GpuSkinner {
     pipeline: wgpu::ComputePipeline,
     instances: Vec<GpuInstance>,
+    /// Indices into `instances` of the posed primitives, in instance-list order (every
+    /// entry but the hidden bases of instanced copies).
+    posed: Vec<usize>,
     /// Palette offset per skin used by some instance, and the skin's joint count.
     skin_slots: Vec<Option<(u32, usize)>>,
     palette_buffer: wgpu::Buffer,
@@ -244,6 +262,17 @@ fn buffer_with(
             contents: &padded,
             usage,
         }))
+}
+
+/// What an entry of the skinner's list is, while it is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Entry {
+    /// A posed primitive of the instance list, skinned or moved by its matrix.
+    Posed,
+    /// A skinned primitive with instanced copies, skinned once for them (hidden).
+    Base,
+    /// A copy: the last base's output moved by the copy's matrix.
+    Copy,
 }
 
 fn method_code(method: SkinningMethod) -> u32 {
@@ -317,7 +346,26 @@ impl GpuSkinner {
         let mut weight_len = 0u32;
         let mut instances = Vec::with_capacity(found.len());
         let mut pending = Vec::with_capacity(found.len());
-        for &instance in &found {
+        for &listed in &found {
+            // A skinned copy: its base (the primitive skinned once, hidden) comes first, at
+            // copy 0; the copy itself takes a one-entry palette and no morph weights.
+            let skinned_copy = listed.is_skinned() && listed.copy.is_some();
+            if skinned_copy && listed.copy.is_some_and(|(k, _)| k > 0) {
+                palette_len += 1;
+                pending.push((listed, palette_len - 1, weight_len, Entry::Copy));
+                continue;
+            }
+            let (instance, entry) = if skinned_copy {
+                (
+                    Instance {
+                        copy: None,
+                        ..listed
+                    },
+                    Entry::Base,
+                )
+            } else {
+                (listed, Entry::Posed)
+            };
             let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
             let palette_offset = match instance.skin {
                 Some(s) if s >= rig.skins.len() => {
@@ -345,7 +393,11 @@ impl GpuSkinner {
             };
             let weight_offset = weight_len;
             weight_len += prim.targets.len() as u32;
-            pending.push((instance, palette_offset, weight_offset));
+            pending.push((instance, palette_offset, weight_offset, entry));
+            if entry == Entry::Base {
+                palette_len += 1;
+                pending.push((listed, palette_len - 1, weight_len, Entry::Copy));
+            }
         }
         let palette_buffer = buffer_with(
             ctx,
@@ -362,18 +414,32 @@ impl GpuSkinner {
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         )?;
 
-        for (instance, palette_offset, weight_offset) in pending {
+        let mut base = None;
+        for (instance, palette_offset, weight_offset, entry) in pending {
             let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
-            let uploaded = Self::upload_instance(
-                ctx,
-                &layout,
-                rig,
-                instance,
-                palette_offset,
-                weight_offset,
-                &palette_buffer,
-                &weights_buffer,
-            )
+            let buffers = (&palette_buffer, &weights_buffer);
+            let uploaded = match (entry, base) {
+                (Entry::Copy, Some(b)) => Self::upload_copy(
+                    ctx,
+                    &layout,
+                    instance,
+                    (b, &instances[b]),
+                    palette_offset,
+                    buffers,
+                ),
+                _ => Self::upload_instance(
+                    ctx,
+                    &layout,
+                    rig,
+                    instance,
+                    (palette_offset, weight_offset),
+                    buffers,
+                )
+                .map(|mut u| {
+                    u.hidden = entry == Entry::Base;
+                    u
+                }),
+            }
             .map_err(|e| match e {
                 GpuError::Skin(source) => GpuError::Skin(SkinError::InPrimitive {
                     node: instance.node,
@@ -383,13 +449,20 @@ impl GpuSkinner {
                 }),
                 other => other,
             })?;
-            debug_assert_eq!(uploaded.target_count, prim.targets.len());
+            debug_assert!(entry == Entry::Copy || uploaded.target_count == prim.targets.len());
+            if entry == Entry::Base {
+                base = Some(instances.len());
+            }
             instances.push(uploaded);
         }
         ctx.check("creating the GPU skinner")?;
+        let posed = (0..instances.len())
+            .filter(|&i| !instances[i].hidden)
+            .collect();
         Ok(Self {
             pipeline,
             instances,
+            posed,
             skin_slots,
             palette_buffer,
             weights_buffer,
@@ -399,22 +472,20 @@ impl GpuSkinner {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn upload_instance(
         ctx: &GpuContext,
         layout: &wgpu::BindGroupLayout,
         rig: &Rig,
         instance: Instance,
-        palette_offset: u32,
-        weight_offset: u32,
-        palette_buffer: &wgpu::Buffer,
-        weights_buffer: &wgpu::Buffer,
+        (palette_offset, weight_offset): (u32, u32),
+        (palette_buffer, weights_buffer): (&wgpu::Buffer, &wgpu::Buffer),
     ) -> Result<GpuInstance, GpuError> {
         let Instance {
             node,
             mesh,
             primitive,
             skin,
+            ..
         } = instance;
         let prim = &rig.meshes[mesh].primitives[primitive];
         let n = prim.positions.len();
@@ -571,10 +642,115 @@ impl GpuSkinner {
             target_count: prim.targets.len(),
             params,
             default_weights: instance.default_morph_weights(rig).to_vec(),
+            copy_of: None,
+            hidden: false,
             params_buffer,
             output,
             bind_group,
             _inputs: vec![vertex_buffer, influence_buffer, delta_buffer],
+        })
+    }
+
+    /// A skinned copy: the base entry's output is its input, its one-entry palette at
+    /// `palette_offset` its copy matrix (written each frame), no influences and no morph
+    /// targets (the base applied both).
+    fn upload_copy(
+        ctx: &GpuContext,
+        layout: &wgpu::BindGroupLayout,
+        instance: Instance,
+        (base_index, base): (usize, &GpuInstance),
+        palette_offset: u32,
+        (palette_buffer, weights_buffer): (&wgpu::Buffer, &wgpu::Buffer),
+    ) -> Result<GpuInstance, GpuError> {
+        let Instance {
+            node,
+            mesh,
+            primitive,
+            ..
+        } = instance;
+        let copy = instance.copy.map_or(0, |(k, _)| k);
+        let label = |what: &str| {
+            format!(
+                "rigblend skin {what} (node {node} mesh {mesh} primitive {primitive} copy {copy})"
+            )
+        };
+        let storage = wgpu::BufferUsages::STORAGE;
+        let influence_buffer = buffer_with(ctx, &label("influences"), &[], 48, storage)?;
+        let delta_buffer = buffer_with(ctx, &label("morph deltas"), &[], 16, storage)?;
+        let n = base.vertex_count as usize;
+        let output_bytes = (n * std::mem::size_of::<SkinnedVertex>()).max(32) as u64;
+        ctx.check_storage_size(&label("output"), output_bytes)?;
+        let output = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&label("output")),
+            size: output_bytes,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::VERTEX
+                | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let params = GpuParams {
+            vertex_count: base.vertex_count,
+            target_count: 0,
+            influence_count: 0,
+            method: 0,
+            skinned: 0,
+            has_normals: base.params.has_normals,
+            palette_offset,
+            weight_offset: 0,
+        };
+        let params_buffer = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&label("params")),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            });
+        let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&label("bind group")),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: base.output.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: influence_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: delta_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: weights_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: palette_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: output.as_entire_binding(),
+                },
+            ],
+        });
+        Ok(GpuInstance {
+            instance,
+            vertex_count: base.vertex_count,
+            target_count: 0,
+            params,
+            default_weights: Vec::new(),
+            copy_of: Some(base_index),
+            hidden: false,
+            params_buffer,
+            output,
+            bind_group,
+            _inputs: vec![influence_buffer, delta_buffer],
         })
     }
 
@@ -605,6 +781,22 @@ impl GpuSkinner {
                 continue; // this instance's skin is already written
             }
             debug_assert_eq!(offset, next_offset);
+            let node_world = || {
+                frame
+                    .world
+                    .get(instance.node)
+                    .ok_or(SkinError::NodeOutOfFrame {
+                        node: instance.node,
+                        world_len: frame.world.len(),
+                    })
+            };
+            if gpu_instance.copy_of.is_some() {
+                node_world()?;
+                let copy = instance.copy_matrix(&frame.world).unwrap_or(Mat4::IDENTITY);
+                self.palette_staging.push(GpuPaletteEntry::of_matrix(&copy));
+                next_offset += 1;
+                continue;
+            }
             match instance.skin {
                 Some(s) => {
                     let Some((_, joints)) = self.skin_slots[s] else {
@@ -628,21 +820,20 @@ impl GpuSkinner {
                     next_offset += joints as u32;
                 }
                 None => {
-                    let world =
-                        frame
-                            .world
-                            .get(instance.node)
-                            .ok_or(SkinError::NodeOutOfFrame {
-                                node: instance.node,
-                                world_len: frame.world.len(),
-                            })?;
-                    self.palette_staging.push(GpuPaletteEntry::of_matrix(world));
+                    let world = *node_world()?;
+                    // The node's world matrix, times the instance transform for a copy.
+                    let moved = instance.vertex_matrix(&frame.world).unwrap_or(world);
+                    self.palette_staging
+                        .push(GpuPaletteEntry::of_matrix(&moved));
                     next_offset += 1;
                 }
             }
             debug_assert_eq!(self.palette_staging.len(), next_offset as usize);
         }
         for gpu_instance in &self.instances {
+            if gpu_instance.copy_of.is_some() {
+                continue; // its base applied the morph weights
+            }
             let instance = &gpu_instance.instance;
             let target_count = gpu_instance.target_count;
             let weights = instance.select_morph_weights(
@@ -714,18 +905,28 @@ impl GpuSkinner {
         ctx.check("skinning a frame")
     }
 
-    /// The instance list the skinner was built from ([`Rig::instances`]), in output order.
+    /// The instance list the skinner was built from ([`Rig::instances`]), in output order
+    /// (an instanced skinned copy is one entry per copy; see the module docs).
     pub fn instances(&self) -> impl ExactSizeIterator<Item = &Instance> {
-        self.instances.iter().map(|i| &i.instance)
+        self.posed_entries().map(|i| &i.instance)
+    }
+
+    /// The entries that are posed primitives (not the hidden bases of instanced copies).
+    fn posed_entries(&self) -> impl ExactSizeIterator<Item = &GpuInstance> {
+        self.posed.iter().map(|&i| &self.instances[i])
     }
 
     /// Per posed primitive, in [`crate::skin::ScenePoser`] order: `(node, mesh, primitive,
     /// output buffer, vertex count)`. The buffers hold [`SkinnedVertex`] values
     /// ([`SkinnedVertex::LAYOUT`]) and have `STORAGE | VERTEX | COPY_SRC` usage.
+    ///
+    /// Each `EXT_mesh_gpu_instancing` copy of a skinned primitive has its own buffer (the
+    /// skinned primitive moved by the copy's [`Instance::copy_matrix`]); use
+    /// [`GpuSkinner::instances`] alongside to tell copies apart.
     pub fn outputs(
         &self,
     ) -> impl ExactSizeIterator<Item = (usize, usize, usize, &wgpu::Buffer, u32)> {
-        self.instances.iter().map(|i| {
+        self.posed_entries().map(|i| {
             let Instance {
                 node,
                 mesh,
@@ -741,8 +942,7 @@ impl GpuSkinner {
     /// # Errors
     /// What [`GpuContext::read_buffer`] reports.
     pub fn read_back(&self, ctx: &GpuContext) -> Result<Vec<Vec<SkinnedVertex>>, GpuError> {
-        self.instances
-            .iter()
+        self.posed_entries()
             .map(|i| {
                 if i.vertex_count == 0 {
                     return Ok(Vec::new());

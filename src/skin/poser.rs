@@ -8,7 +8,8 @@ use crate::anim::FramePose;
 use crate::scene::{Instance, Rig, SceneError};
 
 /// One posed primitive: world-space positions/normals after morph + skinning (or the node's
-/// world matrix for unskinned meshes).
+/// world matrix for unskinned meshes), and for an `EXT_mesh_gpu_instancing` copy its
+/// instance transform (see [`Instance::copy`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PosedPrimitive {
     /// The node instancing the mesh.
@@ -19,6 +20,9 @@ pub struct PosedPrimitive {
     pub primitive: usize,
     /// Whether the primitive was skinned (else moved by the node's world matrix).
     pub skinned: bool,
+    /// The `EXT_mesh_gpu_instancing` copy this is (index into the node's instances), or
+    /// `None` for a primitive drawn once ([`Instance::copy`]).
+    pub copy: Option<usize>,
     /// World-space positions, one per vertex.
     pub positions: Vec<Vec3>,
     /// World-space unit normals, when the primitive has normals.
@@ -26,8 +30,9 @@ pub struct PosedPrimitive {
     /// World-space unit tangents (w the handedness), when the primitive has tangents
     /// (normal-mapped primitives only).
     pub tangents: Option<Vec<Vec4>>,
-    /// Whether triangles must be wound the other way: the node's world matrix has a negative
-    /// determinant (always `false` for skinned primitives, whose node transform glTF ignores).
+    /// Whether triangles must be wound the other way: the matrix that places the primitive
+    /// mirrors ([`Instance::flip_winding`]: the node's world matrix for an unskinned one;
+    /// for a skinned one only an instanced copy's transform can).
     pub flip_winding: bool,
 }
 
@@ -36,10 +41,16 @@ pub struct PosedPrimitive {
 ///
 /// The instances and their order are the rig's instance list ([`Rig::instances`]), built
 /// once by [`ScenePoser::new`]; the GPU skinner walks the same list.
+///
+/// An `EXT_mesh_gpu_instancing` copy of a skinned primitive is not skinned again: the
+/// primitive is skinned once (at its copy 0) into a scratch buffer, and every copy is that
+/// result moved by its [`Instance::copy_matrix`].
 #[derive(Debug)]
 pub struct ScenePoser {
     instances: Result<Vec<Instance>, SceneError>,
     posed: Vec<PosedPrimitive>,
+    /// The skinned primitive that instanced copies are moved from.
+    base: PosedPrimitive,
 }
 
 impl ScenePoser {
@@ -51,6 +62,7 @@ impl ScenePoser {
         Self {
             instances: rig.instances(),
             posed: Vec::new(),
+            base: PosedPrimitive::default(),
         }
     }
 
@@ -90,7 +102,7 @@ impl ScenePoser {
             .resize_with(instances.len(), PosedPrimitive::default);
         for (instance, out) in instances.iter().zip(&mut self.posed) {
             instance.check(rig)?;
-            pose_primitive(rig, frame, method, instance, out).map_err(|e| {
+            pose_instance(rig, frame, method, instance, out, &mut self.base).map_err(|e| {
                 SkinError::InPrimitive {
                     node: instance.node,
                     mesh: instance.mesh,
@@ -100,6 +112,70 @@ impl ScenePoser {
             })?;
         }
         Ok(&self.posed)
+    }
+}
+
+/// Poses one instance into `out`: a skinned copy from `base` (skinned into it first at
+/// copy 0), anything else from the rig's primitive.
+fn pose_instance(
+    rig: &Rig,
+    frame: &FramePose,
+    method: SkinningMethod,
+    instance: &Instance,
+    out: &mut PosedPrimitive,
+    base: &mut PosedPrimitive,
+) -> Result<(), SkinError> {
+    let Some(copy) = instance.copy_matrix(&frame.world) else {
+        return pose_primitive(rig, frame, method, instance, out);
+    };
+    if frame.world.len() <= instance.node {
+        return Err(SkinError::NodeOutOfFrame {
+            node: instance.node,
+            world_len: frame.world.len(),
+        });
+    }
+    if instance.copy.is_some_and(|(k, _)| k == 0) {
+        pose_primitive(rig, frame, method, instance, base)?;
+    }
+    out.node = instance.node;
+    out.mesh = instance.mesh;
+    out.primitive = instance.primitive;
+    out.skinned = true;
+    out.copy = instance.copy.map(|(k, _)| k);
+    out.flip_winding = instance.flip_winding(&frame.world);
+    let vertex_count = base.positions.len();
+    resize_outputs(
+        vertex_count,
+        base.normals.is_some(),
+        base.tangents.is_some(),
+        out,
+    );
+    SkinJob {
+        positions: &base.positions,
+        normals: base.normals.as_deref(),
+        targets: &[],
+        morph_weights: &[],
+        deform: Deform::Matrix(copy),
+        out_positions: &mut out.positions,
+        out_normals: out.normals.as_deref_mut(),
+        tangents: base.tangents.as_deref(),
+        out_tangents: out.tangents.as_deref_mut(),
+    }
+    .run()
+}
+
+/// Sizes `out`'s buffers for `vertex_count` vertices, with normals and tangents or not.
+fn resize_outputs(vertex_count: usize, normals: bool, tangents: bool, out: &mut PosedPrimitive) {
+    out.positions.resize(vertex_count, Vec3::ZERO);
+    match (normals, &mut out.normals) {
+        (true, Some(normals)) => normals.resize(vertex_count, Vec3::ZERO),
+        (true, slot @ None) => *slot = Some(vec![Vec3::ZERO; vertex_count]),
+        (false, slot) => *slot = None,
+    }
+    match (tangents, &mut out.tangents) {
+        (true, Some(tangents)) => tangents.resize(vertex_count, Vec4::ZERO),
+        (true, slot @ None) => *slot = Some(vec![Vec4::ZERO; vertex_count]),
+        (false, slot) => *slot = None,
     }
 }
 
@@ -130,25 +206,20 @@ fn pose_primitive(
                 method,
             }
         }
-        _ => Deform::Matrix(world),
+        _ => Deform::Matrix(instance.vertex_matrix(&frame.world).unwrap_or(world)),
     };
     out.node = node;
     out.mesh = instance.mesh;
     out.primitive = instance.primitive;
     out.skinned = instance.is_skinned();
+    out.copy = instance.copy.map(|(k, _)| k);
     out.flip_winding = instance.flip_winding(&frame.world);
-    let vertex_count = prim.positions.len();
-    out.positions.resize(vertex_count, Vec3::ZERO);
-    match (&prim.normals, &mut out.normals) {
-        (Some(_), Some(normals)) => normals.resize(vertex_count, Vec3::ZERO),
-        (Some(_), slot @ None) => *slot = Some(vec![Vec3::ZERO; vertex_count]),
-        (None, slot) => *slot = None,
-    }
-    match (&prim.tangents, &mut out.tangents) {
-        (Some(_), Some(tangents)) => tangents.resize(vertex_count, Vec4::ZERO),
-        (Some(_), slot @ None) => *slot = Some(vec![Vec4::ZERO; vertex_count]),
-        (None, slot) => *slot = None,
-    }
+    resize_outputs(
+        prim.positions.len(),
+        prim.normals.is_some(),
+        prim.tangents.is_some(),
+        out,
+    );
     SkinJob {
         positions: &prim.positions,
         normals: prim.normals.as_deref(),
