@@ -804,6 +804,75 @@ mod tests {
     }
 
     #[test]
+    fn skinned_instanced_copies_are_listed_and_skinned_as_the_poser_does() {
+        use rigblend::authoring::{GltfBuilder, Indices, JointIndices, PrimitiveSpec};
+        use rigblend::scene::Trs;
+        use rigblend::skin::ScenePoser;
+        let mut b = GltfBuilder::new();
+        let joint = b.add_node("joint", Trs::IDENTITY).unwrap();
+        let body = b.add_node("body", Trs::IDENTITY).unwrap();
+        let skin = b
+            .add_skin("skin", &[joint], &[glam::Mat4::IDENTITY], None)
+            .unwrap();
+        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let mesh = b
+            .add_mesh(
+                "tri",
+                &[PrimitiveSpec {
+                    positions: &positions,
+                    normals: Some(&[Vec3::Z; 3]),
+                    uvs: None,
+                    colors: None,
+                    joints: Some(JointIndices::U8(&[[0; 4]; 3])),
+                    weights: Some(&[glam::Vec4::X; 3]),
+                    indices: Indices::U16(&[0, 1, 2]),
+                    material: None,
+                }],
+            )
+            .unwrap();
+        b.set_mesh(body, mesh, Some(skin)).unwrap();
+        let moved = |x: f32| Trs {
+            translation: Vec3::new(x, 0.0, 0.0),
+            ..Trs::IDENTITY
+        };
+        b.set_gpu_instances(body, &[moved(-2.0), moved(5.0)])
+            .unwrap();
+        b.set_scene("scene", &[joint, body]).unwrap();
+        let rig = load_bytes(&b.to_glb().unwrap()).unwrap();
+        let copies: Vec<_> = rig
+            .instances
+            .iter()
+            .map(|i| i.copy.map(|(k, _)| k))
+            .collect();
+        assert_eq!(copies, [Some(0), Some(1)]);
+        let request = Request {
+            clips: vec![],
+            time: 0.0,
+            blend: BlendMode::Sclerp,
+            play: PlayMode::Clamp,
+            interp: InterpMode::Spec,
+        };
+        let mut ev = EvaluatorHandle::new(Arc::clone(&rig));
+        ev.evaluate(&request).unwrap();
+        let mut reference = Evaluator::new(&rig.rig);
+        let frame = reference
+            .evaluate(&rig.rig, &request.pose_request())
+            .unwrap();
+        let mut poser = ScenePoser::new(&rig.rig);
+        let posed = poser.pose(&rig.rig, frame, SkinningMethod::Dqs).unwrap();
+        for (k, p) in posed.iter().enumerate() {
+            let (mut positions, mut normals) = ([0.0f32; 9], [0.0f32; 9]);
+            let wrote = ev
+                .skin_primitive(k, SkinningMethod::Dqs, &mut positions, Some(&mut normals))
+                .unwrap();
+            assert!(wrote);
+            let want: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
+            assert_eq!(positions.to_vec(), want, "copy {k}");
+            assert_eq!(positions[0], [-2.0, 5.0][k], "copy {k} is moved");
+        }
+    }
+
+    #[test]
     fn short_buffers_and_missing_poses_are_errors() {
         let rig = character();
         let mut ev = EvaluatorHandle::new(Arc::clone(&rig));
