@@ -134,3 +134,80 @@ fn a_missing_file_is_one_line_and_exit_2() {
     assert!(stderr.contains("rig.glb"), "{stderr}");
     assert!(out.stdout.is_empty());
 }
+
+/// `info --json` and `pose --json --vertices` agree on a skinned mesh with
+/// `EXT_mesh_gpu_instancing`: the node lists its copies, each copy is one posed mesh entry,
+/// and nothing is warned about.
+#[test]
+fn skinned_instancing_is_listed_by_info_and_pose() {
+    use glam::{Mat4, Vec3, Vec4};
+    use rigblend::authoring::{GltfBuilder, Indices, JointIndices, PrimitiveSpec};
+    use rigblend::scene::Trs;
+    let mut b = GltfBuilder::new();
+    let joint = b.add_node("joint", Trs::IDENTITY).unwrap();
+    let body = b.add_node("body", Trs::IDENTITY).unwrap();
+    let skin = b
+        .add_skin("skin", &[joint], &[Mat4::IDENTITY], None)
+        .unwrap();
+    let mesh = b
+        .add_mesh(
+            "tri",
+            &[PrimitiveSpec {
+                positions: &[Vec3::ZERO, Vec3::X, Vec3::Y],
+                normals: None,
+                uvs: None,
+                colors: None,
+                joints: Some(JointIndices::U8(&[[0; 4]; 3])),
+                weights: Some(&[Vec4::X; 3]),
+                indices: Indices::U16(&[0, 1, 2]),
+                material: None,
+            }],
+        )
+        .unwrap();
+    b.set_mesh(body, mesh, Some(skin)).unwrap();
+    let at = |x: f32| Trs {
+        translation: Vec3::new(x, 0.0, 0.0),
+        ..Trs::IDENTITY
+    };
+    b.set_gpu_instances(body, &[at(-2.0), at(3.0)]).unwrap();
+    b.set_scene("scene", &[joint, body]).unwrap();
+    let path = std::env::temp_dir().join(format!(
+        "rigblend-info-skinned-instancing-{}.glb",
+        std::process::id()
+    ));
+    std::fs::write(&path, b.to_glb().unwrap()).unwrap();
+    let run = |args: &[&str]| -> serde_json::Value {
+        let out = rigblend().args(args).arg(&path).output().unwrap();
+        assert!(
+            out.status.success(),
+            "stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+    };
+    let info = run(&["info", "--json"]);
+    let pose = run(&["pose", "--json", "--vertices"]);
+    std::fs::remove_file(&path).ok();
+    assert_eq!(info["warnings"], serde_json::json!([]));
+    assert_eq!(info["nodes"][1]["name"], "body");
+    assert_eq!(info["nodes"][1]["gpu_instances"], 2);
+    assert!(info["nodes"][0].get("gpu_instances").is_none());
+    let meshes = pose["meshes"].as_array().unwrap();
+    let listed: Vec<_> = meshes
+        .iter()
+        .map(|m| {
+            (
+                m["node"].as_u64(),
+                m["copy"].as_u64(),
+                m["positions"][0][0].as_f64(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        listed,
+        [
+            (Some(1), Some(0), Some(-2.0)),
+            (Some(1), Some(1), Some(3.0))
+        ]
+    );
+}

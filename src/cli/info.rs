@@ -11,7 +11,9 @@
 //!   "default_scene": int | null,
 //!   "scenes":   [{"index": int, "name": string|null, "roots": [node], "node_count": int}],
 //!   "nodes":    [{"index": int, "name": string|null, "parent": node|null,
-//!                 "mesh": int|null, "skin": int|null, "camera": int|null}],
+//!                 "mesh": int|null, "skin": int|null, "camera": int|null,
+//!                 "gpu_instances": int  /* only when > 0: EXT_mesh_gpu_instancing copies
+//!                                          of a skinned mesh */}],
 //!   "skins":    [{"index": int, "name": string|null, "joint_count": int,
 //!                 "joints": [string]  /* joint node names, "node N" when unnamed */,
 //!                 "skeleton": node|null}],
