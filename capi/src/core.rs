@@ -523,7 +523,9 @@ impl EvaluatorHandle {
     /// `normals`. Returns whether normals were written.
     ///
     /// The rules are [`rigblend::skin::ScenePoser`]'s: a skinned instance by its skin's
-    /// palette, an unskinned one by its node's world matrix, morph weights from the pose.
+    /// palette, an unskinned one by its node's world matrix, morph weights from the pose;
+    /// an `EXT_mesh_gpu_instancing` copy of a skinned primitive is then moved by its
+    /// [`Instance::copy_matrix`](rigblend::scene::Instance::copy_matrix).
     pub fn skin_primitive(
         &mut self,
         instance: usize,
@@ -585,7 +587,10 @@ impl EvaluatorHandle {
                 palette: &frame.palettes[skin],
                 method,
             },
-            _ => Deform::Matrix(frame.world[inst.node]),
+            _ => Deform::Matrix(
+                inst.vertex_matrix(&frame.world)
+                    .unwrap_or(frame.world[inst.node]),
+            ),
         };
         out_positions.resize(count, Vec3::ZERO);
         out_normals.resize(if prim.normals.is_some() { count } else { 0 }, Vec3::ZERO);
@@ -601,6 +606,26 @@ impl EvaluatorHandle {
             out_normals: prim.normals.as_ref().map(|_| &mut out_normals[..]),
         }
         .run()
+        .and_then(|()| {
+            // An EXT_mesh_gpu_instancing copy of a skinned primitive: the skinned result
+            // moved by the copy's matrix, as ScenePoser does.
+            let Some(copy) = inst.copy_matrix(&frame.world) else {
+                return Ok(());
+            };
+            let skinned = (out_positions.clone(), out_normals.clone());
+            SkinJob {
+                out_tangents: None,
+                tangents: None,
+                positions: &skinned.0,
+                normals: prim.normals.as_ref().map(|_| &skinned.1[..]),
+                targets: &[],
+                morph_weights: &[],
+                deform: Deform::Matrix(copy),
+                out_positions,
+                out_normals: prim.normals.as_ref().map(|_| &mut out_normals[..]),
+            }
+            .run()
+        })
         .map_err(|e| skin_err(&e));
         if result.is_ok() {
             for (v, dst) in out_positions.iter().zip(positions.chunks_exact_mut(3)) {
@@ -776,6 +801,75 @@ mod tests {
             world.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             expected
         );
+    }
+
+    #[test]
+    fn skinned_instanced_copies_are_listed_and_skinned_as_the_poser_does() {
+        use rigblend::authoring::{GltfBuilder, Indices, JointIndices, PrimitiveSpec};
+        use rigblend::scene::Trs;
+        use rigblend::skin::ScenePoser;
+        let mut b = GltfBuilder::new();
+        let joint = b.add_node("joint", Trs::IDENTITY).unwrap();
+        let body = b.add_node("body", Trs::IDENTITY).unwrap();
+        let skin = b
+            .add_skin("skin", &[joint], &[glam::Mat4::IDENTITY], None)
+            .unwrap();
+        let positions = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let mesh = b
+            .add_mesh(
+                "tri",
+                &[PrimitiveSpec {
+                    positions: &positions,
+                    normals: Some(&[Vec3::Z; 3]),
+                    uvs: None,
+                    colors: None,
+                    joints: Some(JointIndices::U8(&[[0; 4]; 3])),
+                    weights: Some(&[glam::Vec4::X; 3]),
+                    indices: Indices::U16(&[0, 1, 2]),
+                    material: None,
+                }],
+            )
+            .unwrap();
+        b.set_mesh(body, mesh, Some(skin)).unwrap();
+        let moved = |x: f32| Trs {
+            translation: Vec3::new(x, 0.0, 0.0),
+            ..Trs::IDENTITY
+        };
+        b.set_gpu_instances(body, &[moved(-2.0), moved(5.0)])
+            .unwrap();
+        b.set_scene("scene", &[joint, body]).unwrap();
+        let rig = load_bytes(&b.to_glb().unwrap()).unwrap();
+        let copies: Vec<_> = rig
+            .instances
+            .iter()
+            .map(|i| i.copy.map(|(k, _)| k))
+            .collect();
+        assert_eq!(copies, [Some(0), Some(1)]);
+        let request = Request {
+            clips: vec![],
+            time: 0.0,
+            blend: BlendMode::Sclerp,
+            play: PlayMode::Clamp,
+            interp: InterpMode::Spec,
+        };
+        let mut ev = EvaluatorHandle::new(Arc::clone(&rig));
+        ev.evaluate(&request).unwrap();
+        let mut reference = Evaluator::new(&rig.rig);
+        let frame = reference
+            .evaluate(&rig.rig, &request.pose_request())
+            .unwrap();
+        let mut poser = ScenePoser::new(&rig.rig);
+        let posed = poser.pose(&rig.rig, frame, SkinningMethod::Dqs).unwrap();
+        for (k, p) in posed.iter().enumerate() {
+            let (mut positions, mut normals) = ([0.0f32; 9], [0.0f32; 9]);
+            let wrote = ev
+                .skin_primitive(k, SkinningMethod::Dqs, &mut positions, Some(&mut normals))
+                .unwrap();
+            assert!(wrote);
+            let want: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
+            assert_eq!(positions.to_vec(), want, "copy {k}");
+            assert_eq!(positions[0], [-2.0, 5.0][k], "copy {k} is moved");
+        }
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //!   "default_scene": int | null,
 //!   "scenes":   [{"index": int, "name": string|null, "roots": [node], "node_count": int}],
 //!   "nodes":    [{"index": int, "name": string|null, "parent": node|null,
-//!                 "mesh": int|null, "skin": int|null, "camera": int|null}],
+//!                 "mesh": int|null, "skin": int|null, "camera": int|null,
+//!                 "gpu_instances": int  /* only when > 0: EXT_mesh_gpu_instancing copies
+//!                                          of a skinned mesh */}],
 //!   "skins":    [{"index": int, "name": string|null, "joint_count": int,
 //!                 "joints": [string]  /* joint node names, "node N" when unnamed */,
 //!                 "skeleton": node|null}],
@@ -87,6 +89,15 @@ struct NodeInfo {
     mesh: Option<usize>,
     skin: Option<usize>,
     camera: Option<usize>,
+    /// `EXT_mesh_gpu_instancing` copies of a skinned mesh (unskinned instances are child
+    /// nodes); absent when the node has none.
+    #[serde(skip_serializing_if = "is_zero")]
+    gpu_instances: usize,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 #[derive(Serialize)]
@@ -195,6 +206,7 @@ fn describe(file: String, rig: &Rig, warnings: Vec<String>) -> Info {
             mesh: n.mesh,
             skin: n.skin,
             camera: n.camera,
+            gpu_instances: n.gpu_instances.len(),
         })
         .collect();
     nodes.sort_by_key(|n| n.index);
