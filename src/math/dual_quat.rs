@@ -278,9 +278,18 @@ impl DualQuat {
 
     /// `q^s = exp(s log q)`: the motion that many times along the screw of `q`,
     /// taken the short way round.
+    ///
+    /// Evaluated in f64 straight from the parts, with two transcendental calls (one
+    /// `atan2` for the half angle, one `sin_cos` for the scaled one) instead of the five
+    /// a [`log`](Self::log) then [`exp`](Self::exp) round trip needs: the rotation's
+    /// cotangent in `V(ω)⁻¹` is `w / |xyz|` of the (sign-canonical) real part, and
+    /// `sin φ`, `1 − cos φ` of the scaled angle `φ = s θ` follow from `sin`/`cos` of
+    /// `φ/2`. Near `θ = 0` the same series as [`Twist`]'s maps are used. Agrees with
+    /// `exp(s · log q)` to f64 rounding before the final f32 cast.
     #[must_use]
     pub fn powf(self, s: f32) -> Self {
-        Self::exp(self.log().scale(s))
+        let (rotation, translation) = screw_power_f64(self, f64::from(s));
+        Self::from_rotation_translation(rotation, translation)
     }
 
     /// The screw parameters of the motion (angle in `[0, π]`).
@@ -316,6 +325,73 @@ impl DualQuat {
         let v = -omega.cross(screw.point) + axis * screw.displacement;
         Self::exp(Twist::new(omega, v))
     }
+}
+
+/// The rotation and translation of `q^s` (see [`DualQuat::powf`]).
+fn screw_power_f64(q: DualQuat, s: f64) -> (Quat, Vec3) {
+    use glam::{DQuat, DVec3};
+    let (mut r, mut d) = (q.real.as_dquat(), q.dual.as_dquat());
+    // The short way round: the representative log would take (w ≥ 0, ties by the shared
+    // sign rule); the translation is the same for either sign.
+    if super::canonical::needs_sign_flip([r.w, r.x, r.y, r.z]) {
+        r = -r;
+        d = -d;
+    }
+    let n2 = r.length_squared();
+    if n2 == 0.0 || !n2.is_finite() {
+        return (Quat::IDENTITY, Vec3::ZERO);
+    }
+    // Translation t = 2 d r* / |r|², the rotation's vector part v and scalar w over |r|.
+    let tq = d * r.conjugate();
+    let t = DVec3::new(tq.x, tq.y, tq.z) * (2.0 / n2);
+    let inv_n = 1.0 / n2.sqrt();
+    let v = DVec3::new(r.x, r.y, r.z) * inv_n;
+    let w = r.w * inv_n;
+    let sin_half = v.length();
+    // Half angle h ∈ [0, π/2]; θ = 2h, ω = θ v / |v|.
+    let half = sin_half.atan2(w);
+    let theta = 2.0 * half;
+    let t2 = theta * theta;
+    let omega = if sin_half > 0.0 {
+        v * (theta / sin_half)
+    } else {
+        DVec3::ZERO
+    };
+    // V(ω)⁻¹ t with c = (1 − h cot h)/θ², cot h = w / |v|.
+    let c = if theta < 0.1 {
+        1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    } else {
+        (1.0 - half * w / sin_half) / t2
+    };
+    let wt = omega.cross(t);
+    let lin = t - 0.5 * wt + c * omega.cross(wt);
+    // The scaled twist (s ω, s lin) and its exponential.
+    let (omega, lin) = (omega * s, lin * s);
+    let phi = theta * s.abs();
+    let p2 = phi * phi;
+    let (sin_p, cos_p) = (0.5 * phi).sin_cos();
+    let rotation = if phi < 1e-4 {
+        let k = 0.5 - p2 / 48.0;
+        DQuat::from_xyzw(omega.x * k, omega.y * k, omega.z * k, cos_p)
+    } else {
+        let k = sin_p / phi;
+        DQuat::from_xyzw(omega.x * k, omega.y * k, omega.z * k, cos_p)
+    };
+    let (a, b) = if phi < 0.1 {
+        (
+            0.5 - p2 / 24.0 + p2 * p2 / 720.0,
+            1.0 / 6.0 - p2 / 120.0 + p2 * p2 / 5040.0,
+        )
+    } else {
+        // 1 − cos φ = 2 sin²(φ/2), sin φ = 2 sin(φ/2) cos(φ/2).
+        (
+            2.0 * sin_p * sin_p / p2,
+            (phi - 2.0 * sin_p * cos_p) / (p2 * phi),
+        )
+    };
+    let wl = omega.cross(lin);
+    let translation = lin + a * wl + b * omega.cross(wl);
+    (rotation.as_quat(), translation.as_vec3())
 }
 
 impl core::ops::Mul for DualQuat {
@@ -492,6 +568,51 @@ mod tests {
         let m = sclerp(a, b, 0.5);
         assert!(m.real.is_finite() && m.dual.is_finite());
         assert!(close(sclerp(a, b.negate(), 0.5), m, 1e-6));
+    }
+
+    #[test]
+    fn powf_equals_exp_of_scaled_log() {
+        // Angles from 0 through the series thresholds (θ, sθ < 0.1 and < 1e-4) to 180°,
+        // both signs of q, non-unit inputs, and powers in and beyond [0, 1].
+        let axis = Vec3::new(0.3, -0.8, 0.5);
+        let t = Vec3::new(1.5, -0.25, 2.0);
+        let mut worst = 0.0f32;
+        for angle in [
+            0.0,
+            1e-6,
+            5e-5,
+            0.05,
+            0.099,
+            0.101,
+            0.7,
+            2.0,
+            3.0,
+            core::f32::consts::PI,
+        ] {
+            for s in [0.0, 1e-3, 0.25, 0.5, 0.9, 1.0, -0.5, 2.0] {
+                let q = dq(axis, angle, t);
+                for q in [
+                    q,
+                    q.negate(),
+                    DualQuat::from_parts(q.real * 2.0, q.dual * 2.0),
+                ] {
+                    let (got, expected) = (q.powf(s), DualQuat::exp(q.log().scale(s)));
+                    let r = got.real.dot(expected.real).abs();
+                    assert!(
+                        r > 1.0 - 1e-6,
+                        "angle {angle} s {s}: {got:?} vs {expected:?}"
+                    );
+                    let d = got.translation().distance(expected.translation());
+                    assert!(d < 2e-6 * (1.0 + s.abs()) * t.length(), "{angle} {s}: {d}");
+                    worst = worst.max(d);
+                }
+            }
+        }
+        // A pure translation scales linearly; the identity stays the identity.
+        let p = DualQuat::from_translation(t).powf(0.3);
+        assert!(p.translation().abs_diff_eq(t * 0.3, 1e-6));
+        assert_eq!(DualQuat::IDENTITY.powf(0.7), DualQuat::IDENTITY);
+        eprintln!("powf vs exp(s log q): max translation gap {worst:e}");
     }
 
     #[test]
