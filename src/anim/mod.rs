@@ -60,6 +60,7 @@ pub use pose::{FramePose, PaletteEntry, PaletteJob, WorldJob};
 pub use root_motion::{
     parent_world, remove_root_motion, remove_root_motion_in, root_trajectory, yaw_of, PlanarMotion,
 };
+pub(crate) use sample::slerp;
 pub use sample::{
     map_time, sample_channel, sample_rotation, sample_vec3, ClipBindings, InterpMode, KeyCursors,
     LocalPose, PlayMode, RigidTrack, SampleJob,

@@ -201,9 +201,10 @@ fn quat_from_slice(s: &[f32]) -> Quat {
     Quat::from_xyzw(s[0], s[1], s[2], s[3])
 }
 
-/// Samples a rotation channel: STEP holds, LINEAR slerps along the shorter arc (glam's
-/// `slerp` negates the far keyframe when the dot product is negative; at exactly 180° the
-/// keyframe is kept as stored), CUBICSPLINE evaluates the spline on the components and
+/// Samples a rotation channel: STEP holds, LINEAR slerps along the shorter arc (the far
+/// keyframe is negated when the dot product is negative; at exactly 180° the keyframe is
+/// kept as stored; the slerp weights come from a series in `cos θ`, without `acos`/`sin`,
+/// within 3e-7 rad of an f64 slerp), CUBICSPLINE evaluates the spline on the components and
 /// renormalises. At a keyframe time the stored keyframe is returned (normalised).
 #[must_use]
 pub fn sample_rotation(channel: &Channel, t: f32) -> Quat {
@@ -216,7 +217,7 @@ fn sample_rotation_in(channel: &Channel, span: Span) -> Quat {
         (Span::Between { k, u, .. }, Interpolation::Linear) => {
             let a = quat_from_slice(key_value(channel, k)).normalize();
             let b = quat_from_slice(key_value(channel, k + 1)).normalize();
-            a.slerp(b, u).normalize()
+            slerp(a, b, u)
         }
         _ => {
             let mut q = [0.0; 4];
@@ -230,6 +231,84 @@ fn sample_rotation_in(channel: &Channel, span: Span) -> Quat {
             }
         }
     }
+}
+
+/// `1 / (i (2i + 1))` for `i = 1..=SLERP_TERMS`, the fixed part of the slerp series' ratios.
+const SLERP_RATIO: [f32; SLERP_TERMS] = {
+    let mut r = [0.0; SLERP_TERMS];
+    let mut i = 0;
+    while i < SLERP_TERMS {
+        let n = (i + 1) as f32;
+        r[i] = 1.0 / (n * (2.0 * n + 1.0));
+        i += 1;
+    }
+    r
+};
+
+/// Terms of the slerp series after the first: with `1 − x ≤ 0.3` each term is at most
+/// 0.15 of the one before, so ten leave a remainder below `1e-8`.
+const SLERP_TERMS: usize = 10;
+
+/// Below this cosine the arc is halved first, so the series always sees `1 − x ≤ 0.3`.
+const SLERP_HALVE_BELOW: f32 = 0.7;
+
+/// The slerp weights `(sin((1−u)θ)/sin θ, sin(uθ)/sin θ)` for `x = cos θ ∈ [0.7, 1]`,
+/// without `acos` or `sin`: `sin(sθ)/sin θ = Σᵢ cᵢ(s) (x − 1)ⁱ` with `c₀ = s` and
+/// `cᵢ = cᵢ₋₁ (s² − i²) / (i (2i + 1))` (the series of `sin(sθ)/sin θ` in `cos θ` about
+/// `θ = 0`, exact at `θ = 0`), summed to [`SLERP_TERMS`] terms.
+#[inline]
+fn slerp_weights(x: f32, u: f32) -> (f32, f32) {
+    let d = x - 1.0;
+    let (s0, s1) = (1.0 - u, u);
+    let (q0, q1) = (s0 * s0, s1 * s1);
+    let (mut t0, mut t1) = (s0, s1);
+    let (mut w0, mut w1) = (s0, s1);
+    for (i, ratio) in SLERP_RATIO.iter().enumerate() {
+        let n = (i + 1) as f32;
+        let n2 = n * n;
+        t0 *= d * (q0 - n2) * ratio;
+        t1 *= d * (q1 - n2) * ratio;
+        w0 += t0;
+        w1 += t1;
+        // Each later term is below 0.15 of this one: stop once they cannot move a weight
+        // of order 1 (keys a frame apart need three or four terms).
+        if t0.abs() + t1.abs() < 1e-9 {
+            break;
+        }
+    }
+    (w0, w1)
+}
+
+/// The glTF slerp of unit quaternions `a` and `b` at `u ∈ [0, 1]` along the shorter arc
+/// (`b` negated when `a · b < 0`; at exactly 180° `b` is kept as stored), normalised.
+///
+/// No `acos`/`sin`: the weights come from [`slerp_weights`]'s series. When the arc is wide
+/// (`cos θ < 0.7`) it is first split at its exact midpoint `m = (a + b)/|a + b|`, and the
+/// half holding `u` is interpolated at `2u` or `2u − 1`; `a + b` cannot vanish since
+/// `a · b ≥ 0`. Measured against an f64 slerp in
+/// `linear_rotation_is_slerp_accurate_against_f64`.
+#[must_use]
+pub(crate) fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
+    let mut x = a.dot(b);
+    let b = if x < 0.0 {
+        x = -x;
+        -b
+    } else {
+        b
+    };
+    let (a, b, u, x) = if x < SLERP_HALVE_BELOW {
+        let m = (a + b).normalize();
+        let half = a.dot(m);
+        if u <= 0.5 {
+            (a, m, 2.0 * u, half)
+        } else {
+            (m, b, 2.0 * u - 1.0, m.dot(b))
+        }
+    } else {
+        (a, b, u, x)
+    };
+    let (wa, wb) = slerp_weights(x.min(1.0), u);
+    (a * wa + b * wb).normalize()
 }
 
 /// Samples a translation or scale channel.
@@ -801,9 +880,43 @@ mod tests {
     }
 
     /// Bound on the rotation error of LINEAR rotation sampling against f64 slerp (radians).
-    /// Measured: 1.9e-7 (glam's slerp with its minimax `acos`, then renormalised), against
+    /// Measured: 2.6e-7 (`slerp`'s series, halving arcs wider than `cos θ < 0.7`, then
+    /// renormalised; glam's `Quat::slerp` with its minimax `acos` measured 1.9e-7), against
     /// 0.14 for nlerp on keys more than 0.5 rad apart; f32 keys carry about 1e-7 themselves.
     const MAX_SLERP_ERROR: f64 = 1e-6;
+
+    #[test]
+    fn series_slerp_keeps_endpoints_short_arc_and_midpoint() {
+        // Narrow and wide arcs (the wide ones halved first), both signs of the far key.
+        for angle in [0.0f32, 1e-5, 0.3, 1.5, 2.4, 3.1, core::f32::consts::PI] {
+            let a = Quat::from_axis_angle(Vec3::new(0.6, 0.0, 0.8), 0.4);
+            let b = a * Quat::from_axis_angle(Vec3::new(-0.2, 0.9, 0.1).normalize(), angle);
+            for far in [b, -b] {
+                let at0 = slerp(a, far, 0.0);
+                let at1 = slerp(a, far, 1.0);
+                assert!(rotation_distance(at0, a) < 1e-6, "{angle}: u = 0 gives a");
+                assert!(rotation_distance(at1, b) < 1e-6, "{angle}: u = 1 gives b");
+                assert!((at0.length() - 1.0).abs() < 1e-6);
+                // Halfway: the same angle to both ends (short arc, so at most π/2 each).
+                let mid = slerp(a, far, 0.5);
+                let (da, db) = (rotation_distance(mid, a), rotation_distance(mid, b));
+                assert!(
+                    (da - db).abs() < 1e-6 && da <= angle * 0.5 + 1e-6,
+                    "{angle}"
+                );
+                // Continuous across the split at u = 0.5 of halved arcs.
+                let (lo, hi) = (slerp(a, far, 0.5 - 1e-4), slerp(a, far, 0.5 + 1e-4));
+                assert!(
+                    rotation_distance(lo, hi) <= 2.1e-4 * angle + 1e-6,
+                    "{angle}"
+                );
+            }
+        }
+        // At exactly 180° (a · b = 0) the far key is kept as stored.
+        let (a, b) = (Quat::IDENTITY, Quat::from_xyzw(1.0, 0.0, 0.0, 0.0));
+        let q = slerp(a, b, 0.5);
+        assert!(q.x > 0.0 && (q.x - q.w).abs() < 1e-6, "{q}");
+    }
 
     #[test]
     fn cubic_rotation_is_renormalised() {

@@ -86,7 +86,7 @@ fn interpolate(track: &Track, times: &[f32], k0: usize, k1: usize, f: usize, out
     if track.property == Property::Rotation {
         let qa = Quat::from_slice(a).normalize();
         let qb = Quat::from_slice(b).normalize();
-        out.copy_from_slice(&qa.slerp(qb, u).normalize().to_array());
+        out.copy_from_slice(&crate::anim::slerp(qa, qb, u).to_array());
     } else {
         for i in 0..out.len() {
             out[i] = a[i] + (b[i] - a[i]) * u;
