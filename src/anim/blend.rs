@@ -195,6 +195,10 @@ pub(crate) fn blend_layers<'l, I>(
 ) where
     I: Iterator<Item = Layer<'l>> + Clone,
 {
+    if let Some(pair) = two_plain_layers(layers.clone()) {
+        blend_two(pair, mode, rest, output);
+        return;
+    }
     for node in 0..output.locals.len() {
         let mut total = 0.0f32;
         let mut count = 0usize;
@@ -274,6 +278,67 @@ pub(crate) fn blend_layers<'l, I>(
             }
             output.animated[node] |= layer.pose.animated[node];
         }
+    }
+}
+
+/// The two layers of the common request, when that is what `layers` holds: exactly two
+/// normal layers of positive weight without masks, and no other layer of positive weight
+/// (a layer of weight 0 contributes nothing at any node, masked or additive or not).
+fn two_plain_layers<'l>(layers: impl Iterator<Item = Layer<'l>>) -> Option<[Layer<'l>; 2]> {
+    let mut found: [Option<Layer<'l>>; 2] = [None, None];
+    for (count, layer) in layers.filter(|l| l.weight > 0.0).enumerate() {
+        if layer.additive || layer.mask.is_some() || count == 2 {
+            return None;
+        }
+        found[count] = Some(layer);
+    }
+    match found {
+        [Some(a), Some(b)] => Some([a, b]),
+        _ => None,
+    }
+}
+
+/// [`blend_layers`] for two plain layers ([`two_plain_layers`]), bit for bit: the same
+/// operations in the same order as the general loop (weights summed from 0, normalised,
+/// scale and morph weights accumulated from 0 in layer order, `sclerp(a, b, w₁)` or
+/// `dlb`), without re-walking the layer list, masks and scratch buffer at every node.
+fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output: &mut LocalPose) {
+    let total = 0.0f32 + la.weight + lb.weight;
+    if !total.is_finite() {
+        output.locals.copy_from_slice(&rest.locals);
+        for (out, r) in output.morph_weights.iter_mut().zip(&rest.morph_weights) {
+            out.copy_from_slice(r);
+        }
+        output.animated.fill(false);
+        return;
+    }
+    let (wa, wb) = (la.weight / total, lb.weight / total);
+    let (pa, pb) = (la.pose, lb.pose);
+    for node in 0..output.locals.len() {
+        let (a, b) = (&pa.locals[node], &pb.locals[node]);
+        let mut scale = Vec3::ZERO;
+        scale += a.scale * wa;
+        scale += b.scale * wb;
+        let weights_out = &mut output.morph_weights[node];
+        weights_out.fill(0.0);
+        for (o, v) in weights_out.iter_mut().zip(&pa.morph_weights[node]) {
+            *o += v * wa;
+        }
+        for (o, v) in weights_out.iter_mut().zip(&pb.morph_weights[node]) {
+            *o += v * wb;
+        }
+        let (qa, qb) = (rigid(a), rigid(b));
+        let q = match mode {
+            BlendMode::Sclerp => sclerp(qa, qb, wb),
+            BlendMode::Dlb => dlb(&[(qa, wa), (qb, wb)]),
+        };
+        let (rotation, translation) = q.to_rotation_translation();
+        output.locals[node] = Trs {
+            translation,
+            rotation: rotation.normalize(),
+            scale,
+        };
+        output.animated[node] = pa.animated[node] | pb.animated[node];
     }
 }
 
