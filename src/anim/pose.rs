@@ -1,6 +1,6 @@
 //! World poses and skin palettes.
 
-use glam::{Mat3, Mat4};
+use glam::{Mat3, Mat4, Quat};
 
 use crate::anim::AnimError;
 use crate::math::DualQuat;
@@ -49,10 +49,23 @@ impl PaletteEntry {
     ///
     /// `S` is snapped to the exact identity when it is within `1e-6` of it, so rigid joints
     /// are recognisable by `scale_shear == Mat3::IDENTITY`.
+    ///
+    /// Rigid joints take a short cut in f32: when the columns of `M3` are orthonormal to
+    /// `1e-6` (lengths squared from 1, dot products from 0) and `det > 0`, `R` is read straight off `M3` and `S` is the
+    /// identity (what the polar split snaps such a joint to: the tolerance keeps the stretch
+    /// within half the snap distance, so every joint the short cut takes would have snapped). Its rotation
+    /// differs from the f64 polar factor by f32 rounding only (about 1e-7 rad).
     #[must_use]
     pub fn from_matrix(m: Mat4) -> Self {
         let m3 = Mat3::from_mat4(m);
         let translation = m.w_axis.truncate();
+        if is_rigid(m3) {
+            return Self {
+                matrix: m,
+                rigid: DualQuat::from_rotation_translation(Quat::from_mat3(&m3), translation),
+                scale_shear: Mat3::IDENTITY,
+            };
+        }
         let rotation = polar_rotation(m3);
         let mut scale_shear = Mat3::from_quat(rotation).transpose() * m3;
         if scale_shear.abs_diff_eq(Mat3::IDENTITY, 1e-6) {
@@ -66,6 +79,29 @@ impl PaletteEntry {
     }
 }
 
+/// How far from orthonormal (column lengths squared from 1, pairwise dot products from
+/// 0) the upper 3×3 of a skinning matrix may be for [`PaletteEntry::from_matrix`]'s rigid
+/// short cut. For `M3 = R (I + E)` with small `E` the polar stretch is `S ≈ I + ½ (E + Eᵀ)`,
+/// whose entries are half the lengths-squared defects and half the dot products: this
+/// tolerance keeps `S` within `5e-7` of the identity, half the `1e-6` to which the polar
+/// split snaps it.
+pub(crate) const RIGID_TOLERANCE: f32 = 1e-6;
+
+/// Columns orthonormal to [`RIGID_TOLERANCE`] and a proper rotation (`det > 0`).
+#[inline]
+fn is_rigid(m: Mat3) -> bool {
+    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+    let off = (x.length_squared() - 1.0)
+        .abs()
+        .max((y.length_squared() - 1.0).abs())
+        .max((z.length_squared() - 1.0).abs())
+        .max(x.dot(y).abs())
+        .max(y.dot(z).abs())
+        .max(z.dot(x).abs());
+    // `off <= tol` is false for NaN, so non-finite matrices take the general path.
+    off <= RIGID_TOLERANCE && x.cross(y).dot(z) > 0.0
+}
+
 /// The proper rotation of the polar decomposition of `m` (see
 /// [`PaletteEntry::from_matrix`]), computed in f64 with the scaled Newton iteration
 /// `X ← ½ (γ X + X⁻ᵀ / γ)`, `γ = sqrt(|X⁻¹|_F / |X|_F)` (Higham), which converges
@@ -74,18 +110,21 @@ fn polar_rotation(m: Mat3) -> glam::Quat {
     let mut x = m.as_dmat3();
     let det = x.determinant();
     // A relative determinant this small means a (numerically) zero scale on some axis.
-    let scale = x.x_axis.length() * x.y_axis.length() * x.z_axis.length();
+    let lengths = [x.x_axis.length(), x.y_axis.length(), x.z_axis.length()];
+    let scale = lengths[0] * lengths[1] * lengths[2];
     if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-12 * scale {
         return glam::Quat::IDENTITY;
     }
     // Fast path, the common case of a rotation times a (non-uniform) scale along its own
     // axes: orthogonal columns make `x = Q·D` with `D` the column lengths, so `Q` (the
     // normalised columns) already is the orthogonal polar factor. Within f32 input
-    // precision (1e-6) that saves the Newton iteration and its matrix inverses.
+    // precision (1e-6) that saves the Newton iteration and its matrix inverses. The
+    // columns are scaled by `1 / length` with the lengths above, which is glam's
+    // `normalize` bit for bit without measuring each column twice.
     let q = glam::DMat3::from_cols(
-        x.x_axis.normalize(),
-        x.y_axis.normalize(),
-        x.z_axis.normalize(),
+        x.x_axis * (1.0 / lengths[0]),
+        x.y_axis * (1.0 / lengths[1]),
+        x.z_axis * (1.0 / lengths[2]),
     );
     let skew = q
         .x_axis
@@ -316,6 +355,48 @@ mod tests {
         let e = reconstructs(m);
         assert_eq!(e.scale_shear, Mat3::IDENTITY);
         assert!(crate::math::rotation_distance(e.rigid.rotation(), q) < 1e-5);
+    }
+
+    #[test]
+    fn rigid_short_cut_agrees_with_the_polar_split() {
+        // Rotations (about random axes, up to 180°) times translations: the short cut and
+        // the f64 polar factor agree to f32 rounding, and both snap S to the identity.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut worst, mut short_cuts) = (0.0f32, 0);
+        for _ in 0..2000 {
+            let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
+            let q = Quat::from_axis_angle(axis, rand() * core::f32::consts::PI);
+            let m = Mat4::from_rotation_translation(q, Vec3::new(rand(), -rand(), 3.0 * rand()));
+            // An f32 rotation matrix is orthonormal to a few 1e-7, now and then beyond the
+            // tolerance: those take the polar split, which snaps them alike.
+            short_cuts += usize::from(is_rigid(Mat3::from_mat4(m)));
+            let e = reconstructs(m);
+            assert_eq!(e.scale_shear, Mat3::IDENTITY);
+            let polar = polar_rotation(Mat3::from_mat4(m));
+            worst = worst.max(crate::math::rotation_distance(e.rigid.rotation(), polar));
+            assert!(e.rigid.translation().abs_diff_eq(m.w_axis.truncate(), 1e-5));
+        }
+        assert!(worst < 1e-6, "short cut vs polar factor: {worst:e} rad");
+        assert!(
+            short_cuts >= 1500,
+            "only {short_cuts} of 2000 rotations took the short cut"
+        );
+        eprintln!("rigid short cut: {short_cuts} of 2000, {worst:e} rad from the polar factor");
+        // Just outside the tolerance (a scale of 1 + 1e-6), a mirror and NaN are not rigid.
+        let scaled = Mat3::from_diagonal(Vec3::new(1.0 + 1e-6, 1.0, 1.0));
+        assert!(!is_rigid(scaled));
+        assert!(!is_rigid(Mat3::from_diagonal(Vec3::new(-1.0, 1.0, 1.0))));
+        assert!(!is_rigid(Mat3::from_diagonal(Vec3::new(
+            f32::NAN,
+            1.0,
+            1.0
+        ))));
     }
 
     #[test]
