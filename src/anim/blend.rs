@@ -425,6 +425,51 @@ mod tests {
     }
 
     #[test]
+    fn two_layer_loop_is_the_general_loop_bit_for_bit() {
+        // Masks of exactly 1 change no weight but send the same blend down the general
+        // loop: the two must agree to the bit, in both modes and at several weights.
+        let rig = crate::anim::test_rigs::chain_with_morph(3);
+        let mut a = LocalPose::rest(&rig);
+        let mut b = LocalPose::rest(&rig);
+        for (n, (la, lb)) in a.locals.iter_mut().zip(&mut b.locals).enumerate() {
+            let k = n as f32;
+            la.rotation = Quat::from_euler(glam::EulerRot::XYZ, 0.3 * k, -0.7, 0.2 + k);
+            lb.rotation = -Quat::from_euler(glam::EulerRot::YZX, -1.1, 0.4 * k, 2.5);
+            la.translation = Vec3::new(k, 0.5, -0.25 * k);
+            lb.translation = Vec3::new(-0.5, 2.0 * k, 1.0);
+            la.scale = Vec3::new(1.0, 1.5, 0.75);
+            lb.scale = Vec3::splat(2.0 + k);
+        }
+        a.animated[1] = true;
+        b.animated[2] = true;
+        a.morph_weights[1] = vec![0.3, 0.9];
+        b.morph_weights[1] = vec![1.0, -0.2];
+        let ones = vec![1.0; rig.nodes.len()];
+        for mode in [BlendMode::Sclerp, BlendMode::Dlb] {
+            for (wa, wb) in [(0.5, 0.5), (0.1, 2.7), (3.0, 1e-3)] {
+                let plain = [Layer::new(&a, wa), Layer::new(&b, wb)];
+                let masked = [
+                    Layer {
+                        mask: Some(ones.as_slice()),
+                        ..plain[0]
+                    },
+                    Layer {
+                        mask: Some(ones.as_slice()),
+                        ..plain[1]
+                    },
+                ];
+                assert!(two_plain_layers(plain.iter().copied()).is_some());
+                assert!(two_plain_layers(masked.iter().copied()).is_none());
+                let (fast, general) = (
+                    run(&rig, &plain, mode).unwrap(),
+                    run(&rig, &masked, mode).unwrap(),
+                );
+                assert_eq!(fast, general, "{mode:?} {wa} {wb}");
+            }
+        }
+    }
+
+    #[test]
     fn three_layer_blends_do_not_depend_on_order() {
         let rig = chain(1);
         let poses = [
