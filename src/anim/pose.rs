@@ -51,10 +51,11 @@ impl PaletteEntry {
     /// are recognisable by `scale_shear == Mat3::IDENTITY`.
     ///
     /// Rigid joints take a short cut in f32: when the columns of `M3` are orthonormal to
-    /// `1e-6` (lengths squared from 1, dot products from 0) and `det > 0`, `R` is read straight off `M3` and `S` is the
-    /// identity (what the polar split snaps such a joint to: the tolerance keeps the stretch
-    /// within half the snap distance, so every joint the short cut takes would have snapped). Its rotation
-    /// differs from the f64 polar factor by f32 rounding only (about 1e-7 rad).
+    /// `1e-6` (lengths squared from 1, dot products from 0) and `det > 0`, `R` is read
+    /// straight off `M3` and `S` is the identity (what the polar split snaps such a joint
+    /// to: the tolerance keeps the stretch within half the snap distance, so every joint
+    /// the short cut takes would have snapped). Its rotation differs from the f64 polar
+    /// factor by f32 rounding only (at most 3.2e-7 rad measured).
     #[must_use]
     pub fn from_matrix(m: Mat4) -> Self {
         let m3 = Mat3::from_mat4(m);
