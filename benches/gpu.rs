@@ -11,7 +11,11 @@
 //! - **One 512 × 512 frame** (2 × 2 supersampling, the default) on the CPU renderer and on
 //!   the GPU renderer, with and without reading the image and visibility buffer back: a
 //!   synthetic 50k-triangle sphere, and the Fox sample (posed at t = 0.5 s of its first
-//!   clip).
+//!   clip); `render_pipeline` is the issue's baseline, the same vertex buffers drawn by an
+//!   ordinary wgpu render pipeline with as many samples per pixel.
+//! - **Per-pass profiles** (`passes/<scene>/<k>_<pass>`): the GPU frame cut after each of
+//!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
+//!   between its cut and the one before.
 //!
 //! Run: `cargo bench --bench gpu -- --warm-up-time 1 --measurement-time 3`. Without a GPU
 //! adapter the GPU cases are skipped with a printed reason.
@@ -30,13 +34,14 @@ use rigblend::anim::{ClipWeight, Evaluator, FramePose, PaletteEntry, PoseRequest
 use rigblend::gpu::GpuContext;
 use rigblend::pipeline::FramePipeline;
 use rigblend::raster::{
-    draw_items, Aabb, Camera, CpuRenderer, DrawItem, FrameSettings, Framing, GpuRenderer,
-    RasterMode, RenderOutput, Vertices, View,
+    draw_items, Aabb, Camera, CpuRenderer, DrawItem, FramePass, FrameSettings, Framing,
+    GpuRenderer, RasterMode, RenderOutput, Vertices, View,
 };
 use rigblend::scene::{
     Influences, Material, Mesh, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
-use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, SkinJob, SkinnedVertex, SkinningMethod};
+use wgpu::util::DeviceExt;
 
 /// A UV sphere of `2 * rings * segments` triangles with normals and UVs.
 struct Sphere {
@@ -172,6 +177,345 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
         });
     }
     group.finish();
+    if let Some(ctx) = gpu {
+        bench_render_pipeline(c, name, items, &view, &settings, ctx);
+        bench_passes(c, name, items, &view, &settings, ctx);
+    }
+}
+
+/// The baseline the issue measures both rigblend paths against: the same vertex buffers
+/// (already on the device, in the GPU skinner's `SkinnedVertex` layout, as
+/// `examples/gpu_vertex_buffer.rs` draws them) drawn by an ordinary wgpu render pipeline
+/// (vertex + fragment shader, depth test, Lambert shading) into a `width × height` target
+/// with `ssaa²` samples per pixel, resolved and read back (`frame_512/<scene>/render_pipeline`).
+struct RenderPipelineBaseline {
+    pipeline: wgpu::RenderPipeline,
+    bind_group: wgpu::BindGroup,
+    draws: Vec<(wgpu::Buffer, wgpu::Buffer, u32)>,
+    msaa: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    resolve: wgpu::Texture,
+    resolve_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+    extent: wgpu::Extent3d,
+}
+
+/// Lambert with the frame's first light direction plus ambient (the example's shader).
+const BASELINE_WGSL: &str = r"
+struct View { view_proj: mat4x4<f32>, light_dir: vec4<f32> }
+@group(0) @binding(0) var<uniform> view: View;
+struct VsOut { @builtin(position) clip: vec4<f32>, @location(0) normal: vec3<f32> }
+@vertex
+fn vs_main(@location(0) position: vec4<f32>, @location(1) normal: vec4<f32>) -> VsOut {
+    var out: VsOut;
+    out.clip = view.view_proj * position;
+    out.normal = normal.xyz;
+    return out;
+}
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = in.normal;
+    if dot(n, n) > 0.0 { n = normalize(n); }
+    if !front { n = -n; }
+    let lambert = max(dot(n, view.light_dir.xyz), 0.0);
+    return vec4<f32>(vec3<f32>(0.8, 0.75, 0.7) * (0.25 + 0.75 * lambert), 1.0);
+}
+";
+
+impl RenderPipelineBaseline {
+    fn new(ctx: &GpuContext, items: &[DrawItem], view: &View, settings: &FrameSettings) -> Self {
+        let device = &ctx.device;
+        let samples = settings.ssaa * settings.ssaa;
+        let mut uniform = view.view_proj.to_cols_array().to_vec();
+        uniform.extend(view.light_dirs[0].extend(0.0).to_array());
+        let view_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("baseline view"),
+            contents: bytemuck::cast_slice(&uniform),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("baseline view layout"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("baseline view bind group"),
+            layout: &bind_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: view_buffer.as_entire_binding(),
+            }],
+        });
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("baseline shader"),
+            source: wgpu::ShaderSource::Wgsl(BASELINE_WGSL.into()),
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("baseline layout"),
+            bind_group_layouts: &[Some(&bind_layout)],
+            immediate_size: 0,
+        });
+        let color_format = wgpu::TextureFormat::Rgba8UnormSrgb;
+        let depth_format = wgpu::TextureFormat::Depth32Float;
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("baseline pipeline"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(SkinnedVertex::LAYOUT)],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: depth_format,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: samples,
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: color_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let extent = wgpu::Extent3d {
+            width: settings.width,
+            height: settings.height,
+            depth_or_array_layers: 1,
+        };
+        let texture = |label, format, usage, sample_count| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: extent,
+                mip_level_count: 1,
+                sample_count,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let msaa = texture("baseline msaa", color_format, attach, samples);
+        let depth = texture("baseline depth", depth_format, attach, samples);
+        let resolve = texture(
+            "baseline resolve",
+            color_format,
+            attach | wgpu::TextureUsages::COPY_SRC,
+            1,
+        );
+        // The vertex buffers as the GPU skinner leaves them (uploaded once, outside the
+        // timed frame), and the index buffers.
+        let draws = items
+            .iter()
+            .filter(|item| !item.indices.is_empty())
+            .map(|item| {
+                let normals = item.normals();
+                let vertices: Vec<SkinnedVertex> = item
+                    .positions()
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| SkinnedVertex {
+                        position: p.extend(1.0).to_array(),
+                        normal: normals.map_or([0.0; 4], |n| n[k].extend(0.0).to_array()),
+                    })
+                    .collect();
+                let usage = wgpu::BufferUsages::VERTEX;
+                let vertex = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("baseline vertices"),
+                    contents: bytemuck::cast_slice(&vertices),
+                    usage,
+                });
+                let index = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("baseline indices"),
+                    contents: bytemuck::cast_slice(item.indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                });
+                (vertex, index, item.indices.len() as u32)
+            })
+            .collect();
+        let padded_row = (settings.width * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("baseline readback"),
+            size: u64::from(padded_row * settings.height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        Self {
+            pipeline,
+            bind_group,
+            draws,
+            msaa: msaa.create_view(&Default::default()),
+            depth: depth.create_view(&Default::default()),
+            resolve_view: resolve.create_view(&Default::default()),
+            resolve,
+            readback,
+            padded_row,
+            extent,
+        }
+    }
+
+    /// One frame: draw, resolve, copy out, map and wait; the pixels' byte sum.
+    fn frame(&self, ctx: &GpuContext) -> u64 {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("baseline frame"),
+            });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("baseline pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.msaa,
+                    depth_slice: None,
+                    resolve_target: Some(&self.resolve_view),
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Discard,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            for (vertices, indices, count) in &self.draws {
+                pass.set_vertex_buffer(0, vertices.slice(..));
+                pass.set_index_buffer(indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..*count, 0, 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.resolve,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_row),
+                    rows_per_image: Some(self.extent.height),
+                },
+            },
+            self.extent,
+        );
+        ctx.queue.submit([encoder.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        self.readback
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+        ctx.wait("baseline frame").expect("GPU wait");
+        rx.recv().expect("map callback").expect("map");
+        let sum = {
+            let mapped = self
+                .readback
+                .slice(..)
+                .get_mapped_range()
+                .expect("mapped range");
+            mapped.iter().map(|&b| u64::from(b)).sum()
+        };
+        self.readback.unmap();
+        sum
+    }
+}
+
+/// `frame_512/<scene>/render_pipeline`: [`RenderPipelineBaseline`] for the scene's items.
+fn bench_render_pipeline(
+    c: &mut Criterion,
+    name: &str,
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+    ctx: &GpuContext,
+) {
+    let baseline = RenderPipelineBaseline::new(ctx, items, view, settings);
+    // Something was drawn: the frame is not the opaque black clear colour alone.
+    let clear_sum = 255 * u64::from(settings.width) * u64::from(settings.height);
+    assert!(
+        baseline.frame(ctx) > clear_sum,
+        "{name}: the baseline drew nothing"
+    );
+    let mut group = c.benchmark_group(format!("frame_512/{name}"));
+    group.sample_size(10);
+    group.bench_function("render_pipeline", |b| b.iter(|| baseline.frame(ctx)));
+    group.finish();
+}
+
+/// The per-pass profile of a binned frame (`passes/<scene>/<k>_<pass>`): the frame cut after
+/// each pass in turn ([`GpuRenderer::set_stop_after`]), without readback, then the whole frame
+/// with it. A pass's cost is the difference between its cut and the one before; the last
+/// case minus the `downsample` cut is the readback's.
+fn bench_passes(
+    c: &mut Criterion,
+    name: &str,
+    items: &[DrawItem],
+    view: &View,
+    settings: &FrameSettings,
+    ctx: &GpuContext,
+) {
+    let mut group = c.benchmark_group(format!("passes/{name}"));
+    group.sample_size(10);
+    let mut renderer = GpuRenderer::new(ctx).expect("GPU pipelines");
+    for (k, pass) in FramePass::ALL.into_iter().enumerate() {
+        renderer.set_stop_after(Some(pass));
+        let label = format!("{k}_{pass:?}").to_lowercase();
+        group.bench_function(label, |b| {
+            b.iter(|| {
+                renderer
+                    .render_without_readback(ctx, black_box(items), view, settings)
+                    .expect("GPU render");
+            });
+        });
+    }
+    renderer.set_stop_after(None);
+    group.bench_function("8_readback", |b| {
+        b.iter(|| {
+            renderer
+                .render(ctx, black_box(items), view, settings)
+                .expect("GPU render")
+        });
+    });
+    group.finish();
 }
 
 /// A view straight down -z onto x, y in [-1, 1] (depth `-z`), as in `benches/render.rs`.
@@ -255,6 +599,8 @@ fn bench_ndc(c: &mut Criterion, name: &str, positions: &[Vec3], ctx: &GpuContext
         });
     }
     group.finish();
+    bench_render_pipeline(c, name, &items, &view, &settings, ctx);
+    bench_passes(c, name, &items, &view, &settings, ctx);
 }
 
 fn frames(c: &mut Criterion) {

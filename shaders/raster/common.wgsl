@@ -345,11 +345,27 @@ fn weights_at(s: Setup, i: u32, j: u32) -> Weights {
     return w;
 }
 
+// The i64 quotient n / d of a covered sample's barycentric (0 <= n <= d << BARYCENTRIC_BITS,
+// d > 0), exactly, without an i64 division (which llvmpipe runs as one scalar division per
+// lane): the quotient is at most 2^16, so the f32 estimate floor(f32(n) / f32(d)), whose
+// roundings (two conversions and a division, even one a few ulps off) move it by less than
+// 2^16 * 8 * 2^-24 < 1, is the quotient or one off, and one step on the remainder n - q d
+// corrects it. Lanes that are not covered (any n) get
+// some value, never used; the clamp keeps their conversion defined.
+// mirrors: rules::sample_depth
+fn covered_quotient(n: i64, d: i64) -> i64 {
+    var q = i64(clamp(floor(f32(n) / f32(d)), -1.0, 131072.0));
+    let r = n - q * d;
+    q = select(q, q - 1li, r < 0li);
+    q = select(q, q + 1li, r >= d);
+    return q;
+}
+
 // The spec's integer depth of a covered sample.
 // mirrors: rules::sample_depth
 fn depth_at(s: Setup, w: Weights) -> u32 {
-    let b1 = (w.w1 << BARYCENTRIC_BITS) / s.area;
-    let b2 = (w.w2 << BARYCENTRIC_BITS) / s.area;
+    let b1 = covered_quotient(w.w1 << BARYCENTRIC_BITS, s.area);
+    let b2 = covered_quotient(w.w2 << BARYCENTRIC_BITS, s.area);
     var z = s.z0 + ((b1 * (s.z1 - s.z0) + b2 * (s.z2 - s.z0)) >> BARYCENTRIC_BITS);
     z = clamp(z, 0li, DEPTH_MAX_I);
     return u32(z);
@@ -595,7 +611,7 @@ fn bin_array(which: u32) -> u32 {
 // mirrors: rules::signed_area
 fn setup_record(r: SetupRecord) -> Setup {
     var s: Setup;
-    s.keep = r.live != 0u;
+    s.keep = (r.live & SETUP_LIVE) != 0u;
     s.x0 = i64(r.x0);
     s.y0 = i64(r.y0);
     s.x1 = i64(r.x1);
@@ -607,6 +623,34 @@ fn setup_record(r: SetupRecord) -> Setup {
     s.z2 = i64(r.z2);
     s.area = (s.x1 - s.x0) * (s.y2 - s.y0) - (s.y1 - s.y0) * (s.x2 - s.x0);
     return s;
+}
+
+// The shading weights of sample (i, j) of an unclipped triangle `tri` from its stored
+// setup (slot 2 tri, written by bin_setup, whose live word keeps the facing and the swap):
+// the values sample_weights computes for it, without redoing the setup. Only for frames in
+// which bin_setup clipped no triangle (the shade pass's variant without SHADE_CLIP).
+// mirrors: shade::original_order_weights, shade::perspective_barycentrics
+fn stored_sample_weights(tri: u32, i: u32, j: u32) -> SampleWeights {
+    let r = setups[2u * tri];
+    var s = setup_record(r);
+    s.front = (r.live & SETUP_FRONT) != 0u;
+    s.swapped = (r.live & SETUP_SWAPPED) != 0u;
+    s.i0 = indices[3u * tri];
+    s.i1 = indices[3u * tri + 1u];
+    s.i2 = indices[3u * tri + 2u];
+    // whole_weights at the three samples, the vertices' clip-space w loaded once.
+    let cw0 = projected[s.i0].clip_w;
+    let cw1 = projected[s.i1].clip_w;
+    let cw2 = projected[s.i2].clip_w;
+    var out: SampleWeights;
+    out.s = s;
+    let bp = perspective_weights(s, weights_at(s, i, j), cw0, cw1, cw2);
+    out.bp0 = bp.x;
+    out.bp1 = bp.y;
+    out.bp2 = bp.z;
+    out.right = perspective_weights(s, weights_at(s, i + 1u, j), cw0, cw1, cw2);
+    out.below = perspective_weights(s, weights_at(s, i, j + 1u), cw0, cw1, cw2);
+    return out;
 }
 
 // The bins (inclusive bin coordinates) a sample box touches.

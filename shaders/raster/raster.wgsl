@@ -127,10 +127,11 @@ fn bin_slot(slot: u32, s: Setup) {
     r.z0 = u32(s.z0);
     r.z1 = u32(s.z1);
     r.z2 = u32(s.z2);
-    r.live = 0u;
+    // The facing and the swap for the shade pass (stored_sample_weights).
+    r.live = select(0u, SETUP_FRONT, s.front) | select(0u, SETUP_SWAPPED, s.swapped);
     let bb = kept_box(s);
     if bb.x <= bb.z && bb.y <= bb.w {
-        r.live = 1u;
+        r.live |= SETUP_LIVE;
         if frame.check_work != 0u {
             let n = u32(bb.z - bb.x + 1) * u32(bb.w - bb.y + 1);
             let old = atomicAdd(&work[0], n);
@@ -161,6 +162,8 @@ fn bin_setup(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     }
     let t = triangle_at(tri, items[item_of(tri)]);
     if t.clipped {
+        // The frame needs the shade pass that redoes the clip (SHADE_CLIP).
+        atomicOr(&bin_state[BIN_CLIPPED], 1u);
         bin_slot(2u * tri, setup_of(t, 1u));
     } else {
         bin_slot(2u * tri, setup_of(t, 0u));
@@ -178,8 +181,10 @@ fn add_saturating(a: u32, b: u32) -> u32 {
 var<workgroup> scan_entries: array<u32, WORKGROUP>;
 var<workgroup> scan_jobs: array<u32, WORKGROUP>;
 
-// The indirect dispatch of the binned raster: (x, y, z) workgroups, jobs in rows of x.
-@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 4>;
+// Indirect dispatches written by bin_scan, (x, y, z, unused) each: words 0-3 the binned
+// raster (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and 8-11 the one with it
+// (one of the two gets no workgroups, by the BIN_CLIPPED header word).
+@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 12>;
 
 // One workgroup: exclusive prefix sums of the bins' entry counts (list offsets) and job
 // counts (first jobs), the totals in the header, and the raster's indirect dispatch. Each
@@ -242,6 +247,20 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[1] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
         bin_dispatch[2] = 1u;
         bin_dispatch[3] = 0u;
+        // The shade pass over every sample, in rows of DISPATCH_ROW workgroups (as the host
+        // dispatches it): the variant that redoes the clip only when a triangle was clipped.
+        let groups = (frame.sample_count + WORKGROUP - 1u) / WORKGROUP;
+        let sx = min(groups, DISPATCH_ROW);
+        let sy = (groups + sx - 1u) / sx;
+        let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
+        bin_dispatch[4] = select(sx, 0u, clipped);
+        bin_dispatch[5] = sy;
+        bin_dispatch[6] = 1u;
+        bin_dispatch[7] = 0u;
+        bin_dispatch[8] = select(0u, sx, clipped);
+        bin_dispatch[9] = sy;
+        bin_dispatch[10] = 1u;
+        bin_dispatch[11] = 0u;
     }
 }
 

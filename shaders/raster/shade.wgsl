@@ -20,6 +20,17 @@
 // Samples still open after the last peeled layer (RenderOutput::unresolved_samples).
 @group(0) @binding(13) var<storage, read_write> unresolved: array<atomic<u32>>;
 
+// The shading features of the frame's items (the SHADE_* bits, src/raster/wgsl.rs), set per
+// pipeline: the code of a feature no item uses is compiled out, since llvmpipe runs both
+// sides of every branch. All bits: the general shader.
+override SHADE_FEATURES: u32 = 0xffffffffu;
+
+// Whether this pipeline was built with shading feature `bit`.
+// gpu only: pipeline specialisation (the CPU branches per sample).
+fn has_feature(bit: u32) -> bool {
+    return (SHADE_FEATURES & bit) != 0u;
+}
+
 // The f32 dot product in glam's order.
 // mirrors: shade::normalize_or_zero
 fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
@@ -56,17 +67,39 @@ fn quantise(c: f32) -> u32 {
     return u32(floor(min(c, 1.0) * LEVEL_MAX + 0.5));
 }
 
-// 0 repeat, 1 mirrored repeat, 2 clamp to edge (as `wrap_code` in src/raster/gpu.rs).
+// ((i % p) + p) % p, the remainder in [0, p), for 1 <= p <= 2^15 and any i, without an
+// integer division (llvmpipe runs a vector remainder as one scalar division per lane): the
+// f32 quotient estimate, clamped into i32, leaves a remainder m1 = i - q1 p of at most a few
+// hundred plus p (exact: i32 arithmetic wraps, and the true m1 fits); a second estimate
+// on m1, now exact in f32, leaves m2 in [-p, 2p), and one step either way ends in [0, p).
+// Each f32 division may be off by a few ulps without changing that.
 // mirrors: shade::wrap_index
-fn wrap(i: i32, n: i32, mode: u32) -> i32 {
-    if mode == 2u {
-        return clamp(i, 0, n - 1);
-    }
-    if mode == 1u {
-        let m = ((i % (2 * n)) + 2 * n) % (2 * n);
-        return select(2 * n - 1 - m, m, m < n);
-    }
-    return ((i % n) + n) % n;
+fn remainder_of(i: i32, p: i32) -> i32 {
+    let pf = f32(p);
+    let q1 = i32(clamp(floor(f32(i) / pf), -2147483648.0, 2147483520.0));
+    let m1 = i - q1 * p;
+    let q2 = i32(floor(f32(m1) / pf));
+    let m2 = m1 - q2 * p;
+    let m3 = select(m2, m2 + p, m2 < 0);
+    return select(m3, m3 - p, m3 >= p);
+}
+
+// Texel indices i and i + 1 (i < 2^31 - 1) wrapped into [0, n) by mode 0 repeat, 1 mirrored
+// repeat, 2 clamp to edge (as `wrap_code` in src/raster/gpu.rs): the spec's wrap of each,
+// with one remainder for both: m0 = ((i % p) + p) % p (p = n, or 2n mirrored), and i + 1's
+// is m0 + 1 unless that reaches p. Written with selects, since llvmpipe runs both sides of
+// every branch under a lane mask.
+// mirrors: shade::wrap_index
+fn wrap_pair(i: i32, n: i32, mode: u32) -> vec2<i32> {
+    let mirrored = mode == 1u;
+    let period = select(n, 2 * n, mirrored);
+    let m0 = remainder_of(i, period);
+    let m1 = select(m0 + 1, 0, m0 + 1 == period);
+    let m = vec2<i32>(m0, m1);
+    let reflected = select(vec2<i32>(2 * n - 1) - m, m, m < vec2<i32>(n));
+    let repeated = select(m, reflected, vec2<bool>(mirrored));
+    let clamped = clamp(vec2<i32>(i, i + 1), vec2<i32>(0), vec2<i32>(n - 1));
+    return select(repeated, clamped, vec2<bool>(mode == 2u));
 }
 
 // The texel index of a floored coordinate, converted as Rust's saturating `as i32` does:
@@ -138,13 +171,9 @@ fn level_of(tex: Tex, k: u32) -> Level {
     return lv;
 }
 
-// One decoded texel, wrapped.
+// One decoded texel at wrapped indices (ix, iy).
 // mirrors: shade::sample_level
-fn texel(tex: Tex, lv: Level, x: i32, y: i32) -> vec4<f32> {
-    let w = i32(lv.width);
-    let h = i32(lv.height);
-    let ix = wrap(x, w, tex.wrap_u);
-    let iy = wrap(y, h, tex.wrap_v);
+fn texel(tex: Tex, lv: Level, ix: i32, iy: i32) -> vec4<f32> {
     let t = texels[lv.base + u32(iy) * lv.width + u32(ix)];
     if tex.linear {
         return vec4<f32>(
@@ -162,14 +191,13 @@ fn texel(tex: Tex, lv: Level, x: i32, y: i32) -> vec4<f32> {
     );
 }
 
-// Nearest or bilinear sampling of one level.
+// Nearest or bilinear sampling of one level. The nearest texel is fetched by the same
+// call as the bilinear footprint's first one (its coordinates chosen by `nearest`), so a
+// sample costs four fetches, not five, on devices that run both branches.
 // mirrors: shade::sample_level
 fn sample_level(tex: Tex, lv: Level, uv: vec2<f32>, nearest: bool) -> vec4<f32> {
     let w = f32(lv.width);
     let h = f32(lv.height);
-    if nearest {
-        return texel(tex, lv, texel_coordinate(floor(uv.x * w)), texel_coordinate(floor(uv.y * h)));
-    }
     let x = uv.x * w - 0.5;
     let y = uv.y * h - 0.5;
     let x0 = floor(x);
@@ -179,10 +207,19 @@ fn sample_level(tex: Tex, lv: Level, uv: vec2<f32>, nearest: bool) -> vec4<f32> 
     // At most 2^31 - 2, so that `+ 1` cannot overflow.
     let ix = min(texel_coordinate(x0), 2147483646);
     let iy = min(texel_coordinate(y0), 2147483646);
-    let t00 = texel(tex, lv, ix, iy);
-    let t10 = texel(tex, lv, ix + 1, iy);
-    let t01 = texel(tex, lv, ix, iy + 1);
-    let t11 = texel(tex, lv, ix + 1, iy + 1);
+    // The nearest texel's indices may be 2^31 - 1: then wrap_pair's i + 1 wraps around, but
+    // a nearest sample reads only the first index of each pair, which does not depend on it.
+    let nx = texel_coordinate(floor(uv.x * w));
+    let ny = texel_coordinate(floor(uv.y * h));
+    let wx = wrap_pair(select(ix, nx, nearest), i32(lv.width), tex.wrap_u);
+    let wy = wrap_pair(select(iy, ny, nearest), i32(lv.height), tex.wrap_v);
+    let t00 = texel(tex, lv, wx.x, wy.x);
+    if nearest {
+        return t00;
+    }
+    let t10 = texel(tex, lv, wx.y, wy.x);
+    let t01 = texel(tex, lv, wx.x, wy.y);
+    let t11 = texel(tex, lv, wx.y, wy.y);
     return (t00 * (1.0 - fx) + t10 * fx) * (1.0 - fy) + (t01 * (1.0 - fx) + t11 * fx) * fy;
 }
 
@@ -227,28 +264,38 @@ fn texture_lod(dx: vec2<f32>, dy: vec2<f32>, width: u32, height: u32) -> f32 {
 // Sampling with a level of detail: magnification, or the minification filter's levels.
 // Filter codes as `min_filter_code` in src/raster/gpu.rs.
 // mirrors: shade::sample_texture_lod
+// The filter picks the level(s) and whether a level is sampled nearest first, so that the
+// shader has two `sample_level` calls, not five (every branch runs on llvmpipe).
 fn sample_texture_lod(tex: Tex, uv: vec2<f32>, lod: f32) -> vec4<f32> {
-    if lod <= 0.0 {
-        return sample_level(tex, level_of(tex, 0u), uv, tex.mag_nearest);
-    }
     let code = tex.min_filter;
-    // NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR filter nearest in a level.
-    let nearest = code == 0u || code == 2u || code == 4u;
-    if code <= 1u {
-        return sample_level(tex, level_of(tex, 0u), uv, nearest);
-    }
     let top = f32(tex.levels);
-    if code <= 3u {
-        let d = u32(min(floor(lod + 0.5), top));
-        return sample_level(tex, level_of(tex, d), uv, nearest);
+    // Magnification and NEAREST / LINEAR: level 0; *_MIPMAP_NEAREST: the nearest level;
+    // *_MIPMAP_LINEAR: the two levels around the lod, blended by its fraction.
+    var first = 0u;
+    var second = 0u;
+    var f = 0.0;
+    var blend = false;
+    // NEAREST, NEAREST_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR filter nearest in a level.
+    var nearest = code == 0u || code == 2u || code == 4u;
+    if lod <= 0.0 {
+        nearest = tex.mag_nearest;
+    } else if code <= 1u {
+        // Level 0.
+    } else if code <= 3u {
+        first = u32(min(floor(lod + 0.5), top));
+    } else {
+        let c = min(lod, top);
+        let d0 = floor(c);
+        f = c - d0;
+        first = u32(d0);
+        second = min(first + 1u, tex.levels);
+        blend = true;
     }
-    let c = min(lod, top);
-    let d0 = floor(c);
-    let f = c - d0;
-    let d = u32(d0);
-    let d1 = min(d + 1u, tex.levels);
-    let s0 = sample_level(tex, level_of(tex, d), uv, nearest);
-    let s1 = sample_level(tex, level_of(tex, d1), uv, nearest);
+    let s0 = sample_level(tex, level_of(tex, first), uv, nearest);
+    if !blend {
+        return s0;
+    }
+    let s1 = sample_level(tex, level_of(tex, second), uv, nearest);
     return s0 * (1.0 - f) + s1 * f;
 }
 
@@ -371,7 +418,7 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         return;
     }
     let key = visibility[sample];
-    if frame.peel != 0u {
+    if has_feature(SHADE_PEEL) && frame.peel != 0u {
         composite_layer(sample, key);
         return;
     }
@@ -471,7 +518,13 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
     // with the near-plane clip), and the piece that shades the sample.
     let i = sample % frame.sample_width;
     let j = sample / frame.sample_width;
-    let weights = sample_weights(tri, item, i, j);
+    // With no triangle clipped in the frame, the setup bin_setup stored (SHADE_CLIP unset).
+    var weights: SampleWeights;
+    if has_feature(SHADE_CLIP) {
+        weights = sample_weights(tri, item, i, j);
+    } else {
+        weights = stored_sample_weights(tri, i, j);
+    }
     let s = weights.s;
     let bp0 = weights.bp0;
     let bp1 = weights.bp1;
@@ -481,7 +534,7 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
     let v1 = vertices[s.i1];
     let v2 = vertices[s.i2];
     var n: vec3<f32>;
-    if (item.flags & FLAG_NORMALS) != 0u {
+    if !has_feature(SHADE_FACE_NORMAL) || (item.flags & FLAG_NORMALS) != 0u {
         n = normalize3(v0.normal.xyz * bp0 + v1.normal.xyz * bp1 + v2.normal.xyz * bp2);
     } else {
         n = normalize3(cross3(v1.position.xyz - v0.position.xyz, v2.position.xyz - v0.position.xyz));
@@ -490,7 +543,7 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
         }
     }
     // The normal texture (staged only with normals and tangents).
-    if item.normal_tex != 0u && item.normal_uv != 0xffffffffu {
+    if has_feature(SHADE_NORMAL_MAP) && item.normal_tex != 0u && item.normal_uv != 0xffffffffu {
         let m = texture_at(item, load_tex(item.normal_tex, true), item.normal_uv, s, weights);
         let t = tangent_of(item, s.i0) * bp0 + tangent_of(item, s.i1) * bp1
             + tangent_of(item, s.i2) * bp2;
@@ -504,15 +557,16 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
 
     var base = item.factor;
     // Without the texture's TEXCOORD set the texture term is 1.
-    if (item.flags & (FLAG_TEXTURE | FLAG_UVS)) == (FLAG_TEXTURE | FLAG_UVS) {
+    if has_feature(SHADE_BASE_TEXTURE)
+        && (item.flags & (FLAG_TEXTURE | FLAG_UVS)) == (FLAG_TEXTURE | FLAG_UVS) {
         base = base * texture_at(item, base_tex(item), item.uv_base, s, weights);
     }
-    if (item.flags & FLAG_COLORS) != 0u {
+    if has_feature(SHADE_COLORS) && (item.flags & FLAG_COLORS) != 0u {
         base = base * (color_of(item, s.i0) * bp0 + color_of(item, s.i1) * bp1
             + color_of(item, s.i2) * bp2);
     }
     var emissive = item.emissive.xyz;
-    if item.emissive_tex != 0u && item.emissive_uv != 0xffffffffu {
+    if has_feature(SHADE_EMISSIVE_MAP) && item.emissive_tex != 0u && item.emissive_uv != 0xffffffffu {
         emissive = emissive * texture_at(item, load_tex(item.emissive_tex, false), item.emissive_uv, s, weights).xyz;
     }
     var rgb = base.xyz * light + emissive;
@@ -521,16 +575,18 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
         rgb = base.xyz;
     } else if frame.shading == 3u {
         rgb = n * 0.5 + vec3<f32>(0.5, 0.5, 0.5);
-    } else if frame.shading == 1u {
+    } else if has_feature(SHADE_PBR) && frame.shading == 1u {
         var metallic = item.pbr.x;
         var roughness = item.pbr.y;
-        if item.metal_rough_tex != 0u && item.metal_rough_uv != 0xffffffffu {
+        if has_feature(SHADE_METAL_ROUGH_MAP) && item.metal_rough_tex != 0u
+            && item.metal_rough_uv != 0xffffffffu {
             let t = texture_at(item, load_tex(item.metal_rough_tex, true), item.metal_rough_uv, s, weights);
             metallic = metallic * t.z;
             roughness = roughness * t.y;
         }
         var occlusion = 1.0;
-        if item.occlusion_tex != 0u && item.occlusion_uv != 0xffffffffu {
+        if has_feature(SHADE_OCCLUSION_MAP) && item.occlusion_tex != 0u
+            && item.occlusion_uv != 0xffffffffu {
             let t = texture_at(item, load_tex(item.occlusion_tex, true), item.occlusion_uv, s, weights);
             occlusion = 1.0 + item.pbr.z * (t.x - 1.0);
         }

@@ -36,6 +36,17 @@
 //! the same wait as the image, returns [`super::RenderError::RasterWork`]. Host-vertex
 //! frames were already counted by [`validate_frame`] and skip that pass.
 //!
+//! The shade pass is built per set of material features the frame's items use
+//! (`SHADE_FEATURES`, see `shade_features`; pipelines are made on first use and kept), with
+//! the code of the others compiled out: llvmpipe (lavapipe) runs both sides of every branch
+//! under a lane mask, so a texture kind no item has cost as much as one every item has. In
+//! the binned raster, `bin_setup` stores each triangle's facing and swap with its setup and
+//! notes whether it clipped any triangle at the near plane; `bin_scan` then gives the
+//! shade pass's workgroups either to the variant that reads the stored setups or, when a
+//! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
+//! dispatches, one of them empty). Every variant computes the same values for the samples
+//! it shades; only code no sample of the frame reaches is left out.
+//!
 //! Readback goes through storage buffers, not textures: the image is a tightly packed
 //! `array<u32>` of RGBA8 pixels and the visibility buffer an array of u64, so there is no
 //! `bytes_per_row` padding to strip (texture copies would need rows padded to
@@ -57,7 +68,9 @@
 use super::wgsl::{
     self, FrameUniform, ItemUniform, BIN, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND, FLAG_COLORS,
     FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
-    FLAG_UVS, LUT_WORDS, RASTER_TILE, WORKGROUP,
+    FLAG_UVS, LUT_WORDS, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
+    SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
+    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, WORKGROUP,
 };
 use super::{
     srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
@@ -243,6 +256,7 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (8, Slot::ReadWrite),
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
+    (14, Slot::ReadWrite),
 ];
 const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -260,12 +274,53 @@ const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (9, Slot::ReadWrite),
 ];
 
+/// Bytes of the indirect dispatch arguments `bin_scan` writes (WGSL `bin_dispatch`): the
+/// binned raster's, then the shade pass's without and with [`SHADE_CLIP`].
+const BIN_DISPATCH_BYTES: u64 = 48;
+/// Offset in `bin_dispatch` of the shade pass without [`SHADE_CLIP`].
+const SHADE_PLAIN_ARGS: u64 = 16;
+/// Offset in `bin_dispatch` of the shade pass with [`SHADE_CLIP`].
+const SHADE_CLIP_ARGS: u64 = 32;
+
+/// The workgroups (x, y) of a dispatch of `invocations` (x and y, see WGSL `linear_index`),
+/// or [`GpuError::OverLimit`] past the device's limit (`layers` is dispatch z).
+fn dispatch_size(
+    ctx: &GpuContext,
+    what: &str,
+    invocations: u32,
+    layers: u32,
+) -> Result<(u32, u32), GpuError> {
+    let groups = invocations.div_ceil(WORKGROUP);
+    let x = groups.min(DISPATCH_ROW);
+    let y = groups.div_ceil(x.max(1));
+    let limit = ctx.limits.max_compute_workgroups_per_dimension;
+    if x > limit || y > limit || layers > limit {
+        return Err(GpuError::OverLimit {
+            what: what.to_string(),
+            requested: u64::from(x.max(y).max(layers)),
+            limit: u64::from(limit),
+        });
+    }
+    Ok((x, y))
+}
+
 impl Pass {
     fn new(
         device: &wgpu::Device,
         module: &wgpu::ShaderModule,
         entry: &'static str,
         bindings: &'static [(u32, Slot)],
+    ) -> Self {
+        Self::with_constants(device, module, entry, bindings, &[])
+    }
+
+    /// A pass whose pipeline sets the shader's overridable constants to `constants`.
+    fn with_constants(
+        device: &wgpu::Device,
+        module: &wgpu::ShaderModule,
+        entry: &'static str,
+        bindings: &'static [(u32, Slot)],
+        constants: &[(&str, f64)],
     ) -> Self {
         let entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
@@ -298,7 +353,10 @@ impl Pass {
             layout: Some(&pipeline_layout),
             module,
             entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..wgpu::PipelineCompilationOptions::default()
+            },
             cache: None,
         });
         Self {
@@ -337,28 +395,23 @@ impl Pass {
         if invocations == 0 || layers == 0 {
             return Ok(());
         }
-        let groups = invocations.div_ceil(WORKGROUP);
-        let x = groups.min(DISPATCH_ROW);
-        let y = groups.div_ceil(x);
-        let limit = ctx.limits.max_compute_workgroups_per_dimension;
-        if x > limit || y > limit || layers > limit {
-            return Err(GpuError::OverLimit {
-                what: what.to_string(),
-                requested: u64::from(x.max(y).max(layers)),
-                limit: u64::from(limit),
-            });
-        }
+        let (x, y) = dispatch_size(ctx, what, invocations, layers)?;
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
         pass.dispatch_workgroups(x, y, layers);
         Ok(())
     }
 
-    /// Dispatches the workgroups an earlier pass wrote into `args` (x, y, z).
-    fn dispatch_indirect(&self, pass: &mut wgpu::ComputePass<'_>, args: &wgpu::Buffer) {
+    /// Dispatches the workgroups an earlier pass wrote into `args` (x, y, z) at `offset`.
+    fn dispatch_indirect(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        args: &wgpu::Buffer,
+        offset: u64,
+    ) {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
-        pass.dispatch_workgroups_indirect(args, 0);
+        pass.dispatch_workgroups_indirect(args, offset);
     }
 }
 
@@ -447,7 +500,7 @@ impl FrameBuffers {
             entries: GrowBuffer::new(device, "gpu raster bin entries", U::STORAGE),
             bin_dispatch: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("gpu raster bin dispatch"),
-                size: 16,
+                size: BIN_DISPATCH_BYTES,
                 usage: U::STORAGE | U::INDIRECT,
                 mapped_at_creation: false,
             }),
@@ -534,7 +587,10 @@ pub struct GpuRenderer {
     bin_raster_depth: Pass,
     bin_raster_id: Pass,
     bin_raster_key: Option<Pass>,
-    shade: Pass,
+    /// The shade module and its pipelines built so far, one per set of `SHADE_FEATURES`
+    /// bits (see `shade_features`).
+    shade_module: wgpu::ShaderModule,
+    shade: Vec<(u32, Pass)>,
     peel_finish: Pass,
     downsample: Pass,
     buffers: FrameBuffers,
@@ -545,6 +601,47 @@ pub struct GpuRenderer {
     /// whose lists overflowed is rendered again with this many).
     bin_entries: u64,
     luts_uploaded: bool,
+    /// Per-pass profiles: the last pass a one-layer frame records (all of them when `None`).
+    stop_after: Option<FramePass>,
+}
+
+/// The passes of a one-layer frame in the order they run, for per-pass profiles
+/// ([`GpuRenderer::set_stop_after`]): timing the frame cut after each pass in turn gives
+/// each pass's cost as the difference of two neighbouring cuts. `BinScan` and `BinFill` run
+/// only in the binned raster; the tiled raster's optional `raster_work` counts as `BinSetup`.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum FramePass {
+    /// The visibility buffer set to `u64::MAX`.
+    Clear,
+    /// Projection and snap per vertex.
+    Project,
+    /// Clip, setup and bin counts per triangle.
+    BinSetup,
+    /// The one-workgroup prefix sum of the bin counts.
+    BinScan,
+    /// The bins' lists written.
+    BinFill,
+    /// The visibility pass (both passes of the 32-bit fallback).
+    Raster,
+    /// Shading per sample.
+    Shade,
+    /// Box downsample and sRGB encode per pixel.
+    Downsample,
+}
+
+impl FramePass {
+    /// Every pass, in the order a frame runs them.
+    pub const ALL: [Self; 8] = [
+        Self::Clear,
+        Self::Project,
+        Self::BinSetup,
+        Self::BinScan,
+        Self::BinFill,
+        Self::Raster,
+        Self::Shade,
+        Self::Downsample,
+    ];
 }
 
 /// How the GPU raster finds the samples of each triangle.
@@ -619,15 +716,17 @@ impl GpuRenderer {
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
             bin_raster_id: Pass::new(device, &raster, "bin_raster_id", BIN_RASTER_BINDINGS),
             bin_raster_key,
-            shade: Pass::new(device, &shade, "shade", SHADE_BINDINGS),
+            shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
             downsample: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
+            shade_module: shade,
             buffers: FrameBuffers::new(device),
             staging: Staging::default(),
             force_two_pass: false,
             raster_mode: RasterMode::Binned,
             bin_entries: 0,
             luts_uploaded: false,
+            stop_after: None,
         };
         ctx.check("building the raster pipelines")?;
         let mut renderer = renderer;
@@ -647,6 +746,14 @@ impl GpuRenderer {
     #[doc(hidden)]
     pub fn set_raster_mode(&mut self, mode: RasterMode) {
         self.raster_mode = mode;
+    }
+
+    /// Records a one-layer frame's passes only up to and including `pass` (every pass when
+    /// `None`, the default), for per-pass profiles in benchmarks: the frame's image is then
+    /// not meaningful. Depth-peeled frames ignore it.
+    #[doc(hidden)]
+    pub fn set_stop_after(&mut self, pass: Option<FramePass>) {
+        self.stop_after = pass;
     }
 
     /// Bin list entries the renderer makes room for: the largest total a binned frame's
@@ -680,7 +787,6 @@ impl GpuRenderer {
             &mut self.bin_fill,
             &mut self.bin_raster_depth,
             &mut self.bin_raster_id,
-            &mut self.shade,
             &mut self.peel_finish,
             &mut self.downsample,
         ] {
@@ -689,9 +795,30 @@ impl GpuRenderer {
         for pass in [self.raster_key.as_mut(), self.bin_raster_key.as_mut()]
             .into_iter()
             .flatten()
+            .chain(self.shade.iter_mut().map(|(_, pass)| pass))
         {
             pass.bind(device, buffers);
         }
+    }
+
+    /// The index in `self.shade` of the shade pipeline for `features`, built (and bound) on
+    /// first use.
+    fn shade_pass(&mut self, ctx: &GpuContext, features: u32) -> Result<usize, GpuError> {
+        if let Some(k) = self.shade.iter().position(|(f, _)| *f == features) {
+            return Ok(k);
+        }
+        ctx.check("before building a shade pipeline")?;
+        let mut pass = Pass::with_constants(
+            &ctx.device,
+            &self.shade_module,
+            "shade",
+            SHADE_BINDINGS,
+            &[("SHADE_FEATURES", f64::from(features))],
+        );
+        ctx.check("building a shade pipeline")?;
+        pass.bind(&ctx.device, &self.buffers);
+        self.shade.push((features, pass));
+        Ok(self.shade.len() - 1)
     }
 
     /// Renders one frame and reads back the image and the sample-level visibility buffer.
@@ -980,6 +1107,18 @@ impl GpuRenderer {
         if grown {
             self.rebind(&ctx.device);
         }
+        // The shade pipelines for the features of these items: binned, one without the
+        // near-plane clip and one with it (bin_scan gives its workgroups to one of them);
+        // tiled, the one with it.
+        let features = shade_features(&self.staging.items, settings, peel);
+        let shade_clip = self.shade_pass(ctx, features | SHADE_CLIP)?;
+        let shade_plain = if binned {
+            Some(self.shade_pass(ctx, features)?)
+        } else {
+            None
+        };
+        // The host-side limit check of the shade dispatch (the indirect one has its size).
+        dispatch_size(ctx, "shading", sample_count32, 1)?;
 
         let mut encoder = ctx
             .device
@@ -1027,20 +1166,36 @@ impl GpuRenderer {
             });
             // wgpu makes each dispatch its own usage scope and orders the passes' buffer
             // accesses with barriers, so one compute pass holds the whole chain.
+            // (`runs`: every pass, unless a profile cuts a one-layer frame short.)
+            let stop = if peel { None } else { self.stop_after };
+            let runs = |p: FramePass| stop.is_none_or(|s| p <= s);
             self.clear
                 .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
-            self.project
-                .dispatch(ctx, &mut pass, "vertex projection", frame.vertex_count, 1)?;
+            if runs(FramePass::Project) {
+                self.project.dispatch(
+                    ctx,
+                    &mut pass,
+                    "vertex projection",
+                    frame.vertex_count,
+                    1,
+                )?;
+            }
             let tris = frame.triangle_count;
-            if binned {
+            if !runs(FramePass::BinSetup) {
+                // Profile cut: nothing more.
+            } else if binned {
                 // Setup and count (adding the raster work), scan, fill, then one workgroup
                 // per job of a bin's list (an indirect dispatch the scan wrote).
                 self.bin_setup
                     .dispatch(ctx, &mut pass, "bin setup", tris, 1)?;
-                self.bin_scan
-                    .dispatch(ctx, &mut pass, "bin scan", WORKGROUP, 1)?;
-                self.bin_fill
-                    .dispatch(ctx, &mut pass, "bin fill", tris, 1)?;
+                if runs(FramePass::BinScan) {
+                    self.bin_scan
+                        .dispatch(ctx, &mut pass, "bin scan", WORKGROUP, 1)?;
+                }
+                if runs(FramePass::BinFill) {
+                    self.bin_fill
+                        .dispatch(ctx, &mut pass, "bin fill", tris, 1)?;
+                }
             } else if budget.is_some() {
                 self.raster_work.dispatch(
                     ctx,
@@ -1050,10 +1205,13 @@ impl GpuRenderer {
                     1,
                 )?;
             }
-            self.raster(ctx, &mut pass, tris, raster_tiles, binned)?;
-            self.shade
-                .dispatch(ctx, &mut pass, "shading", sample_count32, 1)?;
-            if !peel {
+            if runs(FramePass::Raster) {
+                self.raster(ctx, &mut pass, tris, raster_tiles, binned)?;
+            }
+            if runs(FramePass::Shade) {
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
+            }
+            if !peel && runs(FramePass::Downsample) {
                 self.downsample
                     .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
             }
@@ -1078,8 +1236,7 @@ impl GpuRenderer {
                 self.clear
                     .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
                 self.raster(ctx, &mut pass, frame.triangle_count, raster_tiles, binned)?;
-                self.shade
-                    .dispatch(ctx, &mut pass, "shading", sample_count32, 1)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
             }
             self.peel_finish
                 .dispatch(ctx, &mut pass, "peel finish", sample_count32, 1)?;
@@ -1138,6 +1295,34 @@ impl GpuRenderer {
         })
     }
 
+    /// The shade pass of one layer: binned (`plain` given), both variants indirectly with
+    /// the workgroups `bin_scan` gave each (all to one, none to the other); tiled, the variant
+    /// with the clip (`clip`) over every sample.
+    fn shade_dispatch(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        plain: Option<usize>,
+        clip: usize,
+        samples: u32,
+    ) -> Result<(), GpuError> {
+        let args = &self.buffers.bin_dispatch;
+        match plain {
+            Some(plain) => {
+                self.shade[plain]
+                    .1
+                    .dispatch_indirect(pass, args, SHADE_PLAIN_ARGS);
+                self.shade[clip]
+                    .1
+                    .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
+                Ok(())
+            }
+            None => self.shade[clip]
+                .1
+                .dispatch(ctx, pass, "shading", samples, 1),
+        }
+    }
+
     /// The raster of one layer: binned, one workgroup per job of a bin's list (an indirect
     /// dispatch the scan wrote; the lists serve every layer of the frame), or tiled, one
     /// invocation per (triangle, tile of its sample box), z the tile; the 64-bit path or the
@@ -1153,10 +1338,10 @@ impl GpuRenderer {
         if binned {
             let args = &self.buffers.bin_dispatch;
             match (&self.bin_raster_key, self.force_two_pass) {
-                (Some(key), false) => key.dispatch_indirect(pass, args),
+                (Some(key), false) => key.dispatch_indirect(pass, args, 0),
                 _ => {
-                    self.bin_raster_depth.dispatch_indirect(pass, args);
-                    self.bin_raster_id.dispatch_indirect(pass, args);
+                    self.bin_raster_depth.dispatch_indirect(pass, args, 0);
+                    self.bin_raster_id.dispatch_indirect(pass, args, 0);
                 }
             }
             return Ok(());
@@ -1477,6 +1662,44 @@ impl Staging {
         ));
         (at, uv)
     }
+}
+
+/// The `SHADE_FEATURES` bits (without [`SHADE_CLIP`]) of a frame of `items`: each
+/// feature that some item uses (a bit set without need only costs time, so the tests are
+/// kept simple: any descriptor or flag the shader's branch tests).
+fn shade_features(items: &[ItemUniform], settings: &FrameSettings, peel: bool) -> u32 {
+    let mut features = 0;
+    let pbr = settings.shading.code() == 1;
+    for item in items {
+        if item.normal_tex != 0 {
+            features |= SHADE_NORMAL_MAP;
+        }
+        if item.flags & FLAG_TEXTURE != 0 {
+            features |= SHADE_BASE_TEXTURE;
+        }
+        if item.flags & FLAG_COLORS != 0 {
+            features |= SHADE_COLORS;
+        }
+        if item.flags & FLAG_NORMALS == 0 {
+            features |= SHADE_FACE_NORMAL;
+        }
+        if item.emissive_tex != 0 {
+            features |= SHADE_EMISSIVE_MAP;
+        }
+        if item.metal_rough_tex != 0 {
+            features |= SHADE_METAL_ROUGH_MAP;
+        }
+        if item.occlusion_tex != 0 {
+            features |= SHADE_OCCLUSION_MAP;
+        }
+    }
+    if pbr {
+        features |= SHADE_PBR;
+    }
+    if peel {
+        features |= SHADE_PEEL;
+    }
+    features
 }
 
 /// What [`GpuRenderer::encode_and_submit`] submitted: the readback sizes and, for a frame

@@ -121,6 +121,62 @@ const PROBES: &[Probe] = &[
         },
         tolerance: 0.0,
     },
+    Probe {
+        name: "remainder_of",
+        // Any i32 (a hash of the input's bits), periods 1 to 2^15 (a texture side, doubled
+        // when mirrored): the f32-estimated remainder against Rust's `%`.
+        wgsl: "let k = bitcast<i32>((bitcast<u32>(p.x) * 2654435761u) ^ bitcast<u32>(p.y));
+               let q = 1 + i32(bitcast<u32>(p.z) % 32768u);
+               let small = 1 + i32(bitcast<u32>(p.w) % 7u);
+               return vec4<f32>(f32(remainder_of(k, q)), f32(remainder_of(k, small)),
+                   f32(remainder_of(2147483647 - i32(bitcast<u32>(p.w) % 3u), q)),
+                   f32(remainder_of(-2147483647 - 1 + i32(bitcast<u32>(p.z) % 3u), small)));",
+        cpu: |p| {
+            let i = (p.x.to_bits().wrapping_mul(2_654_435_761) ^ p.y.to_bits()) as i32;
+            let q = 1 + (p.z.to_bits() % 32768) as i32;
+            let small = 1 + (p.w.to_bits() % 7) as i32;
+            let rem = |i: i32, n: i32| ((i % n) + n) % n;
+            Vec4::new(
+                rem(i, q) as f32,
+                rem(i, small) as f32,
+                rem(i32::MAX - (p.w.to_bits() % 3) as i32, q) as f32,
+                rem(i32::MIN + (p.z.to_bits() % 3) as i32, small) as f32,
+            )
+        },
+        tolerance: 0.0,
+    },
+    Probe {
+        name: "covered_quotient",
+        // A covered sample's division: area d in [1, 2^47], edge weight w in [0, d] (w = d
+        // and small areas, where the quotient is often exact, on purpose), n = w << 16.
+        wgsl: "let a = u64(bitcast<u32>(p.x)) * u64(bitcast<u32>(p.y)) + u64(bitcast<u32>(p.z));
+               var d = i64(a % 140737488355328lu) + 1li;
+               if p.w < 0.25 { d = i64(bitcast<u32>(p.y) % 255u) + 1li; }
+               var w = i64(u64(bitcast<u32>(p.z)) * u64(bitcast<u32>(p.w)) % u64(d + 1li));
+               if p.w >= 0.25 && p.w < 0.4 { w = d; }
+               let q = covered_quotient(w << BARYCENTRIC_BITS, d);
+               return vec4<f32>(f32(q), f32(q - (w << BARYCENTRIC_BITS) / d), 0.0, 0.0);",
+        cpu: |p| {
+            let (x, y, z, w) = (
+                u64::from(p.x.to_bits()),
+                u64::from(p.y.to_bits()),
+                u64::from(p.z.to_bits()),
+                u64::from(p.w.to_bits()),
+            );
+            let a = x.wrapping_mul(y).wrapping_add(z);
+            let mut d = (a % (1 << 47)) as i64 + 1;
+            if p.w < 0.25 {
+                d = (y % 255) as i64 + 1;
+            }
+            let mut weight = (z.wrapping_mul(w) % (d as u64 + 1)) as i64;
+            if (0.25..0.4).contains(&p.w) {
+                weight = d;
+            }
+            let q = (weight << super::rules::BARYCENTRIC_BITS) / d;
+            Vec4::new(q as f32, 0.0, 0.0, 0.0)
+        },
+        tolerance: 0.0,
+    },
 ];
 
 /// The shade module's source with every probe as a function and one entry point that

@@ -19,7 +19,7 @@
 //! | `edge` | `rules::edge_function` |
 //! | `top_left` | `rules::is_top_left` |
 //! | `inside`, `weights_at` | `rules::covers`, `rules::edge_weights` |
-//! | `depth_at` | `rules::sample_depth` |
+//! | `depth_at`, `covered_quotient` | `rules::sample_depth` |
 //! | `sample_box`, `kept_box` | `rules::sample_bounds` |
 //! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
 //! | `bin_raster_key`, `key_sample`, `bin_raster_depth`, `bin_raster_id`, `bin_raster_two_pass`, `two_pass_sample` | `rules::raster_triangle`, `rules::visibility_key` |
@@ -29,7 +29,7 @@
 //! | `dot3`, `normalize3` | `shade::normalize_or_zero` |
 //! | `cross3` | `shade::face_normal` |
 //! | `quantise` | `shade::quantize` |
-//! | `wrap` | `shade::wrap_index` |
+//! | `wrap_pair`, `remainder_of` | `shade::wrap_index` |
 //! | `level_of` | `shade::TexelLevel::of` |
 //! | `texel`, `sample_level` | `shade::sample_level` |
 //! | `is_nan_bits`, `log2_approx` | `shade::log2_approx` |
@@ -42,6 +42,7 @@
 //! | `sample_weights` | `cpu::shade_triangle_sample`, `rules::piece_barycentrics`, `shade::perspective_barycentrics` |
 //! | `piece_weights` | `rules::piece_barycentrics` |
 //! | `whole_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
+//! | `stored_sample_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `downsample` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
 //! | `above_lower` | `rules::raster_layer` |
 //! | `composite_layer` | `shade::surface`, `shade::Composite::add` |
@@ -81,8 +82,44 @@ pub(crate) const BIN: u32 = RASTER_TILE;
 /// rasters `BIN_CHUNK / WORKGROUP` entries, each over at most a bin, which keeps it within
 /// the llvmpipe loop limit (see the `raster_loop_budget` test).
 pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
-/// Header words of the bin state buffer (total entries, jobs, overflow, unused).
+/// Header words of the bin state buffer (total entries, jobs, overflow, and whether any
+/// triangle of the frame was clipped at the near plane).
 pub(crate) const BIN_HEADER: u32 = 4;
+/// Bits of a stored setup's `live` word (WGSL `SetupRecord`): the slot holds a triangle to
+/// raster, its facing is front, and setup swapped its vertices 1 and 2.
+pub(crate) const SETUP_LIVE: u32 = 1;
+/// See [`SETUP_LIVE`].
+pub(crate) const SETUP_FRONT: u32 = 2;
+/// See [`SETUP_LIVE`].
+pub(crate) const SETUP_SWAPPED: u32 = 4;
+/// Bits of the shade pass's pipeline constant `SHADE_FEATURES`: the features the frame's
+/// items use. A shade pipeline is built per set of features with the code of the others
+/// compiled out, because llvmpipe (lavapipe) runs both sides of every branch under a lane
+/// mask, so unused material features cost as much as used ones. A feature's bit set where
+/// no item uses it only costs time; a bit left out where an item uses it would be wrong, so
+/// [`super::gpu`] sets each from the staged items.
+pub(crate) const SHADE_NORMAL_MAP: u32 = 1;
+/// The base colour texture (see [`SHADE_NORMAL_MAP`]).
+pub(crate) const SHADE_BASE_TEXTURE: u32 = 2;
+/// Vertex colours.
+pub(crate) const SHADE_COLORS: u32 = 4;
+/// The emissive texture.
+pub(crate) const SHADE_EMISSIVE_MAP: u32 = 8;
+/// The PBR shading rule (`Shading::Pbr`).
+pub(crate) const SHADE_PBR: u32 = 16;
+/// The metallic-roughness texture (used only with [`SHADE_PBR`]).
+pub(crate) const SHADE_METAL_ROUGH_MAP: u32 = 32;
+/// The occlusion texture (used only with [`SHADE_PBR`]).
+pub(crate) const SHADE_OCCLUSION_MAP: u32 = 64;
+/// Depth peeling (frames with MASK or BLEND materials).
+pub(crate) const SHADE_PEEL: u32 = 128;
+/// Triangles clipped at the near plane: without it, the shade pass takes each triangle's
+/// setup from the binned raster's stored record instead of redoing the clip and setup; the
+/// binned raster dispatches the variant with it only when its setup pass clipped a
+/// triangle (the `BIN_CLIPPED` header word).
+pub(crate) const SHADE_CLIP: u32 = 256;
+/// Items without vertex normals (shaded with the face normal).
+pub(crate) const SHADE_FACE_NORMAL: u32 = 512;
 /// Largest x dimension of a dispatch; larger jobs use rows of this many workgroups.
 pub(crate) const DISPATCH_ROW: u32 = 32768;
 /// Loop back-edges after which llvmpipe ends an invocation's loops
@@ -220,6 +257,20 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_TOTAL", 0)
         .u32("BIN_JOBS", 1)
         .u32("BIN_OVERFLOW", 2)
+        .u32("BIN_CLIPPED", 3)
+        .u32("SETUP_LIVE", SETUP_LIVE)
+        .u32("SETUP_FRONT", SETUP_FRONT)
+        .u32("SETUP_SWAPPED", SETUP_SWAPPED)
+        .u32("SHADE_NORMAL_MAP", SHADE_NORMAL_MAP)
+        .u32("SHADE_BASE_TEXTURE", SHADE_BASE_TEXTURE)
+        .u32("SHADE_COLORS", SHADE_COLORS)
+        .u32("SHADE_EMISSIVE_MAP", SHADE_EMISSIVE_MAP)
+        .u32("SHADE_PBR", SHADE_PBR)
+        .u32("SHADE_METAL_ROUGH_MAP", SHADE_METAL_ROUGH_MAP)
+        .u32("SHADE_OCCLUSION_MAP", SHADE_OCCLUSION_MAP)
+        .u32("SHADE_PEEL", SHADE_PEEL)
+        .u32("SHADE_CLIP", SHADE_CLIP)
+        .u32("SHADE_FACE_NORMAL", SHADE_FACE_NORMAL)
         .u32("DISPATCH_ROW", DISPATCH_ROW)
         .u32("EMPTY", u32::MAX)
         .u32("FLAG_DOUBLE_SIDED", FLAG_DOUBLE_SIDED)
