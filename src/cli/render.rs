@@ -651,12 +651,13 @@ fn time_first_frame(
 
 /// Frames a sequence needs before `--backend auto` measures a software adapter against the
 /// CPU. The measurement renders the first frame three times, twice on the GPU; on the 2-core
-/// development machine lavapipe was 20-61x slower than the CPU path on every scene measured
-/// (`benches/gpu.rs`, binned raster), so the two GPU frames cost up to about 120 CPU frames.
-/// From 480 frames on that is at most a quarter of the sequence's time, the price of
-/// finding a scene where lavapipe wins; shorter sequences render on the CPU without it.
-/// `RIGBLEND_AUTO_MEASURE_FRAMES=N` sets another threshold (tests use a small one).
-const MEASURE_MIN_FRAMES: usize = 480;
+/// development machine lavapipe (Mesa 22.3.6) was 1.5-3.6x slower than the CPU path on every
+/// scene measured (`benches/gpu.rs`, `frame_512`, with the specialised shade pass), so the
+/// measurement costs up to about 8 CPU frames. From 32 frames on that is at most a quarter
+/// of the sequence's time, the price of finding a scene where lavapipe wins; shorter
+/// sequences render on the CPU without it. `RIGBLEND_AUTO_MEASURE_FRAMES=N` sets another
+/// threshold (tests use a small one).
+const MEASURE_MIN_FRAMES: usize = 32;
 
 /// [`MEASURE_MIN_FRAMES`], or the `RIGBLEND_AUTO_MEASURE_FRAMES` override.
 fn measure_min_frames() -> usize {
