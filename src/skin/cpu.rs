@@ -436,14 +436,22 @@ fn outside(joints: &[u16; 8], weights: &[f32; 8], s: usize, palette_len: usize) 
 }
 
 /// Whether any vertex has a slot below `SLOTS` that is [`outside`] the palette.
+///
+/// Joints are `u16`, so they are compared as `u16` (a palette of 65,536 entries or more has
+/// none outside it), and the flags are or-ed into an integer without branches: 21 instead
+/// of 28 instructions per 4-slot vertex (callgrind), for a scan every job makes.
+#[allow(clippy::needless_range_loop)] // Two arrays indexed by one slot.
 fn any_joint_outside<const SLOTS: usize>(influences: &Influences, palette_len: usize) -> bool {
-    influences
-        .joints
-        .iter()
-        .zip(&influences.weights)
-        .fold(false, |any, (j, w)| {
-            any | (0..SLOTS).fold(false, |a, s| a | outside(j, w, s, palette_len))
-        })
+    let Ok(len) = u16::try_from(palette_len) else {
+        return false;
+    };
+    let mut any = 0u16;
+    for (j, w) in influences.joints.iter().zip(&influences.weights) {
+        for s in 0..SLOTS {
+            any |= u16::from(w[s] != 0.0) & u16::from(j[s] >= len);
+        }
+    }
+    any != 0
 }
 
 /// Morphed position and normal of vertex `v` (normal zero when there are none).
@@ -983,6 +991,33 @@ mod tests {
                 palette_len: 2
             }
         );
+    }
+
+    #[test]
+    fn the_largest_joint_index_is_checked_against_the_palette_length() {
+        // Joints are u16: 65,535 is outside a palette of 65,535 entries and inside one of
+        // 65,536 or more (the scan compares in u16 and skips palettes that long).
+        for count in [4, 8, 3] {
+            let mut influences = one_joint(2, 0);
+            influences.count = count;
+            influences.joints[1][count - 1] = u16::MAX;
+            influences.weights[1][count - 1] = 0.25;
+            assert_eq!(
+                validate_influences(&influences, 65_535, 2).unwrap_err(),
+                SkinError::JointOutOfPalette {
+                    vertex: 1,
+                    slot: count - 1,
+                    joint: u16::MAX,
+                    palette_len: 65_535
+                }
+            );
+            for len in [65_536, 70_000] {
+                validate_influences(&influences, len, 2).expect("inside");
+            }
+            // A NaN weight counts as nonzero, as in the kernels.
+            influences.weights[1][count - 1] = f32::NAN;
+            assert!(validate_influences(&influences, 1, 2).is_err());
+        }
     }
 
     /// Every invalid setup the job rejects, one by one.

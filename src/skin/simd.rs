@@ -912,7 +912,8 @@ mod tests {
 
     #[test]
     fn every_width_matches_the_scalar_kernel_with_rigid_palettes() {
-        for count in [1, 4, 8] {
+        // Every slot count, not only the common 4 and 8.
+        for count in 1..=8 {
             let mut rng = Rng(0x51ED + count as u64);
             let palette: Vec<_> = (0..13).map(|_| rigid(&mut rng)).collect();
             assert!(is_rigid(&palette));
@@ -923,7 +924,7 @@ mod tests {
 
     #[test]
     fn every_width_matches_the_scalar_kernel_with_scale_and_shear() {
-        for count in [1, 4, 8] {
+        for count in [1, 3, 4, 5, 8] {
             let mut rng = Rng(0xABCD + count as u64);
             let mut palette: Vec<_> = (0..9).map(|_| rigid(&mut rng)).collect();
             palette.extend((0..4).map(|_| scaled(&mut rng)));
@@ -1027,6 +1028,49 @@ mod tests {
             assert_eq!((a, b), (96, 96));
             assert_eq!(bits(&fast.0), bits(&general.0), "{width:?} positions");
             assert_eq!(bits(&fast.1), bits(&general.1), "{width:?} normals");
+        }
+    }
+
+    #[test]
+    fn a_non_finite_joint_under_a_zero_weight_is_never_read() {
+        // A NaN or infinite palette entry named only by zero-weight slots (`+0.0` and
+        // `-0.0`) changes nothing on any width, as in the scalar kernel: rigid palettes (the
+        // entry's matrix and dual quaternion poisoned) and two-phase ones (its scale/shear
+        // too).
+        let mut rng = Rng(0x0DD);
+        let base: Vec<_> = (0..5).map(|_| rigid(&mut rng)).collect();
+        let mut poisoned = rigid(&mut rng);
+        poisoned.matrix.x_axis = Vec4::splat(f32::NAN);
+        poisoned.matrix.w_axis = Vec4::splat(f32::INFINITY);
+        poisoned.rigid.real = Quat::from_xyzw(f32::NAN, f32::INFINITY, 0.0, 1.0);
+        poisoned.rigid.dual = Quat::from_xyzw(f32::INFINITY, 0.0, f32::NAN, 0.0);
+        let mut sheared = poisoned;
+        sheared.scale_shear.y_axis = Vec3::splat(f32::NEG_INFINITY);
+        for (label, bad, rigid_palette) in [
+            ("poisoned", poisoned, true),
+            ("poisoned scale", sheared, false),
+        ] {
+            let mut palette = base.clone();
+            palette.push(bad);
+            assert_eq!(is_rigid(&palette), rigid_palette);
+            let mut c = case(21, 40, 4, palette);
+            for (v, (j, w)) in c
+                .influences
+                .joints
+                .iter_mut()
+                .zip(&mut c.influences.weights)
+                .enumerate()
+            {
+                // Only zero weights name the poisoned joint 5.
+                for s in 0..4 {
+                    if j[s] == 5 {
+                        j[s] = 0;
+                    }
+                }
+                j[v % 4] = 5;
+                w[v % 4] = if v % 3 == 0 { -0.0 } else { 0.0 };
+            }
+            check_all_widths(&c, label);
         }
     }
 
