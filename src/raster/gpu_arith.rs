@@ -133,7 +133,7 @@ const PROBES: &[Probe] = &[
                return vec4<f32>(f32(remainder_of(k, q)), f32(remainder_of(k, small)),
                    f32(remainder_of(2147483647 - i32(bitcast<u32>(p.w) % 3u), q)),
                    f32(remainder_of(-2147483647 - 1 + i32(bitcast<u32>(p.z) % 3u), small)));",
-        cpu: |p| {
+        cpu: |p, _| {
             let i = (p.x.to_bits().wrapping_mul(2_654_435_761) ^ p.y.to_bits()) as i32;
             let q = 1 + (p.z.to_bits() % 32768) as i32;
             let small = 1 + (p.w.to_bits() % 7) as i32;
@@ -145,7 +145,6 @@ const PROBES: &[Probe] = &[
                 rem(i32::MIN + (p.z.to_bits() % 3) as i32, small) as f32,
             )
         },
-        tolerance: 0.0,
     },
     Probe {
         name: "covered_quotient",
@@ -158,7 +157,7 @@ const PROBES: &[Probe] = &[
                if p.w >= 0.25 && p.w < 0.4 { w = d; }
                let q = covered_quotient(w << BARYCENTRIC_BITS, d);
                return vec4<f32>(f32(q), f32(q - (w << BARYCENTRIC_BITS) / d), 0.0, 0.0);",
-        cpu: |p| {
+        cpu: |p, _| {
             let (x, y, z, w) = (
                 u64::from(p.x.to_bits()),
                 u64::from(p.y.to_bits()),
@@ -177,7 +176,6 @@ const PROBES: &[Probe] = &[
             let q = (weight << super::rules::BARYCENTRIC_BITS) / d;
             Vec4::new(q as f32, 0.0, 0.0, 0.0)
         },
-        tolerance: 0.0,
     },
 ];
 
@@ -272,9 +270,17 @@ fn bytes_of(v: &[Vec4]) -> Vec<u8> {
         .collect()
 }
 
-/// Every probe's GPU results (four f32 per input), in probe order; `None` (with a printed
-/// reason) when there is no GPU and none is required.
-fn gpu_results() -> Option<(Vec<Vec4>, Vec<Vec4>, Vec<Vec<[f32; 4]>>)> {
+/// The probes' inputs, their unit vectors (three per input) and every probe's GPU results
+/// (four f32 per input, in probe order).
+struct ProbeRun {
+    inputs: Vec<Vec4>,
+    units: Vec<Vec4>,
+    results: Vec<Vec<[f32; 4]>>,
+}
+
+/// Runs every probe on the GPU; `None` (with a printed reason) when there is no GPU and
+/// none is required.
+fn gpu_results() -> Option<ProbeRun> {
     let ctx = match GpuContext::new_blocking() {
         Ok(ctx) => ctx,
         Err(e) if !gpu_required() => {
@@ -392,12 +398,21 @@ fn gpu_results() -> Option<(Vec<Vec4>, Vec<Vec4>, Vec<Vec<[f32; 4]>>)> {
                 .collect(),
         );
     }
-    Some((inputs, units, results))
+    Some(ProbeRun {
+        inputs,
+        units,
+        results,
+    })
 }
 
 #[test]
 fn shader_arithmetic_is_bit_identical_to_the_cpu() {
-    let Some((inputs, units, results)) = gpu_results() else {
+    let Some(ProbeRun {
+        inputs,
+        units,
+        results,
+    }) = gpu_results()
+    else {
         return;
     };
     let mut failures = Vec::new();
