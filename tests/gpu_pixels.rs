@@ -1071,6 +1071,8 @@ fn camera_inside_a_box_sees_its_walls() {
                 &view,
                 &settings,
             );
+            // The frame had vertices behind the near plane: setup ran with the clip.
+            assert_eq!(renderer.last_setup_clipped(), Some(true), "{case}");
             let samples = (settings.sample_width() * settings.sample_height()) as usize;
             assert_eq!(covered, samples, "{case}: a wall behind every sample");
             let cpu = render_cpu(&items, &view, &settings).expect("CPU render");
@@ -1089,6 +1091,37 @@ fn camera_inside_a_box_sees_its_walls() {
         }
     }
     assert_eq!(cases, 6);
+    // The same box seen from outside: no vertex behind the near plane, so setup runs the
+    // variant compiled without the clip, and the frame is still the CPU's.
+    let (width, height) = (80, 60);
+    let view = View {
+        view_proj: view_proj(
+            Vec3::new(2.5, 1.9, 3.7),
+            Vec3::ZERO,
+            0.9,
+            width as f32 / height as f32,
+            0.05,
+            10.0,
+        ),
+        light_dirs: [Vec3::new(0.3, 0.8, 0.5).normalize(), Vec3::NEG_Y],
+    };
+    let settings = FrameSettings {
+        width,
+        height,
+        ssaa: 2,
+        background: opaque(),
+        ..FrameSettings::default()
+    };
+    let covered = assert_identical_on_every_path(
+        &ctx,
+        &mut renderer,
+        "outside-box",
+        &[walls.item()],
+        &view,
+        &settings,
+    );
+    assert!(covered > 0, "outside-box: the box is on screen");
+    assert_eq!(renderer.last_setup_clipped(), Some(false), "outside-box");
 }
 
 /// The visibility and image of one frame on both GPU visibility paths (the two-pass

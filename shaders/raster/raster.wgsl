@@ -35,6 +35,11 @@ fn project(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     c = c + m[2] * p.z;
     c = c + m[3];
     projected[v] = snap_clip(c);
+    // Flags the frame for the bin_setup variant with the near-plane clip (BIN_BEHIND): no
+    // flag, no triangle has a vertex behind, so none is clipped.
+    if behind_near(c) {
+        atomicOr(&bin_state[BIN_BEHIND], 1u);
+    }
 }
 
 // The raster work of one triangle added to the frame's counter: the samples of its clamped
@@ -150,14 +155,28 @@ fn bin_slot(slot: u32, s: Setup) {
     setups[slot] = r;
 }
 
+// Whether bin_setup carries the near-plane clip. The host builds a second pipeline with it
+// false and gives that one the frame's workgroups when the project pass flagged no vertex
+// behind the near plane (bin_setup_args): llvmpipe runs both sides of every branch under a
+// lane mask, so the clip costs every triangle unless it is compiled out.
+override BIN_SETUP_CLIP: bool = true;
+
 // Triangle setup once per triangle: the near-plane clip and setup of triangle_at, stored in
 // slots 2t (the whole triangle, or the first piece of a clipped one) and 2t + 1 (the second
-// piece), each counted into its bins.
+// piece), each counted into its bins. Without BIN_SETUP_CLIP (no vertex of the frame behind
+// the near plane, so triangle_at clips nothing) the setup of the whole triangle and an empty
+// second slot: exactly what triangle_at and setup_of give an unclipped triangle.
 // gpu only: binning bookkeeping around rules::clip_near and rules::setup_triangle.
 @compute @workgroup_size(256)
 fn bin_setup(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let tri = linear_index(gid, groups);
     if tri >= frame.triangle_count {
+        return;
+    }
+    if !BIN_SETUP_CLIP {
+        bin_slot(2u * tri, setup_triangle(tri, items[item_of(tri)]));
+        var none: Setup;
+        bin_slot(2u * tri + 1u, none);
         return;
     }
     let t = triangle_at(tri, items[item_of(tri)]);
@@ -171,6 +190,30 @@ fn bin_setup(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     bin_slot(2u * tri + 1u, setup_of(t, 2u));
 }
 
+// One workgroup (invocation 0 writes), after the project pass: bin_setup's two indirect dispatches over the
+// triangles, in rows of DISPATCH_ROW workgroups as the host dispatches them (words 12-15
+// the variant without BIN_SETUP_CLIP, 16-19 the one with it), all the workgroups to the
+// variant with the clip when a vertex is behind the near plane (BIN_BEHIND), none otherwise.
+// gpu only: dispatch bookkeeping.
+@compute @workgroup_size(256)
+fn bin_setup_args(@builtin(local_invocation_index) lane: u32) {
+    if lane != 0u {
+        return;
+    }
+    let groups = (frame.triangle_count + WORKGROUP - 1u) / WORKGROUP;
+    let x = min(groups, DISPATCH_ROW);
+    let y = select(0u, (groups + x - 1u) / max(x, 1u), groups > 0u);
+    let behind = atomicLoad(&bin_state[BIN_BEHIND]) != 0u;
+    bin_dispatch[12] = select(x, 0u, behind);
+    bin_dispatch[13] = y;
+    bin_dispatch[14] = 1u;
+    bin_dispatch[15] = 0u;
+    bin_dispatch[16] = select(0u, x, behind);
+    bin_dispatch[17] = y;
+    bin_dispatch[18] = 1u;
+    bin_dispatch[19] = 0u;
+}
+
 // a + b, or u32::MAX when the sum does not fit (the scan reports it as an overflow).
 // gpu only: binning bookkeeping.
 fn add_saturating(a: u32, b: u32) -> u32 {
@@ -181,10 +224,11 @@ fn add_saturating(a: u32, b: u32) -> u32 {
 var<workgroup> scan_entries: array<u32, WORKGROUP>;
 var<workgroup> scan_jobs: array<u32, WORKGROUP>;
 
-// Indirect dispatches written by bin_scan, (x, y, z, unused) each: words 0-3 the binned
+// Indirect dispatches, (x, y, z, unused) each, written by bin_scan: words 0-3 the binned
 // raster (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and 8-11 the one with it
-// (one of the two gets no workgroups, by the BIN_CLIPPED header word).
-@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 12>;
+// (one of the two gets no workgroups, by the BIN_CLIPPED header word); by bin_setup_args:
+// 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by BIN_BEHIND).
+@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 20>;
 
 // One workgroup: exclusive prefix sums of the bins' entry counts (list offsets) and job
 // counts (first jobs), the totals in the header, and the raster's indirect dispatch. Each

@@ -44,8 +44,11 @@
 //! notes whether it clipped any triangle at the near plane; `bin_scan` then gives the
 //! shade pass's workgroups either to the variant that reads the stored setups or, when a
 //! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
-//! dispatches, one of them empty). Every variant computes the same values for the samples
-//! it shades; only code no sample of the frame reaches is left out.
+//! dispatches, one of them empty). `bin_setup` itself has a variant without the near-plane
+//! clip (`BIN_SETUP_CLIP` false): the project pass flags any vertex behind the near plane,
+//! and `bin_setup_args` gives the workgroups to the clipping variant only then. Every
+//! variant computes the same values for the samples it shades; only code no sample of the
+//! frame reaches is left out.
 //!
 //! Readback goes through storage buffers, not textures: the image is a tightly packed
 //! `array<u32>` of RGBA8 pixels and the visibility buffer an array of u64, so there is no
@@ -191,8 +194,12 @@ struct Pass {
 }
 
 const CLEAR_BINDINGS: &[(u32, Slot)] = &[(0, Slot::Uniform), (5, Slot::ReadWrite)];
-const PROJECT_BINDINGS: &[(u32, Slot)] =
-    &[(0, Slot::Uniform), (1, Slot::Read), (2, Slot::ReadWrite)];
+const PROJECT_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (1, Slot::Read),
+    (2, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
+];
 const RASTER_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
     (2, Slot::ReadWrite),
@@ -217,6 +224,11 @@ const BIN_SETUP_BINDINGS: &[(u32, Slot)] = &[
     (10, Slot::ReadWrite),
     (14, Slot::ReadWrite),
     (15, Slot::ReadWrite),
+];
+const BIN_SETUP_ARGS_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (15, Slot::ReadWrite),
+    (17, Slot::ReadWrite),
 ];
 const BIN_SCAN_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -274,9 +286,14 @@ const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (9, Slot::ReadWrite),
 ];
 
-/// Bytes of the indirect dispatch arguments `bin_scan` writes (WGSL `bin_dispatch`): the
-/// binned raster's, then the shade pass's without and with [`SHADE_CLIP`].
-const BIN_DISPATCH_BYTES: u64 = 48;
+/// Bytes of the indirect dispatch arguments `bin_scan` and `bin_setup_args` write (WGSL
+/// `bin_dispatch`): the binned raster's, the shade pass's without and with [`SHADE_CLIP`],
+/// then `bin_setup`'s without and with the near-plane clip.
+const BIN_DISPATCH_BYTES: u64 = 80;
+/// Offset in `bin_dispatch` of `bin_setup` without the near-plane clip.
+const BIN_SETUP_PLAIN_ARGS: u64 = 48;
+/// Offset in `bin_dispatch` of `bin_setup` with the near-plane clip.
+const BIN_SETUP_CLIP_ARGS: u64 = 64;
 /// Offset in `bin_dispatch` of the shade pass without [`SHADE_CLIP`].
 const SHADE_PLAIN_ARGS: u64 = 16;
 /// Offset in `bin_dispatch` of the shade pass with [`SHADE_CLIP`].
@@ -581,7 +598,11 @@ pub struct GpuRenderer {
     raster_depth: Pass,
     raster_id: Pass,
     raster_key: Option<Pass>,
+    /// `bin_setup` with the near-plane clip, and without it (`BIN_SETUP_CLIP` false) for
+    /// frames with no vertex behind the near plane; `bin_setup_args` picks one on the GPU.
     bin_setup: Pass,
+    bin_setup_plain: Pass,
+    bin_setup_args: Pass,
     bin_scan: Pass,
     bin_fill: Pass,
     bin_raster_depth: Pass,
@@ -603,6 +624,9 @@ pub struct GpuRenderer {
     luts_uploaded: bool,
     /// Per-pass profiles: the last pass a one-layer frame records (all of them when `None`).
     stop_after: Option<FramePass>,
+    /// Whether the last binned frame's `bin_setup` ran with the near-plane clip (its project
+    /// pass flagged a vertex behind the near plane); `None` before any binned frame.
+    setup_clip: Option<bool>,
 }
 
 /// The passes of a one-layer frame in the order they run, for per-pass profiles
@@ -711,6 +735,14 @@ impl GpuRenderer {
             raster_id: Pass::new(device, &raster, "raster_id", RASTER_BINDINGS),
             raster_key,
             bin_setup: Pass::new(device, &raster, "bin_setup", BIN_SETUP_BINDINGS),
+            bin_setup_plain: Pass::with_constants(
+                device,
+                &raster,
+                "bin_setup",
+                BIN_SETUP_BINDINGS,
+                &[("BIN_SETUP_CLIP", 0.0)],
+            ),
+            bin_setup_args: Pass::new(device, &raster, "bin_setup_args", BIN_SETUP_ARGS_BINDINGS),
             bin_scan: Pass::new(device, &raster, "bin_scan", BIN_SCAN_BINDINGS),
             bin_fill: Pass::new(device, &raster, "bin_fill", BIN_FILL_BINDINGS),
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
@@ -727,6 +759,7 @@ impl GpuRenderer {
             bin_entries: 0,
             luts_uploaded: false,
             stop_after: None,
+            setup_clip: None,
         };
         ctx.check("building the raster pipelines")?;
         let mut renderer = renderer;
@@ -764,6 +797,15 @@ impl GpuRenderer {
         self.bin_entries
     }
 
+    /// Whether the last binned frame set its triangles up with the `bin_setup` variant that
+    /// carries the near-plane clip (`true`: a vertex was behind the near plane) or with the
+    /// one compiled without it (`false`); `None` before any binned frame was read back.
+    #[doc(hidden)]
+    #[must_use]
+    pub fn last_setup_clipped(&self) -> Option<bool> {
+        self.setup_clip
+    }
+
     /// The visibility path the next frame uses.
     #[must_use]
     pub fn visibility_path(&self) -> VisibilityPath {
@@ -783,6 +825,8 @@ impl GpuRenderer {
             &mut self.raster_depth,
             &mut self.raster_id,
             &mut self.bin_setup,
+            &mut self.bin_setup_plain,
+            &mut self.bin_setup_args,
             &mut self.bin_scan,
             &mut self.bin_fill,
             &mut self.bin_raster_depth,
@@ -1194,8 +1238,17 @@ impl GpuRenderer {
             } else if binned {
                 // Setup and count (adding the raster work), scan, fill, then one workgroup
                 // per job of a bin's list (an indirect dispatch the scan wrote).
+                // Setup without the near-plane clip unless the project pass flagged a
+                // vertex behind it: bin_setup_args gives one variant all the workgroups
+                // (the size the host would dispatch, checked against the limit here).
+                dispatch_size(ctx, "bin setup", tris, 1)?;
+                self.bin_setup_args
+                    .dispatch(ctx, &mut pass, "bin setup arguments", 1, 1)?;
+                let args = &self.buffers.bin_dispatch;
+                self.bin_setup_plain
+                    .dispatch_indirect(&mut pass, args, BIN_SETUP_PLAIN_ARGS);
                 self.bin_setup
-                    .dispatch(ctx, &mut pass, "bin setup", tris, 1)?;
+                    .dispatch_indirect(&mut pass, args, BIN_SETUP_CLIP_ARGS);
                 if runs(FramePass::BinScan) {
                     self.bin_scan
                         .dispatch(ctx, &mut pass, "bin scan", WORKGROUP, 1)?;
@@ -1403,8 +1456,15 @@ impl GpuRenderer {
         let bins = bins
             .filter(|_| waited.is_ok())
             .map(|rx| finish_map(bin_readback, BIN_HEADER_BYTES, &rx, read_bin_header));
+        if let Some(Ok(header)) = &bins {
+            self.setup_clip = Some(header.behind);
+        }
         let overflow = match bins {
-            Some(Ok((total, true))) => Ok(Some(total)),
+            Some(Ok(BinHeader {
+                total,
+                overflow: true,
+                ..
+            })) => Ok(Some(total)),
             Some(Err(e)) => Err(e),
             _ => Ok(None),
         };
@@ -1774,7 +1834,17 @@ fn read_work(bytes: &[u8]) -> u64 {
 
 /// The bin state header from its mapped bytes: (total list entries, whether they overflowed
 /// the entry buffer).
-fn read_bin_header(bytes: &[u8]) -> (u64, bool) {
+/// What the host reads of the bin state header after a binned frame.
+struct BinHeader {
+    /// Bin list entries the frame needed.
+    total: u64,
+    /// Whether they did not fit the entry buffer (no job ran).
+    overflow: bool,
+    /// Whether a vertex was behind the near plane (`bin_setup` ran with the clip).
+    behind: bool,
+}
+
+fn read_bin_header(bytes: &[u8]) -> BinHeader {
     let word = |k: usize| {
         let mut w = [0u8; 4];
         for (d, b) in w.iter_mut().zip(&bytes[4 * k..]) {
@@ -1782,7 +1852,11 @@ fn read_bin_header(bytes: &[u8]) -> (u64, bool) {
         }
         u32::from_le_bytes(w)
     };
-    (u64::from(word(0)), word(2) != 0)
+    BinHeader {
+        total: u64::from(word(0)),
+        overflow: word(2) != 0,
+        behind: word(4) != 0,
+    }
 }
 
 /// [`RenderError::RasterWork`](super::RenderError::RasterWork) when the GPU-counted work

@@ -80,9 +80,10 @@ pub(crate) const BIN: u32 = RASTER_TILE;
 /// rasters `BIN_CHUNK / WORKGROUP` entries, each over at most a bin, which keeps it within
 /// the llvmpipe loop limit (see the `raster_loop_budget` test).
 pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
-/// Header words of the bin state buffer (total entries, jobs, overflow, and whether any
-/// triangle of the frame was clipped at the near plane).
-pub(crate) const BIN_HEADER: u32 = 4;
+/// Header words of the bin state buffer (total entries, jobs, overflow, whether any
+/// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
+/// then unused words up to a multiple of four).
+pub(crate) const BIN_HEADER: u32 = 8;
 /// Bits of a stored setup's `live` word (WGSL `SetupRecord`): the slot holds a triangle to
 /// raster, its facing is front, and setup swapped its vertices 1 and 2.
 pub(crate) const SETUP_LIVE: u32 = 1;
@@ -264,6 +265,7 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_JOBS", 1)
         .u32("BIN_OVERFLOW", 2)
         .u32("BIN_CLIPPED", 3)
+        .u32("BIN_BEHIND", 4)
         .u32("SETUP_LIVE", SETUP_LIVE)
         .u32("SETUP_FRONT", SETUP_FRONT)
         .u32("SETUP_SWAPPED", SETUP_SWAPPED)
