@@ -9,10 +9,10 @@
 //!            ──▶ additive layers in order: pose · (reference⁻¹ · clip)^w
 //! ```
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use crate::anim::{AnimError, LocalPose};
-use crate::math::{dib, dlb, sclerp, DibSettings, DualQuat};
+use crate::math::{dib, dlb, dlb_pair, sclerp, DibSettings, DualQuat};
 use crate::scene::{Rig, Trs};
 
 /// How the rigid parts (rotation + translation) of normal layers are averaged.
@@ -184,6 +184,13 @@ fn rigid(trs: &Trs) -> DualQuat {
     DualQuat::from_rotation_translation(trs.rotation, trs.translation)
 }
 
+/// The rotation (normalised) and translation of a blended rigid part.
+#[inline]
+fn rigid_parts(q: DualQuat) -> (Quat, Vec3) {
+    let (rotation, translation) = q.to_rotation_translation();
+    (rotation.normalize(), translation)
+}
+
 /// The blend proper, on already validated inputs. Generic over the layer iterator so the
 /// evaluator can feed it without collecting layers into a buffer.
 pub(crate) fn blend_layers<'l, I>(
@@ -240,17 +247,19 @@ pub(crate) fn blend_layers<'l, I>(
                 }
                 animated |= layer.pose.animated[node];
             }
-            let q = match mode {
+            let (rotation, translation) = match mode {
                 BlendMode::Sclerp if scratch.len() == 2 => {
-                    sclerp(scratch[0].0, scratch[1].0, scratch[1].1)
+                    rigid_parts(sclerp(scratch[0].0, scratch[1].0, scratch[1].1))
                 }
-                BlendMode::Sclerp => dib(scratch, DibSettings::default()),
-                BlendMode::Dlb => dlb(scratch),
+                BlendMode::Sclerp => rigid_parts(dib(scratch, DibSettings::default())),
+                BlendMode::Dlb if scratch.len() == 2 => {
+                    dlb_pair(scratch[0].0, scratch[0].1, scratch[1].0, scratch[1].1)
+                }
+                BlendMode::Dlb => rigid_parts(dlb(scratch)),
             };
-            let (rotation, translation) = q.to_rotation_translation();
             output.locals[node] = Trs {
                 translation,
-                rotation: rotation.normalize(),
+                rotation,
                 scale,
             };
             output.animated[node] = animated;
@@ -328,14 +337,13 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
             *o += v * wb;
         }
         let (qa, qb) = (rigid(a), rigid(b));
-        let q = match mode {
-            BlendMode::Sclerp => sclerp(qa, qb, wb),
-            BlendMode::Dlb => dlb(&[(qa, wa), (qb, wb)]),
+        let (rotation, translation) = match mode {
+            BlendMode::Sclerp => rigid_parts(sclerp(qa, qb, wb)),
+            BlendMode::Dlb => dlb_pair(qa, wa, qb, wb),
         };
-        let (rotation, translation) = q.to_rotation_translation();
         output.locals[node] = Trs {
             translation,
-            rotation: rotation.normalize(),
+            rotation,
             scale,
         };
         output.animated[node] = pa.animated[node] | pb.animated[node];

@@ -286,10 +286,41 @@ impl DualQuat {
     /// `sin φ`, `1 − cos φ` of the scaled angle `φ = s θ` follow from `sin`/`cos` of
     /// `φ/2`. Near `θ = 0` the same series as [`Twist`]'s maps are used. Agrees with
     /// `exp(s · log q)` to f64 rounding before the final f32 cast.
+    ///
+    /// `s = 0.5` (the halfway screw, what an equal-weight two-layer blend asks for) takes
+    /// [`half_power`](Self::half_power), the same motion in closed form without
+    /// transcendental calls.
     #[must_use]
     pub fn powf(self, s: f32) -> Self {
+        if s == 0.5 {
+            return self.half_power();
+        }
         let (rotation, translation) = screw_power_f64(self, f64::from(s));
         Self::from_rotation_translation(rotation, translation)
+    }
+
+    /// `q^½`, the motion halfway along the screw of `q` the short way round, in closed
+    /// form: `(1 + q̂) / ‖1 + q̂‖` with `q̂` the unit dual quaternion of the motion in its
+    /// sign-canonical representative (real `w ≥ 0`, ties by the shared sign rule, as
+    /// [`powf`](Self::powf) takes) and `‖·‖` the dual-number norm, which is what
+    /// [`normalize`](Self::normalize) divides by.
+    ///
+    /// Why it is the square root: a unit dual quaternion satisfies `q² = 2 ŵ q − 1` with
+    /// `ŵ = (q + q*)/2` its dual scalar part, so `(1 + q)² = 2 (1 + ŵ) q` while
+    /// `‖1 + q‖² = (1 + q)(1 + q*) = 2 (1 + ŵ)`; their quotient is `q`. With `w ≥ 0`,
+    /// `|1 + r| ≥ 1`, so the division never comes near zero and the result has `w > 0`:
+    /// it is the root on the short screw, the one `exp(½ log q)` gives. Measured against
+    /// the f64 screw power in `half_power_equals_screw_power`.
+    #[must_use]
+    pub fn half_power(self) -> Self {
+        let q = self.normalize();
+        let q = if super::canonical::needs_sign_flip([q.real.w, q.real.x, q.real.y, q.real.z]) {
+            q.negate()
+        } else {
+            q
+        };
+        let real = Quat::from_vec4(Vec4::from(q.real) + Vec4::W);
+        Self::from_parts(real, q.dual).normalize()
     }
 
     /// The screw parameters of the motion (angle in `[0, π]`).
@@ -410,6 +441,13 @@ impl core::ops::Mul for DualQuat {
 /// [`so3_log`](super::so3_log) picks (positive first nonzero component of the
 /// relative rotation's axis). Returns `a` at `t = 0` and `b` at `t = 1` (up to rounding).
 /// Never NaN for finite unit inputs.
+///
+/// At `t = 0.5` (an equal-weight blend of two poses) the halfway screw is computed in closed
+/// form: `a (a⁻¹ b)^½ = a (1 + a* b) / ‖1 + a* b‖ = (a + b) / ‖a + b‖`, since the dual-number
+/// norm is multiplicative and `‖a‖ = 1` (see [`DualQuat::half_power`] for why
+/// `(1 + q)/‖1 + q‖` is the square root). It is the same motion as the general path, with
+/// `b` on the same side as there (including the sign rule at 180°), without the
+/// screw power's transcendental calls.
 #[must_use]
 pub fn sclerp(a: DualQuat, b: DualQuat, t: f32) -> DualQuat {
     let a = a.normalize();
@@ -417,8 +455,47 @@ pub fn sclerp(a: DualQuat, b: DualQuat, t: f32) -> DualQuat {
     if a.dot_real(b) < 0.0 {
         b = b.negate();
     }
+    if t == 0.5 {
+        // The side the general path ends on: its power takes the sign-canonical
+        // representative of the relative rotation `a* b`, which flips it (so `b`) only
+        // when its `w` (`a · b` up to rounding) is zero or rounds below.
+        let rel = a.real.conjugate() * b.real;
+        if super::canonical::needs_sign_flip([rel.w, rel.x, rel.y, rel.z]) {
+            b = b.negate();
+        }
+        return DualQuat::from_parts(a.real + b.real, a.dual + b.dual).normalize();
+    }
     let rel = a.conjugate() * b;
     (a * rel.powf(t)).normalize()
+}
+
+/// [`dlb`] of two inputs, read straight out as the rotation and translation of the blended
+/// motion: `r = wₐ rₐ ± w_b r_b`, `d = wₐ dₐ ± w_b d_b` (the sign aligns the input that is
+/// not the pivot with it, as in `dlb`), rotation `r / |r|` and translation
+/// `2 vec(d r*) / |r|²`. That is `dlb(..).to_rotation_translation()` without the
+/// intermediate normalisation, which changes nothing in exact arithmetic: dividing both
+/// parts by `|r|` cancels in the translation, and the component of `d` along `r` that
+/// `normalize` removes adds only to the scalar part of `d r*`. Zero or non-finite `|r|`
+/// gives the identity, as `dlb` does.
+#[must_use]
+pub(crate) fn dlb_pair(a: DualQuat, wa: f32, b: DualQuat, wb: f32) -> (Quat, Vec3) {
+    let flip = a.dot_real(b) < 0.0;
+    // The pivot is `b` only when its weight is strictly larger; the other input is flipped.
+    let (sa, sb) = match (flip, wb > wa) {
+        (false, _) => (wa, wb),
+        (true, false) => (wa, -wb),
+        (true, true) => (-wa, wb),
+    };
+    let r = Vec4::from(a.real) * sa + Vec4::from(b.real) * sb;
+    let d = Vec4::from(a.dual) * sa + Vec4::from(b.dual) * sb;
+    let n2 = r.length_squared();
+    if n2 == 0.0 || !n2.is_finite() {
+        return (Quat::IDENTITY, Vec3::ZERO);
+    }
+    let r = q_from_vec4(r);
+    let t = q_from_vec4(d) * r.conjugate();
+    let rotation = q_from_vec4(Vec4::from(r) * (1.0 / n2.sqrt()));
+    (rotation, Vec3::new(t.x, t.y, t.z) * (2.0 / n2))
 }
 
 /// Index of the pivot influence: the largest weight, the first such on ties.
@@ -613,6 +690,123 @@ mod tests {
         assert!(p.translation().abs_diff_eq(t * 0.3, 1e-6));
         assert_eq!(DualQuat::IDENTITY.powf(0.7), DualQuat::IDENTITY);
         eprintln!("powf vs exp(s log q): max translation gap {worst:e}");
+    }
+
+    /// Random rigid motions: angles over the whole range (180° included), both signs,
+    /// translations up to 10 units.
+    fn random_motions(count: usize, seed: u64) -> Vec<DualQuat> {
+        let mut state = seed;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..count)
+            .map(|i| {
+                let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5);
+                let angle = match i % 7 {
+                    0 => core::f32::consts::PI,
+                    1 => 1e-5 * rand(),
+                    _ => rand() * core::f32::consts::PI,
+                };
+                let t = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5) * 20.0;
+                let q = dq(axis, angle, t);
+                if i % 2 == 0 {
+                    q.negate()
+                } else {
+                    q
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn half_power_equals_screw_power() {
+        // Against the f64 screw power (what `powf` takes for every other exponent), on unit
+        // and non-unit inputs of either sign; it squares back to the input's motion.
+        let mut worst = (0.0f32, 0.0f32);
+        for q in random_motions(3000, 0x9e37_79b9_7f4a_7c15) {
+            for q in [q, DualQuat::from_parts(q.real * 3.0, q.dual * 3.0)] {
+                let got = q.half_power();
+                let (r, t) = screw_power_f64(q, 0.5);
+                let angle = crate::math::rotation_distance(got.rotation(), r);
+                let gap = got.translation().distance(t);
+                let scale = 1.0 + q.translation().length();
+                worst = (worst.0.max(angle), worst.1.max(gap / scale));
+                assert!(got.is_normalized() && got.real.w >= 0.0, "{q:?}");
+                let back = got * got;
+                assert!(
+                    crate::math::rotation_distance(back.rotation(), q.rotation()) < 2e-6,
+                    "{q:?}"
+                );
+                assert!(
+                    back.translation().distance(q.translation()) < 2e-6 * scale,
+                    "{q:?}"
+                );
+            }
+        }
+        eprintln!(
+            "half_power vs f64 screw power: max rotation gap {:.2e} rad, translation {:.2e} × (1 + |t|)",
+            worst.0, worst.1
+        );
+        assert!(worst.0 < 1e-6 && worst.1 < 1e-6, "{worst:?}");
+        assert_eq!(DualQuat::IDENTITY.half_power(), DualQuat::IDENTITY);
+        let zero = DualQuat::from_parts(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), Quat::IDENTITY);
+        assert_eq!(zero.half_power(), DualQuat::IDENTITY);
+    }
+
+    #[test]
+    fn sclerp_halfway_equals_screw_power() {
+        // The closed form at t = 0.5 against the general path's formula a (a* b)^½ with the
+        // f64 screw power, on random pairs of either sign, 180° apart included.
+        let motions = random_motions(3000, 0x5851_f42d_4c95_7f2d);
+        let mut worst = (0.0f32, 0.0f32);
+        for pair in motions.chunks_exact(2) {
+            let (a, b) = (pair[0], pair[1]);
+            for b in [b, a * dq(Vec3::Y, core::f32::consts::PI, Vec3::X)] {
+                let got = sclerp(a, b, 0.5);
+                let (an, mut bn) = (a.normalize(), b.normalize());
+                if an.dot_real(bn) < 0.0 {
+                    bn = bn.negate();
+                }
+                let (r, t) = screw_power_f64(an.conjugate() * bn, 0.5);
+                let expected = an * DualQuat::from_rotation_translation(r, t);
+                let angle = crate::math::rotation_distance(got.rotation(), expected.rotation());
+                // Relative to the inputs' translations: the midpoint's own can be far
+                // smaller (two poses on either side of the origin), its rounding is not.
+                let scale = 1.0 + a.translation().length().max(b.translation().length());
+                let gap = got.translation().distance(expected.translation()) / scale;
+                worst = (worst.0.max(angle), worst.1.max(gap));
+                assert!(got.is_normalized(), "{a:?} {b:?}");
+            }
+        }
+        eprintln!("sclerp(a, b, 0.5) closed form vs screw power: {worst:?}");
+        assert!(worst.0 < 1e-6 && worst.1 < 1e-6, "{worst:?}");
+    }
+
+    #[test]
+    fn dlb_pair_equals_dlb() {
+        let motions = random_motions(2000, 0x2545_f491_4f6c_dd1d);
+        let weights = [(0.5, 0.5), (0.3, 0.7), (0.9, 0.1), (1.0, 0.0), (0.0, 0.0)];
+        let mut worst = (0.0f32, 0.0f32);
+        for (k, pair) in motions.chunks_exact(2).enumerate() {
+            let (wa, wb) = weights[k % weights.len()];
+            let (a, b) = (pair[0], pair[1]);
+            let (r, t) = dlb_pair(a, wa, b, wb);
+            let (er, et) = dlb(&[(a, wa), (b, wb)]).to_rotation_translation();
+            // Same sign of the rotation (same pivot rule), same motion.
+            assert!(r.dot(er) > 0.0, "{k}");
+            worst.0 = worst.0.max(crate::math::rotation_distance(r, er));
+            worst.1 = worst.1.max(t.distance(et) / (1.0 + et.length()));
+        }
+        eprintln!("dlb_pair vs dlb: {worst:?}");
+        assert!(worst.0 < 1e-6 && worst.1 < 1e-6, "{worst:?}");
+        let nan = DualQuat::from_parts(Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0), Quat::IDENTITY);
+        assert_eq!(
+            dlb_pair(nan, 0.5, DualQuat::IDENTITY, 0.5),
+            (Quat::IDENTITY, Vec3::ZERO)
+        );
     }
 
     #[test]

@@ -29,6 +29,7 @@ mod rotation;
 mod se3;
 
 pub use convert::{convert, convert_named, Form, ROTATION_TOLERANCE, TRANSLATION_ZERO_TOLERANCE};
+pub(crate) use dual_quat::dlb_pair;
 pub use dual_quat::{dib, dlb, sclerp, DibSettings, DualQuat, Screw};
 pub use error::ConvertError;
 pub use euler::{
