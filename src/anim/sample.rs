@@ -96,6 +96,7 @@ const CURSOR_STEPS: usize = 3;
 /// interval containing `t` is unique (strictly increasing times), so the result is exactly
 /// [`locate`]'s; only the cost differs: O(1) when `t` is in the same interval or a few
 /// ahead (forward playback), a binary search otherwise (a seek, a loop wrap).
+#[inline]
 fn locate_from(times: &[f32], t: f32, cursor: &mut u32) -> Span {
     let last = times.len() - 1;
     if t <= times[0] {
@@ -322,6 +323,46 @@ fn sample_vec3_in(channel: &Channel, span: Span) -> Vec3 {
     let mut v = [0.0; 3];
     sample_channel_in(channel, span, &mut v);
     Vec3::from_array(v)
+}
+
+/// The first three values at `i` as a vector.
+#[inline]
+fn vec3_at(values: &[f32], i: usize) -> Vec3 {
+    let v = &values[i..i + 3];
+    Vec3::new(v[0], v[1], v[2])
+}
+
+/// [`sample_vec3_in`] with STEP and LINEAR read straight from the key array: the same
+/// operations (`a + (b − a) u` per component), so the same bits; cubic splines take the
+/// general path.
+#[inline]
+fn sample_vec3_fast(channel: &Channel, span: Span) -> Vec3 {
+    if channel.components != 3 || channel.interpolation == Interpolation::CubicSpline {
+        return sample_vec3_in(channel, span);
+    }
+    let v = &channel.values;
+    match span {
+        Span::Between { k, u, .. } if channel.interpolation == Interpolation::Linear => {
+            let (a, b) = (vec3_at(v, 3 * k), vec3_at(v, 3 * k + 3));
+            a + (b - a) * u
+        }
+        Span::At(k) | Span::Between { k, .. } => vec3_at(v, 3 * k),
+    }
+}
+
+/// [`sample_rotation_in`] with LINEAR keys read straight from the key array (the same
+/// operations, so the same bits); everything else takes the general path.
+#[inline]
+fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
+    match (span, channel.interpolation) {
+        (Span::Between { k, u, .. }, Interpolation::Linear) if channel.components == 4 => {
+            let v = &channel.values[4 * k..4 * k + 8];
+            let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+            let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
+            slerp(a, b, u)
+        }
+        _ => sample_rotation_in(channel, span),
+    }
 }
 
 /// Per-channel keyframe cursors of one clip, owned by whoever plays it (an
@@ -621,7 +662,7 @@ impl SampleJob<'_> {
     /// [`SampleJob::run_with_cursors`] for playback).
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
-        self.sample(|times, t, _| locate(times, t))
+        self.sample(None)
     }
 
     /// Validates, then samples, finding each channel's keys from `cursors` (which it
@@ -632,33 +673,34 @@ impl SampleJob<'_> {
         self.validate()?;
         let channels = self.rig.clips[self.bindings.clip].channels.len();
         cursors.fit(channels);
-        let keys = &mut cursors.keys;
-        self.sample(|times, t, channel| locate_from(times, t, &mut keys[channel]))
+        self.sample(Some(&mut cursors.keys))
     }
 
-    /// Samples (after validation), locating channel `i`'s keys with `locate(times, t, i)`.
-    fn sample(
-        &mut self,
-        mut locate: impl FnMut(&[f32], f32, usize) -> Span,
-    ) -> Result<(), AnimError> {
+    /// Samples (after validation), locating each channel's keys from its cursor in
+    /// `cursors` (one per channel) when given, else by a search.
+    fn sample(&mut self, mut cursors: Option<&mut [u32]>) -> Result<(), AnimError> {
         let clip = &self.rig.clips[self.bindings.clip];
         let t = map_time(clip.start, clip.end, self.time, self.play);
         let out = &mut *self.output;
         out.reset_to_rest(self.rig);
         out.animated.copy_from_slice(&self.bindings.animated);
+        let spec = self.interp == InterpMode::Spec;
         for (i, ch) in clip.channels.iter().enumerate() {
+            let rigid = matches!(ch.property, Property::Translation | Property::Rotation);
+            if rigid && !spec {
+                continue;
+            }
+            let span = match cursors.as_deref_mut() {
+                Some(keys) => locate_from(&ch.times, t, &mut keys[i]),
+                None => locate(&ch.times, t),
+            };
             let local = &mut out.locals[ch.node];
             match ch.property {
-                Property::Translation if self.interp == InterpMode::Spec => {
-                    local.translation = sample_vec3_in(ch, locate(&ch.times, t, i));
-                }
-                Property::Rotation if self.interp == InterpMode::Spec => {
-                    local.rotation = sample_rotation_in(ch, locate(&ch.times, t, i));
-                }
-                Property::Translation | Property::Rotation => {}
-                Property::Scale => local.scale = sample_vec3_in(ch, locate(&ch.times, t, i)),
+                Property::Translation => local.translation = sample_vec3_fast(ch, span),
+                Property::Rotation => local.rotation = sample_rotation_fast(ch, span),
+                Property::Scale => local.scale = sample_vec3_fast(ch, span),
                 Property::Weights => {
-                    sample_channel_in(ch, locate(&ch.times, t, i), &mut out.morph_weights[ch.node])
+                    sample_channel_in(ch, span, &mut out.morph_weights[ch.node]);
                 }
             }
         }
