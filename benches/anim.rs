@@ -1,7 +1,8 @@
 //! Per-frame animation cost: sample two clips, blend them (ScLERP/DIB or DLB), world pose and
 //! skin palette, through `Evaluator::evaluate`. Cases: Fox (24 joints, Walk + Run at
 //! 0.5/0.5; skipped with a message when `../shared/gltf` is absent) and a generated
-//! 256-joint tree with two synthetic clips. Throughput is in joints, so ns per joint is the
+//! 256-joint tree with two synthetic clips; `sclerp_0.3` is ScLERP at 0.7/0.3, where the
+//! screw power takes its general path. Throughput is in joints, so ns per joint is the
 //! reported time divided by the joint count.
 //!
 //! Crowd case (`anim_crowd/fox_24_joints/MODE/INSTANCES`): 1, 10, 100 and 1,000 Fox
@@ -130,19 +131,25 @@ fn generated_rig(joints: usize, keys: usize) -> Rig {
 
 fn bench_case(c: &mut Criterion, name: &str, rig: &Rig, clips: [usize; 2]) {
     let joints: usize = rig.skins.iter().map(|s| s.joints.len()).sum();
-    let weights = [
-        ClipWeight {
-            clip: clips[0],
-            weight: 0.5,
-        },
-        ClipWeight {
-            clip: clips[1],
-            weight: 0.5,
-        },
-    ];
     let mut group = c.benchmark_group("anim");
     group.throughput(Throughput::Elements(joints as u64));
-    for (mode_name, blend) in [("sclerp", BlendMode::Sclerp), ("dlb", BlendMode::Dlb)] {
+    // `sclerp_0.3` weighs the clips 0.7/0.3: the screw power then takes its general path
+    // (at 0.5/0.5 ScLERP has a closed form; ozz's job is 0.5/0.5).
+    for (mode_name, blend, second) in [
+        ("sclerp", BlendMode::Sclerp, 0.5),
+        ("dlb", BlendMode::Dlb, 0.5),
+        ("sclerp_0.3", BlendMode::Sclerp, 0.3),
+    ] {
+        let weights = [
+            ClipWeight {
+                clip: clips[0],
+                weight: 1.0 - second,
+            },
+            ClipWeight {
+                clip: clips[1],
+                weight: second,
+            },
+        ];
         let mut evaluator = Evaluator::new(rig);
         let mut time = 0.0f32;
         group.bench_function(BenchmarkId::new(name, mode_name), |b| {
