@@ -310,7 +310,7 @@ fn two_plain_layers<'l>(layers: impl Iterator<Item = Layer<'l>>) -> Option<[Laye
 /// [`blend_layers`] for two plain layers ([`two_plain_layers`]), bit for bit: the same
 /// operations in the same order as the general loop (weights summed from 0, normalised,
 /// scale and morph weights accumulated from 0 in layer order, `sclerp(a, b, w₁)` or
-/// `dlb`), without re-walking the layer list, masks and scratch buffer at every node.
+/// [`dlb_pair`]), without re-walking the layer list, masks and scratch buffer at every node.
 fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output: &mut LocalPose) {
     let total = 0.0f32 + la.weight + lb.weight;
     if !total.is_finite() {
