@@ -994,6 +994,38 @@ mod tests {
     }
 
     #[test]
+    fn every_slot_of_every_count_is_checked_and_no_slot_past_it() {
+        // The scan has loops of its own for 4 and 8 slots and a general one for the other
+        // counts: each slot of each count 1 to 8, an outside joint on the last of 5 vertices.
+        for count in 1..=8 {
+            for slot in 0..8 {
+                let mut influences = one_joint(5, 0);
+                influences.count = count;
+                influences.joints[4][slot] = 3;
+                influences.weights[4][slot] = 0.5;
+                let result = validate_influences(&influences, 3, 5);
+                if slot < count {
+                    assert_eq!(
+                        result.unwrap_err(),
+                        SkinError::JointOutOfPalette {
+                            vertex: 4,
+                            slot,
+                            joint: 3,
+                            palette_len: 3
+                        },
+                        "count {count}, slot {slot}"
+                    );
+                } else {
+                    result.expect("past the count");
+                }
+                // A zero weight of either sign names no joint.
+                influences.weights[4][slot] = -0.0;
+                validate_influences(&influences, 3, 5).expect("zero weight");
+            }
+        }
+    }
+
+    #[test]
     fn the_largest_joint_index_is_checked_against_the_palette_length() {
         // Joints are u16: 65,535 is outside a palette of 65,535 entries and inside one of
         // 65,536 or more (the scan compares in u16 and skips palettes that long).

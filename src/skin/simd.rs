@@ -26,6 +26,10 @@
 //! widest the CPU runs; the environment variable `RIGBLEND_SKIN_SIMD` (`scalar`, `4`, `8`)
 //! forces one, which the benches and tests use.
 //!
+//! Kernels are monomorphised per method, per presence of normals and per influence count
+//! (4 and 8 each have their own kernel with unrolled slot loops; other counts share one).
+//! Lane conditions are all-ones/all-zeros `u32` masks, so a select is bitwise.
+//!
 //! What the SIMD kernels leave to the scalar kernel: the last `len % N` vertices of a range,
 //! and unskinned primitives (`Deform::Matrix`). Morph targets are applied per lane with the
 //! scalar `morph_vertex` before the lanes are filled.
@@ -207,9 +211,10 @@ enum Kind {
 #[derive(Clone, Copy)]
 struct F<const N: usize>([f32; N]);
 
-/// `N` lane conditions.
+/// `N` lane conditions, each all ones (true) or all zeros (false), so that a select is
+/// three bitwise operations per lane instead of a branch or a byte-to-mask widening.
 #[derive(Clone, Copy)]
-struct M<const N: usize>([bool; N]);
+struct M<const N: usize>([u32; N]);
 
 impl<const N: usize> F<N> {
     const ZERO: Self = Self([0.0; N]);
@@ -230,9 +235,9 @@ impl<const N: usize> F<N> {
 
     #[inline(always)]
     fn test(self, o: Self, f: impl Fn(f32, f32) -> bool) -> M<N> {
-        let mut r = [false; N];
+        let mut r = [0u32; N];
         for i in 0..N {
-            r[i] = f(self.0[i], o.0[i]);
+            r[i] = u32::from(f(self.0[i], o.0[i])).wrapping_neg();
         }
         M(r)
     }
@@ -295,9 +300,8 @@ impl<const N: usize> M<N> {
     fn select(self, a: F<N>, b: F<N>) -> F<N> {
         let mut r = b.0;
         for i in 0..N {
-            if self.0[i] {
-                r[i] = a.0[i];
-            }
+            let m = self.0[i];
+            r[i] = f32::from_bits((a.0[i].to_bits() & m) | (b.0[i].to_bits() & !m));
         }
         F(r)
     }
@@ -516,7 +520,8 @@ struct Block<'j, 'a> {
 }
 
 impl Block<'_, '_> {
-    /// Picks the monomorphised kernel for `kind` and the presence of normals.
+    /// Picks the monomorphised kernel for `kind`, the presence of normals and the
+    /// primitive's influence count.
     #[inline(always)]
     fn dispatch<const N: usize>(
         &self,
@@ -525,25 +530,47 @@ impl Block<'_, '_> {
         out_normals: Option<&mut [Vec3]>,
     ) -> usize {
         match (kind, out_normals) {
-            (Kind::Lbs, Some(n)) => self.run::<N, true, 0>(out_positions, n),
-            (Kind::Lbs, None) => self.run::<N, false, 0>(out_positions, &mut []),
-            (Kind::Dqs, Some(n)) => self.run::<N, true, 1>(out_positions, n),
-            (Kind::Dqs, None) => self.run::<N, false, 1>(out_positions, &mut []),
-            (Kind::DqsRigid, Some(n)) => self.run::<N, true, 2>(out_positions, n),
-            (Kind::DqsRigid, None) => self.run::<N, false, 2>(out_positions, &mut []),
+            (Kind::Lbs, Some(n)) => self.counted::<N, true, 0>(out_positions, n),
+            (Kind::Lbs, None) => self.counted::<N, false, 0>(out_positions, &mut []),
+            (Kind::Dqs, Some(n)) => self.counted::<N, true, 1>(out_positions, n),
+            (Kind::Dqs, None) => self.counted::<N, false, 1>(out_positions, &mut []),
+            (Kind::DqsRigid, Some(n)) => self.counted::<N, true, 2>(out_positions, n),
+            (Kind::DqsRigid, None) => self.counted::<N, false, 2>(out_positions, &mut []),
         }
     }
 
-    /// The kernel loop. `KIND`: 0 LBS, 1 two-phase DQS, 2 rigid DQS. Without `NORMALS`,
-    /// `out_normals` is empty and no normal is computed.
+    /// The kernel for the primitive's influence count: the usual counts 4 and 8 get a
+    /// kernel of their own (`C` a constant, so the slot loops are unrolled and read the
+    /// fixed 8-slot arrays without bounds checks), every other count one kernel that reads
+    /// the count at run time (`C = 0`). A kernel for each count 1 to 8 was tried: about
+    /// the same instructions per vertex for 4 influences, but 96 kernels instead of 36, and
+    /// the crate's release build took 13 minutes instead of 5 on the shared development
+    /// machine.
     #[inline(always)]
-    fn run<const N: usize, const NORMALS: bool, const KIND: u8>(
+    fn counted<const N: usize, const NORMALS: bool, const KIND: u8>(
+        &self,
+        out_positions: &mut [Vec3],
+        out_normals: &mut [Vec3],
+    ) -> usize {
+        let (p, n) = (out_positions, out_normals);
+        match self.influences.count {
+            0 => 0,
+            4 => self.run::<N, NORMALS, KIND, 4>(p, n),
+            8 => self.run::<N, NORMALS, KIND, 8>(p, n),
+            _ => self.run::<N, NORMALS, KIND, 0>(p, n),
+        }
+    }
+
+    /// The kernel loop. `KIND`: 0 LBS, 1 two-phase DQS, 2 rigid DQS; `C` influences per
+    /// vertex (0: the primitive's count, read at run time, at most 8 as validated).
+    /// Without `NORMALS`, `out_normals` is empty and no normal is computed.
+    #[inline(always)]
+    fn run<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> usize {
         let full = out_positions.len() / N * N;
-        let count = self.influences.count;
         for b in (0..full).step_by(N) {
             let v0 = self.start + b;
             let mut p = V3::<N>::ZERO;
@@ -564,7 +591,7 @@ impl Block<'_, '_> {
             }
             let joints = &self.influences.joints[v0..v0 + N];
             let weights = &self.influences.weights[v0..v0 + N];
-            let (op, on) = self.vertex::<N, NORMALS, KIND>(count, joints, weights, p, n);
+            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(joints, weights, p, n);
             for lane in 0..N {
                 out_positions[b + lane] = op.get(lane);
                 if NORMALS {
@@ -582,15 +609,14 @@ impl Block<'_, '_> {
     /// whose weights do not sum to a positive finite total keeps zeros through the vector
     /// stage and is replaced by its morphed bind vertex at the end.
     #[inline(always)]
-    fn vertex<const N: usize, const NORMALS: bool, const KIND: u8>(
+    fn vertex<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
-        count: usize,
         joints: &[[u16; 8]],
         weights: &[[f32; 8]],
         p: V3<N>,
         n: V3<N>,
     ) -> (V3<N>, V3<N>) {
-        let mut valid = M([false; N]);
+        let mut valid = M([0u32; N]);
         // LBS: the four blended columns; DQS: the scale/shear columns (or the rigid fast
         // path's diagonal and off-diagonal sums) and the blended dual quaternion.
         let mut c = [V3::<N>::ZERO; 4];
@@ -599,6 +625,7 @@ impl Block<'_, '_> {
         let mut real = V4::<N>::ZERO;
         let mut dual = V4::<N>::ZERO;
         for lane in 0..N {
+            let count = if C == 0 { self.influences.count } else { C };
             let js = &joints[lane][..count];
             let ws = &weights[lane][..count];
             // The scalar kernel's total and pivot, without branches (random weights make the
@@ -621,7 +648,7 @@ impl Block<'_, '_> {
             if !(total > 0.0 && total.is_finite()) {
                 continue;
             }
-            valid.0[lane] = true;
+            valid.0[lane] = u32::MAX;
             let inv_total = 1.0 / total;
             if KIND == 0 {
                 let mut a = [Vec4::ZERO; 4];
@@ -1016,13 +1043,13 @@ mod tests {
             let lanes = width.lanes();
             let (a, b) = if lanes == 4 {
                 (
-                    job.run::<4, true, 2>(&mut fast.0, &mut fast.1),
-                    job.run::<4, true, 1>(&mut general.0, &mut general.1),
+                    job.run::<4, true, 2, 4>(&mut fast.0, &mut fast.1),
+                    job.run::<4, true, 1, 4>(&mut general.0, &mut general.1),
                 )
             } else {
                 (
-                    job.run::<8, true, 2>(&mut fast.0, &mut fast.1),
-                    job.run::<8, true, 1>(&mut general.0, &mut general.1),
+                    job.run::<8, true, 2, 4>(&mut fast.0, &mut fast.1),
+                    job.run::<8, true, 1, 4>(&mut general.0, &mut general.1),
                 )
             };
             assert_eq!((a, b), (96, 96));
