@@ -37,7 +37,9 @@ use rayon::prelude::*;
 use rigblend::anim::{ClipWeight, IkSolve, PoseRequest};
 use rigblend::gpu::GpuContext;
 use rigblend::output::{self, AnimationFormat, AnimationWriter};
-use rigblend::pipeline::{CameraSource, FramePipeline, PipelineError};
+use rigblend::pipeline::{
+    CameraSource, FramePipeline, PipelineError, SequenceError, SequenceFrame,
+};
 use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
@@ -406,12 +408,22 @@ impl Job<'_> {
         method: SkinningMethod,
         out: &mut RenderOutput,
     ) -> Result<(), PipelineError> {
+        let f = self.frame(frame, time, method);
+        pipeline.render(&f.request, method, f.camera, &self.settings, out)
+    }
+
+    /// The frame at `time` (the `frame`-th of the sequence) with `method`.
+    fn frame(&self, frame: usize, time: f32, method: SkinningMethod) -> SequenceFrame<'_> {
         let request = PoseRequest {
             root_motion: self.root_motion,
             ..self.anim.request(&self.clips, &self.ik, self.layers, time)
         };
         let camera = &self.cameras[frame.min(self.cameras.len() - 1)];
-        pipeline.render(&request, method, camera, &self.settings, out)
+        SequenceFrame {
+            request,
+            method,
+            camera,
+        }
     }
 }
 
@@ -712,9 +724,10 @@ fn choose_backend(arg: BackendArg, frames: usize) -> anyhow::Result<Backend> {
     }
 }
 
-/// Renders every planned frame on the GPU, one after the other. With `fallback`, a GPU
-/// failure (a lost device, a buffer over the adapter's limits) is reported and the
-/// remaining frames render on the CPU.
+/// Renders every planned frame on the GPU as one pipelined sequence
+/// ([`FramePipeline::render_sequence`]: textures uploaded once, frame k read back while
+/// frame k + 1 runs). With `fallback`, a GPU failure (a lost device, a buffer over the
+/// adapter's limits) is reported and the remaining frames render on the CPU.
 fn render_gpu_frames(
     job: &Job,
     plan: &Plan,
@@ -753,31 +766,46 @@ fn render_gpu_frames(
     let width = job.settings.width * methods.len() as u32;
     let mut sink = Sink::open(plan, width, job.settings.height)?;
     let bar = progress_bar(plan.times.len());
-    let mut outs = vec![RenderOutput::default(); methods.len()];
-    for (k, &t) in plan.times.iter().enumerate() {
-        let mut result = Ok(());
-        for (out, &m) in outs.iter_mut().zip(methods) {
-            result = job.render(&mut pipeline, k, t, m, out);
-            if result.is_err() {
-                break;
+    // One render per (frame, method), in order; with two methods the first waits in
+    // `first` for the second and they are written side by side.
+    let per_frame = methods.len();
+    let mut first = RenderOutput::default();
+    let mut out = RenderOutput::default();
+    let result = pipeline.render_sequence(
+        plan.times.len() * per_frame,
+        &job.settings,
+        |r| {
+            job.frame(
+                r / per_frame,
+                plan.times[r / per_frame],
+                methods[r % per_frame],
+            )
+        },
+        &mut out,
+        |r, out| {
+            if r % per_frame + 1 < per_frame {
+                std::mem::swap(&mut first, out);
+                return Ok(());
             }
-        }
-        if let Err(e) = result {
-            if fallback && e.is_gpu() {
-                let e = anyhow::Error::from(e);
-                eprintln!("rigblend: the GPU path failed ({e:#}); rendering the rest on the CPU");
-                bar.finish_and_clear();
-                return render_cpu_frames(job, plan, methods, k, Some(sink));
+            if per_frame == 2 {
+                sink.push(&side_by_side(&first, out))?;
+            } else {
+                sink.push(out)?;
             }
-            return Err(e.into());
+            bar.inc(1);
+            anyhow::Ok(())
+        },
+    );
+    match result {
+        Ok(()) => {}
+        Err(SequenceError::Render { frame, source }) if fallback && source.is_gpu() => {
+            let e = anyhow::Error::from(source);
+            eprintln!("rigblend: the GPU path failed ({e:#}); rendering the rest on the CPU");
+            bar.finish_and_clear();
+            return render_cpu_frames(job, plan, methods, frame / per_frame, Some(sink));
         }
-        let frame = if outs.len() == 2 {
-            side_by_side(&outs[0], &outs[1])
-        } else {
-            std::mem::take(&mut outs[0])
-        };
-        sink.push(&frame)?;
-        bar.inc(1);
+        Err(SequenceError::Render { source, .. }) => return Err(source.into()),
+        Err(SequenceError::Output { error, .. }) => return Err(error),
     }
     bar.finish_and_clear();
     sink.finish()?;

@@ -243,6 +243,23 @@ impl GpuContext {
         self.check(during)
     }
 
+    /// Waits for the submission `index` (and no later one), then [`GpuContext::check`]s:
+    /// a sequence waits for frame k while frame k + 1 is still running.
+    ///
+    /// # Errors
+    /// As [`GpuContext::wait`].
+    pub fn wait_for(&self, index: wgpu::SubmissionIndex, during: &str) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: None,
+            })
+            .map_err(|e| GpuError::DeviceLost {
+                message: e.to_string(),
+            })?;
+        self.check(during)
+    }
+
     /// Checks a storage buffer of `bytes` against the device limits before creating it.
     ///
     /// # Errors

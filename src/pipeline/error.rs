@@ -92,3 +92,26 @@ impl PipelineError {
         false
     }
 }
+
+/// Errors of [`FramePipeline::render_sequence`](super::FramePipeline::render_sequence),
+/// naming the frame.
+#[derive(Debug, thiserror::Error)]
+pub enum SequenceError<E> {
+    /// Rendering frame `frame` failed.
+    #[error("frame {frame}")]
+    Render {
+        /// The frame's index in the sequence.
+        frame: usize,
+        /// The cause.
+        #[source]
+        source: PipelineError,
+    },
+    /// The caller's `done` failed on frame `frame`.
+    #[error("frame {frame}: {error}")]
+    Output {
+        /// The frame's index in the sequence.
+        frame: usize,
+        /// The caller's error.
+        error: E,
+    },
+}

@@ -29,7 +29,7 @@ use crate::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
 mod error;
 mod warning;
 
-pub use error::PipelineError;
+pub use error::{PipelineError, SequenceError};
 pub use warning::RenderWarning;
 
 /// Most times [`FramePipeline::clip_bounds`] poses: longer lists are strided evenly.
@@ -130,6 +130,81 @@ impl CameraSource {
     }
 }
 
+/// One frame of [`FramePipeline::render_sequence`]: what to pose, how to skin it, and
+/// the camera.
+#[derive(Clone, Copy, Debug)]
+pub struct SequenceFrame<'a> {
+    /// The pose (its time names the frame in errors).
+    pub request: PoseRequest<'a>,
+    /// The skinning method.
+    pub method: SkinningMethod,
+    /// The camera.
+    pub camera: &'a CameraSource,
+}
+
+/// The host side of a GPU frame: evaluation, the CPU poses where the GPU skinner cannot
+/// serve (tangents) and the draw-item list, borrowed apart from the backend so a sequence
+/// can prepare frame k + 1 while the renderer holds frame k.
+#[cfg(feature = "gpu")]
+struct GpuFrameHost<'p, 'r> {
+    rig: &'r Rig,
+    evaluator: &'p mut Evaluator,
+    poser: &'p mut ScenePoser,
+    items: &'p mut Vec<DrawItem<'static>>,
+}
+
+#[cfg(feature = "gpu")]
+impl GpuFrameHost<'_, '_> {
+    /// Evaluates and skins `frame` (on `ctx`, with `skinner`) and hands its draw items and
+    /// view to `draw`, whose error is the frame's [`PipelineError::GpuRender`].
+    fn draw<T>(
+        &mut self,
+        ctx: &GpuContext,
+        skinner: &mut GpuSkinner,
+        frame: &SequenceFrame,
+        settings: &FrameSettings,
+        draw: impl FnOnce(&[DrawItem], &View) -> Result<T, GpuError>,
+    ) -> Result<T, PipelineError> {
+        let request = &frame.request;
+        let method = frame.method;
+        let time = request.time;
+        let rig = self.rig;
+        let pose = self
+            .evaluator
+            .evaluate(rig, request)
+            .map_err(|source| PipelineError::Evaluate { time, source })?;
+        let view = frame.camera.view(rig, pose, settings)?;
+        skinner
+            .skin(ctx, pose, method)
+            .map_err(|source| PipelineError::GpuSkin { time, source })?;
+        // The GPU skinner does not skin tangents: a rig with normal-mapped primitives is
+        // also posed on the CPU, and those primitives are drawn from host vertices, so the
+        // normal map shows as on the CPU backend.
+        let has_tangents = rig
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .any(|p| p.tangents.is_some());
+        let host = if has_tangents {
+            Some(
+                self.poser
+                    .pose(rig, pose, method)
+                    .map_err(|source| PipelineError::Skin { time, source })?,
+            )
+        } else {
+            None
+        };
+        let mut items = reuse(std::mem::take(self.items));
+        items.extend(crate::raster::skinned_draw_items_with_host(
+            rig, skinner, pose, host,
+        ));
+        let result =
+            draw(&items, &view).map_err(|source| PipelineError::GpuRender { time, source });
+        *self.items = reuse(items);
+        result
+    }
+}
+
 /// The backend-specific half of a pipeline.
 enum Backend<'r> {
     Cpu(Box<CpuRenderer>),
@@ -146,6 +221,8 @@ struct GpuBackend<'r> {
     ctx: &'r GpuContext,
     skinner: GpuSkinner,
     renderer: GpuRenderer,
+    /// Whether the rig's textures stay resident ([`FramePipeline::set_gpu_resident`]).
+    resident: bool,
 }
 
 /// Renders frames of one rig: evaluator, poser, renderer and their buffers live here and
@@ -197,6 +274,7 @@ impl<'r> FramePipeline<'r> {
                 ctx,
                 skinner,
                 renderer,
+                resident: true,
             })),
         ))
     }
@@ -307,22 +385,24 @@ impl<'r> FramePipeline<'r> {
     ) -> Result<(), PipelineError> {
         let time = request.time;
         let rig = self.rig;
-        let frame = self
-            .evaluator
-            .evaluate(rig, request)
-            .map_err(|source| PipelineError::Evaluate { time, source })?;
-        let view = camera.view(rig, frame, settings)?;
-        let mut items = reuse(std::mem::take(&mut self.items));
-        let result = match &mut self.backend {
+        match &mut self.backend {
             Backend::Cpu(renderer) => {
+                let frame = self
+                    .evaluator
+                    .evaluate(rig, request)
+                    .map_err(|source| PipelineError::Evaluate { time, source })?;
+                let view = camera.view(rig, frame, settings)?;
+                let mut items = reuse(std::mem::take(&mut self.items));
                 let posed = self
                     .poser
                     .pose(rig, frame, method)
                     .map_err(|source| PipelineError::Skin { time, source })?;
                 crate::raster::extend_draw_items(rig, posed, &mut items);
-                renderer
+                let result = renderer
                     .render(&items, &view, settings, out)
-                    .map_err(|source| PipelineError::Render { time, source })
+                    .map_err(|source| PipelineError::Render { time, source });
+                self.items = reuse(items);
+                result
             }
             #[cfg(feature = "gpu")]
             Backend::Gpu(gpu) => {
@@ -330,39 +410,169 @@ impl<'r> FramePipeline<'r> {
                     ctx,
                     skinner,
                     renderer,
+                    resident,
                 } = &mut **gpu;
-                skinner
-                    .skin(ctx, frame, method)
-                    .map_err(|source| PipelineError::GpuSkin { time, source })?;
-                // The GPU skinner does not skin tangents: a rig with normal-mapped
-                // primitives is also posed on the CPU, and those primitives are drawn
-                // from host vertices, so the normal map shows as on the CPU backend.
-                let has_tangents = rig
-                    .meshes
-                    .iter()
-                    .flat_map(|m| &m.primitives)
-                    .any(|p| p.tangents.is_some());
-                let host = if has_tangents {
-                    Some(
-                        self.poser
-                            .pose(rig, frame, method)
-                            .map_err(|source| PipelineError::Skin { time, source })?,
-                    )
-                } else {
-                    None
+                let frame = SequenceFrame {
+                    request: *request,
+                    method,
+                    camera,
                 };
-                items.extend(crate::raster::skinned_draw_items_with_host(
-                    rig, skinner, frame, host,
-                ));
-                renderer
-                    .render_into(ctx, &items, &view, settings, out)
-                    .map_err(|source| PipelineError::GpuRender { time, source })
+                let mut host = GpuFrameHost {
+                    rig,
+                    evaluator: &mut self.evaluator,
+                    poser: &mut self.poser,
+                    items: &mut self.items,
+                };
+                // The rig's images stay resident: the pipeline borrows the rig for its
+                // whole life and owns the renderer, so the list cannot change in between.
+                let resident = *resident;
+                host.draw(ctx, skinner, &frame, settings, |items, view| {
+                    if resident {
+                        renderer.render_into_pinned(ctx, items, view, settings, out, &rig.images)
+                    } else {
+                        renderer.render_into(ctx, items, view, settings, out)
+                    }
+                })
             }
             #[cfg(not(feature = "gpu"))]
             Backend::Never(_) => unreachable!("no such backend"),
-        };
-        self.items = reuse(items);
-        result
+        }
+    }
+
+    /// Renders `count` frames with the same `settings`, `frame(k)` giving frame k, each
+    /// into `out` and then handed to `done(k, out)` in order. On the GPU the frames are
+    /// pipelined: the rig's textures and static buffers are uploaded once, and frame k + 1
+    /// is submitted before frame k is waited for and read back (two frames in flight).
+    /// Every frame's bytes are those [`FramePipeline::render`] gives it.
+    ///
+    /// # Errors
+    /// [`SequenceError::Render`] with the first frame that failed, after every frame
+    /// before it was handed to `done`; [`SequenceError::Output`] with the first error of
+    /// `done`. Frames still in flight are waited for and discarded.
+    pub fn render_sequence<'q, E>(
+        &mut self,
+        count: usize,
+        settings: &FrameSettings,
+        mut frame: impl FnMut(usize) -> SequenceFrame<'q>,
+        out: &mut RenderOutput,
+        mut done: impl FnMut(usize, &mut RenderOutput) -> Result<(), E>,
+    ) -> Result<(), SequenceError<E>> {
+        #[cfg(feature = "gpu")]
+        if let Backend::Gpu(gpu) = &mut self.backend {
+            let GpuBackend {
+                ctx,
+                skinner,
+                renderer,
+                resident,
+            } = &mut **gpu;
+            let ctx: &GpuContext = ctx;
+            let rig = self.rig;
+            let mut host = GpuFrameHost {
+                rig,
+                evaluator: &mut self.evaluator,
+                poser: &mut self.poser,
+                items: &mut self.items,
+            };
+            let mut sequence = if *resident {
+                renderer.sequence_keeping_pin(ctx, &rig.images)
+            } else {
+                // Nothing in the pin: every image is uploaded with its frame.
+                renderer.sequence(ctx, &[])
+            };
+            // Frames below `submitted` were submitted (or finished), below `finished`
+            // handed to `done`; `limit` drops to a frame whose submission failed, whose
+            // error is returned once every frame before it is done.
+            let (mut submitted, mut finished, mut limit) = (0, 0, count);
+            let mut failed = None;
+            let mut times = std::collections::VecDeque::with_capacity(2);
+            let mut retries = 0;
+            while finished < limit {
+                while submitted < limit && submitted < finished + 2 {
+                    let f = frame(submitted);
+                    let drawn = host.draw(ctx, skinner, &f, settings, |items, view| {
+                        sequence.submit(items, view, settings)
+                    });
+                    match drawn {
+                        Ok(()) => {
+                            times.push_back(f.request.time);
+                            submitted += 1;
+                        }
+                        Err(source) => {
+                            failed = Some(SequenceError::Render {
+                                frame: submitted,
+                                source,
+                            });
+                            limit = submitted;
+                        }
+                    }
+                }
+                if finished == limit {
+                    break;
+                }
+                let time = times.pop_front().unwrap_or(f32::NAN);
+                match sequence.finish(out) {
+                    Ok(true) => {
+                        done(finished, out).map_err(|error| SequenceError::Output {
+                            frame: finished,
+                            error,
+                        })?;
+                        finished += 1;
+                        retries = 0;
+                    }
+                    Ok(false) => {
+                        // The bin lists overflowed: the renderer made room; the frame in
+                        // flight behind it had the same room, so both are submitted again.
+                        let mut discard = RenderOutput::default();
+                        while sequence.in_flight() > 0 {
+                            let _ = sequence.finish(&mut discard);
+                        }
+                        times.clear();
+                        submitted = finished;
+                        retries += 1;
+                        if retries > 2 {
+                            let source = PipelineError::GpuRender {
+                                time,
+                                source: GpuError::Readback {
+                                    what: "GPU render output".to_string(),
+                                    message: "the binned raster overflowed its lists repeatedly"
+                                        .to_string(),
+                                },
+                            };
+                            return Err(SequenceError::Render {
+                                frame: finished,
+                                source,
+                            });
+                        }
+                    }
+                    Err(source) => {
+                        let source = PipelineError::GpuRender { time, source };
+                        return Err(SequenceError::Render {
+                            frame: finished,
+                            source,
+                        });
+                    }
+                }
+            }
+            return failed.map_or(Ok(()), Err);
+        }
+        for k in 0..count {
+            let f = frame(k);
+            self.render(&f.request, f.method, f.camera, settings, out)
+                .map_err(|source| SequenceError::Render { frame: k, source })?;
+            done(k, out).map_err(|error| SequenceError::Output { frame: k, error })?;
+        }
+        Ok(())
+    }
+
+    /// Whether the GPU backend keeps the rig's textures resident (the default); off, they
+    /// are uploaded with every frame as before (benchmarks compare both in one run).
+    #[doc(hidden)]
+    pub fn set_gpu_resident(&mut self, on: bool) {
+        #[cfg(feature = "gpu")]
+        if let Backend::Gpu(gpu) = &mut self.backend {
+            gpu.resident = on;
+        }
+        let _ = on;
     }
 }
 

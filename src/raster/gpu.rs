@@ -444,7 +444,9 @@ struct FrameBuffers {
     texels: GrowBuffer,
     samples: GrowBuffer,
     pixels: GrowBuffer,
-    readback: GrowBuffer,
+    /// Where frames are copied to be read on the host: two, so that a sequence
+    /// ([`GpuSequence`]) reads frame k from one while frame k + 1 is copied into the other.
+    readbacks: [ReadbackSlot; 2],
     /// Depth peeling: each sample's lower key bound (WGSL `lower`) and compositing
     /// (`accum`); grown only by frames with `MASK` or `BLEND` materials.
     lower: GrowBuffer,
@@ -453,8 +455,6 @@ struct FrameBuffers {
     unresolved: wgpu::Buffer,
     /// The frame's raster work counter (WGSL `work`).
     work: wgpu::Buffer,
-    /// Where the counter is copied to be read on the host.
-    work_readback: wgpu::Buffer,
     /// The binned raster's stored setups (WGSL `setups`, two slots per triangle).
     setups: GrowBuffer,
     /// Bin counts, offsets, cursors and first jobs after a header (WGSL `bin_state`).
@@ -463,8 +463,33 @@ struct FrameBuffers {
     entries: GrowBuffer,
     /// The binned raster's indirect dispatch arguments (WGSL `bin_dispatch`).
     bin_dispatch: wgpu::Buffer,
-    /// Where the bin state header is copied to be read on the host.
-    bin_readback: wgpu::Buffer,
+}
+
+/// The host-readable copies of one frame: the image, visibility and unresolved count, the
+/// raster work counter and the bin state header.
+struct ReadbackSlot {
+    image: GrowBuffer,
+    work: wgpu::Buffer,
+    bins: wgpu::Buffer,
+}
+
+impl ReadbackSlot {
+    fn new(device: &wgpu::Device) -> Self {
+        use wgpu::BufferUsages as U;
+        let mapped = |label, size| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: U::MAP_READ | U::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        Self {
+            image: GrowBuffer::new(device, "gpu raster readback", U::MAP_READ | U::COPY_DST),
+            work: mapped("gpu raster work readback", WORK_BYTES),
+            bins: mapped("gpu raster bin readback", BIN_HEADER_BYTES),
+        }
+    }
 }
 
 impl FrameBuffers {
@@ -487,7 +512,7 @@ impl FrameBuffers {
             texels: GrowBuffer::new(device, "gpu raster texels", storage_in),
             samples: GrowBuffer::new(device, "gpu raster samples", U::STORAGE),
             pixels: GrowBuffer::new(device, "gpu raster pixels", U::STORAGE | U::COPY_SRC),
-            readback: GrowBuffer::new(device, "gpu raster readback", U::MAP_READ | U::COPY_DST),
+            readbacks: [ReadbackSlot::new(device), ReadbackSlot::new(device)],
             lower: GrowBuffer::new(device, "gpu raster peel bounds", U::STORAGE | U::COPY_DST),
             accum: GrowBuffer::new(device, "gpu raster peel compositing", U::STORAGE),
             unresolved: device.create_buffer(&wgpu::BufferDescriptor {
@@ -502,12 +527,6 @@ impl FrameBuffers {
                 usage: U::STORAGE | U::COPY_SRC | U::COPY_DST,
                 mapped_at_creation: false,
             }),
-            work_readback: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("gpu raster work readback"),
-                size: WORK_BYTES,
-                usage: U::MAP_READ | U::COPY_DST,
-                mapped_at_creation: false,
-            }),
             setups: GrowBuffer::new(device, "gpu raster setups", U::STORAGE),
             bin_state: GrowBuffer::new(
                 device,
@@ -519,12 +538,6 @@ impl FrameBuffers {
                 label: Some("gpu raster bin dispatch"),
                 size: BIN_DISPATCH_BYTES,
                 usage: U::STORAGE | U::INDIRECT,
-                mapped_at_creation: false,
-            }),
-            bin_readback: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("gpu raster bin readback"),
-                size: BIN_HEADER_BYTES,
-                usage: U::MAP_READ | U::COPY_DST,
                 mapped_at_creation: false,
             }),
         }
@@ -561,12 +574,147 @@ struct Staging {
     indices: Vec<u32>,
     items: Vec<ItemUniform>,
     attributes: Vec<f32>,
-    /// Per texture of this frame: (image address, first texel word) to upload each image once.
+    /// Per texture of this frame not resident: (image address, first texel word) to upload
+    /// each image once.
     textures: Vec<(usize, u32)>,
     /// Texture descriptors of the maps (emissive, metallic-roughness, occlusion): (first
     /// texel word, the words of WGSL `load_tex`).
     descriptors: Vec<(u32, [u32; TEX_DESCRIPTOR_WORDS])>,
     texel_words: usize,
+    /// The textures kept in the texel buffer across frames (see [`Resident`]).
+    resident: Resident,
+}
+
+/// Texel data kept resident in the texel buffer across frames.
+///
+/// Residency is keyed by a *pinned* image list: a `&[Image]` (a rig's [`Rig::images`]) that
+/// the caller guarantees unchanged while it is pinned. A [`GpuSequence`] borrows its list
+/// for its whole life, so the borrow checker keeps it unchanged; [`crate::pipeline`]'s
+/// frames pin their rig's list, which the pipeline borrows for its whole life. An image is
+/// resident when it is an element of the pinned list (its address lies in the list), and
+/// its key is its index there: a different list (another rig, or the same one pinned again
+/// by a new sequence) starts the residency over, an image of another list or of none is
+/// uploaded with its frame as before, and a changed material set only adds the images it
+/// had not drawn yet. A plain [`GpuRenderer::render`] pins nothing and forgets the
+/// residency, since nothing stops its caller from changing an image between two frames.
+///
+/// Layout of the texel buffer: the LUTs, then the resident images (appended as they are
+/// first drawn, never moved), then the frame's own images and map descriptors.
+///
+/// [`Rig::images`]: crate::scene::Rig::images
+#[derive(Default)]
+struct Resident {
+    /// The pinned list: (address, length); `None` when nothing is pinned.
+    pin: Option<(usize, usize)>,
+    /// Per image of the pinned list, its first texel word once it has a place.
+    bases: Vec<Option<u32>>,
+    /// The first texel word after the resident images.
+    end: usize,
+    /// Pinned images placed but not uploaded yet (new, or the texel buffer was replaced).
+    pending: Vec<usize>,
+}
+
+impl Resident {
+    /// Pins `images` (or nothing), starting over unless it is the list already pinned.
+    fn pin(&mut self, images: Option<&[crate::scene::Image]>) {
+        let key = images.map(|list| (list.as_ptr() as usize, list.len()));
+        if key.is_none() || key != self.pin {
+            self.pin = key;
+            self.bases.clear();
+            self.bases.resize(key.map_or(0, |(_, len)| len), None);
+            self.pending.clear();
+            self.end = LUT_WORDS;
+        }
+    }
+
+    /// The index of `image` in the pinned list `images`, if it is one of its elements.
+    fn index_of(images: &[crate::scene::Image], image: &crate::scene::Image) -> Option<usize> {
+        let size = std::mem::size_of::<crate::scene::Image>();
+        let start = images.as_ptr() as usize;
+        let offset = (std::ptr::from_ref(image) as usize).checked_sub(start)?;
+        let index = offset / size;
+        (offset % size == 0 && index < images.len() && std::ptr::eq(&images[index], image))
+            .then_some(index)
+    }
+
+    /// Gives `image` (element `index` of the pinned list) a place after the resident ones
+    /// if it has none.
+    fn place(&mut self, index: usize, image: &crate::scene::Image) {
+        if self.bases[index].is_none() {
+            self.bases[index] = Some(self.end as u32);
+            self.end += image_words(image);
+            self.pending.push(index);
+        }
+    }
+
+    /// The resident place of `image`, when it is an element of the pinned list that
+    /// [`Resident::place`] placed.
+    fn lookup(&self, image: &crate::scene::Image) -> Option<u32> {
+        let (start, len) = self.pin?;
+        let size = std::mem::size_of::<crate::scene::Image>();
+        let offset = (std::ptr::from_ref(image) as usize).checked_sub(start)?;
+        if offset % size != 0 || offset / size >= len {
+            return None;
+        }
+        self.bases[offset / size]
+    }
+
+    /// Every placed image is to be uploaded again (the texel buffer was replaced).
+    fn invalidate(&mut self) {
+        self.pending.clear();
+        self.pending
+            .extend((0..self.bases.len()).filter(|&k| self.bases[k].is_some()));
+    }
+}
+
+/// Texel words of an image with its mip levels.
+fn image_words(image: &crate::scene::Image) -> usize {
+    image.rgba8.len() / 4 + image.mips.iter().map(|m| m.rgba8.len() / 4).sum::<usize>()
+}
+
+/// The bytes last uploaded to one of the buffers whose contents are usually the same from
+/// frame to frame (indices, items, UVs and colours): a frame whose staged bytes equal them
+/// skips the upload. `valid` is cleared when the buffer is replaced.
+#[derive(Default)]
+struct Mirror {
+    bytes: Vec<u8>,
+    valid: bool,
+}
+
+impl Mirror {
+    /// Uploads `staged` into `buffer` unless it holds exactly these bytes already; returns
+    /// the bytes written.
+    fn upload<T: bytemuck::Pod>(
+        &mut self,
+        queue: &wgpu::Queue,
+        buffer: &wgpu::Buffer,
+        staged: &[T],
+    ) -> u64 {
+        let bytes: &[u8] = bytemuck::cast_slice(staged);
+        if self.valid && self.bytes == bytes {
+            return 0;
+        }
+        if !bytes.is_empty() {
+            queue.write_buffer(buffer, 0, bytes);
+        }
+        self.bytes.clear();
+        self.bytes.extend_from_slice(bytes);
+        self.valid = true;
+        bytes.len() as u64
+    }
+}
+
+/// Bytes the last submitted frame uploaded, by kind (a test hook: resident data is not
+/// uploaded again).
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameUploads {
+    /// Texture texels and mip levels.
+    pub texels: u64,
+    /// Indices, item records, UVs, colours and tangents.
+    pub statics: u64,
+    /// Host vertices.
+    pub vertices: u64,
 }
 
 /// Words of one texture descriptor in the texel buffer (WGSL `load_tex`).
@@ -627,6 +775,12 @@ pub struct GpuRenderer {
     /// Whether the last binned frame's `bin_setup` ran with the near-plane clip (its project
     /// pass flagged a vertex behind the near plane); `None` before any binned frame.
     setup_clip: Option<bool>,
+    /// The bytes last uploaded to the index, item and attribute buffers.
+    uploaded_indices: Mirror,
+    uploaded_items: Mirror,
+    uploaded_attributes: Mirror,
+    /// What the last submitted frame uploaded.
+    uploads: FrameUploads,
 }
 
 /// The passes of a one-layer frame in the order they run, for per-pass profiles
@@ -760,6 +914,10 @@ impl GpuRenderer {
             luts_uploaded: false,
             stop_after: None,
             setup_clip: None,
+            uploaded_indices: Mirror::default(),
+            uploaded_items: Mirror::default(),
+            uploaded_attributes: Mirror::default(),
+            uploads: FrameUploads::default(),
         };
         ctx.check("building the raster pipelines")?;
         let mut renderer = renderer;
@@ -804,6 +962,13 @@ impl GpuRenderer {
     #[must_use]
     pub fn last_setup_clipped(&self) -> Option<bool> {
         self.setup_clip
+    }
+
+    /// The bytes the last submitted frame uploaded (a test hook for the resident data).
+    #[doc(hidden)]
+    #[must_use]
+    pub fn last_uploads(&self) -> FrameUploads {
+        self.uploads
     }
 
     /// The visibility path the next frame uses.
@@ -896,7 +1061,47 @@ impl GpuRenderer {
         settings: &FrameSettings,
         out: &mut RenderOutput,
     ) -> Result<(), GpuError> {
-        self.render_frame(ctx, items, view, settings, Some(out))
+        self.render_frame(ctx, items, view, settings, Some(out), None)
+    }
+
+    /// [`GpuRenderer::render_into`] with `images` pinned (see [`Resident`]): the textures
+    /// among them stay resident across calls that pin the same list. The caller guarantees
+    /// the list is not changed while this renderer may keep it pinned: [`crate::pipeline`]
+    /// borrows its rig for the renderer's whole life.
+    pub(crate) fn render_into_pinned(
+        &mut self,
+        ctx: &GpuContext,
+        items: &[DrawItem],
+        view: &View,
+        settings: &FrameSettings,
+        out: &mut RenderOutput,
+        images: &[crate::scene::Image],
+    ) -> Result<(), GpuError> {
+        self.render_frame(ctx, items, view, settings, Some(out), Some(images))
+    }
+
+    /// A sequence of frames with `images` pinned (their textures uploaded once and kept
+    /// resident, see the module docs) and up to two frames in flight: frame k + 1 is
+    /// submitted before frame k is waited for and read back. The images drawn need not be
+    /// in `images`; those that are not are uploaded with each frame.
+    pub fn sequence<'s, 'i>(
+        &'s mut self,
+        ctx: &'s GpuContext,
+        images: &'i [crate::scene::Image],
+    ) -> GpuSequence<'s, 'i> {
+        // The list may have changed since an earlier pin of the same address.
+        self.staging.resident.pin(None);
+        GpuSequence::new(self, ctx, images)
+    }
+
+    /// [`GpuRenderer::sequence`] keeping the residency of an earlier pin of the same list
+    /// (the pipeline's: its rig cannot have changed in between).
+    pub(crate) fn sequence_keeping_pin<'s, 'i>(
+        &'s mut self,
+        ctx: &'s GpuContext,
+        images: &'i [crate::scene::Image],
+    ) -> GpuSequence<'s, 'i> {
+        GpuSequence::new(self, ctx, images)
     }
 
     /// Submits and finishes one frame (reading it into `out` when given). A binned frame
@@ -909,12 +1114,18 @@ impl GpuRenderer {
         view: &View,
         settings: &FrameSettings,
         mut out: Option<&mut RenderOutput>,
+        pinned: Option<&[crate::scene::Image]>,
     ) -> Result<(), GpuError> {
         let mut binned = self.raster_mode == RasterMode::Binned;
         for _ in 0..3 {
-            let sizes =
-                self.encode_and_submit(ctx, items, view, settings, out.is_some(), binned)?;
-            match self.read_back(ctx, settings, sizes, out.as_deref_mut())? {
+            let how = How {
+                copy_out: out.is_some(),
+                binned,
+                pinned,
+                slot: 0,
+            };
+            let sizes = self.encode_and_submit(ctx, items, view, settings, how)?;
+            match self.read_back(ctx, sizes, out.as_deref_mut())? {
                 None => return Ok(()),
                 Some(total) => {
                     // A second overflow cannot happen with room for the reported total;
@@ -942,7 +1153,7 @@ impl GpuRenderer {
         view: &View,
         settings: &FrameSettings,
     ) -> Result<(), GpuError> {
-        self.render_frame(ctx, items, view, settings, None)
+        self.render_frame(ctx, items, view, settings, None, None)
     }
 
     /// Validates, uploads, records all passes (and the readback copy when `copy_out`) and
@@ -953,9 +1164,14 @@ impl GpuRenderer {
         items: &[DrawItem],
         view: &View,
         settings: &FrameSettings,
-        copy_out: bool,
-        binned: bool,
+        how: How,
     ) -> Result<Submitted, GpuError> {
+        let How {
+            copy_out,
+            binned,
+            pinned,
+            slot,
+        } = how;
         validate_frame(items, view, settings)?;
         // Host vertices were counted against the budget by `validate_frame`; a frame with
         // GPU-skinned vertices is counted on the GPU (`raster_work`) and checked after it ran.
@@ -968,7 +1184,7 @@ impl GpuRenderer {
             check_device_vertices(index, item)?;
         }
         ctx.check("before a GPU render")?;
-        self.stage(items)?;
+        self.stage(items, pinned)?;
         let sample_width = settings.sample_width();
         let sample_height = settings.sample_height();
         let sample_count = u64::from(sample_width) * u64::from(sample_height);
@@ -1009,23 +1225,37 @@ impl GpuRenderer {
             && entry_words * 4 <= buffer_limit
             && entry_words < u64::from(u32::MAX);
 
-        let staging = &self.staging;
+        let staging = &mut self.staging;
         let b = &mut self.buffers;
         let mut grown = false;
         grown |= b
             .vertices
             .ensure(ctx, vertex_count * SKINNED_VERTEX_BYTES)?;
         grown |= b.projected.ensure(ctx, vertex_count * PROJECTED_BYTES)?;
-        grown |= b.indices.ensure(ctx, staging.indices.len() as u64 * 4)?;
-        grown |= b.items.ensure(
+        // A replaced buffer has lost what was uploaded to it: its mirror (or the resident
+        // textures) is invalid from here on, even should this frame fail before uploading.
+        if b.indices.ensure(ctx, staging.indices.len() as u64 * 4)? {
+            self.uploaded_indices.valid = false;
+            grown = true;
+        }
+        if b.items.ensure(
             ctx,
             (staging.items.len() * std::mem::size_of::<ItemUniform>()) as u64,
-        )?;
+        )? {
+            self.uploaded_items.valid = false;
+            grown = true;
+        }
         grown |= b.visibility.ensure(ctx, vis_bytes)?;
-        grown |= b
-            .attributes
-            .ensure(ctx, staging.attributes.len() as u64 * 4)?;
+        if b.attributes
+            .ensure(ctx, staging.attributes.len() as u64 * 4)?
+        {
+            self.uploaded_attributes.valid = false;
+            grown = true;
+        }
         let texel_grown = b.texels.ensure(ctx, staging.texel_words as u64 * 4)?;
+        if texel_grown {
+            staging.resident.invalidate();
+        }
         grown |= texel_grown;
         grown |= b.samples.ensure(ctx, sample_count * 8)?;
         grown |= b.pixels.ensure(ctx, pixel_bytes)?;
@@ -1034,7 +1264,8 @@ impl GpuRenderer {
             grown |= b.accum.ensure(ctx, sample_count * 16)?;
         }
         if copy_out {
-            b.readback
+            b.readbacks[slot]
+                .image
                 .ensure(ctx, vis_bytes + pixel_bytes + extra_bytes)?;
         }
         if binned {
@@ -1106,47 +1337,74 @@ impl GpuRenderer {
         let raster_tiles = frame.raster_tiles_x * sample_height.div_ceil(RASTER_TILE);
         let queue = &ctx.queue;
         queue.write_buffer(&b.frame, 0, bytemuck::bytes_of(&frame));
-        if !staging.vertices.is_empty() {
-            queue.write_buffer(
-                &b.vertices.buffer,
-                0,
-                bytemuck::cast_slice(&staging.vertices),
-            );
+        // Host vertices only: the ranges of GPU-skinned items are copied from their buffers
+        // in the encoder below.
+        let mut uploads = FrameUploads::default();
+        let mut first = 0usize;
+        for item in items {
+            let count = item.vertices.count();
+            if let Vertices::Host { .. } = item.vertices {
+                let range = &staging.vertices[first..first + count];
+                if !range.is_empty() {
+                    let bytes: &[u8] = bytemuck::cast_slice(range);
+                    queue.write_buffer(
+                        &b.vertices.buffer,
+                        first as u64 * SKINNED_VERTEX_BYTES,
+                        bytes,
+                    );
+                    uploads.vertices += bytes.len() as u64;
+                }
+            }
+            first += count;
         }
-        if !staging.indices.is_empty() {
-            queue.write_buffer(&b.indices.buffer, 0, bytemuck::cast_slice(&staging.indices));
-        }
-        if !staging.items.is_empty() {
-            queue.write_buffer(&b.items.buffer, 0, bytemuck::cast_slice(&staging.items));
-        }
-        if !staging.attributes.is_empty() {
-            queue.write_buffer(
-                &b.attributes.buffer,
-                0,
-                bytemuck::cast_slice(&staging.attributes),
-            );
-        }
+        // Indices, item records and attributes only when they changed (they rarely do in a
+        // sequence: the same primitives with the same materials).
+        uploads.statics += self
+            .uploaded_indices
+            .upload(queue, &b.indices.buffer, &staging.indices);
+        uploads.statics += self
+            .uploaded_items
+            .upload(queue, &b.items.buffer, &staging.items);
+        uploads.statics +=
+            self.uploaded_attributes
+                .upload(queue, &b.attributes.buffer, &staging.attributes);
         // Texels: each distinct image once, its RGBA8 bytes as u32 words (R in the low byte,
-        // as the shader unpacks them).
-        // `textures` lists the images in order of first appearance, so walking the items
-        // again meets each one first exactly when it is the next entry.
+        // as the shader unpacks them): level 0, then each mip level right after the one
+        // above it.
+        let mut upload_image = |image: &crate::scene::Image, base: u32| {
+            let mut at = u64::from(base) * 4;
+            queue.write_buffer(&b.texels.buffer, at, &image.rgba8);
+            at += image.rgba8.len() as u64;
+            for mip in &image.mips {
+                queue.write_buffer(&b.texels.buffer, at, &mip.rgba8);
+                at += mip.rgba8.len() as u64;
+            }
+            uploads.texels += at - u64::from(base) * 4;
+        };
+        // Resident images not uploaded yet (placed by `stage`, or all after the buffer was
+        // replaced), from the pinned list.
+        if let Some(list) = pinned {
+            let resident = &mut staging.resident;
+            for &k in &resident.pending {
+                if let Some(base) = resident.bases[k] {
+                    upload_image(&list[k], base);
+                }
+            }
+            resident.pending.clear();
+        }
+        // The frame's own images: `textures` lists them in order of first appearance, so
+        // walking the items again meets each one first exactly when it is the next entry.
         let mut uploaded = 0;
         for image in items.iter().flat_map(item_images).flatten() {
             let address = std::ptr::from_ref(image) as usize;
             if let Some(&(first, base)) = staging.textures.get(uploaded) {
                 if first == address {
-                    // Level 0, then each mip level right after the one above it.
-                    let mut at = u64::from(base) * 4;
-                    queue.write_buffer(&b.texels.buffer, at, &image.rgba8);
-                    at += image.rgba8.len() as u64;
-                    for mip in &image.mips {
-                        queue.write_buffer(&b.texels.buffer, at, &mip.rgba8);
-                        at += mip.rgba8.len() as u64;
-                    }
+                    upload_image(image, base);
                     uploaded += 1;
                 }
             }
         }
+        self.uploads = uploads;
 
         for (at, words) in &staging.descriptors {
             queue.write_buffer(
@@ -1284,7 +1542,7 @@ impl GpuRenderer {
                 encoder.copy_buffer_to_buffer(
                     &b.visibility.buffer,
                     0,
-                    &b.readback.buffer,
+                    &b.readbacks[slot].image.buffer,
                     0,
                     vis_bytes,
                 );
@@ -1304,27 +1562,26 @@ impl GpuRenderer {
             self.downsample
                 .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
         }
+        let b = &self.buffers;
+        let target = &b.readbacks[slot];
         if budget.is_some() {
-            let b = &self.buffers;
-            encoder.copy_buffer_to_buffer(&b.work, 0, &b.work_readback, 0, WORK_BYTES);
+            encoder.copy_buffer_to_buffer(&b.work, 0, &target.work, 0, WORK_BYTES);
         }
         if binned {
-            let b = &self.buffers;
             encoder.copy_buffer_to_buffer(
                 &b.bin_state.buffer,
                 0,
-                &b.bin_readback,
+                &target.bins,
                 0,
                 BIN_HEADER_BYTES,
             );
         }
         if copy_out {
-            let b = &self.buffers;
             if !peel {
                 encoder.copy_buffer_to_buffer(
                     &b.visibility.buffer,
                     0,
-                    &b.readback.buffer,
+                    &target.image.buffer,
                     0,
                     vis_bytes,
                 );
@@ -1332,7 +1589,7 @@ impl GpuRenderer {
             encoder.copy_buffer_to_buffer(
                 &b.pixels.buffer,
                 0,
-                &b.readback.buffer,
+                &target.image.buffer,
                 vis_bytes,
                 pixel_bytes,
             );
@@ -1340,19 +1597,24 @@ impl GpuRenderer {
                 encoder.copy_buffer_to_buffer(
                     &b.unresolved,
                     0,
-                    &b.readback.buffer,
+                    &target.image.buffer,
                     vis_bytes + pixel_bytes,
                     UNRESOLVED_BYTES,
                 );
             }
         }
-        ctx.queue.submit([encoder.finish()]);
+        let index = ctx.queue.submit([encoder.finish()]);
         Ok(Submitted {
             vis_bytes,
             pixel_bytes,
             extra_bytes,
             budget,
             binned,
+            copy_out,
+            slot,
+            index,
+            width: settings.width,
+            height: settings.height,
         })
     }
 
@@ -1426,7 +1688,6 @@ impl GpuRenderer {
     fn read_back(
         &mut self,
         ctx: &GpuContext,
-        settings: &FrameSettings,
         sizes: Submitted,
         out: Option<&mut RenderOutput>,
     ) -> Result<Option<u64>, GpuError> {
@@ -1436,19 +1697,28 @@ impl GpuRenderer {
             extra_bytes,
             budget,
             binned,
+            copy_out,
+            slot,
+            index,
+            width,
+            height,
         } = sizes;
         let total = vis_bytes + pixel_bytes + extra_bytes;
-        let readback = &self.buffers.readback.buffer;
-        let work_readback = &self.buffers.work_readback;
-        let bin_readback = &self.buffers.bin_readback;
+        let target = &self.buffers.readbacks[slot];
+        let readback = &target.image.buffer;
+        let work_readback = &target.work;
+        let bin_readback = &target.bins;
         // Every map completes in the one wait below (no extra round trip for the counters).
         let work = budget
             .is_some()
             .then(|| map_read(work_readback, WORK_BYTES));
         let bins = binned.then(|| map_read(bin_readback, BIN_HEADER_BYTES));
+        // A frame submitted without the copy (`render_without_readback`) is only waited for.
+        let out = out.filter(|_| copy_out);
         let copied = out.is_some();
         let rx = copied.then(|| map_read(readback, total));
-        let waited = ctx.wait("GPU render");
+        // Only this frame's submission: a later frame of a sequence may still be running.
+        let waited = ctx.wait_for(index, "GPU render");
         // Only after a successful wait has every map callback run.
         let work = work
             .filter(|_| waited.is_ok())
@@ -1482,8 +1752,8 @@ impl GpuRenderer {
                         [a, b, c, d] => u64::from(u32::from_le_bytes([*a, *b, *c, *d])),
                         _ => 0,
                     };
-                    out.width = settings.width;
-                    out.height = settings.height;
+                    out.width = width;
+                    out.height = height;
                     out.rgba8.clear();
                     out.rgba8.extend_from_slice(pixels);
                     // The mapping need not be 8-byte aligned: assemble the keys bytewise.
@@ -1508,8 +1778,13 @@ impl GpuRenderer {
         result
     }
 
-    /// Validates the items and fills the host staging buffers.
-    fn stage(&mut self, items: &[DrawItem]) -> Result<(), GpuError> {
+    /// Validates the items and fills the host staging buffers; with `pinned`, first gives
+    /// each of the items' images in that list its resident place (see [`Resident`]).
+    fn stage(
+        &mut self,
+        items: &[DrawItem],
+        pinned: Option<&[crate::scene::Image]>,
+    ) -> Result<(), GpuError> {
         let s = &mut self.staging;
         s.vertices.clear();
         s.indices.clear();
@@ -1517,7 +1792,16 @@ impl GpuRenderer {
         s.attributes.clear();
         s.textures.clear();
         s.descriptors.clear();
-        s.texel_words = LUT_WORDS;
+        s.resident.pin(pinned);
+        if let Some(list) = pinned {
+            for image in items.iter().flat_map(item_images).flatten() {
+                if let Some(k) = Resident::index_of(list, image) {
+                    s.resident.place(k, image);
+                }
+            }
+        }
+        // The frame's own images and descriptors follow the resident ones.
+        s.texel_words = s.resident.end;
         let mut tri_start: u64 = 0;
         for item in items {
             let vertex_base = s.vertices.len() as u32;
@@ -1671,17 +1955,144 @@ impl GpuRenderer {
     }
 }
 
+/// Frames of one [`GpuRenderer`] rendered as a sequence ([`GpuRenderer::sequence`]):
+/// textures of the pinned image list uploaded once and kept resident, and up to two frames
+/// in flight, so that frame k's wait, map and copy to the host overlap frame k + 1's GPU
+/// work (and frame k + 2's preparation on the host).
+///
+/// Frames are finished in the order they were submitted, each into the caller's output:
+/// every byte of a finished frame is what [`GpuRenderer::render_into`] gives for it. The
+/// two in flight use the two readback slots in turn; every buffer the passes use is shared,
+/// which is safe because one queue runs the submissions in order (a later frame's uploads
+/// land after an earlier frame's passes). Dropping the sequence waits for the frames still
+/// in flight and discards them.
+pub struct GpuSequence<'s, 'i> {
+    renderer: &'s mut GpuRenderer,
+    ctx: &'s GpuContext,
+    /// The pinned list: borrowed for the sequence's whole life, so unchanged while pinned.
+    images: &'i [crate::scene::Image],
+    in_flight: std::collections::VecDeque<Submitted>,
+    /// The readback slot of the next submission.
+    next_slot: usize,
+    /// Whether the next frame is tiled: a binned frame overflowed lists that already had
+    /// room for the total it reported (as [`GpuRenderer::render`] falls back).
+    tiled_next: bool,
+}
+
+impl<'s, 'i> GpuSequence<'s, 'i> {
+    fn new(
+        renderer: &'s mut GpuRenderer,
+        ctx: &'s GpuContext,
+        images: &'i [crate::scene::Image],
+    ) -> Self {
+        Self {
+            renderer,
+            ctx,
+            images,
+            in_flight: std::collections::VecDeque::with_capacity(2),
+            next_slot: 0,
+            tiled_next: false,
+        }
+    }
+
+    /// Frames submitted and not finished yet (at most two).
+    #[must_use]
+    pub fn in_flight(&self) -> usize {
+        self.in_flight.len()
+    }
+
+    /// The renderer's uploads for the last submitted frame (a test hook).
+    #[doc(hidden)]
+    #[must_use]
+    pub fn last_uploads(&self) -> FrameUploads {
+        self.renderer.uploads
+    }
+
+    /// Validates, uploads and submits one frame without waiting for it. Everything the
+    /// items borrow may change once this returns (GPU-skinned buffers too: their copy is
+    /// ordered before any later submission).
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`] before the wait; [`GpuError::Readback`] when two frames
+    /// are in flight already. A failed submission leaves the frames in flight as they were.
+    pub fn submit(
+        &mut self,
+        items: &[DrawItem],
+        view: &View,
+        settings: &FrameSettings,
+    ) -> Result<(), GpuError> {
+        if self.in_flight.len() >= 2 {
+            return Err(GpuError::Readback {
+                what: "GPU sequence".to_string(),
+                message: "two frames are in flight: finish one first".to_string(),
+            });
+        }
+        let slot = self.next_slot;
+        let how = How {
+            copy_out: true,
+            binned: self.renderer.raster_mode == RasterMode::Binned && !self.tiled_next,
+            pinned: Some(self.images),
+            slot,
+        };
+        let sizes = self
+            .renderer
+            .encode_and_submit(self.ctx, items, view, settings, how)?;
+        self.tiled_next = false;
+        self.next_slot = 1 - slot;
+        self.in_flight.push_back(sizes);
+        Ok(())
+    }
+
+    /// Waits for the oldest frame in flight and reads it into `out`: `Ok(true)`. `Ok(false)`
+    /// when its binned raster's lists overflowed: nothing was drawn, `out` is unchanged,
+    /// the renderer has made room, and the frame is to be submitted again (after finishing
+    /// the other one in flight, which was submitted with the same room).
+    ///
+    /// # Errors
+    /// As [`GpuRenderer::render`] after the submission; [`GpuError::Readback`] when no
+    /// frame is in flight. The frame's readback slot is released on every path.
+    pub fn finish(&mut self, out: &mut RenderOutput) -> Result<bool, GpuError> {
+        let Some(sizes) = self.in_flight.pop_front() else {
+            return Err(GpuError::Readback {
+                what: "GPU sequence".to_string(),
+                message: "no frame is in flight".to_string(),
+            });
+        };
+        let renderer = &mut *self.renderer;
+        match renderer.read_back(self.ctx, sizes, Some(out))? {
+            None => Ok(true),
+            Some(total) => {
+                self.tiled_next = renderer.bin_entries >= total;
+                renderer.bin_entries = renderer.bin_entries.max(total);
+                Ok(false)
+            }
+        }
+    }
+}
+
+impl Drop for GpuSequence<'_, '_> {
+    fn drop(&mut self) {
+        // Wait for (and release the slots of) frames nobody finished; their results and
+        // errors go with them.
+        while let Some(sizes) = self.in_flight.pop_front() {
+            let _ = self.renderer.read_back(self.ctx, sizes, None);
+        }
+    }
+}
+
 impl Staging {
-    /// The first texel word of `image`, staged once per frame.
+    /// The first texel word of `image`: its resident place, or staged once per frame.
     fn texture_base(&mut self, image: &crate::scene::Image) -> u32 {
+        if let Some(base) = self.resident.lookup(image) {
+            return base;
+        }
         let address = std::ptr::from_ref(image) as usize;
         if let Some(&(_, base)) = self.textures.iter().find(|&&(a, _)| a == address) {
             return base;
         }
         let base = self.texel_words as u32;
         self.textures.push((address, base));
-        self.texel_words +=
-            image.rgba8.len() / 4 + image.mips.iter().map(|m| m.rgba8.len() / 4).sum::<usize>();
+        self.texel_words += image_words(image);
         base
     }
 
@@ -1770,9 +2181,21 @@ fn shade_features(items: &[ItemUniform], settings: &FrameSettings, peel: bool) -
     features
 }
 
+/// How [`GpuRenderer::encode_and_submit`] records a frame.
+#[derive(Clone, Copy)]
+struct How<'p> {
+    /// Copy the image and visibility out (else only the counters).
+    copy_out: bool,
+    /// The binned raster (else the tiled one).
+    binned: bool,
+    /// The pinned image list (see [`Resident`]).
+    pinned: Option<&'p [crate::scene::Image]>,
+    /// The readback slot to copy into.
+    slot: usize,
+}
+
 /// What [`GpuRenderer::encode_and_submit`] submitted: the readback sizes and, for a frame
 /// with GPU-skinned vertices, the raster work budget its counter is to be checked against.
-#[derive(Clone, Copy)]
 struct Submitted {
     vis_bytes: u64,
     pixel_bytes: u64,
@@ -1781,6 +2204,15 @@ struct Submitted {
     budget: Option<u64>,
     /// Whether the binned raster ran (its bin header is to be read back).
     binned: bool,
+    /// Whether the image and visibility were copied out.
+    copy_out: bool,
+    /// The readback slot they were copied into.
+    slot: usize,
+    /// The frame's submission, to wait for.
+    index: wgpu::SubmissionIndex,
+    /// The frame's size in pixels.
+    width: u32,
+    height: u32,
 }
 
 /// The result of mapping a buffer for reading, delivered by its callback.

@@ -144,7 +144,7 @@ pub use cpu::{render_cpu, CpuRenderer};
 pub use cpu::{shade_triangle_sample, snapped_vertices, FrameShade};
 pub use error::RenderError;
 #[cfg(feature = "gpu")]
-pub use gpu::{FramePass, GpuRenderer, RasterMode, VisibilityPath};
+pub use gpu::{FramePass, FrameUploads, GpuRenderer, GpuSequence, RasterMode, VisibilityPath};
 pub(crate) use items::extend_draw_items;
 #[cfg(feature = "gpu")]
 pub use items::skinned_draw_items;
