@@ -17,6 +17,19 @@
 //!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
 //!   between its cut and the one before.
 //!
+//! - **Sequences** (`sequence_8/fox/<case>`): 8 Fox frames at staggered times through the
+//!   frame pipeline, 512 × 512, ssaa 2, as `rigblend render --frames` renders them: on the
+//!   CPU, on the GPU frame by frame with the textures uploaded every frame (the renderer
+//!   before residency) and kept resident, and as one pipelined
+//!   `FramePipeline::render_sequence` (resident, frame k + 1 submitted before frame k is
+//!   read back). `sequence_8_interleaved/<case>` runs the same four interleaved (every
+//!   sample runs each once, in a rotating order) and prints their medians and the median
+//!   per-round ratios to the uploading frames, at 512 × 512 ssaa 2 and 128 × 128 ssaa 1.
+//! - **Frame parts** (`frame_parts/fox/<case>`): a Fox frame cut after its clear pass (so
+//!   what remains is staging, uploads, submission, the wait and the readback) with textures
+//!   uploaded and resident, and without the readback: the differences give the texture
+//!   upload's and the readback's share of a frame.
+//!
 //! Run: `cargo bench --bench gpu -- --warm-up-time 1 --measurement-time 3`. Without a GPU
 //! adapter the GPU cases are skipped with a printed reason.
 
@@ -32,7 +45,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::anim::{ClipWeight, Evaluator, FramePose, PaletteEntry, PoseRequest};
 use rigblend::gpu::GpuContext;
-use rigblend::pipeline::FramePipeline;
+use rigblend::pipeline::{CameraSource, FramePipeline, SequenceFrame};
 use rigblend::raster::{
     draw_items, Aabb, Camera, CpuRenderer, DrawItem, FramePass, FrameSettings, Framing,
     GpuRenderer, RasterMode, RenderOutput, Vertices, View,
@@ -878,5 +891,237 @@ fn skinning(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, skinning, frames);
+/// The Fox's first clip at 8 staggered times, through the frame pipeline (see the module
+/// docs), and the parts of one frame.
+fn sequences(c: &mut Criterion) {
+    let ctx = match GpuContext::new_blocking() {
+        Ok(ctx) => ctx,
+        Err(e) => {
+            eprintln!("skipping the sequence cases: {e}");
+            return;
+        }
+    };
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/gltf/samples/Fox/glTF-Binary/Fox.glb"
+    ));
+    let rig = match rigblend::import::load(path) {
+        Ok(rig) => rig,
+        Err(e) => {
+            eprintln!("skipping the sequence cases: {e}");
+            return;
+        }
+    };
+    let clips = [ClipWeight {
+        clip: 0,
+        weight: 1.0,
+    }];
+    let times: Vec<f32> = (0..8).map(|k| 0.13 + 0.29 * k as f32).collect();
+    let settings = FrameSettings::default();
+    let method = SkinningMethod::Dqs;
+    let mut cpu = FramePipeline::cpu(&rig);
+    let bounds = cpu
+        .clip_bounds(&PoseRequest::new(&clips, 0.0), &times, &[method])
+        .expect("bounds");
+    let camera = CameraSource::framed(
+        &bounds,
+        &Framing::default(),
+        settings.width,
+        settings.height,
+    )
+    .expect("camera");
+    let frame = |k: usize| SequenceFrame {
+        request: PoseRequest::new(&clips, times[k]),
+        method,
+        camera: &camera,
+    };
+    let by_frame = |pipeline: &mut FramePipeline, out: &mut RenderOutput| {
+        for k in 0..times.len() {
+            let f = frame(k);
+            pipeline
+                .render(&f.request, f.method, f.camera, &settings, out)
+                .expect("frame");
+            black_box(&out.rgba8);
+        }
+    };
+    let mut gpu = FramePipeline::gpu(&rig, &ctx).expect("GPU pipeline");
+    let mut out = RenderOutput::default();
+    let mut group = c.benchmark_group("sequence_8/fox");
+    group.sample_size(10);
+    group.bench_function("cpu_frames", |b| b.iter(|| by_frame(&mut cpu, &mut out)));
+    group.bench_function("gpu_frames_uploading", |b| {
+        gpu.set_gpu_resident(false);
+        b.iter(|| by_frame(&mut gpu, &mut out));
+    });
+    group.bench_function("gpu_frames_resident", |b| {
+        gpu.set_gpu_resident(true);
+        b.iter(|| by_frame(&mut gpu, &mut out));
+    });
+    group.bench_function("gpu_sequence", |b| {
+        gpu.set_gpu_resident(true);
+        b.iter(|| {
+            gpu.render_sequence(times.len(), &settings, frame, &mut out, |_, out| {
+                black_box(&out.rgba8);
+                Ok::<(), std::convert::Infallible>(())
+            })
+            .expect("sequence");
+        });
+    });
+    group.finish();
+
+    // The same four, interleaved: each sample runs all of them once, in an order that
+    // rotates from sample to sample, so that load from other processes falls on all four
+    // alike; the medians and their ratios are printed after the group. At 512 × 512 ssaa 2
+    // and at 128 × 128 ssaa 1, where a frame's fixed costs weigh more.
+    for small in [false, true] {
+        let s = if small {
+            FrameSettings {
+                width: 128,
+                height: 128,
+                ssaa: 1,
+                ..FrameSettings::default()
+            }
+        } else {
+            settings
+        };
+        let group_name = if small {
+            "sequence_8_interleaved/fox_128_ssaa1"
+        } else {
+            "sequence_8_interleaved/fox"
+        };
+        let camera =
+            CameraSource::framed(&bounds, &Framing::default(), s.width, s.height).expect("camera");
+        let frame = |k: usize| SequenceFrame {
+            request: PoseRequest::new(&clips, times[k]),
+            method,
+            camera: &camera,
+        };
+        let by_frame = |pipeline: &mut FramePipeline, out: &mut RenderOutput| {
+            for k in 0..times.len() {
+                let f = frame(k);
+                pipeline
+                    .render(&f.request, f.method, f.camera, &s, out)
+                    .expect("frame");
+                black_box(&out.rgba8);
+            }
+        };
+        let mut group = c.benchmark_group(group_name);
+        group.sample_size(10);
+        let mut runs: [Vec<f64>; 4] = Default::default();
+        let mut round = 0;
+        group.bench_function("all_four", |b| {
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    for v in 0..4 {
+                        let v = (v + round) % 4;
+                        let start = std::time::Instant::now();
+                        match v {
+                            0 => by_frame(&mut cpu, &mut out),
+                            1 | 2 => {
+                                gpu.set_gpu_resident(v == 2);
+                                by_frame(&mut gpu, &mut out);
+                            }
+                            _ => {
+                                gpu.set_gpu_resident(true);
+                                gpu.render_sequence(times.len(), &s, frame, &mut out, |_, out| {
+                                    black_box(&out.rgba8);
+                                    Ok::<(), std::convert::Infallible>(())
+                                })
+                                .expect("sequence");
+                            }
+                        }
+                        let took = start.elapsed();
+                        runs[v].push(took.as_secs_f64());
+                        total += took;
+                    }
+                    round += 1;
+                }
+                total
+            });
+        });
+        group.finish();
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        let names = [
+            "cpu_frames",
+            "gpu_frames_uploading",
+            "gpu_frames_resident",
+            "gpu_sequence",
+        ];
+        for (name, v) in names.iter().zip(&runs) {
+            eprintln!(
+                "{group_name}/{name}: median {:.1} ms over {} runs",
+                median(v) * 1e3,
+                v.len(),
+            );
+        }
+        // Per-round ratios (the same round, so about the same load) to the uploading frames.
+        let ratio = |k: usize| {
+            let r: Vec<f64> = runs[k].iter().zip(&runs[1]).map(|(a, b)| a / b).collect();
+            median(&r)
+        };
+        eprintln!(
+            "{group_name}: median per-round ratio to gpu_frames_uploading: resident {:.3}, \
+             sequence {:.3}, cpu {:.3}",
+            ratio(2),
+            ratio(3),
+            ratio(0)
+        );
+    }
+
+    // One frame's parts, host vertices posed on the CPU.
+    let posed = cpu
+        .pose(&PoseRequest::new(&clips, 0.5), method)
+        .expect("pose")
+        .to_vec();
+    let items = draw_items(&rig, &posed);
+    let points: Vec<Vec3> = posed
+        .iter()
+        .flat_map(|p| p.positions.iter().copied())
+        .collect();
+    let view = Camera::frame(
+        &Aabb::from_points(&points),
+        &Framing::default(),
+        settings.width,
+        settings.height,
+    )
+    .and_then(|camera| camera.view(settings.width, settings.height))
+    .expect("camera");
+    let mut renderer = GpuRenderer::new(&ctx).expect("GPU pipelines");
+    let mut group = c.benchmark_group("frame_parts/fox");
+    group.sample_size(10);
+    for (cut, label) in [(Some(FramePass::Clear), "clear_"), (None, "full_")] {
+        renderer.set_stop_after(cut);
+        group.bench_function(format!("{label}uploading"), |b| {
+            b.iter(|| {
+                renderer
+                    .render_into(&ctx, black_box(&items), &view, &settings, &mut out)
+                    .expect("GPU render");
+            });
+        });
+        group.bench_function(format!("{label}resident"), |b| {
+            let mut sequence = renderer.sequence(&ctx, &rig.images);
+            b.iter(|| {
+                sequence
+                    .submit(black_box(&items), &view, &settings)
+                    .expect("submit");
+                sequence.finish(&mut out).expect("finish")
+            });
+        });
+        group.bench_function(format!("{label}without_readback"), |b| {
+            b.iter(|| {
+                renderer
+                    .render_without_readback(&ctx, black_box(&items), &view, &settings)
+                    .expect("GPU render");
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, skinning, frames, sequences);
 criterion_main!(benches);

@@ -64,9 +64,23 @@
 //! levels (and counts the samples left open) before the downsample. Frames without such
 //! materials record exactly the passes above.
 //!
-//! Buffers grow to the largest frame seen and are reused; bind groups are rebuilt only when a
-//! buffer grows. Textures are uploaded every frame (they are small next to the vertex data of
-//! an animated frame and it keeps no stale cache keyed by host addresses).
+//! Buffers grow to the largest frame seen and are reused (never shrunk); bind groups are
+//! rebuilt only when a buffer grows. What a frame uploads:
+//!
+//! - host vertices and the frame uniform, every frame (GPU-skinned ranges are copied from
+//!   their buffers instead);
+//! - indices, item records and attributes (UVs, colours, tangents) only when their staged
+//!   bytes differ from the last upload (compared exactly, so never stale);
+//! - texels and mips: a plain [`GpuRenderer::render`] uploads each image with its frame,
+//!   since its caller may change an image in between; a [`GpuSequence`] (and the frame
+//!   pipeline, [`crate::pipeline`]) *pins* an image list, and images of that list are
+//!   uploaded once, on first use, and kept resident while it stays pinned (see `Resident`
+//!   for the keying: the list is borrowed unchanged for the pin's life, an image's key is its
+//!   index in it).
+//!
+//! A sequence keeps two frames in flight: frame k + 1 is submitted before frame k is waited
+//! for ([`GpuContext::wait_for`] its submission only) and copied out, each frame into its own
+//! readback slot.
 
 use super::wgsl::{
     self, FrameUniform, ItemUniform, BIN, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND, FLAG_COLORS,
