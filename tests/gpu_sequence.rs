@@ -446,3 +446,163 @@ fn a_sequence_grows_its_buffers_between_frames_in_flight() {
         assert!(e == g, "frame {k} ({:?}) equals the CPU", sizes[k]);
     }
 }
+
+/// 700 triangles, each over the whole frame of [`ndc_view`], at 7 depths: their bin lists
+/// overflow the room a renderer starts with.
+fn overflowing_triangles() -> Vec<Vec3> {
+    let mut positions = Vec::new();
+    for k in 0..700 {
+        let z = -0.3 - 0.1 * (k % 7) as f32;
+        let shift = 0.01 * (k % 13) as f32;
+        positions.extend([
+            Vec3::new(-3.0 + shift, -3.0, z),
+            Vec3::new(5.0, -3.0 + shift, z),
+            Vec3::new(-3.0, 5.0 - shift, z),
+        ]);
+    }
+    positions
+}
+
+/// Straight down -z onto x, y in [-1, 1].
+fn ndc_view() -> View {
+    View {
+        view_proj: glam::Mat4::from_cols(
+            glam::Vec4::X,
+            glam::Vec4::Y,
+            -glam::Vec4::Z,
+            glam::Vec4::W,
+        ),
+        light_dirs: [Vec3::Z, Vec3::Y],
+    }
+}
+
+/// The pipeline's sequence submits overflowed frames again by itself: a rig of
+/// [`overflowing_triangles`] on a fresh GPU pipeline equals the CPU frame for frame.
+#[test]
+fn a_pipeline_sequence_recovers_from_overflowing_bin_lists() {
+    use rigblend::authoring::{GltfBuilder, Indices, MaterialSpec, PrimitiveSpec};
+    let Some(ctx) = context() else { return };
+    let positions = overflowing_triangles();
+    let indices: Vec<u32> = (0..positions.len() as u32).collect();
+    let mut gltf = GltfBuilder::new();
+    let material = gltf
+        .add_material(&MaterialSpec {
+            name: "panel".to_string(),
+            base_color: glam::Vec4::new(0.8, 0.5, 0.2, 1.0),
+            double_sided: true,
+        })
+        .expect("material");
+    let mesh = gltf
+        .add_mesh(
+            "panels",
+            &[PrimitiveSpec {
+                positions: &positions,
+                normals: None,
+                uvs: None,
+                colors: None,
+                joints: None,
+                weights: None,
+                indices: Indices::U32(&indices),
+                material: Some(material),
+            }],
+        )
+        .expect("mesh");
+    let node = gltf
+        .add_node("panels", rigblend::scene::Trs::IDENTITY)
+        .expect("node");
+    gltf.set_mesh(node, mesh, None).expect("set mesh");
+    gltf.set_scene("scene", &[node]).expect("scene");
+    let rig = rigblend::import::load_slice(&gltf.to_glb().expect("glb"), None).expect("loads");
+    let camera = CameraSource::Fixed(ndc_view());
+    let s = FrameSettings {
+        width: 300,
+        height: 200,
+        ssaa: 2,
+        ..FrameSettings::default()
+    };
+    let frame = |k: usize| SequenceFrame {
+        request: PoseRequest::new(&[], k as f32),
+        method: SkinningMethod::Dqs,
+        camera: &camera,
+    };
+    let run = |pipeline: &mut FramePipeline| {
+        let mut frames = Vec::new();
+        pipeline
+            .render_sequence(3, &s, frame, &mut RenderOutput::default(), |_, out| {
+                frames.push(out.clone());
+                Ok::<(), std::convert::Infallible>(())
+            })
+            .expect("sequence renders");
+        frames
+    };
+    let cpu = run(&mut FramePipeline::cpu(&rig));
+    let gpu = run(&mut FramePipeline::gpu(&rig, &ctx).expect("GPU pipeline"));
+    assert_eq!(gpu.len(), 3);
+    for (k, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
+        assert_eq!(
+            c.visibility.iter().filter(|&&key| key != u64::MAX).count(),
+            600 * 400
+        );
+        assert!(c == g, "frame {k} equals the CPU");
+    }
+}
+
+/// A frame whose bin lists overflow while another is in flight: `finish` reports it, and
+/// submitted again it matches the CPU.
+#[test]
+fn a_sequence_frame_whose_bin_lists_overflow_is_submitted_again() {
+    let Some(ctx) = context() else { return };
+    let positions = overflowing_triangles();
+    let indices: Vec<u32> = (0..positions.len() as u32).collect();
+    let material = rigblend::scene::Material {
+        double_sided: true,
+        ..rigblend::scene::Material::default()
+    };
+    let items = [DrawItem {
+        vertices: rigblend::raster::Vertices::Host {
+            positions: &positions,
+            normals: None,
+        },
+        uvs: None,
+        uvs1: None,
+        colors: None,
+        tangents: None,
+        indices: &indices,
+        material: &material,
+        texture: None,
+        maps: rigblend::raster::MaterialMaps::default(),
+        flip_winding: false,
+    }];
+    let view = ndc_view();
+    let s = FrameSettings {
+        width: 300,
+        height: 200,
+        ssaa: 2,
+        ..FrameSettings::default()
+    };
+    let expected = render_cpu(&items, &view, &s).expect("CPU frame");
+    let mut renderer = GpuRenderer::new(&ctx).expect("renderer");
+    let mut sequence = renderer.sequence(&ctx, &[]);
+    let mut out = RenderOutput::default();
+    sequence.submit(&items, &view, &s).expect("submit");
+    sequence.submit(&items, &view, &s).expect("submit");
+    assert!(
+        !sequence.finish(&mut out).expect("first"),
+        "the lists overflow"
+    );
+    assert!(
+        out.rgba8.is_empty(),
+        "nothing is written for an overflowed frame"
+    );
+    // The second was submitted with the same room.
+    assert!(!sequence.finish(&mut out).expect("second"));
+    sequence.submit(&items, &view, &s).expect("submit again");
+    sequence.submit(&items, &view, &s).expect("submit again");
+    for k in 0..2 {
+        assert!(
+            sequence.finish(&mut out).expect("again"),
+            "frame {k} has room now"
+        );
+        assert!(out == expected, "frame {k} equals the CPU");
+    }
+}
