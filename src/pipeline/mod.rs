@@ -12,6 +12,12 @@
 //! Animation always runs on the CPU, so both backends render bit-identical poses. Framing a
 //! clip ([`FramePipeline::clip_bounds`]) poses on the CPU too: the bounds of every posed
 //! vertex over at most [`MAX_FRAMING_TIMES`] evenly spread times.
+//!
+//! On the GPU, the rig's textures are uploaded once and kept resident (the pipeline borrows
+//! the rig unchanged for its whole life, so its image list is pinned; see
+//! `GpuRenderer::sequence`), and [`FramePipeline::render_sequence`] pipelines a sequence:
+//! frame k + 1 is evaluated, skinned and submitted before frame k is waited for and read
+//! back, with every frame's bytes those of [`FramePipeline::render`].
 
 use crate::anim::{Evaluator, FramePose, PoseRequest};
 #[cfg(feature = "gpu")]
