@@ -291,11 +291,11 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[1] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
         bin_dispatch[2] = 1u;
         bin_dispatch[3] = 0u;
-        // The shade pass over every sample, in rows of DISPATCH_ROW workgroups (as the host
-        // dispatches it): the variant that redoes the clip only when a triangle was clipped.
-        let groups = (frame.sample_count + WORKGROUP - 1u) / WORKGROUP;
-        let sx = min(groups, DISPATCH_ROW);
-        let sy = (groups + sx - 1u) / sx;
+        // The shade pass over every sample, in PIXEL_TILE-square workgroups over the sample
+        // grid (as the host dispatches it): the variant that redoes the clip only when a
+        // triangle was clipped.
+        let sx = (frame.sample_width + PIXEL_TILE - 1u) / PIXEL_TILE;
+        let sy = (frame.sample_height + PIXEL_TILE - 1u) / PIXEL_TILE;
         let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
         bin_dispatch[4] = select(sx, 0u, clipped);
         bin_dispatch[5] = sy;

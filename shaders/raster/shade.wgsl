@@ -411,36 +411,43 @@ fn texture_at(item: Item, tex: Tex, base: u32, s: Setup, w: SampleWeights) -> ve
 }
 
 // Shading of one sample: one layer's colour in one-layer frames, or one peeled layer
-// composited into `accum` (frames with MASK or BLEND materials).
+// composited into `accum` (frames with MASK or BLEND materials). One invocation per
+// sample (i, j) = gid.xy in a 2D dispatch of PIXEL_TILE-square workgroups over the sample
+// grid: no index division, and a workgroup's lanes are neighbouring samples.
 // mirrors: cpu::shade_triangle_sample, shade::light_intensity
-@compute @workgroup_size(256)
-fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let sample = linear_index(gid, groups);
-    if sample >= frame.sample_count {
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn shade(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    let j = gid.y;
+    if i >= frame.sample_width || j >= frame.sample_height {
         return;
     }
+    let sample = j * frame.sample_width + i;
     let key = visibility[sample];
     if has_feature(SHADE_PEEL) && frame.peel != 0u {
-        composite_layer(sample, key);
+        composite_layer(sample, i, j, key);
         return;
     }
-    if key.x == EMPTY {
-        let bg = frame.background;
-        samples[sample] = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
-        return;
+    let bg = frame.background;
+    var levels = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
+    // Background samples take the background's levels. (llvmpipe runs the shading for
+    // them too, masked: a loop of at most one pass instead of this `if` was measured
+    // slower, so the branch stays.)
+    if key.x != EMPTY {
+        let rgba = shade_sample(key.x, i, j);
+        levels = vec2<u32>(
+            quantise(rgba.x) | (quantise(rgba.y) << 16u),
+            quantise(rgba.z) | (0xffffu << 16u),
+        );
     }
-    let rgba = shade_sample(key.x, sample);
-    samples[sample] = vec2<u32>(
-        quantise(rgba.x) | (quantise(rgba.y) << 16u),
-        quantise(rgba.z) | (0xffffu << 16u),
-    );
+    samples[sample] = levels;
 }
 
 // The front-to-back compositing of one peeled layer of a sample (key: its least key at or
 // above the sample's bound): the layer's surface class by the item's alpha mode, the "over"
 // step in the spec's operation order, and the bound of the next layer.
 // mirrors: shade::surface, shade::Composite::add
-fn composite_layer(sample: u32, key: vec2<u32>) {
+fn composite_layer(sample: u32, i: u32, j: u32, key: vec2<u32>) {
     let bound = lower[sample];
     if bound.x == EMPTY && bound.y == EMPTY {
         return;
@@ -455,7 +462,7 @@ fn composite_layer(sample: u32, key: vec2<u32>) {
     }
     var closed = true;
     if key.x != EMPTY {
-        let rgba = shade_sample(key.x, sample);
+        let rgba = shade_sample(key.x, i, j);
         let item = items[item_of(key.x)];
         if (item.flags & FLAG_BLEND) != 0u {
             let alpha = clamp(rgba.w, 0.0, 1.0);
@@ -511,15 +518,13 @@ fn peel_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     );
 }
 
-// The shaded linear colour (not clamped) and alpha `base.a` of sample `sample` of
+// The shaded linear colour (not clamped) and alpha `base.a` of sample (i, j) of
 // triangle `tri`.
 // mirrors: cpu::shade_triangle_sample
-fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
+fn shade_sample(tri: u32, i: u32, j: u32) -> vec4<f32> {
     let item = items[item_of(tri)];
     // Original vertex indices, facing and perspective-correct barycentrics (common.wgsl,
     // with the near-plane clip), and the piece that shades the sample.
-    let i = sample % frame.sample_width;
-    let j = sample / frame.sample_width;
     // With no triangle clipped in the frame, the setup bin_setup stored (SHADE_CLIP unset).
     var weights: SampleWeights;
     if has_feature(SHADE_CLIP) {
@@ -597,33 +602,44 @@ fn shade_sample(tri: u32, sample: u32) -> vec4<f32> {
     return vec4<f32>(rgb, base.w);
 }
 
-// The box downsample and sRGB encode of one output pixel.
+// Whether this downsample pipeline resolves over a transparent background (frame.transparent
+// set): the opaque variant leaves out the u64 divisions of the transparent rule, which
+// llvmpipe would otherwise run for every pixel (both sides of every branch).
+override DOWNSAMPLE_TRANSPARENT: bool = true;
+
+// The box downsample and sRGB encode of one output pixel, one invocation per pixel over a
+// 2D dispatch of PIXEL_TILE-square workgroups (no index division). n = ssaa^2 is 1, 4 or 16
+// (validate_frame), so the opaque rule's division by n is exactly a shift by 2 log2(ssaa).
 // mirrors: shade::resolve_pixel, shade::resolve_pixel_alpha
-@compute @workgroup_size(256)
-fn downsample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let pixel = linear_index(gid, groups);
-    if pixel >= frame.pixel_count {
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let px = gid.x;
+    let py = gid.y;
+    if px >= frame.width || py >= frame.height {
         return;
     }
-    let px = pixel % frame.width;
-    let py = pixel / frame.width;
+    let pixel = py * frame.width + px;
     let ssaa = frame.ssaa;
     let n = ssaa * ssaa;
     // Each sample's colour levels (premultiplied over a transparent background, where a
     // background sample has zeros) and its alpha level (65535 covered-opaque, 0 empty).
     var sum = vec3<u32>(0u, 0u, 0u);
     var alpha_sum = 0u;
+    let first = py * ssaa * frame.sample_width + px * ssaa;
     for (var sy = 0u; sy < ssaa; sy++) {
+        let row = first + sy * frame.sample_width;
         for (var sx = 0u; sx < ssaa; sx++) {
-            let s = samples[(py * ssaa + sy) * frame.sample_width + px * ssaa + sx];
+            let s = samples[row + sx];
             sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
             alpha_sum += s.y >> 16u;
         }
     }
     var avg = vec3<u32>(0u, 0u, 0u);
     var alpha = 255u;
-    if frame.transparent == 0u {
-        avg = (sum + vec3<u32>(n / 2u)) / n;
+    if !DOWNSAMPLE_TRANSPARENT {
+        // (sum + n / 2) / n for n = 2^shift.
+        let shift = 2u * countTrailingZeros(ssaa);
+        avg = (sum + vec3<u32>(n / 2u)) >> vec3<u32>(shift);
     } else {
         let full = 65535lu;
         let a = u64(alpha_sum);

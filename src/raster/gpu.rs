@@ -71,7 +71,7 @@
 use super::wgsl::{
     self, FrameUniform, ItemUniform, BIN, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND, FLAG_COLORS,
     FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
-    FLAG_UVS, LUT_WORDS, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
+    FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
     SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
     SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, WORKGROUP,
 };
@@ -321,6 +321,27 @@ fn dispatch_size(
     Ok((x, y))
 }
 
+/// The workgroups (x, y) of a 2D dispatch of [`PIXEL_TILE`]-square workgroups over a
+/// `width × height` grid, or [`GpuError::OverLimit`] past the device's limit.
+fn tile_groups(
+    ctx: &GpuContext,
+    what: &str,
+    width: u32,
+    height: u32,
+) -> Result<(u32, u32), GpuError> {
+    let x = width.div_ceil(PIXEL_TILE);
+    let y = height.div_ceil(PIXEL_TILE);
+    let limit = ctx.limits.max_compute_workgroups_per_dimension;
+    if x > limit || y > limit {
+        return Err(GpuError::OverLimit {
+            what: what.to_string(),
+            requested: u64::from(x.max(y)),
+            limit: u64::from(limit),
+        });
+    }
+    Ok((x, y))
+}
+
 impl Pass {
     fn new(
         device: &wgpu::Device,
@@ -416,6 +437,26 @@ impl Pass {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
         pass.dispatch_workgroups(x, y, layers);
+        Ok(())
+    }
+
+    /// Dispatches one invocation per cell of a `width × height` grid in
+    /// [`PIXEL_TILE`]-square workgroups (WGSL `@workgroup_size(PIXEL_TILE, PIXEL_TILE)`).
+    fn dispatch_tiles(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        what: &str,
+        width: u32,
+        height: u32,
+    ) -> Result<(), GpuError> {
+        if width == 0 || height == 0 {
+            return Ok(());
+        }
+        let (x, y) = tile_groups(ctx, what, width, height)?;
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        pass.dispatch_workgroups(x, y, 1);
         Ok(())
     }
 
@@ -613,7 +654,10 @@ pub struct GpuRenderer {
     shade_module: wgpu::ShaderModule,
     shade: Vec<(u32, Pass)>,
     peel_finish: Pass,
+    /// The downsample over an opaque background (`DOWNSAMPLE_TRANSPARENT` false) and over a
+    /// transparent one.
     downsample: Pass,
+    downsample_transparent: Pass,
     buffers: FrameBuffers,
     staging: Staging,
     force_two_pass: bool,
@@ -750,7 +794,14 @@ impl GpuRenderer {
             bin_raster_key,
             shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
-            downsample: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
+            downsample: Pass::with_constants(
+                device,
+                &shade,
+                "downsample",
+                DOWNSAMPLE_BINDINGS,
+                &[("DOWNSAMPLE_TRANSPARENT", 0.0)],
+            ),
+            downsample_transparent: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
             shade_module: shade,
             buffers: FrameBuffers::new(device),
             staging: Staging::default(),
@@ -833,6 +884,7 @@ impl GpuRenderer {
             &mut self.bin_raster_id,
             &mut self.peel_finish,
             &mut self.downsample,
+            &mut self.downsample_transparent,
         ] {
             pass.bind(device, buffers);
         }
@@ -1170,7 +1222,7 @@ impl GpuRenderer {
             None
         };
         // The host-side limit check of the shade dispatch (the indirect one has its size).
-        dispatch_size(ctx, "shading", sample_count32, 1)?;
+        tile_groups(ctx, "shading", frame.sample_width, frame.sample_height)?;
 
         let mut encoder = ctx
             .device
@@ -1270,11 +1322,10 @@ impl GpuRenderer {
                 self.raster(ctx, &mut pass, tris, raster_tiles, binned)?;
             }
             if runs(FramePass::Shade) {
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
             }
             if !peel && runs(FramePass::Downsample) {
-                self.downsample
-                    .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
+                self.downsample_dispatch(ctx, &mut pass, &frame)?;
             }
         }
         if peel {
@@ -1297,12 +1348,11 @@ impl GpuRenderer {
                 self.clear
                     .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
                 self.raster(ctx, &mut pass, frame.triangle_count, raster_tiles, binned)?;
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
             }
             self.peel_finish
                 .dispatch(ctx, &mut pass, "peel finish", sample_count32, 1)?;
-            self.downsample
-                .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
+            self.downsample_dispatch(ctx, &mut pass, &frame)?;
         }
         if budget.is_some() {
             let b = &self.buffers;
@@ -1356,6 +1406,22 @@ impl GpuRenderer {
         })
     }
 
+    /// The downsample of a frame: its variant for the frame's background, one invocation
+    /// per pixel in a 2D dispatch of [`PIXEL_TILE`]-square workgroups.
+    fn downsample_dispatch(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        frame: &FrameUniform,
+    ) -> Result<(), GpuError> {
+        let downsample = if frame.transparent != 0 {
+            &self.downsample_transparent
+        } else {
+            &self.downsample
+        };
+        downsample.dispatch_tiles(ctx, pass, "downsample", frame.width, frame.height)
+    }
+
     /// The shade pass of one layer: binned (`plain` given), both variants indirectly with
     /// the workgroups `bin_scan` gave each (all to one, none to the other); tiled, the variant
     /// with the clip (`clip`) over every sample.
@@ -1365,7 +1431,7 @@ impl GpuRenderer {
         pass: &mut wgpu::ComputePass<'_>,
         plain: Option<usize>,
         clip: usize,
-        samples: u32,
+        frame: &FrameUniform,
     ) -> Result<(), GpuError> {
         let args = &self.buffers.bin_dispatch;
         match plain {
@@ -1378,9 +1444,13 @@ impl GpuRenderer {
                     .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
                 Ok(())
             }
-            None => self.shade[clip]
-                .1
-                .dispatch(ctx, pass, "shading", samples, 1),
+            None => self.shade[clip].1.dispatch_tiles(
+                ctx,
+                pass,
+                "shading",
+                frame.sample_width,
+                frame.sample_height,
+            ),
         }
     }
 

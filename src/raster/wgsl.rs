@@ -61,6 +61,11 @@ use crate::gpu::wgsl::{wgsl_struct, WgslConstants};
 
 /// Invocations per workgroup of every raster pass (the WGSL `@workgroup_size`).
 pub(crate) const WORKGROUP: u32 = 256;
+/// Side of the square 2D workgroups of the per-pixel and per-sample passes (`downsample`,
+/// `shade`): `PIXEL_TILE²` = [`WORKGROUP`] invocations, one per pixel or sample of a tile,
+/// so that their indices need no division and a workgroup's lanes are neighbours on screen.
+pub(crate) const PIXEL_TILE: u32 = 16;
+const _: () = assert!(PIXEL_TILE * PIXEL_TILE == WORKGROUP);
 /// Side in samples of the square tiles a triangle's sample box is cut into on the GPU: each
 /// raster invocation visits one tile of one triangle (dispatch z is the tile index), never
 /// the whole box. llvmpipe (lavapipe) silently ends every loop of an invocation once
@@ -257,6 +262,7 @@ wgsl_struct! {
 pub(crate) fn preamble() -> String {
     let constants = WgslConstants::default()
         .u32("WORKGROUP", WORKGROUP)
+        .u32("PIXEL_TILE", PIXEL_TILE)
         .i32("RASTER_TILE", RASTER_TILE as i32)
         .i32("BIN", BIN as i32)
         .u32("BIN_CHUNK", BIN_CHUNK)
@@ -382,7 +388,8 @@ mod tests {
             }
             for line in text.lines().filter(|l| l.contains("@workgroup_size(")) {
                 assert!(
-                    line.contains(&format!("@workgroup_size({WORKGROUP})")),
+                    line.contains(&format!("@workgroup_size({WORKGROUP})"))
+                        || line.contains("@workgroup_size(PIXEL_TILE, PIXEL_TILE)"),
                     "{file}: {line} (raster passes use WORKGROUP = {WORKGROUP})"
                 );
             }
