@@ -223,6 +223,7 @@ fn add_saturating(a: u32, b: u32) -> u32 {
 
 var<workgroup> scan_entries: array<u32, WORKGROUP>;
 var<workgroup> scan_jobs: array<u32, WORKGROUP>;
+var<workgroup> scan_busy: array<u32, WORKGROUP>;
 
 // Indirect dispatches, (x, y, z, unused) each, written by bin_scan: words 0-3 the binned
 // raster (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and 8-11 the one with it
@@ -246,34 +247,46 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
     let counts = bin_array(0u);
     var e = 0u;
     var j = 0u;
+    var busy = 0u;
     for (var b = first; b < last; b++) {
         let c = atomicLoad(&bin_state[counts + b]);
         e = add_saturating(e, c);
         j += (c + BIN_CHUNK - 1u) / BIN_CHUNK;
+        busy += select(0u, 1u, c > 0u);
     }
     scan_entries[lane] = e;
     scan_jobs[lane] = j;
+    scan_busy[lane] = busy;
     workgroupBarrier();
     // Inclusive scan of the runs (Hillis-Steele: log2(WORKGROUP) steps).
     for (var d = 1u; d < WORKGROUP; d *= 2u) {
         var ae = 0u;
         var aj = 0u;
+        var ab = 0u;
         if lane >= d {
             ae = scan_entries[lane - d];
             aj = scan_jobs[lane - d];
+            ab = scan_busy[lane - d];
         }
         workgroupBarrier();
         scan_entries[lane] = add_saturating(scan_entries[lane], ae);
         scan_jobs[lane] = scan_jobs[lane] + aj;
+        scan_busy[lane] = scan_busy[lane] + ab;
         workgroupBarrier();
     }
     // This run's exclusive starts, then each bin's.
     var offset = scan_entries[lane] - e;
     var job = scan_jobs[lane] - j;
+    // The bins with entries, in bin order: the ones the shade pass visits.
+    var listed = scan_busy[lane] - busy;
     for (var b = first; b < last; b++) {
         let c = atomicLoad(&bin_state[counts + b]);
         atomicStore(&bin_state[bin_array(1u) + b], offset);
         atomicStore(&bin_state[bin_array(3u) + b], job);
+        if c > 0u {
+            atomicStore(&bin_state[bin_array(4u) + listed], b);
+            listed += 1u;
+        }
         offset += c;
         job += (c + BIN_CHUNK - 1u) / BIN_CHUNK;
     }
@@ -291,11 +304,11 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[1] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
         bin_dispatch[2] = 1u;
         bin_dispatch[3] = 0u;
-        // The shade pass over every sample, in PIXEL_TILE-square workgroups over the sample
-        // grid (as the host dispatches it): the variant that redoes the clip only when a
-        // triangle was clipped.
-        let sx = (frame.sample_width + PIXEL_TILE - 1u) / PIXEL_TILE;
-        let sy = (frame.sample_height + PIXEL_TILE - 1u) / PIXEL_TILE;
+        // The shade pass: a row of (BIN / PIXEL_TILE)^2 PIXEL_TILE-square workgroups per
+        // bin, over the listed bins (every bin when frame.shade_all_bins is set); the
+        // variant that redoes the clip only when a triangle was clipped.
+        let sx = SHADE_TILES_PER_BIN;
+        let sy = select(scan_busy[lane], frame.bins_x * frame.bins_y, frame.shade_all_bins != 0u);
         let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
         bin_dispatch[4] = select(sx, 0u, clipped);
         bin_dispatch[5] = sy;

@@ -412,13 +412,26 @@ fn texture_at(item: Item, tex: Tex, base: u32, s: Setup, w: SampleWeights) -> ve
 
 // Shading of one sample: one layer's colour in one-layer frames, or one peeled layer
 // composited into `accum` (frames with MASK or BLEND materials). One invocation per
-// sample (i, j) = gid.xy in a 2D dispatch of PIXEL_TILE-square workgroups over the sample
-// grid: no index division, and a workgroup's lanes are neighbouring samples.
+// sample in PIXEL_TILE-square workgroups, a row of SHADE_TILES_PER_BIN workgroups per bin:
+// workgroup row y shades bin y (frame.shade_all_bins) or the y-th bin `bin_scan` listed
+// as having entries. The samples of an unlisted bin are all background: no raster job
+// wrote them, and the downsample takes their levels from the visibility buffer.
+// (llvmpipe runs both sides of every branch, so only a dispatch can skip them.)
 // mirrors: cpu::shade_triangle_sample, shade::light_intensity
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
-fn shade(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    let j = gid.y;
+fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    var bin = wid.y;
+    if frame.shade_all_bins == 0u {
+        bin = atomicLoad(&bin_state[bin_array(4u) + wid.y]);
+    }
+    // bin / bins_x exactly without an integer division: bin < 2^14 and bins_x <= 128, so
+    // the f32 quotient of bin + 1/2 is within 2^-10 of the true one, whose fraction lies
+    // in [1/256, 1 - 1/256].
+    let by = u32(floor((f32(bin) + 0.5) / f32(frame.bins_x)));
+    let bx = bin - by * frame.bins_x;
+    let per_row = u32(BIN) / PIXEL_TILE;
+    let i = bx * u32(BIN) + (wid.x % per_row) * PIXEL_TILE + lid.x;
+    let j = by * u32(BIN) + (wid.x / per_row) * PIXEL_TILE + lid.y;
     if i >= frame.sample_width || j >= frame.sample_height {
         return;
     }
@@ -430,9 +443,9 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let bg = frame.background;
     var levels = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
-    // Background samples take the background's levels. (llvmpipe runs the shading for
-    // them too, masked: a loop of at most one pass instead of this `if` was measured
-    // slower, so the branch stays.)
+    // Background samples of a listed bin take the background's levels. (llvmpipe runs
+    // the shading for them too, masked: a loop of at most one pass instead of this `if`
+    // was measured slower, so the branch stays.)
     if key.x != EMPTY {
         let rgba = shade_sample(key.x, i, j);
         levels = vec2<u32>(
@@ -623,13 +636,19 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = ssaa * ssaa;
     // Each sample's colour levels (premultiplied over a transparent background, where a
     // background sample has zeros) and its alpha level (65535 covered-opaque, 0 empty).
+    // A sample of a bin the shade pass did not visit (frame.shade_all_bins unset) is
+    // background: its key is EMPTY, and it takes the levels shading gives such a sample.
+    let bg = frame.background;
+    let background = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
+    let visited_all = frame.shade_all_bins != 0u;
     var sum = vec3<u32>(0u, 0u, 0u);
     var alpha_sum = 0u;
     let first = py * ssaa * frame.sample_width + px * ssaa;
     for (var sy = 0u; sy < ssaa; sy++) {
         let row = first + sy * frame.sample_width;
         for (var sx = 0u; sx < ssaa; sx++) {
-            let s = samples[row + sx];
+            let empty = !visited_all && visibility[row + sx].x == EMPTY;
+            let s = select(samples[row + sx], background, empty);
             sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
             alpha_sum += s.y >> 16u;
         }

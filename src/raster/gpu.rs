@@ -44,7 +44,10 @@
 //! notes whether it clipped any triangle at the near plane; `bin_scan` then gives the
 //! shade pass's workgroups either to the variant that reads the stored setups or, when a
 //! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
-//! dispatches, one of them empty). `bin_setup` itself has a variant without the near-plane
+//! dispatches, one of them empty), over only the bins whose lists have entries (the scan
+//! lists them; the samples of the others are background, which the downsample reads from
+//! the visibility buffer; peeled and tiled frames shade every bin). `bin_setup` itself has
+//! a variant without the near-plane
 //! clip (`BIN_SETUP_CLIP` false): the project pass flags any vertex behind the near plane,
 //! and `bin_setup_args` gives the workgroups to the clipping variant only then. Every
 //! variant computes the same values for the samples it shades; only code no sample of the
@@ -73,7 +76,7 @@ use super::wgsl::{
     FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
     FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
     SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
-    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, WORKGROUP,
+    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, SHADE_TILES_PER_BIN, WORKGROUP,
 };
 use super::{
     srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
@@ -269,6 +272,7 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
     (14, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
 ];
 const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -281,6 +285,7 @@ const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
 const UNRESOLVED_BYTES: u64 = 4;
 const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
+    (5, Slot::Read),
     (7, Slot::Read),
     (8, Slot::ReadWrite),
     (9, Slot::ReadWrite),
@@ -340,6 +345,22 @@ fn tile_groups(
         });
     }
     Ok((x, y))
+}
+
+/// The workgroups (x, y) of the shade pass over every bin: a row of
+/// [`SHADE_TILES_PER_BIN`] per bin (WGSL `shade`), or [`GpuError::OverLimit`] past the
+/// device's limit.
+fn shade_groups(ctx: &GpuContext, frame: &FrameUniform) -> Result<(u32, u32), GpuError> {
+    let y = frame.bins_x.saturating_mul(frame.bins_y);
+    let limit = ctx.limits.max_compute_workgroups_per_dimension;
+    if y > limit || SHADE_TILES_PER_BIN > limit {
+        return Err(GpuError::OverLimit {
+            what: "shading".to_string(),
+            requested: u64::from(y.max(SHADE_TILES_PER_BIN)),
+            limit: u64::from(limit),
+        });
+    }
+    Ok((SHADE_TILES_PER_BIN, y))
 }
 
 impl Pass {
@@ -454,6 +475,23 @@ impl Pass {
             return Ok(());
         }
         let (x, y) = tile_groups(ctx, what, width, height)?;
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        Ok(())
+    }
+
+    /// Dispatches the shade pass over every bin of the frame ([`shade_groups`]).
+    fn dispatch_bins(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        frame: &FrameUniform,
+    ) -> Result<(), GpuError> {
+        let (x, y) = shade_groups(ctx, frame)?;
+        if y == 0 {
+            return Ok(());
+        }
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
         pass.dispatch_workgroups(x, y, 1);
@@ -1048,7 +1086,7 @@ impl GpuRenderer {
         let bins_x = sample_width.div_ceil(BIN);
         let bins_y = sample_height.div_ceil(BIN);
         let bin_count = u64::from(bins_x) * u64::from(bins_y);
-        let bin_state_bytes = (u64::from(BIN_HEADER) + 4 * bin_count) * 4;
+        let bin_state_bytes = (u64::from(BIN_HEADER) + 5 * bin_count) * 4;
         let setup_bytes = 2 * triangle_count * SETUP_RECORD_BYTES;
         let entry_words = self.bin_entries.max(2 * triangle_count + 4 * bin_count);
         let buffer_limit = ctx
@@ -1149,6 +1187,10 @@ impl GpuRenderer {
             work_max_hi: (max_work >> 32) as u32,
             check_work: u32::from(budget.is_some()),
             peel: u32::from(peel),
+            shade_all_bins: u32::from(peel || !binned),
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
             bins_x,
             bins_y,
             bin_capacity,
@@ -1222,7 +1264,7 @@ impl GpuRenderer {
             None
         };
         // The host-side limit check of the shade dispatch (the indirect one has its size).
-        tile_groups(ctx, "shading", frame.sample_width, frame.sample_height)?;
+        shade_groups(ctx, &frame)?;
 
         let mut encoder = ctx
             .device
@@ -1444,13 +1486,7 @@ impl GpuRenderer {
                     .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
                 Ok(())
             }
-            None => self.shade[clip].1.dispatch_tiles(
-                ctx,
-                pass,
-                "shading",
-                frame.sample_width,
-                frame.sample_height,
-            ),
+            None => self.shade[clip].1.dispatch_bins(ctx, pass, frame),
         }
     }
 

@@ -66,6 +66,9 @@ pub(crate) const WORKGROUP: u32 = 256;
 /// so that their indices need no division and a workgroup's lanes are neighbours on screen.
 pub(crate) const PIXEL_TILE: u32 = 16;
 const _: () = assert!(PIXEL_TILE * PIXEL_TILE == WORKGROUP);
+/// Shade workgroups per bin: `(BIN / PIXEL_TILE)²`, one row of the shade dispatch.
+pub(crate) const SHADE_TILES_PER_BIN: u32 = (BIN / PIXEL_TILE) * (BIN / PIXEL_TILE);
+const _: () = assert!(BIN % PIXEL_TILE == 0);
 /// Side in samples of the square tiles a triangle's sample box is cut into on the GPU: each
 /// raster invocation visits one tile of one triangle (dispatch z is the tile index), never
 /// the whole box. llvmpipe (lavapipe) silently ends every loop of an invocation once
@@ -207,6 +210,14 @@ wgsl_struct! {
         bins_y: u32,
         /// Words of the bin list buffer: a frame whose lists need more reports an overflow.
         bin_capacity: u32,
+        /// 1 when the shade pass visits every bin (`shade` workgroup row y is bin y): depth
+        /// peeled and tiled frames; 0 when it visits only the bins with list entries that
+        /// `bin_scan` listed (the others hold background samples only, which the downsample
+        /// resolves from the visibility buffer).
+        shade_all_bins: u32,
+        pad0: u32,
+        pad1: u32,
+        pad2: u32,
     }
 }
 
@@ -263,6 +274,7 @@ pub(crate) fn preamble() -> String {
     let constants = WgslConstants::default()
         .u32("WORKGROUP", WORKGROUP)
         .u32("PIXEL_TILE", PIXEL_TILE)
+        .u32("SHADE_TILES_PER_BIN", SHADE_TILES_PER_BIN)
         .i32("RASTER_TILE", RASTER_TILE as i32)
         .i32("BIN", BIN as i32)
         .u32("BIN_CHUNK", BIN_CHUNK)
