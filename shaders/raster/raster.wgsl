@@ -228,8 +228,9 @@ var<workgroup> scan_busy: array<u32, WORKGROUP>;
 // Indirect dispatches, (x, y, z, unused) each, written by bin_scan: words 0-3 the binned
 // raster (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and 8-11 the one with it
 // (one of the two gets no workgroups, by the BIN_CLIPPED header word); by bin_setup_args:
-// 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by BIN_BEHIND).
-@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 20>;
+// 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by BIN_BEHIND); by
+// bin_scan again: 20-23 shade_background over the bins without entries.
+@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 24>;
 
 // One workgroup: exclusive prefix sums of the bins' entry counts (list offsets) and job
 // counts (first jobs), the totals in the header, and the raster's indirect dispatch. Each
@@ -277,7 +278,8 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
     // This run's exclusive starts, then each bin's.
     var offset = scan_entries[lane] - e;
     var job = scan_jobs[lane] - j;
-    // The bins with entries, in bin order: the ones the shade pass visits.
+    // The bins with entries, in bin order: the ones the shade pass visits; the others from
+    // the end of the list backwards (b - listed of them come before bin b).
     var listed = scan_busy[lane] - busy;
     for (var b = first; b < last; b++) {
         let c = atomicLoad(&bin_state[counts + b]);
@@ -286,6 +288,8 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         if c > 0u {
             atomicStore(&bin_state[bin_array(4u) + listed], b);
             listed += 1u;
+        } else {
+            atomicStore(&bin_state[bin_array(4u) + n - 1u - (b - listed)], b);
         }
         offset += c;
         job += (c + BIN_CHUNK - 1u) / BIN_CHUNK;
@@ -318,6 +322,10 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[9] = sy;
         bin_dispatch[10] = 1u;
         bin_dispatch[11] = 0u;
+        bin_dispatch[20] = sx;
+        bin_dispatch[21] = select(n - scan_busy[lane], 0u, frame.shade_all_bins != 0u);
+        bin_dispatch[22] = 1u;
+        bin_dispatch[23] = 0u;
     }
 }
 

@@ -414,8 +414,8 @@ fn texture_at(item: Item, tex: Tex, base: u32, s: Setup, w: SampleWeights) -> ve
 // composited into `accum` (frames with MASK or BLEND materials). One invocation per
 // sample in PIXEL_TILE-square workgroups, a row of SHADE_TILES_PER_BIN workgroups per bin:
 // workgroup row y shades bin y (frame.shade_all_bins) or the y-th bin `bin_scan` listed
-// as having entries. The samples of an unlisted bin are all background: no raster job
-// wrote them, and the downsample takes their levels from the visibility buffer.
+// as having entries. The samples of an unlisted bin are all background (no raster job
+// wrote them): `shade_background` writes their levels.
 // (llvmpipe runs both sides of every branch, so only a dispatch can skip them.)
 // mirrors: cpu::shade_triangle_sample, shade::light_intensity
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
@@ -615,6 +615,27 @@ fn shade_sample(tri: u32, i: u32, j: u32) -> vec4<f32> {
     return vec4<f32>(rgb, base.w);
 }
 
+// The background levels of every sample of the bins `bin_scan` listed as having no
+// entries (from the end of its list, one row of SHADE_TILES_PER_BIN PIXEL_TILE-square
+// workgroups per bin): the levels `shade` gives a sample whose key is EMPTY, written
+// without reading the key, since no raster job wrote any key of such a bin.
+// gpu only: the binned shade pass's dispatch over occupied bins (the CPU shades by rows).
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn shade_background(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let bin = atomicLoad(&bin_state[bin_array(4u) + frame.bins_x * frame.bins_y - 1u - wid.y]);
+    // As in `shade`: the exact quotient bin / bins_x.
+    let by = u32(floor((f32(bin) + 0.5) / f32(frame.bins_x)));
+    let bx = bin - by * frame.bins_x;
+    let per_row = u32(BIN) / PIXEL_TILE;
+    let i = bx * u32(BIN) + (wid.x % per_row) * PIXEL_TILE + lid.x;
+    let j = by * u32(BIN) + (wid.x / per_row) * PIXEL_TILE + lid.y;
+    if i >= frame.sample_width || j >= frame.sample_height {
+        return;
+    }
+    let bg = frame.background;
+    samples[j * frame.sample_width + i] = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
+}
+
 // Whether this downsample pipeline resolves over a transparent background (frame.transparent
 // set): the opaque variant leaves out the u64 divisions of the transparent rule, which
 // llvmpipe would otherwise run for every pixel (both sides of every branch).
@@ -636,19 +657,13 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     let n = ssaa * ssaa;
     // Each sample's colour levels (premultiplied over a transparent background, where a
     // background sample has zeros) and its alpha level (65535 covered-opaque, 0 empty).
-    // A sample of a bin the shade pass did not visit (frame.shade_all_bins unset) is
-    // background: its key is EMPTY, and it takes the levels shading gives such a sample.
-    let bg = frame.background;
-    let background = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
-    let visited_all = frame.shade_all_bins != 0u;
     var sum = vec3<u32>(0u, 0u, 0u);
     var alpha_sum = 0u;
     let first = py * ssaa * frame.sample_width + px * ssaa;
     for (var sy = 0u; sy < ssaa; sy++) {
         let row = first + sy * frame.sample_width;
         for (var sx = 0u; sx < ssaa; sx++) {
-            let empty = !visited_all && visibility[row + sx].x == EMPTY;
-            let s = select(samples[row + sx], background, empty);
+            let s = samples[row + sx];
             sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
             alpha_sum += s.y >> 16u;
         }

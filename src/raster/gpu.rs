@@ -45,8 +45,8 @@
 //! shade pass's workgroups either to the variant that reads the stored setups or, when a
 //! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
 //! dispatches, one of them empty), over only the bins whose lists have entries (the scan
-//! lists them; the samples of the others are background, which the downsample reads from
-//! the visibility buffer; peeled and tiled frames shade every bin). `bin_setup` itself has
+//! lists them; the samples of the others are background, and `shade_background` writes
+//! their levels without reading the keys; peeled and tiled frames shade every bin). `bin_setup` itself has
 //! a variant without the near-plane
 //! clip (`BIN_SETUP_CLIP` false): the project pass flags any vertex behind the near plane,
 //! and `bin_setup_args` gives the workgroups to the clipping variant only then. Every
@@ -274,6 +274,11 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (14, Slot::ReadWrite),
     (15, Slot::ReadWrite),
 ];
+const SHADE_BACKGROUND_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (8, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
+];
 const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
     (8, Slot::ReadWrite),
@@ -285,7 +290,6 @@ const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
 const UNRESOLVED_BYTES: u64 = 4;
 const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
-    (5, Slot::Read),
     (7, Slot::Read),
     (8, Slot::ReadWrite),
     (9, Slot::ReadWrite),
@@ -294,7 +298,9 @@ const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
 /// Bytes of the indirect dispatch arguments `bin_scan` and `bin_setup_args` write (WGSL
 /// `bin_dispatch`): the binned raster's, the shade pass's without and with [`SHADE_CLIP`],
 /// then `bin_setup`'s without and with the near-plane clip.
-const BIN_DISPATCH_BYTES: u64 = 80;
+const BIN_DISPATCH_BYTES: u64 = 96;
+/// Offset in `bin_dispatch` of `shade_background` (the bins without entries).
+const SHADE_BACKGROUND_ARGS: u64 = 80;
 /// Offset in `bin_dispatch` of `bin_setup` without the near-plane clip.
 const BIN_SETUP_PLAIN_ARGS: u64 = 48;
 /// Offset in `bin_dispatch` of `bin_setup` with the near-plane clip.
@@ -692,6 +698,8 @@ pub struct GpuRenderer {
     shade_module: wgpu::ShaderModule,
     shade: Vec<(u32, Pass)>,
     peel_finish: Pass,
+    /// The background levels of the bins without entries (binned frames).
+    shade_background: Pass,
     /// The downsample over an opaque background (`DOWNSAMPLE_TRANSPARENT` false) and over a
     /// transparent one.
     downsample: Pass,
@@ -832,6 +840,12 @@ impl GpuRenderer {
             bin_raster_key,
             shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
+            shade_background: Pass::new(
+                device,
+                &shade,
+                "shade_background",
+                SHADE_BACKGROUND_BINDINGS,
+            ),
             downsample: Pass::with_constants(
                 device,
                 &shade,
@@ -921,6 +935,7 @@ impl GpuRenderer {
             &mut self.bin_raster_depth,
             &mut self.bin_raster_id,
             &mut self.peel_finish,
+            &mut self.shade_background,
             &mut self.downsample,
             &mut self.downsample_transparent,
         ] {
@@ -1484,6 +1499,8 @@ impl GpuRenderer {
                 self.shade[clip]
                     .1
                     .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
+                self.shade_background
+                    .dispatch_indirect(pass, args, SHADE_BACKGROUND_ARGS);
                 Ok(())
             }
             None => self.shade[clip].1.dispatch_bins(ctx, pass, frame),

@@ -212,8 +212,8 @@ wgsl_struct! {
         bin_capacity: u32,
         /// 1 when the shade pass visits every bin (`shade` workgroup row y is bin y): depth
         /// peeled and tiled frames; 0 when it visits only the bins with list entries that
-        /// `bin_scan` listed (the others hold background samples only, which the downsample
-        /// resolves from the visibility buffer).
+        /// `bin_scan` listed (the others hold background samples only, whose levels
+        /// `shade_background` writes).
         shade_all_bins: u32,
         pad0: u32,
         pad1: u32,
