@@ -44,7 +44,10 @@
 //! notes whether it clipped any triangle at the near plane; `bin_scan` then gives the
 //! shade pass's workgroups either to the variant that reads the stored setups or, when a
 //! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
-//! dispatches, one of them empty). `bin_setup` itself has a variant without the near-plane
+//! dispatches, one of them empty), over only the bins whose lists have entries (the scan
+//! lists them; the samples of the others are background, and `shade_background` writes
+//! their levels without reading the keys; peeled and tiled frames shade every bin). `bin_setup` itself has
+//! a variant without the near-plane
 //! clip (`BIN_SETUP_CLIP` false): the project pass flags any vertex behind the near plane,
 //! and `bin_setup_args` gives the workgroups to the clipping variant only then. Every
 //! variant computes the same values for the samples it shades; only code no sample of the
@@ -85,9 +88,9 @@
 use super::wgsl::{
     self, FrameUniform, ItemUniform, BIN, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND, FLAG_COLORS,
     FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
-    FLAG_UVS, LUT_WORDS, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
+    FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
     SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
-    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, WORKGROUP,
+    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, SHADE_TILES_PER_BIN, WORKGROUP,
 };
 use super::{
     srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
@@ -283,6 +286,12 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
     (14, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
+];
+const SHADE_BACKGROUND_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (8, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
 ];
 const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -303,7 +312,9 @@ const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
 /// Bytes of the indirect dispatch arguments `bin_scan` and `bin_setup_args` write (WGSL
 /// `bin_dispatch`): the binned raster's, the shade pass's without and with [`SHADE_CLIP`],
 /// then `bin_setup`'s without and with the near-plane clip.
-const BIN_DISPATCH_BYTES: u64 = 80;
+const BIN_DISPATCH_BYTES: u64 = 96;
+/// Offset in `bin_dispatch` of `shade_background` (the bins without entries).
+const SHADE_BACKGROUND_ARGS: u64 = 80;
 /// Offset in `bin_dispatch` of `bin_setup` without the near-plane clip.
 const BIN_SETUP_PLAIN_ARGS: u64 = 48;
 /// Offset in `bin_dispatch` of `bin_setup` with the near-plane clip.
@@ -333,6 +344,43 @@ fn dispatch_size(
         });
     }
     Ok((x, y))
+}
+
+/// The workgroups (x, y) of a 2D dispatch of [`PIXEL_TILE`]-square workgroups over a
+/// `width × height` grid, or [`GpuError::OverLimit`] past the device's limit.
+fn tile_groups(
+    ctx: &GpuContext,
+    what: &str,
+    width: u32,
+    height: u32,
+) -> Result<(u32, u32), GpuError> {
+    let x = width.div_ceil(PIXEL_TILE);
+    let y = height.div_ceil(PIXEL_TILE);
+    let limit = ctx.limits.max_compute_workgroups_per_dimension;
+    if x > limit || y > limit {
+        return Err(GpuError::OverLimit {
+            what: what.to_string(),
+            requested: u64::from(x.max(y)),
+            limit: u64::from(limit),
+        });
+    }
+    Ok((x, y))
+}
+
+/// The workgroups (x, y) of the shade pass over every bin: a row of
+/// [`SHADE_TILES_PER_BIN`] per bin (WGSL `shade`), or [`GpuError::OverLimit`] past the
+/// device's limit.
+fn shade_groups(ctx: &GpuContext, frame: &FrameUniform) -> Result<(u32, u32), GpuError> {
+    let y = frame.bins_x.saturating_mul(frame.bins_y);
+    let limit = ctx.limits.max_compute_workgroups_per_dimension;
+    if y > limit || SHADE_TILES_PER_BIN > limit {
+        return Err(GpuError::OverLimit {
+            what: "shading".to_string(),
+            requested: u64::from(y.max(SHADE_TILES_PER_BIN)),
+            limit: u64::from(limit),
+        });
+    }
+    Ok((SHADE_TILES_PER_BIN, y))
 }
 
 impl Pass {
@@ -430,6 +478,43 @@ impl Pass {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
         pass.dispatch_workgroups(x, y, layers);
+        Ok(())
+    }
+
+    /// Dispatches one invocation per cell of a `width × height` grid in
+    /// [`PIXEL_TILE`]-square workgroups (WGSL `@workgroup_size(PIXEL_TILE, PIXEL_TILE)`).
+    fn dispatch_tiles(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        what: &str,
+        width: u32,
+        height: u32,
+    ) -> Result<(), GpuError> {
+        if width == 0 || height == 0 {
+            return Ok(());
+        }
+        let (x, y) = tile_groups(ctx, what, width, height)?;
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        pass.dispatch_workgroups(x, y, 1);
+        Ok(())
+    }
+
+    /// Dispatches the shade pass over every bin of the frame ([`shade_groups`]).
+    fn dispatch_bins(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        frame: &FrameUniform,
+    ) -> Result<(), GpuError> {
+        let (x, y) = shade_groups(ctx, frame)?;
+        if y == 0 {
+            return Ok(());
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, self.bind_group.as_ref(), &[]);
+        pass.dispatch_workgroups(x, y, 1);
         Ok(())
     }
 
@@ -775,7 +860,12 @@ pub struct GpuRenderer {
     shade_module: wgpu::ShaderModule,
     shade: Vec<(u32, Pass)>,
     peel_finish: Pass,
+    /// The background levels of the bins without entries (binned frames).
+    shade_background: Pass,
+    /// The downsample over an opaque background (`DOWNSAMPLE_TRANSPARENT` false) and over a
+    /// transparent one.
     downsample: Pass,
+    downsample_transparent: Pass,
     buffers: FrameBuffers,
     staging: Staging,
     force_two_pass: bool,
@@ -918,7 +1008,20 @@ impl GpuRenderer {
             bin_raster_key,
             shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
-            downsample: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
+            shade_background: Pass::new(
+                device,
+                &shade,
+                "shade_background",
+                SHADE_BACKGROUND_BINDINGS,
+            ),
+            downsample: Pass::with_constants(
+                device,
+                &shade,
+                "downsample",
+                DOWNSAMPLE_BINDINGS,
+                &[("DOWNSAMPLE_TRANSPARENT", 0.0)],
+            ),
+            downsample_transparent: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
             shade_module: shade,
             buffers: FrameBuffers::new(device),
             staging: Staging::default(),
@@ -1011,7 +1114,9 @@ impl GpuRenderer {
             &mut self.bin_raster_depth,
             &mut self.bin_raster_id,
             &mut self.peel_finish,
+            &mut self.shade_background,
             &mut self.downsample,
+            &mut self.downsample_transparent,
         ] {
             pass.bind(device, buffers);
         }
@@ -1226,7 +1331,7 @@ impl GpuRenderer {
         let bins_x = sample_width.div_ceil(BIN);
         let bins_y = sample_height.div_ceil(BIN);
         let bin_count = u64::from(bins_x) * u64::from(bins_y);
-        let bin_state_bytes = (u64::from(BIN_HEADER) + 4 * bin_count) * 4;
+        let bin_state_bytes = (u64::from(BIN_HEADER) + 5 * bin_count) * 4;
         let setup_bytes = 2 * triangle_count * SETUP_RECORD_BYTES;
         let entry_words = self.bin_entries.max(2 * triangle_count + 4 * bin_count);
         let buffer_limit = ctx
@@ -1342,6 +1447,10 @@ impl GpuRenderer {
             work_max_hi: (max_work >> 32) as u32,
             check_work: u32::from(budget.is_some()),
             peel: u32::from(peel),
+            shade_all_bins: u32::from(peel || !binned),
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
             bins_x,
             bins_y,
             bin_capacity,
@@ -1442,7 +1551,7 @@ impl GpuRenderer {
             None
         };
         // The host-side limit check of the shade dispatch (the indirect one has its size).
-        dispatch_size(ctx, "shading", sample_count32, 1)?;
+        shade_groups(ctx, &frame)?;
 
         let mut encoder = ctx
             .device
@@ -1542,11 +1651,10 @@ impl GpuRenderer {
                 self.raster(ctx, &mut pass, tris, raster_tiles, binned)?;
             }
             if runs(FramePass::Shade) {
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
             }
             if !peel && runs(FramePass::Downsample) {
-                self.downsample
-                    .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
+                self.downsample_dispatch(ctx, &mut pass, &frame)?;
             }
         }
         if peel {
@@ -1569,12 +1677,11 @@ impl GpuRenderer {
                 self.clear
                     .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
                 self.raster(ctx, &mut pass, frame.triangle_count, raster_tiles, binned)?;
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, sample_count32)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
             }
             self.peel_finish
                 .dispatch(ctx, &mut pass, "peel finish", sample_count32, 1)?;
-            self.downsample
-                .dispatch(ctx, &mut pass, "downsample", frame.pixel_count, 1)?;
+            self.downsample_dispatch(ctx, &mut pass, &frame)?;
         }
         let b = &self.buffers;
         let target = &b.readbacks[slot];
@@ -1632,6 +1739,22 @@ impl GpuRenderer {
         })
     }
 
+    /// The downsample of a frame: its variant for the frame's background, one invocation
+    /// per pixel in a 2D dispatch of [`PIXEL_TILE`]-square workgroups.
+    fn downsample_dispatch(
+        &self,
+        ctx: &GpuContext,
+        pass: &mut wgpu::ComputePass<'_>,
+        frame: &FrameUniform,
+    ) -> Result<(), GpuError> {
+        let downsample = if frame.transparent != 0 {
+            &self.downsample_transparent
+        } else {
+            &self.downsample
+        };
+        downsample.dispatch_tiles(ctx, pass, "downsample", frame.width, frame.height)
+    }
+
     /// The shade pass of one layer: binned (`plain` given), both variants indirectly with
     /// the workgroups `bin_scan` gave each (all to one, none to the other); tiled, the variant
     /// with the clip (`clip`) over every sample.
@@ -1641,7 +1764,7 @@ impl GpuRenderer {
         pass: &mut wgpu::ComputePass<'_>,
         plain: Option<usize>,
         clip: usize,
-        samples: u32,
+        frame: &FrameUniform,
     ) -> Result<(), GpuError> {
         let args = &self.buffers.bin_dispatch;
         match plain {
@@ -1652,11 +1775,11 @@ impl GpuRenderer {
                 self.shade[clip]
                     .1
                     .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
+                self.shade_background
+                    .dispatch_indirect(pass, args, SHADE_BACKGROUND_ARGS);
                 Ok(())
             }
-            None => self.shade[clip]
-                .1
-                .dispatch(ctx, pass, "shading", samples, 1),
+            None => self.shade[clip].1.dispatch_bins(ctx, pass, frame),
         }
     }
 
