@@ -11,7 +11,7 @@ mod support;
 
 use glam::{Vec3, Vec4};
 use rigblend::anim::PoseRequest;
-use rigblend::gpu::{gpu_required, GpuContext};
+
 use rigblend::pipeline::{CameraSource, FramePipeline};
 use rigblend::raster::{
     render_cpu, Background, DrawItem, FrameSettings, Framing, GpuRenderer, MaterialMaps,
@@ -19,17 +19,6 @@ use rigblend::raster::{
 };
 use rigblend::scene::{AlphaMode, Material, Rig};
 use rigblend::skin::SkinningMethod;
-
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping the GPU half: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
-    }
-}
 
 const MODEL: &str = "AlphaBlendModeTest/glTF-Binary/AlphaBlendModeTest.glb";
 const SIZE: (u32, u32) = (320, 120);
@@ -239,7 +228,9 @@ fn blend_panel_mixes_with_what_is_behind() {
 #[test]
 fn alpha_blend_mode_test_is_identical_on_cpu_and_gpu() {
     let Some(rig) = model() else { return };
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("the GPU half") else {
+        return;
+    };
     let mut gpu = FramePipeline::gpu(&rig, &ctx).unwrap();
     for background in [Background::default(), Background::Transparent] {
         let s = settings(background, 2);
@@ -430,7 +421,7 @@ fn blend_result_does_not_depend_on_submission_order() {
     let forward = scene();
     let mut reversed = scene();
     reversed.reverse();
-    let ctx = context();
+    let ctx = support::gpu_context("the GPU half");
     let mut gpu = ctx
         .as_ref()
         .map(|c| GpuRenderer::new(c).expect("pipelines"));
@@ -461,7 +452,7 @@ fn blend_result_does_not_depend_on_submission_order() {
 
 #[test]
 fn layers_beyond_the_limit_are_counted() {
-    let ctx = context();
+    let ctx = support::gpu_context("the GPU half");
     let mut gpu = ctx
         .as_ref()
         .map(|c| GpuRenderer::new(c).expect("pipelines"));

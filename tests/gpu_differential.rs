@@ -57,7 +57,7 @@ use std::time::Instant;
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rigblend::anim::{ClipWeight, Evaluator, PlayMode, PoseRequest};
-use rigblend::gpu::{gpu_required, GpuContext};
+use rigblend::gpu::GpuContext;
 use rigblend::pipeline::CameraSource;
 use rigblend::raster::{
     draw_items, posed_bounds, skinned_draw_items_with_host, Aabb, Background, Camera, CpuRenderer,
@@ -197,18 +197,6 @@ impl Config {
             overlap_triangles: env_number("RIGBLEND_DIFF_TRIANGLES")
                 .map_or(DEFAULT_OVERLAP_TRIANGLES, |n| n as usize),
         }
-    }
-}
-
-/// The device, or `None` (after saying why) when the test should skip.
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping the GPU differential test: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
     }
 }
 
@@ -1242,7 +1230,9 @@ fn compare_case(
 
 #[test]
 fn cpu_and_gpu_agree_on_random_frames() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("the GPU differential test") else {
+        return;
+    };
     let config = Config::from_env(&ctx);
     let started = Instant::now();
     let mut models = load_models();

@@ -9,22 +9,10 @@
 mod support;
 
 use rigblend::anim::PoseRequest;
-use rigblend::gpu::{gpu_required, GpuContext};
 use rigblend::pipeline::{CameraSource, FramePipeline};
 use rigblend::raster::{Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
-
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping GPU feature tests: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
-    }
-}
 
 /// One case: a model, the scene to select, and the glTF camera to look through.
 struct Case {
@@ -110,7 +98,9 @@ fn feature_models_render_identically_on_cpu_and_gpu() {
     let Some(dir) = support::features_dir() else {
         return;
     };
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU feature tests") else {
+        return;
+    };
     let (width, height) = (160, 120);
     let settings = FrameSettings {
         width,

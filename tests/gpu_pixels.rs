@@ -18,24 +18,12 @@ mod support;
 use std::path::PathBuf;
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
-use rigblend::gpu::{gpu_required, GpuContext, GpuError};
+use rigblend::gpu::{GpuContext, GpuError};
 use rigblend::raster::{
     frame_raster_work, render_cpu, Background, DrawItem, FrameSettings, GpuRenderer, RasterMode,
     RenderError, RenderOutput, Vertices, View, VisibilityPath,
 };
 use rigblend::scene::{Filter, Image, Material, MinFilter, TextureRef, UvTransform, Wrap};
-
-/// The device, or `None` (after saying why) when the tests should skip.
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping GPU pixel tests: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
-    }
-}
 
 /// `perspective_rh(fov_y, aspect, near, far) * look_at_rh(eye, target, +Y)` with depth
 /// range [0, 1], written out (both paths receive the same matrix; only it matters).
@@ -493,34 +481,10 @@ fn check_items(
     cpu.visibility.iter().filter(|&&k| k != u64::MAX).count()
 }
 
-/// Number of differing pixels and of differing visibility keys.
-fn differences(cpu: &RenderOutput, gpu: &RenderOutput) -> (usize, usize) {
-    assert_eq!((cpu.width, cpu.height), (gpu.width, gpu.height));
-    assert_eq!(cpu.rgba8.len(), gpu.rgba8.len(), "image sizes");
-    assert_eq!(
-        cpu.visibility.len(),
-        gpu.visibility.len(),
-        "visibility sizes"
-    );
-    let pixels = cpu
-        .rgba8
-        .chunks_exact(4)
-        .zip(gpu.rgba8.chunks_exact(4))
-        .filter(|(a, b)| a != b)
-        .count();
-    let keys = cpu
-        .visibility
-        .iter()
-        .zip(&gpu.visibility)
-        .filter(|(a, b)| a != b)
-        .count();
-    (pixels, keys)
-}
-
 /// Prints the figures and fails (writing cpu, gpu and diff PNGs) unless the two frames
 /// have identical images and identical visibility keys.
 fn assert_identical(label: &str, cpu: &RenderOutput, gpu: &RenderOutput) {
-    let (pixels, keys) = differences(cpu, gpu);
+    let (pixels, keys) = support::differences(cpu, gpu);
     let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
     eprintln!(
         "{label}: {pixels} of {} pixels and {keys} of {} visibility keys differ ({covered} covered samples)",
@@ -573,7 +537,9 @@ fn opaque() -> Background {
 /// picked another texel than the CPU (found by `tests/gpu_differential.rs`).
 #[test]
 fn huge_and_non_finite_uvs_match_cpu_exactly() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = View {
         view_proj: Mat4::IDENTITY,
@@ -625,7 +591,9 @@ fn huge_and_non_finite_uvs_match_cpu_exactly() {
 
 #[test]
 fn sphere_matches_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let meshes = [sphere(1.0, 24, 40, Vec3::ZERO)];
     check_case(
@@ -640,7 +608,9 @@ fn sphere_matches_cpu() {
 
 #[test]
 fn overlapping_and_intersecting_quads_match_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let mut tilted = quad(
         Vec2::new(-0.9, -0.6),
@@ -691,7 +661,9 @@ fn overlapping_and_intersecting_quads_match_cpu() {
 
 #[test]
 fn shared_edges_match_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let meshes = [shared_edge_grid(9)];
     check_case(
@@ -730,7 +702,9 @@ fn centred_fan_grid(sample_side: u32, cells: u32, step: u32) -> Mesh {
 
 #[test]
 fn exact_sample_centre_ties_match_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = View {
         view_proj: Mat4::IDENTITY,
@@ -759,7 +733,9 @@ fn exact_sample_centre_ties_match_cpu() {
 
 #[test]
 fn textured_quads_match_cpu_for_each_wrap_mode() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     for (wrap, name) in [
         (Wrap::Repeat, "repeat"),
@@ -799,7 +775,9 @@ fn textured_quads_match_cpu_for_each_wrap_mode() {
 
 #[test]
 fn double_sided_and_flipped_winding_match_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     // Seen from behind (eye at -z): single-sided quads are culled, double-sided ones show
     // their back face with the flipped normal; flip_winding makes the back the front.
@@ -834,7 +812,9 @@ fn double_sided_and_flipped_winding_match_cpu() {
 
 #[test]
 fn buffers_are_reused_across_frame_sizes() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let big = [sphere(1.0, 16, 24, Vec3::ZERO), shared_edge_grid(4)];
     let small = [quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE)];
@@ -879,7 +859,9 @@ fn buffers_are_reused_across_frame_sizes() {
 
 #[test]
 fn invalid_input_is_an_error_not_a_panic() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
     let settings = FrameSettings {
@@ -972,7 +954,9 @@ fn on_device<'a>(mesh: &'a Mesh, buffer: &'a wgpu::Buffer) -> DrawItem<'a> {
 
 #[test]
 fn skinned_buffer_items_render_like_host_items() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let mesh = sphere(1.0, 12, 20, Vec3::ZERO);
     let buffer = device_vertices(&ctx, &mesh);
@@ -1008,7 +992,9 @@ fn skinned_buffer_items_render_like_host_items() {
 /// visibility paths, identical images and keys, at several sizes and view directions.
 #[test]
 fn camera_inside_a_box_sees_its_walls() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let corners = |axis: usize, side: f32| {
         // The four corners of the face `x[axis] = side` of the cube [-1, 1]^3.
@@ -1156,7 +1142,9 @@ fn render_every_path(
 /// A frame at its budget renders exactly as the same host frame and the CPU.
 #[test]
 fn raster_budget_holds_for_gpu_skinned_vertices() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = view_from(Vec3::new(0.3, 0.4, 3.0), 1.0);
     let mut settings = FrameSettings {
@@ -1481,7 +1469,9 @@ mod models {
 
     #[test]
     fn sample_models_match_cpu() {
-        let Some(ctx) = context() else { return };
+        let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+            return;
+        };
         let Some(models) = sample_models() else {
             return;
         };
@@ -1507,7 +1497,9 @@ mod models {
     /// rigblend's own rigs, every clip: these do not depend on the sample corpus.
     #[test]
     fn asset_rigs_match_cpu() {
-        let Some(ctx) = context() else { return };
+        let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+            return;
+        };
         let models = asset_models();
         assert!(
             models.len() >= 3,
@@ -1538,7 +1530,9 @@ mod large_triangles {
     /// llvmpipe invocation could loop over.
     #[test]
     fn half_frame_triangle_matches_cpu_exactly() {
-        let Some(ctx) = context() else { return };
+        let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+            return;
+        };
         let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
         // NDC (-1, 1), (-1, -1), (1, -1) at z = 0.5: counter-clockwise, so front-facing.
         let mut triangle = Mesh::plain(
@@ -1587,7 +1581,9 @@ mod large_triangles {
         framing: &Framing,
         (width, height, ssaa): (u32, u32, u32),
     ) {
-        let Some(ctx) = context() else { return };
+        let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+            return;
+        };
         let rig = support::load(path);
         let clips = support::default_clips(&rig);
         let method = SkinningMethod::Dqs;
@@ -1665,7 +1661,9 @@ mod large_triangles {
 /// held to the CPU's image and keys.
 #[test]
 fn binned_lists_that_overflow_render_again_and_match_cpu() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let mut positions = Vec::new();
     for k in 0..700 {

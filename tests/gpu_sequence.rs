@@ -11,7 +11,7 @@ mod support;
 
 use glam::Vec3;
 use rigblend::anim::{ClipWeight, PoseRequest};
-use rigblend::gpu::{gpu_required, GpuContext, GpuError};
+use rigblend::gpu::GpuError;
 use rigblend::pipeline::{CameraSource, FramePipeline, SequenceError, SequenceFrame};
 use rigblend::raster::{
     draw_items, render_cpu, Aabb, Camera, DrawItem, FrameSettings, Framing, GpuRenderer,
@@ -19,17 +19,6 @@ use rigblend::raster::{
 };
 use rigblend::scene::Rig;
 use rigblend::skin::{PosedPrimitive, SkinningMethod};
-
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping GPU sequence tests: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
-    }
-}
 
 fn fox() -> Option<Rig> {
     let path = support::samples_dir()?.join("Fox/glTF-Binary/Fox.glb");
@@ -116,7 +105,7 @@ fn sequenced(
 
 #[test]
 fn a_pipelined_sequence_equals_frame_by_frame_and_the_cpu() {
-    let (Some(rig), Some(ctx)) = (fox(), context()) else {
+    let (Some(rig), Some(ctx)) = (fox(), support::gpu_context("GPU sequence tests")) else {
         return;
     };
     let clips = [ClipWeight {
@@ -152,18 +141,7 @@ fn a_pipelined_sequence_equals_frame_by_frame_and_the_cpu() {
             ("GPU sequence uploading textures", &gpu_uploading),
         ] {
             let other = &frames[k];
-            let differing = cpu_frame
-                .rgba8
-                .chunks_exact(4)
-                .zip(other.rgba8.chunks_exact(4))
-                .filter(|(a, b)| a != b)
-                .count();
-            let keys = cpu_frame
-                .visibility
-                .iter()
-                .zip(&other.visibility)
-                .filter(|(a, b)| a != b)
-                .count();
+            let (differing, keys) = support::differences(cpu_frame, other);
             assert!(
                 other == cpu_frame,
                 "frame {k} ({name}): {differing} pixels and {keys} keys differ from the CPU"
@@ -176,7 +154,7 @@ fn a_pipelined_sequence_equals_frame_by_frame_and_the_cpu() {
 
 #[test]
 fn a_done_error_stops_the_sequence_at_its_frame() {
-    let (Some(rig), Some(ctx)) = (fox(), context()) else {
+    let (Some(rig), Some(ctx)) = (fox(), support::gpu_context("GPU sequence tests")) else {
         return;
     };
     let clips = [ClipWeight {
@@ -285,7 +263,7 @@ fn texel_bytes(rig: &Rig) -> u64 {
 
 #[test]
 fn resident_textures_are_uploaded_once_and_never_stale() {
-    let (Some(mut rig), Some(ctx)) = (fox(), context()) else {
+    let (Some(mut rig), Some(ctx)) = (fox(), support::gpu_context("GPU sequence tests")) else {
         return;
     };
     let s = settings();
@@ -411,7 +389,7 @@ fn resident_textures_are_uploaded_once_and_never_stale() {
 /// Frames of different sizes in one sequence (the buffers grow while a frame is in flight).
 #[test]
 fn a_sequence_grows_its_buffers_between_frames_in_flight() {
-    let (Some(rig), Some(ctx)) = (fox(), context()) else {
+    let (Some(rig), Some(ctx)) = (fox(), support::gpu_context("GPU sequence tests")) else {
         return;
     };
     let a = posed(&rig, 0.9);
@@ -481,7 +459,9 @@ fn ndc_view() -> View {
 #[test]
 fn a_pipeline_sequence_recovers_from_overflowing_bin_lists() {
     use rigblend::authoring::{GltfBuilder, Indices, MaterialSpec, PrimitiveSpec};
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU sequence tests") else {
+        return;
+    };
     let positions = overflowing_triangles();
     let indices: Vec<u32> = (0..positions.len() as u32).collect();
     let mut gltf = GltfBuilder::new();
@@ -551,7 +531,9 @@ fn a_pipeline_sequence_recovers_from_overflowing_bin_lists() {
 /// submitted again it matches the CPU.
 #[test]
 fn a_sequence_frame_whose_bin_lists_overflow_is_submitted_again() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU sequence tests") else {
+        return;
+    };
     let positions = overflowing_triangles();
     let indices: Vec<u32> = (0..positions.len() as u32).collect();
     let material = rigblend::scene::Material {

@@ -5,26 +5,17 @@
 //! their operation order (see `rotate` in src/skin/cpu.rs). Skips with a printed reason
 //! without a GPU adapter, unless `RIGBLEND_REQUIRE_GPU=1`.
 
+mod support;
+
 use glam::{Mat3, Mat4, Quat, Vec3};
 use rigblend::anim::{FramePose, PaletteEntry};
-use rigblend::gpu::{gpu_required, GpuContext};
+use rigblend::gpu::GpuContext;
 use rigblend::math::DualQuat;
 use rigblend::scene::{
     Influences, Mesh, MorphTarget, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
 use rigblend::skin::GpuSkinner;
 use rigblend::skin::{ScenePoser, SkinningMethod};
-
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping GPU skinning test: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no GPU context: {e}"),
-    }
-}
 
 /// Deterministic pseudo-random numbers (xorshift).
 struct Stream(u64);
@@ -277,7 +268,9 @@ fn compare(ctx: &GpuContext, rig: &Rig, frame: &FramePose, method: SkinningMetho
 
 #[test]
 fn gpu_skinning_matches_cpu_on_synthetic_rigs() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU skinning test") else {
+        return;
+    };
     let exact = bit_exact_expected(&ctx);
     eprintln!(
         "adapter: {} (bit-exact expected: {exact})",
@@ -299,7 +292,9 @@ fn gpu_skinning_matches_cpu_on_synthetic_rigs() {
 
 #[test]
 fn gpu_skinner_reuses_buffers_across_frames_and_methods() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU skinning test") else {
+        return;
+    };
     let exact = bit_exact_expected(&ctx);
     let mut rng = Stream(42);
     let (rig, mut frame) = synthetic(&mut rng, 5, 300);
@@ -332,7 +327,9 @@ fn gpu_skinner_reuses_buffers_across_frames_and_methods() {
 
 #[test]
 fn gpu_skinner_reports_bad_frames() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU skinning test") else {
+        return;
+    };
     let mut rng = Stream(7);
     let (rig, frame) = synthetic(&mut rng, 3, 10);
     let mut skinner = GpuSkinner::new(&ctx, &rig).expect("GPU skinner");
@@ -387,7 +384,9 @@ fn gpu_skinning_matches_cpu_on_sample_models() {
         eprintln!("skipping: {} is absent", dir.display());
         return;
     }
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = support::gpu_context("GPU skinning test") else {
+        return;
+    };
     let exact = bit_exact_expected(&ctx);
     let mut files = Vec::new();
     for model in std::fs::read_dir(dir).expect("samples directory") {

@@ -8,23 +8,11 @@
 mod support;
 
 use rigblend::anim::{ClipWeight, PoseRequest};
-use rigblend::gpu::{gpu_required, GpuContext};
+use rigblend::gpu::GpuContext;
 use rigblend::pipeline::FramePipeline;
 use rigblend::raster::{Background, FrameSettings, Framing, RenderOutput, Shading};
 use rigblend::scene::{MinFilter, Rig, UvTransform};
 use rigblend::skin::SkinningMethod;
-
-/// The device, or `None` (after saying why) when the GPU comparison should be skipped.
-fn context() -> Option<GpuContext> {
-    match GpuContext::new_blocking() {
-        Ok(ctx) => Some(ctx),
-        Err(e) if !gpu_required() => {
-            eprintln!("skipping the CPU/GPU comparison of the feature models: {e}");
-            None
-        }
-        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
-    }
-}
 
 /// Loads a feature model, or `None` (skip) when the corpus is absent.
 fn feature(rel: &str) -> Option<Rig> {
@@ -94,7 +82,7 @@ fn render_checked_shaded(
     shading: Shading,
 ) -> RenderOutput {
     let cpu = render_shaded(rig, size, ssaa, None, shading);
-    if let Some(ctx) = context() {
+    if let Some(ctx) = support::gpu_context("the CPU/GPU comparison of the feature models") {
         let gpu = render_shaded(rig, size, ssaa, Some(&ctx), shading);
         let pixels = cpu.rgba8.len() / 4;
         let same = cpu

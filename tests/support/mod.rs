@@ -244,3 +244,44 @@ pub fn read_png(path: &Path) -> (u32, u32, (png::ColorType, png::BitDepth), Vec<
         buf,
     )
 }
+
+/// The GPU device, or `None` after printing `skipping {what}: {why}` when no adapter is
+/// usable and `RIGBLEND_REQUIRE_GPU` is not set.
+///
+/// # Panics
+/// When `RIGBLEND_REQUIRE_GPU=1` and no device can be opened: CI must run the GPU half.
+#[cfg(feature = "gpu")]
+pub fn gpu_context(what: &str) -> Option<rigblend::gpu::GpuContext> {
+    match rigblend::gpu::GpuContext::new_blocking() {
+        Ok(ctx) => Some(ctx),
+        Err(e) if !rigblend::gpu::gpu_required() => {
+            eprintln!("skipping {what}: {e}");
+            None
+        }
+        Err(e) => panic!("RIGBLEND_REQUIRE_GPU=1 but no usable GPU: {e}"),
+    }
+}
+
+/// How many pixels (RGBA8 quadruples) and how many visibility keys differ between two
+/// frames of the same size.
+///
+/// # Panics
+/// When the frames' sizes differ.
+pub fn differences(a: &RenderOutput, b: &RenderOutput) -> (usize, usize) {
+    assert_eq!((a.width, a.height), (b.width, b.height), "frame sizes");
+    assert_eq!(a.rgba8.len(), b.rgba8.len(), "image sizes");
+    assert_eq!(a.visibility.len(), b.visibility.len(), "visibility sizes");
+    let pixels = a
+        .rgba8
+        .chunks_exact(4)
+        .zip(b.rgba8.chunks_exact(4))
+        .filter(|(p, q)| p != q)
+        .count();
+    let keys = a
+        .visibility
+        .iter()
+        .zip(&b.visibility)
+        .filter(|(p, q)| p != q)
+        .count();
+    (pixels, keys)
+}
