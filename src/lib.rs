@@ -38,6 +38,8 @@
 //! - [`pipeline`]: one frame pipeline (evaluate, skin, draw, frame, render) with reused
 //!   buffers, on either backend.
 //! - `gpu` (feature `gpu`): the wgpu device the GPU halves run on.
+//! - [`names`]: the names users type for the modes (`sclerp`, `dqs`, `pbr`, …), shared by
+//!   the CLI and the bindings.
 //! - [`authoring`]: a small deterministic glTF writer; it generates the rigs in `assets/`.
 //!
 //! WGSL lives in the top-level `shaders/`, grouped the same way (`shaders/skin/`,
@@ -110,6 +112,7 @@ pub mod bake;
 pub mod gpu;
 pub mod import;
 pub mod math;
+pub mod names;
 pub mod output;
 pub mod pipeline;
 pub mod raster;

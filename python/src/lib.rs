@@ -18,6 +18,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use rigblend::anim::{BlendMode, ClipWeight, InterpMode, PlayMode};
 use rigblend::math::Form;
+use rigblend::names::Named;
 use rigblend::raster::{Framing, Shading};
 use rigblend::skin::SkinningMethod;
 use rigblend_capi::core::{
@@ -46,55 +47,10 @@ struct Rig {
     evaluator: EvaluatorHandle,
 }
 
-fn parse_blend(s: &str) -> PyResult<BlendMode> {
-    match s {
-        "sclerp" => Ok(BlendMode::Sclerp),
-        "dlb" => Ok(BlendMode::Dlb),
-        _ => Err(arg_err(format!("unknown blend mode {s:?} (sclerp or dlb)"))),
-    }
-}
-
-fn parse_play(s: &str) -> PyResult<PlayMode> {
-    match s {
-        "clamp" => Ok(PlayMode::Clamp),
-        "loop" => Ok(PlayMode::Loop),
-        "pingpong" => Ok(PlayMode::PingPong),
-        _ => Err(arg_err(format!(
-            "unknown play mode {s:?} (clamp, loop or pingpong)"
-        ))),
-    }
-}
-
-fn parse_interp(s: &str) -> PyResult<InterpMode> {
-    match s {
-        "spec" => Ok(InterpMode::Spec),
-        "screw" => Ok(InterpMode::Screw),
-        _ => Err(arg_err(format!(
-            "unknown interpolation mode {s:?} (spec or screw)"
-        ))),
-    }
-}
-
-fn parse_method(s: &str) -> PyResult<SkinningMethod> {
-    match s {
-        "dqs" => Ok(SkinningMethod::Dqs),
-        "lbs" => Ok(SkinningMethod::Lbs),
-        _ => Err(arg_err(format!(
-            "unknown skinning method {s:?} (dqs or lbs)"
-        ))),
-    }
-}
-
-fn parse_shading(s: &str) -> PyResult<Shading> {
-    match s {
-        "pbr" => Ok(Shading::Pbr),
-        "lambert" => Ok(Shading::Lambert),
-        "unlit" => Ok(Shading::Unlit),
-        "normals" => Ok(Shading::Normals),
-        _ => Err(arg_err(format!(
-            "unknown shading model {s:?} (pbr, lambert, unlit or normals)"
-        ))),
-    }
+/// A mode from its name (`"sclerp"`, `"dqs"`, `"pbr"`, …): the library's own table, so the
+/// names are those of `rigblend render`.
+fn parse<T: Named>(s: &str) -> PyResult<T> {
+    T::from_name(s).map_err(|e| arg_err(e.to_string()))
 }
 
 impl Rig {
@@ -176,9 +132,9 @@ impl Rig {
         Ok(Request {
             clips: self.clip_weights(clips)?,
             time,
-            blend: parse_blend(blend)?,
-            play: parse_play(play)?,
-            interp: parse_interp(interp)?,
+            blend: parse::<BlendMode>(blend)?,
+            play: parse::<PlayMode>(play)?,
+            interp: parse::<InterpMode>(interp)?,
         })
     }
 }
@@ -353,7 +309,7 @@ impl Rig {
         interp: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let request = self.request(clips, time, blend, play, interp)?;
-        let method = parse_method(method)?;
+        let method = parse::<SkinningMethod>(method)?;
         let inst = *self.handle.instance(instance).map_err(py_err)?;
         let count = self.handle.rig.meshes[inst.mesh].primitives[inst.primitive]
             .positions
@@ -399,8 +355,8 @@ impl Rig {
             width,
             height,
             ssaa,
-            method: parse_method(method)?,
-            shading: parse_shading(shading)?,
+            method: parse::<SkinningMethod>(method)?,
+            shading: parse::<Shading>(shading)?,
             framing: Framing {
                 yaw_deg: yaw,
                 pitch_deg: pitch,

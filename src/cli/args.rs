@@ -11,8 +11,8 @@ use rigblend::anim::{
     InterpMode, PlanarMotion, PlayMode, PoseRequest, TwoBoneIk,
 };
 use rigblend::import::{ImportWarning, LoadLimits, LoadOptions};
+use rigblend::names::Named;
 use rigblend::scene::Rig;
-use rigblend::skin::SkinningMethod;
 
 /// How to evaluate the rig's clips: which clips with which weights, and the modes.
 #[derive(clap::Args, Clone, Debug)]
@@ -32,14 +32,14 @@ pub struct AnimArgs {
     )]
     pub additive: Vec<String>,
     /// How the rigid parts of several clips are blended.
-    #[arg(long, value_enum, default_value_t = BlendArg::Sclerp)]
-    pub blend: BlendArg,
+    #[arg(long, value_parser = named::<BlendMode>(), default_value_t = BlendMode::Sclerp)]
+    pub blend: BlendMode,
     /// How keyframes are interpolated.
-    #[arg(long, value_enum, default_value_t = InterpArg::Spec)]
-    pub interp: InterpArg,
+    #[arg(long, value_parser = named::<InterpMode>(), default_value_t = InterpMode::Spec)]
+    pub interp: InterpMode,
     /// How the time maps into each clip.
-    #[arg(long, value_enum, default_value_t = PlayArg::Clamp)]
-    pub play: PlayArg,
+    #[arg(long, value_parser = named::<PlayMode>(), default_value_t = PlayMode::Clamp)]
+    pub play: PlayMode,
     /// Accept clip weights that are all zero (a warning, and the rest pose) instead of
     /// failing.
     #[arg(long)]
@@ -240,9 +240,9 @@ impl AnimArgs {
         PoseRequest {
             clips,
             time,
-            play: self.play.into(),
-            interp: self.interp.into(),
-            blend: self.blend.into(),
+            play: self.play,
+            interp: self.interp,
+            blend: self.blend,
             ik,
             root_motion: None,
             layers,
@@ -291,81 +291,6 @@ pub fn subtree_mask(rig: &Rig, root: usize) -> Vec<f32> {
         }
     }
     mask
-}
-
-/// `--blend` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum BlendArg {
-    /// Screw-linear (exact weighted screw average).
-    Sclerp,
-    /// Dual-quaternion linear blending.
-    Dlb,
-}
-
-impl From<BlendArg> for BlendMode {
-    fn from(a: BlendArg) -> Self {
-        match a {
-            BlendArg::Sclerp => BlendMode::Sclerp,
-            BlendArg::Dlb => BlendMode::Dlb,
-        }
-    }
-}
-
-/// `--interp` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum InterpArg {
-    /// As the glTF specification says.
-    Spec,
-    /// ScLERP of each node's rigid local transform between keyframes.
-    Screw,
-}
-
-impl From<InterpArg> for InterpMode {
-    fn from(a: InterpArg) -> Self {
-        match a {
-            InterpArg::Spec => InterpMode::Spec,
-            InterpArg::Screw => InterpMode::Screw,
-        }
-    }
-}
-
-/// `--play` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum PlayArg {
-    /// Hold the ends.
-    Clamp,
-    /// Wrap around.
-    Loop,
-    /// Forward, then backward.
-    Pingpong,
-}
-
-impl From<PlayArg> for PlayMode {
-    fn from(a: PlayArg) -> Self {
-        match a {
-            PlayArg::Clamp => PlayMode::Clamp,
-            PlayArg::Loop => PlayMode::Loop,
-            PlayArg::Pingpong => PlayMode::PingPong,
-        }
-    }
-}
-
-/// `--skinning` values.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum SkinningArg {
-    /// Dual-quaternion skinning (two-phase for scale).
-    Dqs,
-    /// Linear blend skinning.
-    Lbs,
-}
-
-impl From<SkinningArg> for SkinningMethod {
-    fn from(a: SkinningArg) -> Self {
-        match a {
-            SkinningArg::Dqs => SkinningMethod::Dqs,
-            SkinningArg::Lbs => SkinningMethod::Lbs,
-        }
-    }
 }
 
 /// Resolves one `--clip` argument against the rig: a whole-argument name or index first
@@ -670,6 +595,18 @@ pub fn parse_shard(s: &str) -> Result<(u32, u32), String> {
         ));
     }
     Ok((k, n))
+}
+
+/// The argument parser of a [`Named`] mode: its names as the possible values, with their
+/// descriptions in `--help`, parsed by the library's own table.
+pub fn named<T: Named>() -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        T::TABLE
+            .iter()
+            .map(|(_, name, help)| PossibleValue::new(*name).help(*help)),
+    )
+    .try_map(|name| T::from_name(&name))
 }
 
 #[cfg(test)]

@@ -54,7 +54,7 @@ use rigblend::skin::{ScenePoser, SkinningMethod};
 
 use rigblend::scene::Rig;
 
-use super::args::{check_time, parse_frames, AnimArgs, LoadArgs, SkinningArg};
+use super::args::{check_time, named, parse_frames, AnimArgs, LoadArgs};
 
 /// Arguments of `rigblend pose`.
 #[derive(clap::Args)]
@@ -67,8 +67,8 @@ pub struct PoseArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub time: f32,
     /// Skinning method for `--vertices`.
-    #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
-    pub skinning: SkinningArg,
+    #[arg(long, value_parser = named::<SkinningMethod>(), default_value_t = SkinningMethod::Dqs)]
+    pub skinning: SkinningMethod,
     /// Pose scene N of the file for `--vertices` (default: the file's default scene).
     #[arg(long, value_name = "N")]
     pub scene: Option<usize>,
@@ -221,7 +221,7 @@ fn pose_doc<'r>(
             .collect(),
     );
     let meshes = if let Some(poser) = poser {
-        let method: SkinningMethod = args.skinning.into();
+        let method = args.skinning;
         let posed = poser
             .pose(rig, frame, method)
             .with_context(|| format!("cannot skin {}", args.file.display()))?;

@@ -45,7 +45,7 @@ use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
 
 use super::args::{
-    check_time, parse_frames, parse_in_range, parse_shard, AnimArgs, LoadArgs, SkinningArg,
+    check_time, named, parse_frames, parse_in_range, parse_shard, AnimArgs, LoadArgs,
 };
 
 /// Arguments of `rigblend render`.
@@ -80,15 +80,15 @@ pub struct RenderArgs {
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub orbit: Option<f32>,
     /// Skinning method.
-    #[arg(long, value_enum, default_value_t = SkinningArg::Dqs)]
-    pub skinning: SkinningArg,
+    #[arg(long, value_parser = named::<SkinningMethod>(), default_value_t = SkinningMethod::Dqs)]
+    pub skinning: SkinningMethod,
     /// Supersampling per axis (1, 2 or 4).
     #[arg(long, default_value_t = 2, value_parser = parse_ssaa, allow_negative_numbers = true)]
     pub ssaa: u32,
     /// Shading model: glTF metallic-roughness under the default light rig, the Lambert look,
     /// the base colour alone, or the shading normal as a colour.
-    #[arg(long, value_enum, default_value_t = ShadingArg::Pbr)]
-    pub shading: ShadingArg,
+    #[arg(long, value_parser = named::<raster::Shading>(), default_value_t = raster::Shading::Pbr)]
+    pub shading: raster::Shading,
     /// Most raster work per frame: samples in the bounding boxes of the triangles drawn,
     /// summed (default 1073741824, 64 full layers of 2048x2048 at ssaa 2).
     #[arg(long, value_name = "N", value_parser = crate::cli::args::parse_limit)]
@@ -108,7 +108,7 @@ pub struct RenderArgs {
     pub fps: u32,
     /// Render two skinning methods side by side: `dqs,lbs`.
     #[arg(long, value_parser = parse_compare)]
-    pub compare: Option<(SkinningArg, SkinningArg)>,
+    pub compare: Option<(SkinningMethod, SkinningMethod)>,
     /// Camera yaw in degrees about +Y (default 30).
     #[arg(long, allow_negative_numbers = true)]
     pub yaw: Option<f32>,
@@ -175,30 +175,6 @@ fn parse_camera(s: &str) -> Result<usize, String> {
         .map_err(|_| format!("expected a camera index (a whole number from 0), got {s:?}"))
 }
 
-/// `--shading` values.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ShadingArg {
-    /// Metallic-roughness PBR.
-    Pbr,
-    /// Ambient plus two diffuse lights.
-    Lambert,
-    /// Base colour only.
-    Unlit,
-    /// Normals as colours.
-    Normals,
-}
-
-impl From<ShadingArg> for raster::Shading {
-    fn from(a: ShadingArg) -> Self {
-        match a {
-            ShadingArg::Pbr => Self::Pbr,
-            ShadingArg::Lambert => Self::Lambert,
-            ShadingArg::Unlit => Self::Unlit,
-            ShadingArg::Normals => Self::Normals,
-        }
-    }
-}
-
 fn parse_ssaa(s: &str) -> Result<u32, String> {
     match s {
         "1" => Ok(1),
@@ -208,11 +184,11 @@ fn parse_ssaa(s: &str) -> Result<u32, String> {
     }
 }
 
-fn parse_compare(s: &str) -> Result<(SkinningArg, SkinningArg), String> {
-    let one = |t: &str| match t.trim() {
-        "dqs" => Ok(SkinningArg::Dqs),
-        "lbs" => Ok(SkinningArg::Lbs),
-        other => Err(format!("unknown skinning method {other:?} (dqs or lbs)")),
+fn parse_compare(s: &str) -> Result<(SkinningMethod, SkinningMethod), String> {
+    let one = |t: &str| {
+        t.trim()
+            .parse::<SkinningMethod>()
+            .map_err(|e| e.to_string())
     };
     let (a, b) = s
         .split_once(',')
@@ -488,8 +464,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let methods: Vec<SkinningMethod> = match args.compare {
-        Some((a, b)) => vec![a.into(), b.into()],
-        None => vec![args.skinning.into()],
+        Some((a, b)) => vec![a, b],
+        None => vec![args.skinning],
     };
     let (width, height) = args.size.unwrap_or_else(|| default_size(&rig, args.camera));
     let settings = FrameSettings {
@@ -497,7 +473,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         height,
         ssaa: args.ssaa,
         background: args.background,
-        shading: args.shading.into(),
+        shading: args.shading,
         limits: raster::RenderLimits {
             max_raster_work: args
                 .max_raster_work
