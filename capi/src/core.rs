@@ -682,7 +682,8 @@ impl RenderRequest {
 
 /// The times `rigblend render` frames a single frame over by default (`--framing frame`):
 /// the frame's own time, so the model fills the image at that moment. Pass the clip's
-/// times in [`RenderRequest::framing_times`] for `--framing clip`.
+/// times ([`rigblend::pipeline::clip_framing_times`]) in [`RenderRequest::framing_times`]
+/// for `--framing clip`.
 pub fn single_frame_framing_times(_rig: &Rig, request: &Request) -> Vec<f32> {
     vec![request.time]
 }

@@ -38,7 +38,7 @@ use rigblend::anim::{ClipWeight, IkSolve, PoseRequest};
 use rigblend::gpu::GpuContext;
 use rigblend::output::{self, AnimationFormat, AnimationWriter};
 use rigblend::pipeline::{
-    CameraSource, FramePipeline, PipelineError, SequenceError, SequenceFrame,
+    clip_framing_times, CameraSource, FramePipeline, PipelineError, SequenceError, SequenceFrame,
 };
 use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
@@ -521,13 +521,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             let clip_bounds = if per_frame {
                 None
             } else if single {
-                // The whole clip, sampled at 33 evenly spaced times, and the frame's own time.
-                let end = clips
-                    .iter()
-                    .map(|c| rig.clips[c.clip].end)
-                    .fold(0.0f32, f32::max);
-                let mut t: Vec<f32> = (0..=32).map(|k| end * k as f32 / 32.0).collect();
-                t.push(plan.all_times[0]);
+                let t = clip_framing_times(&rig, &clips, plan.all_times[0]);
                 Some(pipeline.clip_bounds(&request, &t, &methods)?)
             } else {
                 Some(pipeline.clip_bounds(&request, &plan.all_times, &methods)?)

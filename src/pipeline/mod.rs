@@ -19,7 +19,7 @@
 //! frame k + 1 is evaluated, skinned and submitted before frame k is waited for and read
 //! back, with every frame's bytes those of [`FramePipeline::render`].
 
-use crate::anim::{Evaluator, FramePose, PoseRequest};
+use crate::anim::{ClipWeight, Evaluator, FramePose, PoseRequest};
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuError};
 #[cfg(feature = "gpu")]
@@ -40,6 +40,27 @@ pub use warning::RenderWarning;
 
 /// Most times [`FramePipeline::clip_bounds`] poses: longer lists are strided evenly.
 pub const MAX_FRAMING_TIMES: usize = 256;
+
+/// Intervals [`clip_framing_times`] divides the clips into.
+pub const CLIP_FRAMING_STEPS: usize = 32;
+
+/// The times a single frame at `time` is framed over when it is framed on its whole clip
+/// (`rigblend render --framing clip`, and the default of the tests' fixed cameras): the
+/// clips in play from 0 to the latest end at [`CLIP_FRAMING_STEPS`] + 1 evenly spaced
+/// times, then `time` itself. Clips are indexed in `rig` as a [`PoseRequest`] holds them
+/// (checked by the evaluator); an index out of range is left out here.
+#[must_use]
+pub fn clip_framing_times(rig: &Rig, clips: &[ClipWeight], time: f32) -> Vec<f32> {
+    let end = clips
+        .iter()
+        .filter_map(|c| rig.clips.get(c.clip))
+        .map(|c| c.end)
+        .fold(0.0f32, f32::max);
+    (0..=CLIP_FRAMING_STEPS)
+        .map(|k| end * k as f32 / CLIP_FRAMING_STEPS as f32)
+        .chain(std::iter::once(time))
+        .collect()
+}
 
 /// The bounds of the posed vertices of the primitives that are drawn: triangle lists only
 /// (points and lines are not drawn, and are reported by the importer, so they do not widen
@@ -585,7 +606,33 @@ impl<'r> FramePipeline<'r> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::anim::ClipWeight;
+
+    #[test]
+    fn clip_framing_times_span_the_longest_clip_then_the_frame() {
+        let glb = crate::authoring::rigs::character().expect("bundled rig builds");
+        let rig = crate::import::load_slice(&glb, None).expect("bundled rig loads");
+        let end = rig.clips.iter().map(|c| c.end).fold(0.0f32, f32::max);
+        assert!(end > 0.0 && rig.clips.len() > 1);
+        let all: Vec<ClipWeight> = (0..rig.clips.len())
+            .map(|clip| ClipWeight { clip, weight: 1.0 })
+            // An index past the rig's clips is left out, not a panic.
+            .chain(std::iter::once(ClipWeight {
+                clip: 99,
+                weight: 1.0,
+            }))
+            .collect();
+        let t = clip_framing_times(&rig, &all, 0.3);
+        assert_eq!(t.len(), CLIP_FRAMING_STEPS + 2);
+        assert_eq!(
+            (t[0], t[CLIP_FRAMING_STEPS], t[CLIP_FRAMING_STEPS + 1]),
+            (0.0, end, 0.3)
+        );
+        assert!(t[..=CLIP_FRAMING_STEPS].windows(2).all(|w| w[0] < w[1]));
+        // No clips in play: the rest pose, framed at time 0 and at the frame's time.
+        let none = clip_framing_times(&rig, &[], 0.3);
+        assert!(none[..=CLIP_FRAMING_STEPS].iter().all(|&x| x == 0.0));
+        assert_eq!(none[CLIP_FRAMING_STEPS + 1], 0.3);
+    }
 
     #[test]
     fn a_pipeline_frames_and_renders_a_rig_and_reuses_its_item_list() {

@@ -11,14 +11,10 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use rigblend::anim::{ClipWeight, PoseRequest};
-use rigblend::pipeline::{CameraSource, FramePipeline};
+use rigblend::pipeline::{clip_framing_times, CameraSource, FramePipeline};
 use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput};
 use rigblend::scene::Rig;
 use rigblend::skin::SkinningMethod;
-
-/// Number of evenly spaced times (plus both ends) at which the framing bounds are sampled
-/// over a clip, as `rigblend render` does for a single frame.
-const FRAMING_STEPS: usize = 32;
 
 /// `assets/<name>`, rigblend's own committed rigs.
 pub fn asset(name: &str) -> PathBuf {
@@ -109,8 +105,8 @@ pub fn default_clips(rig: &Rig) -> Vec<ClipWeight> {
 
 /// The fixed camera `rigblend render` places for a single frame at `time` without
 /// `--camera`: `framing` fitted to the posed bounds (`FramePipeline::clip_bounds` on the
-/// CPU) over 33 evenly spaced times of the clips in play (0 to their end) and `time`
-/// itself, under every method of `methods`, for a `width × height` frame.
+/// CPU) over `clip_framing_times` (the clips in play at 33 evenly spaced times, and
+/// `time`), under every method of `methods`, for a `width × height` frame.
 ///
 /// # Panics
 /// On any library error, naming the step.
@@ -122,11 +118,7 @@ pub fn framed_camera(
     framing: &Framing,
     (width, height): (u32, u32),
 ) -> CameraSource {
-    let end = clips_end(rig, clips);
-    let framing_times: Vec<f32> = (0..=FRAMING_STEPS)
-        .map(|k| end * k as f32 / FRAMING_STEPS as f32)
-        .chain(std::iter::once(time))
-        .collect();
+    let framing_times = clip_framing_times(rig, clips, time);
     let bounds = FramePipeline::cpu(rig)
         .clip_bounds(&PoseRequest::new(clips, time), &framing_times, methods)
         .unwrap_or_else(|e| panic!("framing: {e}"));
