@@ -308,10 +308,12 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[1] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
         bin_dispatch[2] = 1u;
         bin_dispatch[3] = 0u;
-        // The shade pass: a row of (BIN / PIXEL_TILE)^2 PIXEL_TILE-square workgroups per
-        // bin, over the listed bins (every bin when frame.shade_all_bins is set); the
-        // variant that redoes the clip only when a triangle was clipped.
-        let sx = SHADE_TILES_PER_BIN;
+        // The shade pass: a row of PIXEL_TILE-square workgroups per bin (shade_tiles in
+        // src/raster/wgsl.rs: one sample per invocation in peeled frames, else one pixel of
+        // ssaa^2 samples, ssaa a power of two), over the listed bins (every bin when
+        // frame.shade_all_bins is set); the variant that redoes the clip only when a
+        // triangle was clipped. shade_background takes the unlisted bins' rows.
+        let sx = SHADE_TILES_PER_BIN >> select(2u * countTrailingZeros(frame.ssaa), 0u, frame.peel != 0u);
         let sy = select(scan_busy[lane], frame.bins_x * frame.bins_y, frame.shade_all_bins != 0u);
         let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
         bin_dispatch[4] = select(sx, 0u, clipped);

@@ -410,50 +410,101 @@ fn texture_at(item: Item, tex: Tex, base: u32, s: Setup, w: SampleWeights) -> ve
     return sample_texture_lod(tex, uv, lod);
 }
 
-// Shading of one sample: one layer's colour in one-layer frames, or one peeled layer
-// composited into `accum` (frames with MASK or BLEND materials). One invocation per
-// sample in PIXEL_TILE-square workgroups, a row of SHADE_TILES_PER_BIN workgroups per bin:
-// workgroup row y shades bin y (frame.shade_all_bins) or the y-th bin `bin_scan` listed
-// as having entries. The samples of an unlisted bin are all background (no raster job
-// wrote them): `shade_background` writes their levels.
-// (llvmpipe runs both sides of every branch, so only a dispatch can skip them.)
-// mirrors: cpu::shade_triangle_sample, shade::light_intensity
-@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
-fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
-    var bin = wid.y;
-    if frame.shade_all_bins == 0u {
-        bin = atomicLoad(&bin_state[bin_array(4u) + wid.y]);
-    }
+// The first sample (i, j) of the `span` x `span` block that lane `lid` of workgroup `tile`
+// takes in bin `bin`: the bin's samples cut into (PIXEL_TILE span)-square tiles, row by row,
+// (BIN / (PIXEL_TILE span))^2 of them (`shade_tiles`), each lane one block. span is 1 (one
+// sample per lane: `shade`) or the frame's ssaa (one output pixel per lane: `shade_pixels`,
+// `shade_background`), a power of two up to 4, so the tile index splits by shifts.
+// gpu only: the bin -> sample mapping of the shade passes (the CPU shades by rows).
+fn bin_block(bin: u32, tile: u32, lid: vec3<u32>, span: u32) -> vec2<u32> {
     // bin / bins_x exactly without an integer division: bin < 2^14 and bins_x <= 128, so
     // the f32 quotient of bin + 1/2 is within 2^-10 of the true one, whose fraction lies
     // in [1/256, 1 - 1/256].
     let by = u32(floor((f32(bin) + 0.5) / f32(frame.bins_x)));
     let bx = bin - by * frame.bins_x;
-    let per_row = u32(BIN) / PIXEL_TILE;
-    let i = bx * u32(BIN) + (wid.x % per_row) * PIXEL_TILE + lid.x;
-    let j = by * u32(BIN) + (wid.x / per_row) * PIXEL_TILE + lid.y;
+    // log2 of the tiles per row of a bin.
+    let row_shift = countTrailingZeros(u32(BIN)) - countTrailingZeros(PIXEL_TILE * span);
+    let tx = tile & ((1u << row_shift) - 1u);
+    let ty = tile >> row_shift;
+    return vec2<u32>(
+        bx * u32(BIN) + (tx * PIXEL_TILE + lid.x) * span,
+        by * u32(BIN) + (ty * PIXEL_TILE + lid.y) * span,
+    );
+}
+
+// The bin that row `row` of a shade dispatch covers: bin `row` (frame.shade_all_bins), or
+// the row-th bin `bin_scan` listed as having entries.
+// gpu only: the binned shade pass's dispatch over occupied bins (the CPU shades by rows).
+fn shaded_bin(row: u32) -> u32 {
+    if frame.shade_all_bins != 0u {
+        return row;
+    }
+    return atomicLoad(&bin_state[bin_array(4u) + row]);
+}
+
+// The levels of sample (i, j) with key `key` in a one-layer frame: the shaded colour's
+// (alpha level 65535), or the background's (alpha level 0) for an empty key.
+// mirrors: cpu::shade_triangle_sample, shade::quantize
+fn sample_levels(key: vec2<u32>, i: u32, j: u32) -> vec4<u32> {
+    let bg = frame.background;
+    var levels = vec4<u32>(bg.x, bg.y, bg.z, 0u);
+    // llvmpipe runs the shading for background samples too, masked (a loop of at most one
+    // pass instead of this `if` was measured slower, so the branch stays).
+    if key.x != EMPTY {
+        let rgba = shade_sample(key.x, i, j);
+        levels = vec4<u32>(quantise(rgba.x), quantise(rgba.y), quantise(rgba.z), 0xffffu);
+    }
+    return levels;
+}
+
+// Shading and resolve of one output pixel of a one-layer frame: its ssaa x ssaa samples
+// shaded in turn (`sample_levels`), their levels summed and resolved (`resolve`) into the
+// RGBA8 pixel, with no per-sample colour buffer in between. One invocation per pixel in
+// PIXEL_TILE-square workgroups, a row of `shade_tiles(ssaa)` workgroups per bin: row y
+// covers `shaded_bin(y)`. The pixels of an unlisted bin are all background (no raster job
+// wrote its keys): `shade_background` writes them. (llvmpipe runs both sides of every
+// branch, so only a dispatch can skip them.) Pipelines are built per SHADE_FEATURES set;
+// SHADE_TRANSPARENT picks the resolve rule.
+// mirrors: cpu::shade_triangle_sample, shade::light_intensity, shade::resolve_pixel, shade::resolve_pixel_alpha
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let ssaa = frame.ssaa;
+    let first = bin_block(shaded_bin(wid.y), wid.x, lid, ssaa);
+    if first.x >= frame.sample_width || first.y >= frame.sample_height {
+        return;
+    }
+    var sum = vec3<u32>(0u, 0u, 0u);
+    var alpha_sum = 0u;
+    for (var sy = 0u; sy < ssaa; sy++) {
+        let j = first.y + sy;
+        for (var sx = 0u; sx < ssaa; sx++) {
+            let i = first.x + sx;
+            let l = sample_levels(visibility[j * frame.sample_width + i], i, j);
+            sum += l.xyz;
+            alpha_sum += l.w;
+        }
+    }
+    let shift = countTrailingZeros(ssaa);
+    let pixel = (first.y >> shift) * frame.width + (first.x >> shift);
+    pixels[pixel] = resolve(sum, alpha_sum, has_feature(SHADE_TRANSPARENT));
+}
+
+// Shading of one sample of a depth-peeled frame (frames with MASK or BLEND materials): one
+// peeled layer composited into `accum` (`composite_layer`); `peel_finish` then writes the
+// samples' levels and `downsample` resolves them. One invocation per sample in
+// PIXEL_TILE-square workgroups, a row of `shade_tiles(1)` workgroups per bin (peeled
+// frames shade every bin).
+// mirrors: cpu::shade_triangle_sample, shade::light_intensity
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
+    let at = bin_block(shaded_bin(wid.y), wid.x, lid, 1u);
+    let i = at.x;
+    let j = at.y;
     if i >= frame.sample_width || j >= frame.sample_height {
         return;
     }
     let sample = j * frame.sample_width + i;
-    let key = visibility[sample];
-    if has_feature(SHADE_PEEL) && frame.peel != 0u {
-        composite_layer(sample, i, j, key);
-        return;
-    }
-    let bg = frame.background;
-    var levels = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
-    // Background samples of a listed bin take the background's levels. (llvmpipe runs
-    // the shading for them too, masked: a loop of at most one pass instead of this `if`
-    // was measured slower, so the branch stays.)
-    if key.x != EMPTY {
-        let rgba = shade_sample(key.x, i, j);
-        levels = vec2<u32>(
-            quantise(rgba.x) | (quantise(rgba.y) << 16u),
-            quantise(rgba.z) | (0xffffu << 16u),
-        );
-    }
-    samples[sample] = levels;
+    composite_layer(sample, i, j, visibility[sample]);
 }
 
 // The front-to-back compositing of one peeled layer of a sample (key: its least key at or
@@ -615,62 +666,44 @@ fn shade_sample(tri: u32, i: u32, j: u32) -> vec4<f32> {
     return vec4<f32>(rgb, base.w);
 }
 
-// The background levels of every sample of the bins `bin_scan` listed as having no
-// entries (from the end of its list, one row of SHADE_TILES_PER_BIN PIXEL_TILE-square
-// workgroups per bin): the levels `shade` gives a sample whose key is EMPTY, written
-// without reading the key, since no raster job wrote any key of such a bin.
-// gpu only: the binned shade pass's dispatch over occupied bins (the CPU shades by rows).
+// The background pixels of the bins `bin_scan` listed as having no entries (from the end
+// of its list, a row of `shade_tiles(ssaa)` PIXEL_TILE-square workgroups per bin, one
+// invocation per pixel): the pixel `shade_pixels` resolves from ssaa^2 background samples,
+// written without reading their keys, since no raster job wrote any key of such a bin.
+// mirrors: shade::resolve_pixel, shade::resolve_pixel_alpha
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
 fn shade_background(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let bin = atomicLoad(&bin_state[bin_array(4u) + frame.bins_x * frame.bins_y - 1u - wid.y]);
-    // As in `shade`: the exact quotient bin / bins_x.
-    let by = u32(floor((f32(bin) + 0.5) / f32(frame.bins_x)));
-    let bx = bin - by * frame.bins_x;
-    let per_row = u32(BIN) / PIXEL_TILE;
-    let i = bx * u32(BIN) + (wid.x % per_row) * PIXEL_TILE + lid.x;
-    let j = by * u32(BIN) + (wid.x / per_row) * PIXEL_TILE + lid.y;
-    if i >= frame.sample_width || j >= frame.sample_height {
+    let ssaa = frame.ssaa;
+    let first = bin_block(bin, wid.x, lid, ssaa);
+    if first.x >= frame.sample_width || first.y >= frame.sample_height {
         return;
     }
+    let n = ssaa * ssaa;
     let bg = frame.background;
-    samples[j * frame.sample_width + i] = vec2<u32>(bg.x | (bg.y << 16u), bg.z);
+    let shift = countTrailingZeros(ssaa);
+    let pixel = (first.y >> shift) * frame.width + (first.x >> shift);
+    pixels[pixel] = resolve(n * bg.xyz, 0u, RESOLVE_TRANSPARENT);
 }
 
-// Whether this downsample pipeline resolves over a transparent background (frame.transparent
-// set): the opaque variant leaves out the u64 divisions of the transparent rule, which
-// llvmpipe would otherwise run for every pixel (both sides of every branch).
-override DOWNSAMPLE_TRANSPARENT: bool = true;
+// Whether this pipeline resolves over a transparent background (frame.transparent set), for
+// `downsample` and `shade_background` (`shade_pixels` takes it from SHADE_TRANSPARENT): the
+// opaque variant leaves out the u64 divisions of the transparent rule, which llvmpipe would
+// otherwise run for every pixel (both sides of every branch).
+override RESOLVE_TRANSPARENT: bool = true;
 
-// The box downsample and sRGB encode of one output pixel, one invocation per pixel over a
-// 2D dispatch of PIXEL_TILE-square workgroups (no index division). n = ssaa^2 is 1, 4 or 16
-// (validate_frame), so the opaque rule's division by n is exactly a shift by 2 log2(ssaa).
+// The resolve rule of one output pixel from its n = ssaa^2 samples' level sums: `sum` of
+// the colour levels (premultiplied over a transparent background, where a background sample
+// has zeros) and `alpha_sum` of the alpha levels (65535 covered-opaque, 0 background), then
+// the sRGB encode; the RGBA8 pixel packed little-endian. n is 1, 4 or 16 (validate_frame),
+// so the opaque rule's division by n is exactly a shift by 2 log2(ssaa).
 // mirrors: shade::resolve_pixel, shade::resolve_pixel_alpha
-@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
-fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let px = gid.x;
-    let py = gid.y;
-    if px >= frame.width || py >= frame.height {
-        return;
-    }
-    let pixel = py * frame.width + px;
+fn resolve(sum: vec3<u32>, alpha_sum: u32, transparent: bool) -> u32 {
     let ssaa = frame.ssaa;
     let n = ssaa * ssaa;
-    // Each sample's colour levels (premultiplied over a transparent background, where a
-    // background sample has zeros) and its alpha level (65535 covered-opaque, 0 empty).
-    var sum = vec3<u32>(0u, 0u, 0u);
-    var alpha_sum = 0u;
-    let first = py * ssaa * frame.sample_width + px * ssaa;
-    for (var sy = 0u; sy < ssaa; sy++) {
-        let row = first + sy * frame.sample_width;
-        for (var sx = 0u; sx < ssaa; sx++) {
-            let s = samples[row + sx];
-            sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
-            alpha_sum += s.y >> 16u;
-        }
-    }
     var avg = vec3<u32>(0u, 0u, 0u);
     var alpha = 255u;
-    if !DOWNSAMPLE_TRANSPARENT {
+    if !transparent {
         // (sum + n / 2) / n for n = 2^shift.
         let shift = 2u * countTrailingZeros(ssaa);
         avg = (sum + vec3<u32>(n / 2u)) >> vec3<u32>(shift);
@@ -690,5 +723,31 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r = texels[ENCODE_BASE + (avg.x >> 4u)];
     let g = texels[ENCODE_BASE + (avg.y >> 4u)];
     let b = texels[ENCODE_BASE + (avg.z >> 4u)];
-    pixels[pixel] = r | (g << 8u) | (b << 16u) | (alpha << 24u);
+    return r | (g << 8u) | (b << 16u) | (alpha << 24u);
+}
+
+// The box downsample and sRGB encode of one output pixel of a depth-peeled frame (from the
+// levels `peel_finish` wrote per sample), one invocation per pixel over a 2D dispatch of
+// PIXEL_TILE-square workgroups (no index division).
+// mirrors: shade::resolve_pixel, shade::resolve_pixel_alpha
+@compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
+fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let px = gid.x;
+    let py = gid.y;
+    if px >= frame.width || py >= frame.height {
+        return;
+    }
+    let ssaa = frame.ssaa;
+    var sum = vec3<u32>(0u, 0u, 0u);
+    var alpha_sum = 0u;
+    let first = py * ssaa * frame.sample_width + px * ssaa;
+    for (var sy = 0u; sy < ssaa; sy++) {
+        let row = first + sy * frame.sample_width;
+        for (var sx = 0u; sx < ssaa; sx++) {
+            let s = samples[row + sx];
+            sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
+            alpha_sum += s.y >> 16u;
+        }
+    }
+    pixels[py * frame.width + px] = resolve(sum, alpha_sum, RESOLVE_TRANSPARENT);
 }

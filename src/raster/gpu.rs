@@ -90,7 +90,7 @@ use super::wgsl::{
     FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
     FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
     SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
-    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, SHADE_TILES_PER_BIN, WORKGROUP,
+    SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, SHADE_TRANSPARENT, WORKGROUP,
 };
 use super::{
     srgb, validate_frame, Background, DrawItem, FrameSettings, RenderOutput, Vertices, View,
@@ -283,6 +283,7 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (6, Slot::Read),
     (7, Slot::Read),
     (8, Slot::ReadWrite),
+    (9, Slot::ReadWrite),
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
     (14, Slot::ReadWrite),
@@ -290,7 +291,8 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
 ];
 const SHADE_BACKGROUND_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
-    (8, Slot::ReadWrite),
+    (7, Slot::Read),
+    (9, Slot::ReadWrite),
     (15, Slot::ReadWrite),
 ];
 const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
@@ -368,19 +370,21 @@ fn tile_groups(
 }
 
 /// The workgroups (x, y) of the shade pass over every bin: a row of
-/// [`SHADE_TILES_PER_BIN`] per bin (WGSL `shade`), or [`GpuError::OverLimit`] past the
-/// device's limit.
+/// [`wgsl::shade_tiles`] per bin, one sample per invocation in depth-peeled frames (WGSL
+/// `shade`), one pixel per invocation otherwise (`shade_pixels`), or
+/// [`GpuError::OverLimit`] past the device's limit.
 fn shade_groups(ctx: &GpuContext, frame: &FrameUniform) -> Result<(u32, u32), GpuError> {
     let y = frame.bins_x.saturating_mul(frame.bins_y);
+    let x = wgsl::shade_tiles(if frame.peel != 0 { 1 } else { frame.ssaa });
     let limit = ctx.limits.max_compute_workgroups_per_dimension;
-    if y > limit || SHADE_TILES_PER_BIN > limit {
+    if y > limit || x > limit {
         return Err(GpuError::OverLimit {
             what: "shading".to_string(),
-            requested: u64::from(y.max(SHADE_TILES_PER_BIN)),
+            requested: u64::from(y.max(x)),
             limit: u64::from(limit),
         });
     }
-    Ok((SHADE_TILES_PER_BIN, y))
+    Ok((x, y))
 }
 
 impl Pass {
@@ -860,10 +864,12 @@ pub struct GpuRenderer {
     shade_module: wgpu::ShaderModule,
     shade: Vec<(u32, Pass)>,
     peel_finish: Pass,
-    /// The background levels of the bins without entries (binned frames).
+    /// The background pixels of the bins without entries (binned one-layer frames), over an
+    /// opaque background (`RESOLVE_TRANSPARENT` false) and over a transparent one.
     shade_background: Pass,
-    /// The downsample over an opaque background (`DOWNSAMPLE_TRANSPARENT` false) and over a
-    /// transparent one.
+    shade_background_transparent: Pass,
+    /// The downsample of depth-peeled frames over an opaque background
+    /// (`RESOLVE_TRANSPARENT` false) and over a transparent one.
     downsample: Pass,
     downsample_transparent: Pass,
     buffers: FrameBuffers,
@@ -906,9 +912,11 @@ pub enum FramePass {
     BinFill,
     /// The visibility pass (both passes of the 32-bit fallback).
     Raster,
-    /// Shading per sample.
+    /// Shading; in one-layer frames also the resolve and sRGB encode per pixel
+    /// (`shade_pixels`).
     Shade,
-    /// Box downsample and sRGB encode per pixel.
+    /// Box downsample and sRGB encode per pixel of depth-peeled frames (nothing in
+    /// one-layer frames, whose pixels `Shade` resolved; profiles cut only one-layer frames).
     Downsample,
 }
 
@@ -1008,7 +1016,14 @@ impl GpuRenderer {
             bin_raster_key,
             shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
-            shade_background: Pass::new(
+            shade_background: Pass::with_constants(
+                device,
+                &shade,
+                "shade_background",
+                SHADE_BACKGROUND_BINDINGS,
+                &[("RESOLVE_TRANSPARENT", 0.0)],
+            ),
+            shade_background_transparent: Pass::new(
                 device,
                 &shade,
                 "shade_background",
@@ -1019,7 +1034,7 @@ impl GpuRenderer {
                 &shade,
                 "downsample",
                 DOWNSAMPLE_BINDINGS,
-                &[("DOWNSAMPLE_TRANSPARENT", 0.0)],
+                &[("RESOLVE_TRANSPARENT", 0.0)],
             ),
             downsample_transparent: Pass::new(device, &shade, "downsample", DOWNSAMPLE_BINDINGS),
             shade_module: shade,
@@ -1115,6 +1130,7 @@ impl GpuRenderer {
             &mut self.bin_raster_id,
             &mut self.peel_finish,
             &mut self.shade_background,
+            &mut self.shade_background_transparent,
             &mut self.downsample,
             &mut self.downsample_transparent,
         ] {
@@ -1136,10 +1152,16 @@ impl GpuRenderer {
             return Ok(k);
         }
         ctx.check("before building a shade pipeline")?;
+        // Depth-peeled frames composite per sample; the others shade and resolve per pixel.
+        let entry = if features & SHADE_PEEL != 0 {
+            "shade"
+        } else {
+            "shade_pixels"
+        };
         let mut pass = Pass::with_constants(
             &ctx.device,
             &self.shade_module,
-            "shade",
+            entry,
             SHADE_BINDINGS,
             &[("SHADE_FEATURES", f64::from(features))],
         );
@@ -1376,9 +1398,11 @@ impl GpuRenderer {
             staging.resident.invalidate();
         }
         grown |= texel_grown;
-        grown |= b.samples.ensure(ctx, sample_count * 8)?;
         grown |= b.pixels.ensure(ctx, pixel_bytes)?;
         if peel {
+            // Per-sample levels only for the peeled frames' downsample (one-layer frames
+            // resolve each pixel as they shade it).
+            grown |= b.samples.ensure(ctx, sample_count * 8)?;
             grown |= b.lower.ensure(ctx, sample_count * 8)?;
             grown |= b.accum.ensure(ctx, sample_count * 16)?;
         }
@@ -1653,9 +1677,8 @@ impl GpuRenderer {
             if runs(FramePass::Shade) {
                 self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
             }
-            if !peel && runs(FramePass::Downsample) {
-                self.downsample_dispatch(ctx, &mut pass, &frame)?;
-            }
+            // One-layer frames: `shade_pixels` resolved the pixels (`Downsample` runs
+            // nothing).
         }
         if peel {
             // The readback's visibility is layer 1's; the further layers reuse the buffer.
@@ -1775,8 +1798,12 @@ impl GpuRenderer {
                 self.shade[clip]
                     .1
                     .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
-                self.shade_background
-                    .dispatch_indirect(pass, args, SHADE_BACKGROUND_ARGS);
+                let background = if frame.transparent != 0 {
+                    &self.shade_background_transparent
+                } else {
+                    &self.shade_background
+                };
+                background.dispatch_indirect(pass, args, SHADE_BACKGROUND_ARGS);
                 Ok(())
             }
             None => self.shade[clip].1.dispatch_bins(ctx, pass, frame),
@@ -2314,6 +2341,8 @@ fn shade_features(items: &[ItemUniform], settings: &FrameSettings, peel: bool) -
     }
     if peel {
         features |= SHADE_PEEL;
+    } else if matches!(settings.background, Background::Transparent) {
+        features |= SHADE_TRANSPARENT;
     }
     features
 }

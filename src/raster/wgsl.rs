@@ -43,7 +43,9 @@
 //! | `piece_weights` | `rules::piece_barycentrics` |
 //! | `whole_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `stored_sample_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
-//! | `downsample` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `downsample`, `resolve`, `shade_background` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `shade_pixels` | `cpu::shade_triangle_sample`, `shade::light_intensity`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `sample_levels` | `cpu::shade_triangle_sample`, `shade::quantize` |
 //! | `above_lower` | `rules::raster_layer` |
 //! | `composite_layer` | `shade::surface`, `shade::Composite::add` |
 //! | `peel_finish` | `shade::Composite::levels` |
@@ -66,9 +68,18 @@ pub(crate) const WORKGROUP: u32 = 256;
 /// so that their indices need no division and a workgroup's lanes are neighbours on screen.
 pub(crate) const PIXEL_TILE: u32 = 16;
 const _: () = assert!(PIXEL_TILE * PIXEL_TILE == WORKGROUP);
-/// Shade workgroups per bin: `(BIN / PIXEL_TILE)²`, one row of the shade dispatch.
+/// Shade workgroups per bin with one sample per invocation: `(BIN / PIXEL_TILE)²`, one row
+/// of the shade dispatch of a depth-peeled frame (WGSL `shade`).
 pub(crate) const SHADE_TILES_PER_BIN: u32 = (BIN / PIXEL_TILE) * (BIN / PIXEL_TILE);
-const _: () = assert!(BIN % PIXEL_TILE == 0);
+const _: () = assert!(BIN % (4 * PIXEL_TILE) == 0);
+
+/// Shade workgroups per bin, one row of a shade dispatch: one sample per invocation
+/// ([`SHADE_TILES_PER_BIN`], `span` 1: the peeled `shade`) or one output pixel of
+/// `span = ssaa` samples (`shade_pixels`, `shade_background`). `span` is 1, 2 or 4
+/// (`validate_frame`), and a bin holds whole pixels (`BIN` is a multiple of `4 PIXEL_TILE`).
+pub(crate) const fn shade_tiles(span: u32) -> u32 {
+    SHADE_TILES_PER_BIN / (span * span)
+}
 /// Side in samples of the square tiles a triangle's sample box is cut into on the GPU: each
 /// raster invocation visits one tile of one triangle (dispatch z is the tile index), never
 /// the whole box. llvmpipe (lavapipe) silently ends every loop of an invocation once
@@ -127,6 +138,9 @@ pub(crate) const SHADE_PEEL: u32 = 128;
 pub(crate) const SHADE_CLIP: u32 = 256;
 /// Items without vertex normals (shaded with the face normal).
 pub(crate) const SHADE_FACE_NORMAL: u32 = 512;
+/// A transparent background: the resolve rule `shade_pixels` applies (one-layer frames;
+/// without it, the opaque rule).
+pub(crate) const SHADE_TRANSPARENT: u32 = 1024;
 /// Largest x dimension of a dispatch; larger jobs use rows of this many workgroups.
 pub(crate) const DISPATCH_ROW: u32 = 32768;
 /// Loop back-edges after which llvmpipe ends an invocation's loops
@@ -210,9 +224,9 @@ wgsl_struct! {
         bins_y: u32,
         /// Words of the bin list buffer: a frame whose lists need more reports an overflow.
         bin_capacity: u32,
-        /// 1 when the shade pass visits every bin (`shade` workgroup row y is bin y): depth
-        /// peeled and tiled frames; 0 when it visits only the bins with list entries that
-        /// `bin_scan` listed (the others hold background samples only, whose levels
+        /// 1 when the shade pass visits every bin (workgroup row y is bin y): depth peeled
+        /// and tiled frames; 0 when it visits only the bins with list entries that
+        /// `bin_scan` listed (the others hold background samples only, whose pixels
         /// `shade_background` writes).
         shade_all_bins: u32,
         pad0: u32,
@@ -297,6 +311,7 @@ pub(crate) fn preamble() -> String {
         .u32("SHADE_PEEL", SHADE_PEEL)
         .u32("SHADE_CLIP", SHADE_CLIP)
         .u32("SHADE_FACE_NORMAL", SHADE_FACE_NORMAL)
+        .u32("SHADE_TRANSPARENT", SHADE_TRANSPARENT)
         .u32("DISPATCH_ROW", DISPATCH_ROW)
         .u32("EMPTY", u32::MAX)
         .u32("FLAG_DOUBLE_SIDED", FLAG_DOUBLE_SIDED)
