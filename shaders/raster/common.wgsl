@@ -625,6 +625,27 @@ fn setup_record(r: SetupRecord) -> Setup {
     return s;
 }
 
+// The edge weights at the centres of the samples right of and below the one with weights
+// `w`: each edge function is linear in the centre, whose coordinates step by SUBPIXEL_SCALE,
+// so E(P + (S, 0)) = E(P) - (yj - yi) S and E(P + (0, S)) = E(P) + (xj - xi) S, the exact
+// i64 values weights_at computes there, without its products. (`covered` is not computed:
+// shading takes only the weights of a neighbour.)
+// mirrors: rules::edge_weights
+fn neighbour_weights(s: Setup, w: Weights, below: bool) -> Weights {
+    var n: Weights;
+    n.covered = false;
+    if below {
+        n.w0 = w.w0 + (s.x2 - s.x1) * SUBPIXEL_SCALE;
+        n.w1 = w.w1 + (s.x0 - s.x2) * SUBPIXEL_SCALE;
+        n.w2 = w.w2 + (s.x1 - s.x0) * SUBPIXEL_SCALE;
+    } else {
+        n.w0 = w.w0 - (s.y2 - s.y1) * SUBPIXEL_SCALE;
+        n.w1 = w.w1 - (s.y0 - s.y2) * SUBPIXEL_SCALE;
+        n.w2 = w.w2 - (s.y1 - s.y0) * SUBPIXEL_SCALE;
+    }
+    return n;
+}
+
 // The shading weights of sample (i, j) of an unclipped triangle `tri` from its stored
 // setup (slot 2 tri, written by bin_setup, whose live word keeps the facing and the swap):
 // the values sample_weights computes for it, without redoing the setup. Only for frames in
@@ -644,12 +665,14 @@ fn stored_sample_weights(tri: u32, i: u32, j: u32) -> SampleWeights {
     let cw2 = projected[s.i2].clip_w;
     var out: SampleWeights;
     out.s = s;
-    let bp = perspective_weights(s, weights_at(s, i, j), cw0, cw1, cw2);
+    let w = weights_at(s, i, j);
+    let bp = perspective_weights(s, w, cw0, cw1, cw2);
     out.bp0 = bp.x;
     out.bp1 = bp.y;
     out.bp2 = bp.z;
-    out.right = perspective_weights(s, weights_at(s, i + 1u, j), cw0, cw1, cw2);
-    out.below = perspective_weights(s, weights_at(s, i, j + 1u), cw0, cw1, cw2);
+    // The neighbours' edge weights stepped from the sample's (the values at i + 1 and j + 1).
+    out.right = perspective_weights(s, neighbour_weights(s, w, false), cw0, cw1, cw2);
+    out.below = perspective_weights(s, neighbour_weights(s, w, true), cw0, cw1, cw2);
     return out;
 }
 
@@ -670,6 +693,31 @@ fn bin_box(b: u32) -> vec4<i32> {
         min(i0 + BIN - 1, i32(frame.sample_width) - 1),
         min(j0 + BIN - 1, i32(frame.sample_height) - 1),
     );
+}
+
+// The binned raster's entries whose box within the bin has more than BIN_SHARED_AREA
+// samples, collected by the invocations that took them (zero-initialised per workgroup):
+// after a barrier the whole workgroup visits each of them (`shared_cell`).
+var<workgroup> shared_slots: array<u32, BIN_CHUNK>;
+var<workgroup> shared_count: atomic<u32>;
+
+// Whether the entry of setup slot `slot` with box `bb` (within the bin; empty when min > max)
+// is left to the whole workgroup: then it is appended to `shared_slots`.
+// gpu only: raster work distribution (the CPU rasters each triangle whole).
+fn share_entry(slot: u32, bb: vec4<i32>) -> bool {
+    let area = max(bb.z - bb.x + 1, 0) * max(bb.w - bb.y + 1, 0);
+    if area > BIN_SHARED_AREA {
+        shared_slots[atomicAdd(&shared_count, 1u)] = slot;
+        return true;
+    }
+    return false;
+}
+
+// The sample of each PIXEL_TILE-square cell of a shared entry's box that invocation `lane`
+// visits (its offset in the cell): the workgroup's invocations cover each cell once.
+// gpu only: raster work distribution (the CPU rasters each triangle whole).
+fn shared_cell(lane: u32) -> vec2<i32> {
+    return vec2<i32>(i32(lane % PIXEL_TILE), i32(lane / PIXEL_TILE));
 }
 
 // One raster workgroup's job: entries [first, end) of bin `bin` (its samples in `area`).

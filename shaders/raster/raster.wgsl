@@ -378,19 +378,35 @@ fn two_pass_sample(s: Setup, tri: u32, i: i32, j: i32, id_pass: bool) {
 }
 
 // The binned two-pass raster: each invocation takes entries lane, lane + WORKGROUP, ... of
-// its workgroup's job and visits each one's sample box within the job's bin.
+// its workgroup's job and visits each one's sample box within the job's bin, or leaves a
+// box of more than BIN_SHARED_AREA samples to the whole workgroup (as bin_raster_key).
 // mirrors: rules::raster_triangle, rules::visibility_key
 fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bool) {
     let job = bin_job(wid, groups);
-    if !job.keep {
-        return;
+    if job.keep {
+        for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
+            let slot = entries[e];
+            let s = setup_record(setups[slot]);
+            let bb = box_meet(sample_box(s), job.area);
+            if share_entry(slot, bb) {
+                continue;
+            }
+            for (var j = bb.y; j <= bb.w; j++) {
+                for (var i = bb.x; i <= bb.z; i++) {
+                    two_pass_sample(s, slot >> 1u, i, j, id_pass);
+                }
+            }
+        }
     }
-    for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
-        let slot = entries[e];
+    workgroupBarrier();
+    let shared_total = atomicLoad(&shared_count);
+    let cell = shared_cell(lane);
+    for (var k = 0u; k < shared_total; k++) {
+        let slot = shared_slots[k];
         let s = setup_record(setups[slot]);
         let bb = box_meet(sample_box(s), job.area);
-        for (var j = bb.y; j <= bb.w; j++) {
-            for (var i = bb.x; i <= bb.z; i++) {
+        for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
+            for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
                 two_pass_sample(s, slot >> 1u, i, j, id_pass);
             }
         }

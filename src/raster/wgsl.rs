@@ -19,6 +19,7 @@
 //! | `edge` | `rules::edge_function` |
 //! | `top_left` | `rules::is_top_left` |
 //! | `inside`, `weights_at` | `rules::covers`, `rules::edge_weights` |
+//! | `neighbour_weights` | `rules::edge_weights` |
 //! | `depth_at`, `covered_quotient` | `rules::sample_depth` |
 //! | `sample_box`, `kept_box` | `rules::sample_bounds` |
 //! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
@@ -99,6 +100,13 @@ pub(crate) const BIN: u32 = RASTER_TILE;
 /// rasters `BIN_CHUNK / WORKGROUP` entries, each over at most a bin, which keeps it within
 /// the llvmpipe loop limit (see the `raster_loop_budget` test).
 pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
+/// Samples of an entry's box within its bin above which the binned raster's whole workgroup
+/// visits it (each invocation one sample of every `PIXEL_TILE`-square cell of the box)
+/// instead of the one invocation that took the entry: a large triangle then costs its
+/// workgroup about its samples / `WORKGROUP` loop passes per invocation, not its samples in
+/// one invocation while the others wait (llvmpipe runs a SIMD vector's loop until its
+/// longest lane ends).
+pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// Header words of the bin state buffer (total entries, jobs, overflow, whether any
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
 /// then unused words up to a multiple of four).
@@ -292,6 +300,7 @@ pub(crate) fn preamble() -> String {
         .i32("RASTER_TILE", RASTER_TILE as i32)
         .i32("BIN", BIN as i32)
         .u32("BIN_CHUNK", BIN_CHUNK)
+        .i32("BIN_SHARED_AREA", BIN_SHARED_AREA as i32)
         .u32("BIN_HEADER", BIN_HEADER)
         .u32("BIN_TOTAL", 0)
         .u32("BIN_JOBS", 1)
@@ -468,11 +477,19 @@ mod tests {
             "{per_slot}"
         );
         // The raster: BIN_CHUNK / WORKGROUP entries per invocation, each visiting its box
-        // within one bin (rows and columns loops of at most BIN passes each), plus the
-        // binary search over the bins' first jobs.
+        // within one bin when that has at most BIN_SHARED_AREA samples (rows and columns
+        // loops: at most `rows + 1 + rows (cols + 1)` passes with rows x cols within the
+        // area, most for a one-column box), then every entry of the job with a larger box
+        // (at most BIN_CHUNK), each over its PIXEL_TILE-square cells within the bin (rows
+        // and columns loops of BIN / PIXEL_TILE passes each), plus the binary search over
+        // the bins' first jobs.
         assert_eq!(BIN_CHUNK % WORKGROUP, 0);
-        let per_entry = BIN + 1 + BIN * (BIN + 1);
-        let per_invocation = (BIN_CHUNK / WORKGROUP) * (per_entry + 1) + LOOP_SLACK;
+        assert_eq!(PIXEL_TILE * PIXEL_TILE, WORKGROUP);
+        let own_entry = BIN_SHARED_AREA + 1 + BIN_SHARED_AREA * 2;
+        let cells = BIN / PIXEL_TILE;
+        let shared_entry = cells + 1 + cells * (cells + 1);
+        let per_invocation =
+            (BIN_CHUNK / WORKGROUP) * (own_entry + 1) + BIN_CHUNK * (shared_entry + 1) + LOOP_SLACK;
         assert!(
             per_invocation < LLVMPIPE_LOOP_LIMIT,
             "a binned raster invocation runs up to {per_invocation} loop passes"
@@ -514,7 +531,11 @@ mod tests {
                     + text.matches("bins_of(sample_box(s))").count(),
                 "{file}: a raster pass takes a whole sample box"
             );
-            let loops = text.matches("for (var j = bb.y; j <= bb.w; j++)").count();
+            // An entry's own loop, or the loop of a shared entry (one sample per cell).
+            let loops = text.matches("for (var j = bb.y; j <= bb.w; j++)").count()
+                + text
+                    .matches("for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE))")
+                    .count();
             assert!(loops > 0, "{file}: no sample loop");
             assert_eq!(
                 text.matches("let bb = job_box(job, k);").count()
