@@ -7,16 +7,22 @@
 //! ```text
 //!  upload (vertices, indices, items, UVs/colours, texels) ─┐   GPU-skinned vertex buffers
 //!                                                         ▼   (copied in the same encoder)
-//!  clear ─▶ project + snap ─▶ bin setup ─▶ bin scan ─▶ bin fill ─▶ raster ─▶ shade ─▶ downsample
-//!  (vis = u64::MAX)  per vertex   per triangle  one group   per triangle  per bin job
+//!  clear ─▶ project + snap ─▶ bin setup ─▶ bin scan ─▶ bin fill ─▶ raster ─▶ shade + resolve
+//!  (vis = u64::MAX)  per vertex   per triangle  one group   per triangle  per bin job  per pixel
 //!                                                                         ─▶ copy to MAP_READ
 //! ```
+//!
+//! One-layer frames shade and resolve in one pass (`shade_pixels`): each invocation takes
+//! one output pixel, shades its ssaa² samples in turn and writes the resolved RGBA8 pixel,
+//! with no per-sample colour buffer and no downsample pass.
 //!
 //! The raster is binned (`docs/render-spec.md`, "the binned raster"): each triangle is
 //! clipped and set up once and its setups counted into [`BIN`]-square screen bins, a
 //! one-workgroup scan gives each bin's list offset and its jobs of up to 512 entries, a fill
 //! pass writes the lists, and one workgroup per job rasters its entries, each within the bin
-//! (an indirect dispatch the scan writes). A frame whose lists overflow the entry buffer is
+//! (an indirect dispatch the scan writes): an entry with a small box by the invocation that
+//! took it, one whose box in the bin has more than `BIN_SHARED_AREA` samples by the whole
+//! workgroup after a barrier. A frame whose lists overflow the entry buffer is
 //! rendered again with room for the total its scan reported. [`RasterMode::Tiled`] keeps the
 //! raster it replaced: one invocation per (triangle, tile): the triangle's clamped sample
 //! bounding box is cut into [`RASTER_TILE`]-square tiles and dispatch z is the tile index,
@@ -46,7 +52,7 @@
 //! triangle was clipped, to the one that redoes the clip and setup per sample (two indirect
 //! dispatches, one of them empty), over only the bins whose lists have entries (the scan
 //! lists them; the samples of the others are background, and `shade_background` writes
-//! their levels without reading the keys; peeled and tiled frames shade every bin). `bin_setup` itself has
+//! their pixels without reading the keys; peeled and tiled frames shade every bin). `bin_setup` itself has
 //! a variant without the near-plane
 //! clip (`BIN_SETUP_CLIP` false): the project pass flags any vertex behind the near plane,
 //! and `bin_setup_args` gives the workgroups to the clipping variant only then. Every
@@ -60,12 +66,13 @@
 //!
 //! A frame with `MASK` or `BLEND` materials is depth peeled (spec "Alpha"): the first
 //! submission's passes run with `frame.peel = 1`, so the raster keeps only keys at or above
-//! each sample's `lower` bound (0 for layer 1) and `shade` composites the layer into
+//! each sample's `lower` bound (0 for layer 1) and `shade` (one invocation per sample)
+//! composites the layer into
 //! `accum` and sets the next bound; after layer 1 the visibility buffer is copied out, then
 //! `clear ─▶ raster ─▶ shade` runs for each further layer up to
 //! [`super::shade::MAX_LAYERS`], and `peel_finish` turns each sample's compositing into its
-//! levels (and counts the samples left open) before the downsample. Frames without such
-//! materials record exactly the passes above.
+//! levels (and counts the samples left open) before the downsample resolves them per
+//! pixel. Frames without such materials record exactly the passes above.
 //!
 //! Buffers grow to the largest frame seen and are reused (never shrunk); bind groups are
 //! rebuilt only when a buffer grows. What a frame uploads:
