@@ -19,6 +19,7 @@
 //! | `edge` | `rules::edge_function` |
 //! | `top_left` | `rules::is_top_left` |
 //! | `inside`, `weights_at` | `rules::covers`, `rules::edge_weights` |
+//! | `neighbour_weights` | `rules::edge_weights` |
 //! | `depth_at`, `covered_quotient` | `rules::sample_depth` |
 //! | `sample_box`, `kept_box` | `rules::sample_bounds` |
 //! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
@@ -43,7 +44,9 @@
 //! | `piece_weights` | `rules::piece_barycentrics` |
 //! | `whole_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `stored_sample_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
-//! | `downsample` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `downsample`, `resolve`, `shade_background` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `shade_pixels` | `cpu::shade_triangle_sample`, `shade::light_intensity`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `sample_levels` | `cpu::shade_triangle_sample`, `shade::quantize` |
 //! | `above_lower` | `rules::raster_layer` |
 //! | `composite_layer` | `shade::surface`, `shade::Composite::add` |
 //! | `peel_finish` | `shade::Composite::levels` |
@@ -66,9 +69,18 @@ pub(crate) const WORKGROUP: u32 = 256;
 /// so that their indices need no division and a workgroup's lanes are neighbours on screen.
 pub(crate) const PIXEL_TILE: u32 = 16;
 const _: () = assert!(PIXEL_TILE * PIXEL_TILE == WORKGROUP);
-/// Shade workgroups per bin: `(BIN / PIXEL_TILE)²`, one row of the shade dispatch.
+/// Shade workgroups per bin with one sample per invocation: `(BIN / PIXEL_TILE)²`, one row
+/// of the shade dispatch of a depth-peeled frame (WGSL `shade`).
 pub(crate) const SHADE_TILES_PER_BIN: u32 = (BIN / PIXEL_TILE) * (BIN / PIXEL_TILE);
-const _: () = assert!(BIN % PIXEL_TILE == 0);
+const _: () = assert!(BIN % (4 * PIXEL_TILE) == 0);
+
+/// Shade workgroups per bin, one row of a shade dispatch: one sample per invocation
+/// ([`SHADE_TILES_PER_BIN`], `span` 1: the peeled `shade`) or one output pixel of
+/// `span = ssaa` samples (`shade_pixels`, `shade_background`). `span` is 1, 2 or 4
+/// (`validate_frame`), and a bin holds whole pixels (`BIN` is a multiple of `4 PIXEL_TILE`).
+pub(crate) const fn shade_tiles(span: u32) -> u32 {
+    SHADE_TILES_PER_BIN / (span * span)
+}
 /// Side in samples of the square tiles a triangle's sample box is cut into on the GPU: each
 /// raster invocation visits one tile of one triangle (dispatch z is the tile index), never
 /// the whole box. llvmpipe (lavapipe) silently ends every loop of an invocation once
@@ -88,6 +100,13 @@ pub(crate) const BIN: u32 = RASTER_TILE;
 /// rasters `BIN_CHUNK / WORKGROUP` entries, each over at most a bin, which keeps it within
 /// the llvmpipe loop limit (see the `raster_loop_budget` test).
 pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
+/// Samples of an entry's box within its bin above which the binned raster's whole workgroup
+/// visits it (each invocation one sample of every `PIXEL_TILE`-square cell of the box)
+/// instead of the one invocation that took the entry: a large triangle then costs its
+/// workgroup about its samples / `WORKGROUP` loop passes per invocation, not its samples in
+/// one invocation while the others wait (llvmpipe runs a SIMD vector's loop until its
+/// longest lane ends).
+pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// Header words of the bin state buffer (total entries, jobs, overflow, whether any
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
 /// then unused words up to a multiple of four).
@@ -127,6 +146,9 @@ pub(crate) const SHADE_PEEL: u32 = 128;
 pub(crate) const SHADE_CLIP: u32 = 256;
 /// Items without vertex normals (shaded with the face normal).
 pub(crate) const SHADE_FACE_NORMAL: u32 = 512;
+/// A transparent background: the resolve rule `shade_pixels` applies (one-layer frames;
+/// without it, the opaque rule).
+pub(crate) const SHADE_TRANSPARENT: u32 = 1024;
 /// Largest x dimension of a dispatch; larger jobs use rows of this many workgroups.
 pub(crate) const DISPATCH_ROW: u32 = 32768;
 /// Loop back-edges after which llvmpipe ends an invocation's loops
@@ -210,9 +232,9 @@ wgsl_struct! {
         bins_y: u32,
         /// Words of the bin list buffer: a frame whose lists need more reports an overflow.
         bin_capacity: u32,
-        /// 1 when the shade pass visits every bin (`shade` workgroup row y is bin y): depth
-        /// peeled and tiled frames; 0 when it visits only the bins with list entries that
-        /// `bin_scan` listed (the others hold background samples only, whose levels
+        /// 1 when the shade pass visits every bin (workgroup row y is bin y): depth peeled
+        /// and tiled frames; 0 when it visits only the bins with list entries that
+        /// `bin_scan` listed (the others hold background samples only, whose pixels
         /// `shade_background` writes).
         shade_all_bins: u32,
         pad0: u32,
@@ -278,6 +300,7 @@ pub(crate) fn preamble() -> String {
         .i32("RASTER_TILE", RASTER_TILE as i32)
         .i32("BIN", BIN as i32)
         .u32("BIN_CHUNK", BIN_CHUNK)
+        .i32("BIN_SHARED_AREA", BIN_SHARED_AREA as i32)
         .u32("BIN_HEADER", BIN_HEADER)
         .u32("BIN_TOTAL", 0)
         .u32("BIN_JOBS", 1)
@@ -297,6 +320,7 @@ pub(crate) fn preamble() -> String {
         .u32("SHADE_PEEL", SHADE_PEEL)
         .u32("SHADE_CLIP", SHADE_CLIP)
         .u32("SHADE_FACE_NORMAL", SHADE_FACE_NORMAL)
+        .u32("SHADE_TRANSPARENT", SHADE_TRANSPARENT)
         .u32("DISPATCH_ROW", DISPATCH_ROW)
         .u32("EMPTY", u32::MAX)
         .u32("FLAG_DOUBLE_SIDED", FLAG_DOUBLE_SIDED)
@@ -453,11 +477,19 @@ mod tests {
             "{per_slot}"
         );
         // The raster: BIN_CHUNK / WORKGROUP entries per invocation, each visiting its box
-        // within one bin (rows and columns loops of at most BIN passes each), plus the
-        // binary search over the bins' first jobs.
+        // within one bin when that has at most BIN_SHARED_AREA samples (rows and columns
+        // loops: at most `rows + 1 + rows (cols + 1)` passes with rows x cols within the
+        // area, most for a one-column box), then every entry of the job with a larger box
+        // (at most BIN_CHUNK), each over its PIXEL_TILE-square cells within the bin (rows
+        // and columns loops of BIN / PIXEL_TILE passes each), plus the binary search over
+        // the bins' first jobs.
         assert_eq!(BIN_CHUNK % WORKGROUP, 0);
-        let per_entry = BIN + 1 + BIN * (BIN + 1);
-        let per_invocation = (BIN_CHUNK / WORKGROUP) * (per_entry + 1) + LOOP_SLACK;
+        assert_eq!(PIXEL_TILE * PIXEL_TILE, WORKGROUP);
+        let own_entry = BIN_SHARED_AREA + 1 + BIN_SHARED_AREA * 2;
+        let cells = BIN / PIXEL_TILE;
+        let shared_entry = cells + 1 + cells * (cells + 1);
+        let per_invocation =
+            (BIN_CHUNK / WORKGROUP) * (own_entry + 1) + BIN_CHUNK * (shared_entry + 1) + LOOP_SLACK;
         assert!(
             per_invocation < LLVMPIPE_LOOP_LIMIT,
             "a binned raster invocation runs up to {per_invocation} loop passes"
@@ -499,7 +531,11 @@ mod tests {
                     + text.matches("bins_of(sample_box(s))").count(),
                 "{file}: a raster pass takes a whole sample box"
             );
-            let loops = text.matches("for (var j = bb.y; j <= bb.w; j++)").count();
+            // An entry's own loop, or the loop of a shared entry (one sample per cell).
+            let loops = text.matches("for (var j = bb.y; j <= bb.w; j++)").count()
+                + text
+                    .matches("for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE))")
+                    .count();
             assert!(loops > 0, "{file}: no sample loop");
             assert_eq!(
                 text.matches("let bb = job_box(job, k);").count()
