@@ -129,7 +129,7 @@ impl BlendJob<'_> {
     /// weights are finite and `≥ 0`; masks have one finite, `≥ 0` entry per node; additive
     /// layers have a reference.
     pub fn validate(&self) -> Result<(), AnimError> {
-        validate_layers(self.rig, self.layers.iter().copied())?;
+        validate_layers(self.rig, self.layers.iter().copied(), true)?;
         self.rest.validate_for(self.rig, "blend rest pose")?;
         self.output.validate_for(self.rig, "blend output")
     }
@@ -148,9 +148,14 @@ impl BlendJob<'_> {
     }
 }
 
+///
+/// `check_poses: false` skips the layer and reference pose buffer checks, for a caller
+/// that owns those poses and has checked their shape (the evaluator: its poses are all
+/// clones of its rest pose, which it checks against the rig).
 pub(crate) fn validate_layers<'l>(
     rig: &Rig,
     layers: impl Iterator<Item = Layer<'l>>,
+    check_poses: bool,
 ) -> Result<(), AnimError> {
     let n = rig.nodes.len();
     for (i, layer) in layers.enumerate() {
@@ -169,10 +174,13 @@ pub(crate) fn validate_layers<'l>(
                 });
             }
         }
-        layer.pose.validate_for(rig, "layer pose")?;
+        if check_poses {
+            layer.pose.validate_for(rig, "layer pose")?;
+        }
         if layer.additive {
             match layer.reference {
-                Some(r) => r.validate_for(rig, "additive reference pose")?,
+                Some(r) if check_poses => r.validate_for(rig, "additive reference pose")?,
+                Some(_) => {}
                 None => return Err(AnimError::MissingReference { layer: i }),
             }
         }
@@ -329,12 +337,14 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
         scale += a.scale * wa;
         scale += b.scale * wb;
         let weights_out = &mut output.morph_weights[node];
-        weights_out.fill(0.0);
-        for (o, v) in weights_out.iter_mut().zip(&pa.morph_weights[node]) {
-            *o += v * wa;
-        }
-        for (o, v) in weights_out.iter_mut().zip(&pb.morph_weights[node]) {
-            *o += v * wb;
+        if !weights_out.is_empty() {
+            weights_out.fill(0.0);
+            for (o, v) in weights_out.iter_mut().zip(&pa.morph_weights[node]) {
+                *o += v * wa;
+            }
+            for (o, v) in weights_out.iter_mut().zip(&pb.morph_weights[node]) {
+                *o += v * wb;
+            }
         }
         let (qa, qb) = (rigid(a), rigid(b));
         let (rotation, translation) = match mode {

@@ -210,7 +210,7 @@ impl Evaluator {
                 interp: req.interp,
                 output: &mut self.sampled[clip],
             }
-            .run_with_cursors(&mut self.cursors[clip])?;
+            .run_with_cursors_on_checked_output(&mut self.cursors[clip])?;
         }
         for clip in references {
             let Ok(bindings) = &self.bindings[clip] else {
@@ -245,7 +245,9 @@ impl Evaluator {
                     None => None,
                 },
             }));
-        validate_layers(rig, layers.clone())?;
+        // Every layer pose is one of this evaluator's own, all of `self.rest`'s shape (checked
+        // above): only weights and masks need checking.
+        validate_layers(rig, layers.clone(), false)?;
         blend_layers(
             layers,
             req.blend,

@@ -403,8 +403,86 @@ pub struct RigidTrack {
     pub rotation: Option<usize>,
 }
 
+/// Channels of one clip that share one keyframe time grid (bit for bit equal `times`),
+/// split by property: [`SampleJob`] finds their keys once for the whole group. glTF
+/// exporters usually write one input accessor per clip, so a clip is often one group.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct KeyGroup {
+    /// The channel whose times are the grid; its cursor is the group's.
+    lead: usize,
+    /// Number of keyframes of the grid.
+    keys: usize,
+    /// Rotation channels (indices into the clip's channels).
+    rotations: Vec<usize>,
+    /// Translation channels.
+    translations: Vec<usize>,
+    /// Scale channels.
+    scales: Vec<usize>,
+    /// Morph weight channels.
+    weights: Vec<usize>,
+}
+
+/// How [`SampleJob`] walks a clip in [`InterpMode::Spec`]: its channels grouped by key
+/// grid, without the channels a later channel of the same node and property overrides
+/// (the last one wins, so dropping them gives the same pose in any order).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct SamplePlan {
+    /// The clip's channel count when the plan was made (another count: the rig is not the
+    /// one the bindings were made for, and sampling walks the channels one by one).
+    channels: usize,
+    /// The key groups.
+    groups: Vec<KeyGroup>,
+}
+
+impl SamplePlan {
+    fn new(channels: &[Channel]) -> Self {
+        let mut groups: Vec<KeyGroup> = Vec::new();
+        // Walk backwards so the last channel of a node and property is seen first.
+        let mut seen = std::collections::HashSet::new();
+        let mut kept: Vec<usize> = (0..channels.len())
+            .rev()
+            .filter(|&i| seen.insert((channels[i].node, channels[i].property as u8)))
+            .collect();
+        kept.reverse();
+        for index in kept {
+            let ch = &channels[index];
+            let same_grid = |g: &KeyGroup| {
+                let lead = &channels[g.lead].times;
+                lead.len() == ch.times.len()
+                    && lead
+                        .iter()
+                        .zip(&ch.times)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+            };
+            let group = match groups.iter().position(same_grid) {
+                Some(g) => g,
+                None => {
+                    groups.push(KeyGroup {
+                        lead: index,
+                        keys: ch.times.len(),
+                        ..KeyGroup::default()
+                    });
+                    groups.len() - 1
+                }
+            };
+            let g = &mut groups[group];
+            match ch.property {
+                Property::Rotation => g.rotations.push(index),
+                Property::Translation => g.translations.push(index),
+                Property::Scale => g.scales.push(index),
+                Property::Weights => g.weights.push(index),
+            }
+        }
+        Self {
+            channels: channels.len(),
+            groups,
+        }
+    }
+}
+
 /// A validated clip, ready to be sampled many times: built once per clip, it checks every
-/// channel and groups translation and rotation channels per node for [`InterpMode::Screw`].
+/// channel, groups channels by keyframe grid (so sampling finds the keys once per group)
+/// and groups translation and rotation channels per node for [`InterpMode::Screw`].
 /// When several channels target the same node and property the last one wins.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClipBindings {
@@ -414,6 +492,8 @@ pub struct ClipBindings {
     pub rigid_tracks: Vec<RigidTrack>,
     /// Per node: does any channel of the clip target it.
     pub animated: Vec<bool>,
+    /// The channels grouped by key grid.
+    plan: SamplePlan,
 }
 
 impl ClipBindings {
@@ -459,6 +539,7 @@ impl ClipBindings {
             clip,
             rigid_tracks,
             animated,
+            plan: SamplePlan::new(&data.channels),
         })
     }
 }
@@ -579,6 +660,30 @@ impl LocalPose {
         }
     }
 
+    /// [`LocalPose::reset_to_rest`] for the locals and morph weights only (the animated
+    /// flags are left as they are): what sampling overwrites before applying channels.
+    fn reset_locals_to_rest(&mut self, rig: &Rig) {
+        for ((local, weights), node) in self
+            .locals
+            .iter_mut()
+            .zip(&mut self.morph_weights)
+            .zip(&rig.nodes)
+        {
+            *local = node.rest;
+            if weights.is_empty() {
+                continue;
+            }
+            let defaults = match (&node.weights, node.mesh.and_then(|m| rig.meshes.get(m))) {
+                (Some(w), _) => w.as_slice(),
+                (None, Some(mesh)) => mesh.weights.as_slice(),
+                (None, None) => &[],
+            };
+            for (i, w) in weights.iter_mut().enumerate() {
+                *w = defaults.get(i).copied().unwrap_or(0.0);
+            }
+        }
+    }
+
     /// Checks the buffer sizes against `rig`.
     pub fn validate_for(&self, rig: &Rig, what: &'static str) -> Result<(), AnimError> {
         let n = rig.nodes.len();
@@ -644,6 +749,12 @@ pub struct SampleJob<'a> {
 impl SampleJob<'_> {
     /// Checks that the clip exists, the time is finite and the output fits the rig.
     pub fn validate(&self) -> Result<(), AnimError> {
+        self.validate_clip_and_time()?;
+        self.output.validate_for(self.rig, "sample output")
+    }
+
+    /// The clip and time part of [`SampleJob::validate`].
+    fn validate_clip_and_time(&self) -> Result<(), AnimError> {
         if self.bindings.clip >= self.rig.clips.len()
             || self.bindings.animated.len() != self.rig.nodes.len()
         {
@@ -655,7 +766,7 @@ impl SampleJob<'_> {
         if !self.time.is_finite() {
             return Err(AnimError::NonFiniteTime { time: self.time });
         }
-        self.output.validate_for(self.rig, "sample output")
+        Ok(())
     }
 
     /// Validates, then samples (every channel's keys searched anew; see
@@ -676,15 +787,66 @@ impl SampleJob<'_> {
         self.sample(Some(&mut cursors.keys))
     }
 
+    /// [`SampleJob::run_with_cursors`] for an output whose shape the caller has checked
+    /// against the rig (the evaluator's own poses): the clip and time are still checked.
+    pub(crate) fn run_with_cursors_on_checked_output(
+        &mut self,
+        cursors: &mut KeyCursors,
+    ) -> Result<(), AnimError> {
+        self.validate_clip_and_time()?;
+        let channels = self.rig.clips[self.bindings.clip].channels.len();
+        cursors.fit(channels);
+        self.sample(Some(&mut cursors.keys))
+    }
+
     /// Samples (after validation), locating each channel's keys from its cursor in
     /// `cursors` (one per channel) when given, else by a search.
     fn sample(&mut self, mut cursors: Option<&mut [u32]>) -> Result<(), AnimError> {
         let clip = &self.rig.clips[self.bindings.clip];
         let t = map_time(clip.start, clip.end, self.time, self.play);
         let out = &mut *self.output;
-        out.reset_to_rest(self.rig);
+        out.reset_locals_to_rest(self.rig);
         out.animated.copy_from_slice(&self.bindings.animated);
         let spec = self.interp == InterpMode::Spec;
+        let plan = &self.bindings.plan;
+        if plan.channels == clip.channels.len() {
+            for g in &plan.groups {
+                let times = &clip.channels[g.lead].times;
+                let span = match cursors.as_deref_mut() {
+                    Some(keys) => locate_from(times, t, &mut keys[g.lead]),
+                    None => locate(times, t),
+                };
+                // Each channel's own times are the grid's (checked when the plan was made);
+                // one whose length differs belongs to another rig and locates its own keys.
+                let span_of = |ch: &Channel| {
+                    if ch.times.len() == g.keys {
+                        span
+                    } else {
+                        locate(&ch.times, t)
+                    }
+                };
+                if spec {
+                    for &i in &g.rotations {
+                        let ch = &clip.channels[i];
+                        out.locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
+                    }
+                    for &i in &g.translations {
+                        let ch = &clip.channels[i];
+                        out.locals[ch.node].translation = sample_vec3_fast(ch, span_of(ch));
+                    }
+                }
+                for &i in &g.scales {
+                    let ch = &clip.channels[i];
+                    out.locals[ch.node].scale = sample_vec3_fast(ch, span_of(ch));
+                }
+                for &i in &g.weights {
+                    let ch = &clip.channels[i];
+                    sample_channel_in(ch, span_of(ch), &mut out.morph_weights[ch.node]);
+                }
+            }
+            self.screw(clip, t);
+            return Ok(());
+        }
         for (i, ch) in clip.channels.iter().enumerate() {
             let rigid = matches!(ch.property, Property::Translation | Property::Rotation);
             if rigid && !spec {
@@ -704,6 +866,14 @@ impl SampleJob<'_> {
                 }
             }
         }
+        self.screw(clip, t);
+        Ok(())
+    }
+
+    /// [`InterpMode::Screw`]: the rigid part of every node with translation or rotation
+    /// channels, as one screw motion between the merged keys (nothing in Spec mode).
+    fn screw(&mut self, clip: &crate::scene::Clip, t: f32) {
+        let out = &mut *self.output;
         if self.interp == InterpMode::Screw {
             for track in &self.bindings.rigid_tracks {
                 let rest = self.rig.nodes[track.node].rest;
@@ -715,7 +885,6 @@ impl SampleJob<'_> {
                 local.translation = tr;
             }
         }
-        Ok(())
     }
 }
 
@@ -1013,6 +1182,144 @@ mod tests {
                         "t={t}"
                     );
                 }
+            }
+        }
+    }
+
+    /// Samples every channel one by one in clip order with the public per-channel
+    /// functions, onto the rest pose: the pose the key-grid plan must reproduce.
+    fn channel_by_channel(rig: &Rig, clip: usize, t: f32) -> LocalPose {
+        let mut pose = LocalPose::rest(rig);
+        let data = &rig.clips[clip];
+        let t = map_time(data.start, data.end, t, PlayMode::Loop);
+        for ch in &data.channels {
+            pose.animated[ch.node] = true;
+            let local = &mut pose.locals[ch.node];
+            match ch.property {
+                Property::Translation => local.translation = sample_vec3(ch, t),
+                Property::Rotation => local.rotation = sample_rotation(ch, t),
+                Property::Scale => local.scale = sample_vec3(ch, t),
+                Property::Weights => sample_channel(ch, t, &mut pose.morph_weights[ch.node]),
+            }
+        }
+        pose
+    }
+
+    #[test]
+    fn key_grid_plan_equals_channel_by_channel_sampling() {
+        use crate::anim::test_rigs::chain_with_morph;
+        let mut rig = chain_with_morph(4);
+        let grid = [0.0, 0.25, 0.5, 1.0];
+        let other = [0.0, 0.4, 1.0];
+        let rot = |a: f32, axis: Vec3| {
+            let q = Quat::from_axis_angle(axis, a);
+            [q.x, q.y, q.z, q.w]
+        };
+        let rotations = |axis: Vec3, n: usize| -> Vec<f32> {
+            (0..n).flat_map(|k| rot(0.9 * k as f32, axis)).collect()
+        };
+        let ramp =
+            |n: usize, c: usize| -> Vec<f32> { (0..n * c).map(|i| 0.1 * i as f32 - 0.3).collect() };
+        let mut weights = channel(
+            1,
+            Property::Weights,
+            Interpolation::Linear,
+            &grid,
+            &ramp(4, 2),
+        );
+        weights.components = 2;
+        let channels = vec![
+            channel(
+                1,
+                Property::Rotation,
+                Interpolation::Linear,
+                &grid,
+                &rotations(Vec3::Z, 4),
+            ),
+            channel(
+                2,
+                Property::Rotation,
+                Interpolation::Step,
+                &grid,
+                &rotations(Vec3::X, 4),
+            ),
+            channel(
+                3,
+                Property::Translation,
+                Interpolation::Linear,
+                &other,
+                &ramp(3, 3),
+            ),
+            // Overridden by the later channel of node 2's rotation below.
+            channel(
+                2,
+                Property::Rotation,
+                Interpolation::Linear,
+                &grid,
+                &rotations(Vec3::Y, 4),
+            ),
+            channel(
+                1,
+                Property::Scale,
+                Interpolation::Linear,
+                &other,
+                &ramp(3, 3),
+            ),
+            channel(
+                4,
+                Property::Translation,
+                Interpolation::CubicSpline,
+                &grid,
+                &ramp(4, 9),
+            ),
+            channel(
+                3,
+                Property::Rotation,
+                Interpolation::Linear,
+                &other,
+                &rotations(Vec3::X, 3),
+            ),
+            weights,
+            // The last of node 2's rotations: this one wins.
+            channel(
+                2,
+                Property::Rotation,
+                Interpolation::Linear,
+                &other,
+                &rotations(Vec3::Y, 3),
+            ),
+        ];
+        rig.clips.push(clip(channels));
+        let index = rig.clips.len() - 1;
+        let bindings = ClipBindings::new(&rig, index).unwrap();
+        assert_eq!(bindings.plan.groups.len(), 2, "{:?}", bindings.plan);
+        let mut cursors = KeyCursors::default();
+        let mut with_cursors = LocalPose::rest(&rig);
+        let mut searched = LocalPose::rest(&rig);
+        // Forward in small steps (across loop wraps), then backward, then seeks.
+        let mut times: Vec<f32> = (0..300).map(|i| i as f32 * 0.013).collect();
+        times.extend((0..100).rev().map(|i| i as f32 * 0.02));
+        times.extend([0.25, 0.5, 1.0, 0.0, -0.7, 5.25, 0.4]);
+        for &t in &times {
+            let expected = channel_by_channel(&rig, index, t);
+            for (pose, cursors) in [
+                (&mut with_cursors, Some(&mut cursors)),
+                (&mut searched, None),
+            ] {
+                let mut job = SampleJob {
+                    rig: &rig,
+                    bindings: &bindings,
+                    time: t,
+                    play: PlayMode::Loop,
+                    interp: InterpMode::Spec,
+                    output: pose,
+                };
+                match cursors {
+                    Some(c) => job.run_with_cursors(c).unwrap(),
+                    None => job.run().unwrap(),
+                }
+                // Bit for bit (`Trs` compares f32 with ==; the values are finite).
+                assert_eq!(*pose, expected, "t={t}");
             }
         }
     }
