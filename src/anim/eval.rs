@@ -281,6 +281,7 @@ impl Evaluator {
             .morph_weights
             .iter_mut()
             .zip(&self.blended.morph_weights)
+            .filter(|(out, _)| !out.is_empty())
         {
             out.copy_from_slice(src);
         }

@@ -56,6 +56,7 @@ impl PaletteEntry {
     /// to: the tolerance keeps the stretch within half the snap distance, so every joint
     /// the short cut takes would have snapped). Its rotation differs from the f64 polar
     /// factor by f32 rounding only (at most 3.2e-7 rad measured).
+    #[inline]
     #[must_use]
     pub fn from_matrix(m: Mat4) -> Self {
         let m3 = Mat3::from_mat4(m);
@@ -67,6 +68,30 @@ impl PaletteEntry {
                 scale_shear: Mat3::IDENTITY,
             };
         }
+        Self::from_matrix_polar(m)
+    }
+
+    /// `*self = PaletteEntry::from_matrix(m)`, writing a rigid joint's fields in place
+    /// (no copy of a whole entry through a temporary).
+    #[inline]
+    fn set_from_matrix(&mut self, m: Mat4) {
+        let m3 = Mat3::from_mat4(m);
+        if is_rigid(m3) {
+            self.matrix = m;
+            self.rigid =
+                DualQuat::from_rotation_translation(Quat::from_mat3(&m3), m.w_axis.truncate());
+            self.scale_shear = Mat3::IDENTITY;
+        } else {
+            *self = Self::from_matrix_polar(m);
+        }
+    }
+
+    /// [`PaletteEntry::from_matrix`] for a joint that is not rigid: the polar split (kept
+    /// out of line so the rigid short cut inlines into the palette loop).
+    #[inline(never)]
+    fn from_matrix_polar(m: Mat4) -> Self {
+        let m3 = Mat3::from_mat4(m);
+        let translation = m.w_axis.truncate();
         let rotation = polar_rotation(m3);
         let mut scale_shear = Mat3::from_quat(rotation).transpose() * m3;
         if scale_shear.abs_diff_eq(Mat3::IDENTITY, 1e-6) {
@@ -266,7 +291,7 @@ impl PaletteJob<'_> {
             for ((entry, &joint), ibm) in
                 palette.iter_mut().zip(&skin.joints).zip(&skin.inverse_bind)
             {
-                *entry = PaletteEntry::from_matrix(self.world[joint] * *ibm);
+                entry.set_from_matrix(self.world[joint] * *ibm);
             }
         }
         Ok(())

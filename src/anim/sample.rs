@@ -288,6 +288,7 @@ fn slerp_weights(x: f32, u: f32) -> (f32, f32) {
 /// half holding `u` is interpolated at `2u` or `2u − 1`; `a + b` cannot vanish since
 /// `a · b ≥ 0`. Measured against an f64 slerp in
 /// `linear_rotation_is_slerp_accurate_against_f64`.
+#[inline]
 #[must_use]
 pub(crate) fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
     let mut x = a.dot(b);
