@@ -1,13 +1,15 @@
 //! Clip sampling as the glTF 2.0 specification defines it, plus the screw (ScLERP) variant.
 //!
 //! ```text
-//!  ClipBindings::new(rig, clip)   once per clip: validates channels, groups them by node
+//!  ClipBindings::new(rig, clip)   once per clip: validates channels, groups them by key
+//!                                 grid and property, and by node (for Screw)
 //!           │
 //!  SampleJob { rig, bindings, time, play, interp, output }.run()   per frame, no allocation
 //!           │   (.run_with_cursors(&mut KeyCursors): same pose, keys found in O(1) on playback)
 //!           │   1. map time into [start, end] (PlayMode)
 //!           │   2. reset output to the rest pose
-//!           │   3. apply each channel (InterpMode::Spec) or ScLERP rigid parts (Screw)
+//!           │   3. per key grid: find the keys once, apply its channels property by
+//!           │      property (InterpMode::Spec), or ScLERP rigid parts (Screw)
 //!           ▼
 //!      LocalPose (locals, morph weights, animated flags)
 //! ```
@@ -368,7 +370,8 @@ fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
 
 /// Per-channel keyframe cursors of one clip, owned by whoever plays it (an
 /// [`Evaluator`](crate::anim::Evaluator) keeps one per clip): the keyframe interval each
-/// channel was found in last time. With them, [`SampleJob::run_with_cursors`] finds the
+/// channel was found in last time (channels sharing a key grid share the cursor of the
+/// grid's first channel). With them, [`SampleJob::run_with_cursors`] finds the
 /// keys of forward playback in O(1) per channel and searches only after a seek or a loop
 /// wrap. Cursors change the cost, never the result: the keyframe interval of a time is
 /// unique, so a pose sampled with cursors (in any state) is bit for bit the stateless one.
