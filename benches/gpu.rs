@@ -17,14 +17,14 @@
 //!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
 //!   between its cut and the one before.
 //!
-//! - **Sequences** (`sequence_8/fox/<case>`): 8 Fox frames at staggered times through the
-//!   frame pipeline, 512 × 512, ssaa 2, as `rigblend render --frames` renders them: on the
-//!   CPU, on the GPU frame by frame with the textures uploaded every frame (the renderer
-//!   before residency) and kept resident, and as one pipelined
-//!   `FramePipeline::render_sequence` (resident, frame k + 1 submitted before frame k is
-//!   read back). `sequence_8_interleaved/<case>` runs the same four interleaved (every
-//!   sample runs each once, in a rotating order) and prints their medians and the median
-//!   per-round ratios to the uploading frames, at 512 × 512 ssaa 2 and 128 × 128 ssaa 1.
+//! - **Sequences** (`sequence_8_interleaved/<size>`): 8 Fox frames at staggered times through
+//!   the frame pipeline, as `rigblend render --frames` renders them: on the CPU, on the GPU
+//!   frame by frame with the textures uploaded every frame (the renderer before residency)
+//!   and kept resident, and as one pipelined `FramePipeline::render_sequence` (resident,
+//!   frame k + 1 submitted before frame k is read back). Every sample runs each of the four
+//!   once, in a rotating order; the group prints their medians and the median per-round
+//!   ratios to the uploading frames, at 512 × 512 ssaa 2 (`fox`) and 128 × 128 ssaa 1
+//!   (`fox_128_ssaa1`).
 //! - **Frame parts** (`frame_parts/fox/<case>`): a Fox frame cut after its clear pass (so
 //!   what remains is staging, uploads, submission, the wait and the readback) with textures
 //!   uploaded and resident, and without the readback: the differences give the texture
@@ -923,56 +923,14 @@ fn sequences(c: &mut Criterion) {
     let bounds = cpu
         .clip_bounds(&PoseRequest::new(&clips, 0.0), &times, &[method])
         .expect("bounds");
-    let camera = CameraSource::framed(
-        &bounds,
-        &Framing::default(),
-        settings.width,
-        settings.height,
-    )
-    .expect("camera");
-    let frame = |k: usize| SequenceFrame {
-        request: PoseRequest::new(&clips, times[k]),
-        method,
-        camera: &camera,
-    };
-    let by_frame = |pipeline: &mut FramePipeline, out: &mut RenderOutput| {
-        for k in 0..times.len() {
-            let f = frame(k);
-            pipeline
-                .render(&f.request, f.method, f.camera, &settings, out)
-                .expect("frame");
-            black_box(&out.rgba8);
-        }
-    };
     let mut gpu = FramePipeline::gpu(&rig, &ctx).expect("GPU pipeline");
     let mut out = RenderOutput::default();
-    let mut group = c.benchmark_group("sequence_8/fox");
-    group.sample_size(10);
-    group.bench_function("cpu_frames", |b| b.iter(|| by_frame(&mut cpu, &mut out)));
-    group.bench_function("gpu_frames_uploading", |b| {
-        gpu.set_gpu_resident(false);
-        b.iter(|| by_frame(&mut gpu, &mut out));
-    });
-    group.bench_function("gpu_frames_resident", |b| {
-        gpu.set_gpu_resident(true);
-        b.iter(|| by_frame(&mut gpu, &mut out));
-    });
-    group.bench_function("gpu_sequence", |b| {
-        gpu.set_gpu_resident(true);
-        b.iter(|| {
-            gpu.render_sequence(times.len(), &settings, frame, &mut out, |_, out| {
-                black_box(&out.rgba8);
-                Ok::<(), std::convert::Infallible>(())
-            })
-            .expect("sequence");
-        });
-    });
-    group.finish();
 
-    // The same four, interleaved: each sample runs all of them once, in an order that
+    // The four cases interleaved: each sample runs all of them once, in an order that
     // rotates from sample to sample, so that load from other processes falls on all four
-    // alike; the medians and their ratios are printed after the group. At 512 × 512 ssaa 2
-    // and at 128 × 128 ssaa 1, where a frame's fixed costs weigh more.
+    // alike (timed one after another, they differed by less than the load moved them);
+    // the medians and their ratios are printed after the group. At 512 × 512 ssaa 2 and at
+    // 128 × 128 ssaa 1, where a frame's fixed costs weigh more.
     for small in [false, true] {
         let s = if small {
             FrameSettings {
