@@ -105,7 +105,7 @@ use super::{
 use crate::gpu::{GpuContext, GpuError};
 use crate::scene::{AlphaMode, Filter, MinFilter, TextureRef, UvTransform, Wrap};
 
-use super::shade::{self, Sampler, MAX_LAYERS};
+use super::shade::{Sampler, MAX_LAYERS};
 
 /// Bytes of one vertex in the GPU skinner's layout (`SkinnedVertex`).
 pub const SKINNED_VERTEX_BYTES: u64 = 32;
@@ -1452,14 +1452,6 @@ impl GpuRenderer {
             viewer: view.viewer_direction().extend(0.0).to_array(),
             background,
             background_linear,
-            pbr_constants: [
-                shade::INV_PI,
-                shade::PBR_KEY,
-                shade::PBR_FILL,
-                shade::DIELECTRIC_F0,
-            ],
-            pbr_sky: shade::PBR_SKY.extend(0.0).to_array(),
-            pbr_ground: shade::PBR_GROUND.extend(0.0).to_array(),
             sample_width,
             sample_height,
             width: settings.width,
@@ -1485,6 +1477,7 @@ impl GpuRenderer {
             bins_x,
             bins_y,
             bin_capacity,
+            ..FrameUniform::with_pbr_rig()
         };
         // Tiles of the whole sample grid, enough for any triangle's box: at most
         // (16384 / RASTER_TILE)^2, within the z limit of a dispatch (a test checks it).

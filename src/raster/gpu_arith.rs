@@ -315,15 +315,7 @@ fn gpu_results() -> Option<ProbeRun> {
     let frame = wgsl::FrameUniform {
         light1: lights[0].extend(0.0).to_array(),
         light2: lights[1].extend(0.0).to_array(),
-        pbr_constants: [
-            shade::INV_PI,
-            shade::PBR_KEY,
-            shade::PBR_FILL,
-            shade::DIELECTRIC_F0,
-        ],
-        pbr_sky: shade::PBR_SKY.extend(0.0).to_array(),
-        pbr_ground: shade::PBR_GROUND.extend(0.0).to_array(),
-        ..Default::default()
+        ..wgsl::FrameUniform::with_pbr_rig()
     };
     let frame_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("probe frame"),

@@ -243,6 +243,25 @@ wgsl_struct! {
     }
 }
 
+impl FrameUniform {
+    /// A frame uniform carrying the PBR rule's numbers (`pbr_constants`, `pbr_sky`,
+    /// `pbr_ground`) and zeros elsewhere: every frame and the arithmetic probes start from
+    /// it, so the numbers are written down once.
+    pub(crate) fn with_pbr_rig() -> Self {
+        Self {
+            pbr_constants: [
+                super::shade::INV_PI,
+                super::shade::PBR_KEY,
+                super::shade::PBR_FILL,
+                super::shade::DIELECTRIC_F0,
+            ],
+            pbr_sky: super::shade::PBR_SKY.extend(0.0).to_array(),
+            pbr_ground: super::shade::PBR_GROUND.extend(0.0).to_array(),
+            ..Self::default()
+        }
+    }
+}
+
 wgsl_struct! {
     /// One draw item's metadata (WGSL `Item`).
     struct ItemUniform as Item {
