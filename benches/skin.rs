@@ -5,7 +5,10 @@
 //! - `4_inf_pos`: 4 influences, positions only;
 //! - `8_inf_pos_nrm`: 8 influences, positions + normals;
 //!
-//! each on one thread (`SkinJob::run`) and on all cores (`SkinJob::run_parallel`).
+//! each on one thread (`SkinJob::run`) and on all cores (`SkinJob::run_parallel`), with the
+//! influences given raw (`Deform::Skinned`, ids `lbs`/`dqs`: each job prepares them block by
+//! block) and prepared once beforehand (`Deform::Prepared` with a `PreparedInfluences`, ids
+//! `lbs_prepared`/`dqs_prepared`: what `ScenePoser` runs every frame).
 //! Criterion reports time per iteration; vertices per second is 100 000 / that time, and the
 //! DQS/LBS ratio compares the two in the same run. The kernel width is the widest the CPU
 //! runs (printed first); `RIGBLEND_SKIN_SIMD=scalar` (or `4`) runs the same cases on the
@@ -16,7 +19,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
-use rigblend::skin::{Deform, KernelWidth, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, KernelWidth, PreparedInfluences, SkinJob, SkinningMethod};
 
 mod support;
 
@@ -36,7 +39,13 @@ fn skinning(c: &mut Criterion) {
         ("8_inf_pos_nrm", &mesh8, true),
     ];
     for (case, mesh, with_normals) in cases {
-        for (name, method) in [("lbs", SkinningMethod::Lbs), ("dqs", SkinningMethod::Dqs)] {
+        let prepared = PreparedInfluences::new(mesh.influences.clone()).expect("valid influences");
+        for (name, method, prepared) in [
+            ("lbs", SkinningMethod::Lbs, None),
+            ("dqs", SkinningMethod::Dqs, None),
+            ("lbs_prepared", SkinningMethod::Lbs, Some(&prepared)),
+            ("dqs_prepared", SkinningMethod::Dqs, Some(&prepared)),
+        ] {
             for parallel in [false, true] {
                 let threads = if parallel { "all_cores" } else { "one_thread" };
                 let id = BenchmarkId::new(name, format!("{case}/{threads}"));
@@ -49,10 +58,17 @@ fn skinning(c: &mut Criterion) {
                             normals: with_normals.then_some(&mesh.normals[..]),
                             targets: &[],
                             morph_weights: &[],
-                            deform: Deform::Skinned {
-                                influences: &mesh.influences,
-                                palette: &mesh.palette,
-                                method,
+                            deform: match prepared {
+                                None => Deform::Skinned {
+                                    influences: &mesh.influences,
+                                    palette: &mesh.palette,
+                                    method,
+                                },
+                                Some(influences) => Deform::Prepared {
+                                    influences,
+                                    palette: &mesh.palette,
+                                    method,
+                                },
                             },
                             out_positions: &mut out_positions,
                             out_normals: with_normals.then_some(&mut out_normals[..]),

@@ -10,7 +10,7 @@ use rigblend::math::DualQuat;
 use rigblend::scene::{
     Influences, Mesh, MorphTarget, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
-use rigblend::skin::{Deform, ScenePoser, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, ScenePoser, SkinError, SkinJob, SkinningMethod};
 
 /// A palette entry for `T · R · S` built from its known factors (not by decomposition), so
 /// the tests do not depend on the animation module's polar split.
@@ -536,6 +536,45 @@ fn scene_poser_reuses_its_buffers() {
     let again: Vec<*const Vec3> = second.iter().map(|p| p.positions.as_ptr()).collect();
     assert_eq!(first, again, "positions buffers were reallocated");
     assert!((second[1].positions[0] - Vec3::new(0.5, 1.0, 2.0)).length() < 1e-6);
+}
+
+#[test]
+fn scene_poser_follows_edits_to_the_influences_and_reports_bad_ones() {
+    // The poser keeps prepared influences per primitive: an edit to the rig's influences
+    // between frames must be what the next frame skins, and a joint the edit puts outside
+    // the palette the typed error.
+    let (mut rig, frame) = scene_rig();
+    let mut poser = ScenePoser::new(&rig);
+    for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+        let before = poser.pose(&rig, &frame, method).unwrap()[1].positions[0];
+        assert!((before - Vec3::new(0.0, 1.0, 3.0)).length() < 1e-6);
+        let influences = rig.meshes[1].primitives[0].influences.as_mut().unwrap();
+        influences.weights[0] = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let after = poser.pose(&rig, &frame, method).unwrap()[1].positions[0];
+        assert_eq!(after, Vec3::new(0.0, 1.0, 4.0), "{method:?}: edit applied");
+        // The same result as a fresh poser's.
+        let fresh = ScenePoser::new(&rig).pose(&rig, &frame, method).unwrap()[1].clone();
+        assert_eq!(poser.posed()[1], fresh, "{method:?}");
+        let influences = rig.meshes[1].primitives[0].influences.as_mut().unwrap();
+        influences.joints[2][1] = 2;
+        let err = poser.pose(&rig, &frame, method).unwrap_err();
+        let SkinError::InPrimitive { error, .. } = err else {
+            panic!("{method:?}: {err:?}");
+        };
+        assert_eq!(
+            *error,
+            SkinError::JointOutOfPalette {
+                vertex: 2,
+                slot: 1,
+                joint: 2,
+                palette_len: 2
+            }
+        );
+        // Put back for the next method.
+        let influences = rig.meshes[1].primitives[0].influences.as_mut().unwrap();
+        influences.joints[2][1] = 1;
+        influences.weights[0] = influences.weights[2];
+    }
 }
 
 #[test]

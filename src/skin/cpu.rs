@@ -5,6 +5,7 @@
 
 use glam::{Mat3, Mat4, Vec3, Vec4};
 
+use super::prepared::PreparedInfluences;
 use super::simd::{self, KernelWidth};
 use super::{Attribute, SkinError, SkinningMethod};
 use crate::anim::PaletteEntry;
@@ -22,9 +23,48 @@ pub enum Deform<'a> {
         /// LBS or two-phase DQS.
         method: SkinningMethod,
     },
+    /// Skinned by influences prepared once for the primitive ([`PreparedInfluences`]): the
+    /// same results bit for bit as [`Deform::Skinned`] with its
+    /// [`source`](PreparedInfluences::source), without the per-vertex weight totals, pivots
+    /// and joint checks each job of raw influences makes.
+    Prepared {
+        /// The prepared influences (they own the influences they were built from).
+        influences: &'a PreparedInfluences,
+        /// The skin's palette, indexed by the influences' joint indices.
+        palette: &'a [PaletteEntry],
+        /// LBS or two-phase DQS.
+        method: SkinningMethod,
+    },
     /// Moved rigidly (or affinely) by one matrix: unskinned meshes use their node's world
     /// matrix. Same formulas as LBS with one influence of weight 1.
     Matrix(Mat4),
+}
+
+/// A [`Deform`] as the scalar kernel reads it: [`Deform::Prepared`] by the influences it
+/// was prepared from.
+#[derive(Clone, Copy)]
+pub(super) enum Resolved<'a> {
+    Skinned(&'a Influences, &'a [PaletteEntry], SkinningMethod),
+    Matrix(Mat4),
+}
+
+impl<'a> Deform<'a> {
+    /// This deformation as the scalar kernel reads it.
+    pub(super) fn resolve(&self) -> Resolved<'a> {
+        match *self {
+            Deform::Skinned {
+                influences,
+                palette,
+                method,
+            } => Resolved::Skinned(influences, palette, method),
+            Deform::Prepared {
+                influences,
+                palette,
+                method,
+            } => Resolved::Skinned(influences.source(), palette, method),
+            Deform::Matrix(m) => Resolved::Matrix(m),
+        }
+    }
 }
 
 /// Morphs and skins one primitive into caller-owned output slices (no allocation).
@@ -65,7 +105,9 @@ impl<'a> SkinJob<'a> {
     /// - one morph weight per target, and each target's position and normal deltas (where
     ///   present) have one per vertex;
     /// - influences: at most 8 slots, joint and weight arrays with one entry per vertex, and
-    ///   every slot with a nonzero weight names a joint inside the palette.
+    ///   every slot with a nonzero weight names a joint inside the palette (for
+    ///   [`Deform::Prepared`], one comparison of the largest such joint; the influences'
+    ///   own rules were checked when they were prepared).
     pub fn validate(&self) -> Result<(), SkinError> {
         let n = self.positions.len();
         SkinError::check_length("output", Attribute::Positions, n, self.out_positions.len())?;
@@ -120,13 +162,18 @@ impl<'a> SkinJob<'a> {
                 }
             }
         }
-        if let Deform::Skinned {
-            influences,
-            palette,
-            ..
-        } = self.deform
-        {
-            validate_influences(influences, palette.len(), n)?;
+        match self.deform {
+            Deform::Skinned {
+                influences,
+                palette,
+                ..
+            } => validate_influences(influences, palette.len(), n)?,
+            Deform::Prepared {
+                influences,
+                palette,
+                ..
+            } => influences.check(palette.len(), n)?,
+            Deform::Matrix(_) => {}
         }
         Ok(())
     }
@@ -231,16 +278,12 @@ impl JobInputs<'_> {
                 self.morph_weights,
                 v,
             );
-            let (p, nrm) = match self.deform {
-                Deform::Matrix(m) => {
+            let (p, nrm) = match self.deform.resolve() {
+                Resolved::Matrix(m) => {
                     let blend = AffineBlend::single(&m);
                     (blend.apply_point(p), blend.apply_normal(nrm))
                 }
-                Deform::Skinned {
-                    influences,
-                    palette,
-                    method,
-                } => {
+                Resolved::Skinned(influences, palette, method) => {
                     let weights = &influences.weights[v];
                     let joints = &influences.joints[v];
                     skin_vertex(
@@ -272,13 +315,9 @@ impl JobInputs<'_> {
         for (i, out_t) in out.iter_mut().enumerate() {
             let v = start + i;
             let t = morph_tangent(tangents, self.targets, self.morph_weights, v);
-            let moved = match self.deform {
-                Deform::Matrix(m) => normalize_or_zero(AffineBlend::single(&m).apply_linear(t)),
-                Deform::Skinned {
-                    influences,
-                    palette,
-                    method,
-                } => skin_tangent(
+            let moved = match self.deform.resolve() {
+                Resolved::Matrix(m) => normalize_or_zero(AffineBlend::single(&m).apply_linear(t)),
+                Resolved::Skinned(influences, palette, method) => skin_tangent(
                     &influences.joints[v][..influences.count],
                     &influences.weights[v][..influences.count],
                     palette,

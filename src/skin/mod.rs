@@ -37,9 +37,19 @@
 //!   their node's transform, as glTF requires.
 
 //!
-//! Files: `cpu.rs` is the written-out kernel and the CPU job ([`SkinJob`]), `simd.rs` the
-//! same kernel on 4 or 8 vertices at once (vertical SIMD, bit for bit the scalar kernel's
-//! results; [`KernelWidth`] says which width runs), `poser.rs`
+//! - **Prepared influences** ([`PreparedInfluences`]): what depends on the weights alone
+//!   (normalised weights, skipped slots, the DQS pivot, whether a vertex is skinned, the
+//!   largest joint named) is computed once per primitive by the scalar kernel's operations,
+//!   and a [`Deform::Prepared`] job only compares the largest joint with the palette's
+//!   length. A prepared form owns the influences it was built from, so it cannot go stale
+//!   under a job; [`ScenePoser`] keeps one per primitive, built at first use and rebuilt
+//!   when the rig's influences no longer equal it bit for bit. [`Deform::Skinned`] (raw
+//!   influences) gives the same bits, preparing as it goes.
+//!
+//! Files: `cpu.rs` is the written-out kernel and the CPU job ([`SkinJob`]), `prepared.rs`
+//! the prepared influences, `simd.rs` the same kernel with SIMD (LBS one vertex at a time in
+//! registers, DQS on 4 or 8 vertices at once; bit for bit the scalar kernel's results;
+//! [`KernelWidth`] says which width runs), `poser.rs`
 //! poses a whole scene ([`ScenePoser`]), `gpu.rs` is the GPU skinner (`GpuSkinner`, feature
 //! `gpu`) that runs `shaders/skin/skin.wgsl`, the same formulas in the same order.
 
@@ -48,6 +58,7 @@ mod error;
 #[cfg(feature = "gpu")]
 mod gpu;
 mod poser;
+mod prepared;
 mod simd;
 
 #[cfg(feature = "gpu")]
@@ -57,6 +68,7 @@ pub use error::{Attribute, SkinError, MAX_MORPH_TARGETS};
 #[cfg(feature = "gpu")]
 pub use gpu::{GpuSkinner, SkinnedVertex};
 pub use poser::{PosedPrimitive, ScenePoser};
+pub use prepared::PreparedInfluences;
 pub use simd::KernelWidth;
 
 /// How joint transforms are blended per vertex.

@@ -3,9 +3,9 @@
 use glam::{Vec3, Vec4};
 
 use super::cpu::{Deform, SkinJob};
-use super::{SkinError, SkinningMethod};
+use super::{PreparedInfluences, SkinError, SkinningMethod};
 use crate::anim::FramePose;
-use crate::scene::{Instance, Rig, SceneError};
+use crate::scene::{Influences, Instance, Rig, SceneError};
 
 /// One posed primitive: world-space positions/normals after morph + skinning (or the node's
 /// world matrix for unskinned meshes), and for an `EXT_mesh_gpu_instancing` copy its
@@ -45,12 +45,19 @@ pub struct PosedPrimitive {
 /// An `EXT_mesh_gpu_instancing` copy of a skinned primitive is not skinned again: the
 /// primitive is skinned once (at its copy 0) into a scratch buffer, and every copy is that
 /// result moved by its [`Instance::copy_matrix`].
+///
+/// Each skinned primitive's influences are prepared once ([`PreparedInfluences`]), at the
+/// first frame that skins it, and kept: later frames compare them with the rig's
+/// influences bit for bit and prepare them again only when they differ (a caller edited
+/// them), so a frame always skins the rig's current influences.
 #[derive(Debug)]
 pub struct ScenePoser {
     instances: Result<Vec<Instance>, SceneError>,
     posed: Vec<PosedPrimitive>,
     /// The skinned primitive that instanced copies are moved from.
     base: PosedPrimitive,
+    /// Prepared influences per mesh, per primitive, built at first use.
+    prepared: Vec<Vec<Option<PreparedInfluences>>>,
 }
 
 impl ScenePoser {
@@ -63,6 +70,7 @@ impl ScenePoser {
             instances: rig.instances(),
             posed: Vec::new(),
             base: PosedPrimitive::default(),
+            prepared: Vec::new(),
         }
     }
 
@@ -102,7 +110,13 @@ impl ScenePoser {
             .resize_with(instances.len(), PosedPrimitive::default);
         for (instance, out) in instances.iter().zip(&mut self.posed) {
             instance.check(rig)?;
-            pose_instance(rig, frame, method, instance, out, &mut self.base).map_err(|e| {
+            let poser = Posing {
+                rig,
+                frame,
+                method,
+                prepared: &mut self.prepared,
+            };
+            pose_instance(poser, instance, out, &mut self.base).map_err(|e| {
                 SkinError::InPrimitive {
                     node: instance.node,
                     mesh: instance.mesh,
@@ -115,18 +129,25 @@ impl ScenePoser {
     }
 }
 
+/// What posing one instance reads, and the poser's prepared influences.
+struct Posing<'p> {
+    rig: &'p Rig,
+    frame: &'p FramePose,
+    method: SkinningMethod,
+    prepared: &'p mut Vec<Vec<Option<PreparedInfluences>>>,
+}
+
 /// Poses one instance into `out`: a skinned copy from `base` (skinned into it first at
 /// copy 0), anything else from the rig's primitive.
 fn pose_instance(
-    rig: &Rig,
-    frame: &FramePose,
-    method: SkinningMethod,
+    posing: Posing<'_>,
     instance: &Instance,
     out: &mut PosedPrimitive,
     base: &mut PosedPrimitive,
 ) -> Result<(), SkinError> {
+    let frame = posing.frame;
     let Some(copy) = instance.copy_matrix(&frame.world) else {
-        return pose_primitive(rig, frame, method, instance, out);
+        return pose_primitive(posing, instance, out);
     };
     if frame.world.len() <= instance.node {
         return Err(SkinError::NodeOutOfFrame {
@@ -135,7 +156,7 @@ fn pose_instance(
         });
     }
     if instance.copy.is_some_and(|(k, _)| k == 0) {
-        pose_primitive(rig, frame, method, instance, base)?;
+        pose_primitive(posing, instance, base)?;
     }
     out.node = instance.node;
     out.mesh = instance.mesh;
@@ -179,13 +200,39 @@ fn resize_outputs(vertex_count: usize, normals: bool, tangents: bool, out: &mut 
     }
 }
 
+/// The prepared form of `influences` kept for `(mesh, primitive)`, prepared now when there
+/// is none or it was prepared from other influences.
+fn prepared_for<'p>(
+    prepared: &'p mut Vec<Vec<Option<PreparedInfluences>>>,
+    mesh: usize,
+    primitive: usize,
+    influences: &Influences,
+) -> Result<&'p PreparedInfluences, SkinError> {
+    if prepared.len() <= mesh {
+        prepared.resize_with(mesh + 1, Vec::new);
+    }
+    let slots = &mut prepared[mesh];
+    if slots.len() <= primitive {
+        slots.resize_with(primitive + 1, || None);
+    }
+    let slot = &mut slots[primitive];
+    if !slot.as_ref().is_some_and(|p| p.is_built_from(influences)) {
+        *slot = Some(PreparedInfluences::new(influences.clone())?);
+    }
+    Ok(slot.as_ref().expect("just prepared"))
+}
+
 fn pose_primitive(
-    rig: &Rig,
-    frame: &FramePose,
-    method: SkinningMethod,
+    posing: Posing<'_>,
     instance: &Instance,
     out: &mut PosedPrimitive,
 ) -> Result<(), SkinError> {
+    let Posing {
+        rig,
+        frame,
+        method,
+        prepared,
+    } = posing;
     let node = instance.node;
     let prim = &rig.meshes[instance.mesh].primitives[instance.primitive];
     let world = *frame.world.get(node).ok_or(SkinError::NodeOutOfFrame {
@@ -200,8 +247,8 @@ fn pose_primitive(
                 skin,
                 palettes: frame.palettes.len(),
             })?;
-            Deform::Skinned {
-                influences,
+            Deform::Prepared {
+                influences: prepared_for(prepared, instance.mesh, instance.primitive, influences)?,
                 palette,
                 method,
             }

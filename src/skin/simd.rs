@@ -1,24 +1,40 @@
-//! Vertical SIMD skinning kernels: `N` vertices at once, one vertex per lane.
+//! SIMD skinning kernels, bit for bit the scalar kernel (`skin_vertex` in `cpu.rs`) and
+//! `shaders/skin/skin.wgsl`.
 //!
-//! Every lane performs exactly the f32 operations of the scalar kernel
-//! (`skin_vertex` in `cpu.rs`) and of `shaders/skin/skin.wgsl`, in the same order. A kernel
-//! call has two stages:
+//! Both read the influences **prepared** ([`PreparedInfluences`], `prepared.rs`): per
+//! vertex the normalised weights `w · (1 / total)` (NaN in skipped zero-weight slots), the
+//! DQS pivot joint and a validity mask, computed by the scalar kernel's operations once per
+//! primitive; a job with raw influences prepares them per vertex (LBS) or per block (DQS)
+//! on the stack with the same function (`prepare_vertex`). So no kernel sums weights,
+//! searches a pivot or checks a joint index per frame.
 //!
-//! 1. **Blend, per lane**: each lane's influence loop is the scalar kernel's (total, pivot,
-//!    skipped zero weights, sign alignment), with palette columns and quaternions added four
-//!    components at a time through glam's `Vec4` (one IEEE operation per component, so the
-//!    same numbers as the scalar `Vec3` sums). Gathering every influence's palette entries
-//!    into lanes cost more than it saved; the blended result is moved into lanes once.
-//! 2. **Everything after the blend, on all lanes at once**: phase one of DQS, normalising
-//!    the blended dual quaternion, rotating, the cofactor normal, normalising the outputs.
-//!    The lanes are plain `[f32; N]` arrays whose element-wise `+ − × ÷ √` are IEEE-754
-//!    operations with one rounding each (Rust never contracts `a * b + c` into a fused
-//!    multiply-add), and every branch of the scalar kernel becomes a per-lane select between
-//!    both sides.
+//! - **LBS** runs one vertex at a time with everything in registers (`lbs_vertex`): the
+//!   four blended palette columns as `Vec4` sums, then the position `c₀x + c₁y + c₂z + c₃`
+//!   and the cofactor normal on `Vec3A` (glam's `Vec3A::cross` forms each component with
+//!   the products and subtraction of `Vec3::cross`). Each component is the scalar kernel's
+//!   IEEE operations in its order, so the bits are the same, and no value moves between
+//!   lanes. This replaced an 8-lane LBS kernel whose per-lane stores into lane arrays, read
+//!   back as vectors, stalled on store forwarding (see the README's Performance section).
+//! - **DQS** runs `N` vertices at once, one per lane, in two stages:
+//!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
+//!      slots, sign alignment to the pivot), with palette columns and quaternions added
+//!      four components at a time through glam's `Vec4` (one IEEE operation per component,
+//!      so the same numbers as the scalar `Vec3` sums); the blended result is moved into
+//!      lanes once.
+//!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
+//!      the blended dual quaternion, rotating, the cofactor normal, normalising the
+//!      outputs. The lanes are plain `[f32; N]` arrays whose element-wise `+ − × ÷ √` are
+//!      IEEE-754 operations with one rounding each (Rust never contracts `a * b + c` into
+//!      a fused multiply-add), and every branch of the scalar kernel becomes a per-lane
+//!      select between both sides.
+//!
+//!   A per-vertex DQS kernel like the LBS one was measured too: fewer instructions (343
+//!   against 408 per vertex) but slower (latency-bound), so DQS stays on lanes.
 //!
 //! So each width gives the scalar kernel's results bit for bit (and the GPU's, which the
-//! tests in `tests/gpu_skin.rs` compare with the CPU job); the tests below check every width
-//! against the scalar kernel on random and edge inputs.
+//! tests in `tests/gpu_skin.rs` compare with the CPU job); the tests below check every width,
+//! with raw and with prepared influences, against the scalar kernel on random and edge
+//! inputs.
 //!
 //! Widths ([`KernelWidth`]): 8 lanes compiled for AVX2 (x86-64-v3) and entered through
 //! [`pulp`]'s safe run-time dispatch when the CPU has it; 4 lanes compiled for the target's
@@ -30,9 +46,9 @@
 //! (4 and 8 each have their own kernel with unrolled slot loops; other counts share one).
 //! Lane conditions are all-ones/all-zeros `u32` masks, so a select is bitwise.
 //!
-//! What the SIMD kernels leave to the scalar kernel: the last `len % N` vertices of a range,
-//! and unskinned primitives (`Deform::Matrix`). Morph targets are applied per lane with the
-//! scalar `morph_vertex` before the lanes are filled.
+//! What the SIMD kernels leave to the scalar kernel: for DQS the last `len % N` vertices of
+//! a range, and unskinned primitives (`Deform::Matrix`). Morph targets are applied per
+//! vertex with the scalar `morph_vertex` first.
 //!
 //! Palette: the kernels read [`PaletteEntry`] rows as they are (one row per joint, read by
 //! the lane that needs it). The only per-frame preparation is one scan of the palette for the **rigid fast
@@ -48,9 +64,10 @@
 // turns into one vector instruction each.
 #![allow(clippy::needless_range_loop)]
 
-use glam::{Vec3, Vec4};
+use glam::{Vec3, Vec3A, Vec4};
 
 use super::cpu::{morph_vertex, Deform, JobInputs};
+use super::prepared::{prepare_vertex, PreparedInfluences};
 use super::SkinningMethod;
 use crate::anim::PaletteEntry;
 use crate::scene::Influences;
@@ -133,13 +150,18 @@ pub(super) fn skin_range(
     out_positions: &mut [Vec3],
     out_normals: Option<&mut [Vec3]>,
 ) -> usize {
-    let Deform::Skinned {
-        influences,
-        palette,
-        method,
-    } = inputs.deform
-    else {
-        return 0;
+    let (influences, prepared, palette, method) = match inputs.deform {
+        Deform::Skinned {
+            influences,
+            palette,
+            method,
+        } => (influences, None, palette, method),
+        Deform::Prepared {
+            influences,
+            palette,
+            method,
+        } => (influences.source(), Some(influences), palette, method),
+        Deform::Matrix(_) => return 0,
     };
     let kind = match method {
         SkinningMethod::Lbs => Kind::Lbs,
@@ -149,6 +171,7 @@ pub(super) fn skin_range(
     let job = Block {
         inputs,
         influences,
+        prepared,
         palette,
         start,
     };
@@ -511,12 +534,101 @@ fn rotate<const N: usize>(q: V4<N>, v: V3<N>) -> V3<N> {
     v.add(t.scale(q.w).add(q.v.cross(t)).scale(F::splat(2.0)))
 }
 
+/// `a · b` over x, y, z: `(xx + yy) + zz`, as glam's scalar `Vec3::dot`.
+#[inline(always)]
+fn dot3(a: Vec3A, b: Vec3A) -> f32 {
+    let q = a * b;
+    q.x + q.y + q.z
+}
+
+/// `normalize_or_zero` of `cpu.rs` on one register.
+#[inline(always)]
+fn normalize3(v: Vec3A) -> Vec3A {
+    let len2 = dot3(v, v);
+    if len2 > 0.0 {
+        v * (1.0 / len2.sqrt())
+    } else {
+        Vec3A::ZERO
+    }
+}
+
+/// `AffineBlend::cofactor_normal` of `cpu.rs` on registers.
+#[inline(always)]
+fn cofactor3(c0: Vec3A, c1: Vec3A, c2: Vec3A, n: Vec3) -> Vec3A {
+    let k0 = c1.cross(c2);
+    let k1 = c2.cross(c0);
+    let k2 = c0.cross(c1);
+    let det = dot3(c0, k0);
+    let m = k0 * n.x + k1 * n.y + k2 * n.z;
+    if det < 0.0 {
+        -m
+    } else {
+        m
+    }
+}
+
+/// LBS of one prepared vertex (`skin_vertex` of `cpu.rs` for LBS), with the four columns
+/// of the blend, the transformed position and the cofactor normal each held in one
+/// register: every component is computed by the scalar kernel's operations in its order
+/// (glam's `Vec3A::cross` forms each component as `a.y·b.z − b.y·a.z` like `Vec3::cross`),
+/// so no lane moves are needed and the results are the scalar kernel's bits.
+#[inline(always)]
+fn lbs_vertex<const NORMALS: bool>(
+    palette: &[PaletteEntry],
+    weights: &[f32],
+    joints: &[u16],
+    valid: bool,
+    p: Vec3,
+    n: Vec3,
+) -> (Vec3, Vec3) {
+    if !valid {
+        return (
+            p,
+            if NORMALS {
+                normalize3(n.into()).into()
+            } else {
+                n
+            },
+        );
+    }
+    let mut a = [Vec4::ZERO; 4];
+    for (&j, &wn) in joints.iter().zip(weights) {
+        // A skipped slot holds NaN.
+        if !wn.is_nan() {
+            let m = &palette[usize::from(j)].matrix;
+            a[0] += m.x_axis * wn;
+            a[1] += m.y_axis * wn;
+            a[2] += m.z_axis * wn;
+            a[3] += m.w_axis * wn;
+        }
+    }
+    let [c0, c1, c2, c3] = a.map(Vec3A::from_vec4);
+    let out_p = c0 * p.x + c1 * p.y + c2 * p.z + c3;
+    if !NORMALS {
+        return (out_p.into(), n);
+    }
+    (out_p.into(), normalize3(cofactor3(c0, c1, c2, n)).into())
+}
+
 /// One validated range of a skinned job.
 struct Block<'j, 'a> {
     inputs: &'j JobInputs<'a>,
+    /// The raw influences (for a prepared job, the ones it was prepared from).
     influences: &'j Influences,
+    /// The prepared streams, when the job has them; else each block is prepared on the
+    /// stack.
+    prepared: Option<&'j PreparedInfluences>,
     palette: &'j [PaletteEntry],
     start: usize,
+}
+
+/// One block's influences prepared on the stack (for jobs with raw influences): the
+/// layout of [`PreparedInfluences::block`], at most 8 lanes of 8 slots.
+struct Scratch {
+    weights: [f32; 64],
+    joints: [u16; 64],
+    pivots: [u16; 8],
+    valid: [u32; 8],
 }
 
 impl Block<'_, '_> {
@@ -570,7 +682,18 @@ impl Block<'_, '_> {
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> usize {
+        if KIND == 0 {
+            return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
+        }
         let full = out_positions.len() / N * N;
+        let count = if C == 0 { self.influences.count } else { C };
+        // Reused by every block (filled afresh for each, `count` slots per lane).
+        let mut scratch = Scratch {
+            weights: [0.0; 64],
+            joints: [0; 64],
+            pivots: [0; 8],
+            valid: [0; 8],
+        };
         for b in (0..full).step_by(N) {
             let v0 = self.start + b;
             let mut p = V3::<N>::ZERO;
@@ -589,9 +712,31 @@ impl Block<'_, '_> {
                     n.set(lane, nl);
                 }
             }
-            let joints = &self.influences.joints[v0..v0 + N];
-            let weights = &self.influences.weights[v0..v0 + N];
-            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(joints, weights, p, n);
+            let streams = match self.prepared {
+                Some(prepared) => prepared.block(v0, N),
+                None => {
+                    let joints = &self.influences.joints[v0..v0 + N];
+                    let weights = &self.influences.weights[v0..v0 + N];
+                    for lane in 0..N {
+                        let at = lane * count;
+                        let (pivot, valid) = prepare_vertex(
+                            &joints[lane],
+                            &weights[lane],
+                            &mut scratch.weights[at..at + count],
+                            &mut scratch.joints[at..at + count],
+                        );
+                        scratch.pivots[lane] = pivot;
+                        scratch.valid[lane] = valid;
+                    }
+                    (
+                        &scratch.weights[..N * count],
+                        &scratch.joints[..N * count],
+                        &scratch.pivots[..N],
+                        &scratch.valid[..N],
+                    )
+                }
+            };
+            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(streams, p, n);
             for lane in 0..N {
                 out_positions[b + lane] = op.get(lane);
                 if NORMALS {
@@ -600,6 +745,64 @@ impl Block<'_, '_> {
             }
         }
         full
+    }
+
+    /// The LBS kernel: every vertex of the range (no scalar tail), one at a time, four
+    /// components at a time ([`lbs_vertex`]).
+    #[inline(always)]
+    fn run_lbs<const NORMALS: bool, const C: usize>(
+        &self,
+        out_positions: &mut [Vec3],
+        out_normals: &mut [Vec3],
+    ) -> usize {
+        let len = out_positions.len();
+        let count = if C == 0 { self.influences.count } else { C };
+        let i = self.inputs;
+        let morph = |v| morph_vertex(i.positions, i.normals, i.targets, i.morph_weights, v);
+        match self.prepared {
+            Some(prepared) => {
+                let (weights, joints, _, valid) = prepared.block(self.start, len);
+                for (k, out_p) in out_positions.iter_mut().enumerate() {
+                    let (p, n) = morph(self.start + k);
+                    let at = k * count;
+                    let (op, on) = lbs_vertex::<NORMALS>(
+                        self.palette,
+                        &weights[at..at + count],
+                        &joints[at..at + count],
+                        valid[k] != 0,
+                        p,
+                        n,
+                    );
+                    *out_p = op;
+                    if NORMALS {
+                        out_normals[k] = on;
+                    }
+                }
+            }
+            None => {
+                let joints = &self.influences.joints[self.start..self.start + len];
+                let weights = &self.influences.weights[self.start..self.start + len];
+                for (k, out_p) in out_positions.iter_mut().enumerate() {
+                    let (p, n) = morph(self.start + k);
+                    let (mut ws, mut js) = ([0.0f32; 8], [0u16; 8]);
+                    let (_, valid) =
+                        prepare_vertex(&joints[k], &weights[k], &mut ws[..count], &mut js[..count]);
+                    let (op, on) = lbs_vertex::<NORMALS>(
+                        self.palette,
+                        &ws[..count],
+                        &js[..count],
+                        valid != 0,
+                        p,
+                        n,
+                    );
+                    *out_p = op;
+                    if NORMALS {
+                        out_normals[k] = on;
+                    }
+                }
+            }
+        }
+        len
     }
 
     /// `skin_vertex` of `cpu.rs` on `N` lanes; the normal is left unnormalised when not
@@ -611,12 +814,12 @@ impl Block<'_, '_> {
     #[inline(always)]
     fn vertex<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
-        joints: &[[u16; 8]],
-        weights: &[[f32; 8]],
+        (weights, joints, pivots, valid_in): (&[f32], &[u16], &[u16], &[u32]),
         p: V3<N>,
         n: V3<N>,
     ) -> (V3<N>, V3<N>) {
         let mut valid = M([0u32; N]);
+        valid.0.copy_from_slice(&valid_in[..N]);
         // LBS: the four blended columns; DQS: the scale/shear columns (or the rigid fast
         // path's diagonal and off-diagonal sums) and the blended dual quaternion.
         let mut c = [V3::<N>::ZERO; 4];
@@ -624,38 +827,22 @@ impl Block<'_, '_> {
         let mut off = F::<N>::ZERO;
         let mut real = V4::<N>::ZERO;
         let mut dual = V4::<N>::ZERO;
+        let count = if C == 0 { self.influences.count } else { C };
         for lane in 0..N {
-            let count = if C == 0 { self.influences.count } else { C };
-            let js = &joints[lane][..count];
-            let ws = &weights[lane][..count];
-            // The scalar kernel's total and pivot, without branches (random weights make the
-            // pivot comparison unpredictable): adding `+0.0` for a zero weight leaves the
-            // total unchanged (it starts at `+0.0`, so it is never `-0.0`), and `pivot_w` is
-            // the scalar kernel's `weights[pivot]`.
-            let mut total = 0.0f32;
-            let mut pivot = usize::MAX;
-            let mut pivot_w = 0.0f32;
-            for (slot, &w) in ws.iter().enumerate() {
-                let nonzero = w != 0.0;
-                total += if nonzero { w } else { 0.0 };
-                // LBS has no pivot.
-                if KIND != 0 {
-                    let take = nonzero & ((pivot == usize::MAX) | (w > pivot_w));
-                    pivot = if take { slot } else { pivot };
-                    pivot_w = if take { w } else { pivot_w };
-                }
-            }
-            if !(total > 0.0 && total.is_finite()) {
+            // An unskinned lane keeps zeros and is replaced by its bind vertex at the end
+            // (its slots are all skipped; its pivot names no joint).
+            if valid.0[lane] == 0 {
                 continue;
             }
-            valid.0[lane] = u32::MAX;
-            let inv_total = 1.0 / total;
+            let at = lane * count;
+            let js = &joints[at..at + count];
+            let ws = &weights[at..at + count];
+            // A skipped slot holds NaN; a kept one its normalised weight.
             if KIND == 0 {
                 let mut a = [Vec4::ZERO; 4];
-                for (&j, &w) in js.iter().zip(ws) {
-                    if w != 0.0 {
+                for (&j, &wn) in js.iter().zip(ws) {
+                    if !wn.is_nan() {
                         let m = &self.palette[usize::from(j)].matrix;
-                        let wn = w * inv_total;
                         a[0] += m.x_axis * wn;
                         a[1] += m.y_axis * wn;
                         a[2] += m.z_axis * wn;
@@ -667,17 +854,16 @@ impl Block<'_, '_> {
                 }
                 continue;
             }
-            let pivot_real = Vec4::from(self.palette[usize::from(js[pivot])].rigid.real);
+            let pivot_real = Vec4::from(self.palette[usize::from(pivots[lane])].rigid.real);
             let mut s = [Vec3::ZERO; 3];
             let (mut dg, mut of) = (0.0f32, 0.0f32);
             let mut r_sum = Vec4::ZERO;
             let mut d_sum = Vec4::ZERO;
-            for (&j, &w) in js.iter().zip(ws) {
-                if w == 0.0 {
+            for (&j, &wn) in js.iter().zip(ws) {
+                if wn.is_nan() {
                     continue;
                 }
                 let e = &self.palette[usize::from(j)];
-                let wn = w * inv_total;
                 if KIND == 1 {
                     s[0] += e.scale_shear.x_axis * wn;
                     s[1] += e.scale_shear.y_axis * wn;
@@ -881,6 +1067,15 @@ mod tests {
         }
     }
 
+    /// How a test job gives its influences.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    enum Form {
+        /// Raw `Influences` (each block prepared on the stack).
+        Raw,
+        /// A `PreparedInfluences` built from them.
+        Prepared,
+    }
+
     /// Runs `c` with `width` (through `skin_range`, the scalar kernel finishing the tail) and
     /// returns positions and normals (when `with_normals`).
     fn run(
@@ -888,22 +1083,33 @@ mod tests {
         method: SkinningMethod,
         width: KernelWidth,
         with_normals: bool,
+        form: Form,
     ) -> (Vec<Vec3>, Vec<Vec3>) {
         let n = c.positions.len();
         let mut out_p = vec![Vec3::splat(f32::NAN); n];
         let mut out_n = vec![Vec3::splat(f32::NAN); n];
         validate_influences(&c.influences, c.palette.len(), n).expect("valid case");
+        let prepared = PreparedInfluences::new(c.influences.clone()).expect("prepares");
+        prepared.check(c.palette.len(), n).expect("valid case");
+        let deform = match form {
+            Form::Raw => Deform::Skinned {
+                influences: &c.influences,
+                palette: &c.palette,
+                method,
+            },
+            Form::Prepared => Deform::Prepared {
+                influences: &prepared,
+                palette: &c.palette,
+                method,
+            },
+        };
         let inputs = JobInputs {
             positions: &c.positions,
             normals: with_normals.then_some(&c.normals[..]),
             targets: &c.targets,
             morph_weights: &c.morph_weights,
             tangents: None,
-            deform: Deform::Skinned {
-                influences: &c.influences,
-                palette: &c.palette,
-                method,
-            },
+            deform,
         };
         inputs.run_range_with(width, 0, &mut out_p, with_normals.then_some(&mut out_n[..]));
         (out_p, out_n)
@@ -918,10 +1124,21 @@ mod tests {
     fn check_all_widths(c: &Case, label: &str) {
         for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
             for with_normals in [true, false] {
-                let (rp, rn) = run(c, method, KernelWidth::Scalar, with_normals);
-                for width in [KernelWidth::Lanes4, KernelWidth::Lanes8] {
-                    let (p, n) = run(c, method, width, with_normals);
-                    let what = format!("{label} {method:?} {width:?} normals={with_normals}");
+                // The reference: the scalar kernel on the raw influences.
+                let (rp, rn) = run(c, method, KernelWidth::Scalar, with_normals, Form::Raw);
+                let widths = [
+                    KernelWidth::Scalar,
+                    KernelWidth::Lanes4,
+                    KernelWidth::Lanes8,
+                ];
+                for (width, form) in widths
+                    .into_iter()
+                    .flat_map(|w| [(w, Form::Raw), (w, Form::Prepared)])
+                    .skip(1)
+                {
+                    let (p, n) = run(c, method, width, with_normals, form);
+                    let what =
+                        format!("{label} {method:?} {width:?} {form:?} normals={with_normals}");
                     let (rb, b) = (bits(&rp), bits(&p));
                     for v in 0..rb.len() {
                         assert_eq!(rb[v], b[v], "{what}: position of vertex {v}");
@@ -1024,7 +1241,11 @@ mod tests {
         let mut rng = Rng(0xF00D);
         let palette: Vec<_> = (0..10).map(|_| rigid(&mut rng)).collect();
         let c = case(3, 96, 4, palette);
-        for width in [KernelWidth::Lanes4, KernelWidth::Lanes8] {
+        let prepared_influences = PreparedInfluences::new(c.influences.clone()).expect("prepares");
+        for (width, prepared) in [KernelWidth::Lanes4, KernelWidth::Lanes8]
+            .into_iter()
+            .flat_map(|w| [(w, None), (w, Some(&prepared_influences))])
+        {
             let job = Block {
                 inputs: &JobInputs {
                     positions: &c.positions,
@@ -1035,6 +1256,7 @@ mod tests {
                     deform: Deform::Matrix(Mat4::IDENTITY),
                 },
                 influences: &c.influences,
+                prepared,
                 palette: &c.palette,
                 start: 0,
             };
