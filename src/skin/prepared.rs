@@ -37,9 +37,10 @@ pub(super) const SKIPPED: f32 = f32::NAN;
 /// pivot (the first slot of the largest weight), and for a skinned vertex each kept slot's
 /// `w * (1.0 / total)` and joint into `out_weights` and `out_joints` (an unskinned vertex,
 /// and every zero-weight slot, gets [`SKIPPED`] and joint 0). Returns the pivot joint (0
-/// for an unskinned vertex) and the validity mask (all ones for a skinned vertex).
+/// for an unskinned vertex) and the validity mask (all ones for a skinned vertex). Without
+/// `PIVOT` (LBS has no pivot) the pivot is not searched and 0 is returned for it.
 #[inline(always)]
-pub(super) fn prepare_vertex(
+pub(super) fn prepare_vertex<const PIVOT: bool>(
     joints: &[u16; 8],
     weights: &[f32; 8],
     out_weights: &mut [f32],
@@ -54,9 +55,11 @@ pub(super) fn prepare_vertex(
         // Adding `+0.0` for a zero weight leaves the total (which starts at `+0.0`, so is
         // never `-0.0`) unchanged: the scalar kernel's skip, without a branch.
         total += if nonzero { w } else { 0.0 };
-        let take = nonzero & ((pivot == usize::MAX) | (w > pivot_w));
-        pivot = if take { slot } else { pivot };
-        pivot_w = if take { w } else { pivot_w };
+        if PIVOT {
+            let take = nonzero & ((pivot == usize::MAX) | (w > pivot_w));
+            pivot = if take { slot } else { pivot };
+            pivot_w = if take { w } else { pivot_w };
+        }
     }
     // Also rejects NaN totals.
     let valid = total > 0.0 && total.is_finite();
@@ -67,10 +70,10 @@ pub(super) fn prepare_vertex(
         out_weights[slot] = if keep { w * inv_total } else { SKIPPED };
         out_joints[slot] = if keep { joints[slot] } else { 0 };
     }
-    if valid {
-        (joints[pivot], u32::MAX)
-    } else {
-        (0, 0)
+    match (valid, PIVOT) {
+        (false, _) => (0, 0),
+        (true, false) => (0, u32::MAX),
+        (true, true) => (joints[pivot], u32::MAX),
     }
 }
 
@@ -120,7 +123,7 @@ impl PreparedInfluences {
                 }
             }
             let (mut ws, mut js) = ([SKIPPED; 8], [0u16; 8]);
-            let (pivot, valid) = prepare_vertex(j, w, &mut ws[..count], &mut js[..count]);
+            let (pivot, valid) = prepare_vertex::<true>(j, w, &mut ws[..count], &mut js[..count]);
             out.weights.extend_from_slice(&ws[..count]);
             out.joints.extend_from_slice(&js[..count]);
             out.pivots.push(pivot);

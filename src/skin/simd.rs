@@ -719,7 +719,7 @@ impl Block<'_, '_> {
                     let weights = &self.influences.weights[v0..v0 + N];
                     for lane in 0..N {
                         let at = lane * count;
-                        let (pivot, valid) = prepare_vertex(
+                        let (pivot, valid) = prepare_vertex::<true>(
                             &joints[lane],
                             &weights[lane],
                             &mut scratch.weights[at..at + count],
@@ -785,8 +785,12 @@ impl Block<'_, '_> {
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
                     let (p, n) = morph(self.start + k);
                     let (mut ws, mut js) = ([0.0f32; 8], [0u16; 8]);
-                    let (_, valid) =
-                        prepare_vertex(&joints[k], &weights[k], &mut ws[..count], &mut js[..count]);
+                    let (_, valid) = prepare_vertex::<false>(
+                        &joints[k],
+                        &weights[k],
+                        &mut ws[..count],
+                        &mut js[..count],
+                    );
                     let (op, on) = lbs_vertex::<NORMALS>(
                         self.palette,
                         &ws[..count],
