@@ -10,7 +10,7 @@ use rigblend::math::DualQuat;
 use rigblend::scene::{
     Influences, Mesh, MorphTarget, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
-use rigblend::skin::{Deform, ScenePoser, SkinError, SkinJob, SkinningMethod};
+use rigblend::skin::{Deform, PreparedInfluences, ScenePoser, SkinError, SkinJob, SkinningMethod};
 
 /// A palette entry for `T · R · S` built from its known factors (not by decomposition), so
 /// the tests do not depend on the animation module's polar split.
@@ -841,7 +841,11 @@ fn parallel_run_gives_the_same_bits() {
         influences.joints.push(j);
         influences.weights.push(w);
     }
-    for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
+    let prepared = PreparedInfluences::new(influences.clone()).unwrap();
+    for (method, prepared) in [SkinningMethod::Dqs, SkinningMethod::Lbs]
+        .into_iter()
+        .flat_map(|m| [(m, None), (m, Some(&prepared))])
+    {
         let (serial_p, serial_n) = skin(&positions, &normals, &influences, &palette, method);
         let mut par_p = vec![Vec3::ZERO; n];
         let mut par_n = vec![Vec3::ZERO; n];
@@ -852,17 +856,29 @@ fn parallel_run_gives_the_same_bits() {
             normals: Some(&normals),
             targets: &[],
             morph_weights: &[],
-            deform: Deform::Skinned {
-                influences: &influences,
-                palette: &palette,
-                method,
+            deform: match prepared {
+                None => Deform::Skinned {
+                    influences: &influences,
+                    palette: &palette,
+                    method,
+                },
+                Some(influences) => Deform::Prepared {
+                    influences,
+                    palette: &palette,
+                    method,
+                },
             },
             out_positions: &mut par_p,
             out_normals: Some(&mut par_n),
         }
         .run_parallel()
         .unwrap();
-        assert_eq!(serial_p, par_p, "{method:?} positions");
-        assert_eq!(serial_n, par_n, "{method:?} normals");
+        let form = if prepared.is_some() {
+            "prepared"
+        } else {
+            "raw"
+        };
+        assert_eq!(serial_p, par_p, "{method:?} {form} positions");
+        assert_eq!(serial_n, par_n, "{method:?} {form} normals");
     }
 }
