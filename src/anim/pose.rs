@@ -1,6 +1,6 @@
 //! World poses and skin palettes.
 
-use glam::{Mat3, Mat4, Quat};
+use glam::{Mat3, Mat3A, Mat4, Quat, Vec3A, Vec3Swizzles};
 
 use crate::anim::AnimError;
 use crate::math::DualQuat;
@@ -59,12 +59,12 @@ impl PaletteEntry {
     #[inline]
     #[must_use]
     pub fn from_matrix(m: Mat4) -> Self {
-        let m3 = Mat3::from_mat4(m);
+        let m3 = Mat3A::from_mat4(m);
         let translation = m.w_axis.truncate();
-        if is_rigid(m3) {
+        if is_rigid_a(m3) {
             return Self {
                 matrix: m,
-                rigid: DualQuat::from_rotation_translation(Quat::from_mat3(&m3), translation),
+                rigid: DualQuat::from_rotation_translation(Quat::from_mat3a(&m3), translation),
                 scale_shear: Mat3::IDENTITY,
             };
         }
@@ -75,11 +75,11 @@ impl PaletteEntry {
     /// (no copy of a whole entry through a temporary).
     #[inline]
     fn set_from_matrix(&mut self, m: Mat4) {
-        let m3 = Mat3::from_mat4(m);
-        if is_rigid(m3) {
+        let m3 = Mat3A::from_mat4(m);
+        if is_rigid_a(m3) {
             self.matrix = m;
             self.rigid =
-                DualQuat::from_rotation_translation(Quat::from_mat3(&m3), m.w_axis.truncate());
+                DualQuat::from_rotation_translation(Quat::from_mat3a(&m3), m.w_axis.truncate());
             self.scale_shear = Mat3::IDENTITY;
         } else {
             *self = Self::from_matrix_polar(m);
@@ -113,8 +113,9 @@ impl PaletteEntry {
 /// split snaps it.
 pub(crate) const RIGID_TOLERANCE: f32 = 1e-6;
 
-/// Columns orthonormal to [`RIGID_TOLERANCE`] and a proper rotation (`det > 0`).
-#[inline]
+/// Columns orthonormal to [`RIGID_TOLERANCE`] and a proper rotation (`det > 0`): the
+/// scalar statement of the test, kept as the reference [`is_rigid_a`] is checked against.
+#[cfg(test)]
 fn is_rigid(m: Mat3) -> bool {
     let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
     let off = (x.length_squared() - 1.0)
@@ -126,6 +127,36 @@ fn is_rigid(m: Mat3) -> bool {
         .max(z.dot(x).abs());
     // `off <= tol` is false for NaN, so non-finite matrices take the general path.
     off <= RIGID_TOLERANCE && x.cross(y).dot(z) > 0.0
+}
+
+/// [`is_rigid`] on SIMD columns, the same answer for every input (the unit test
+/// `simd_rigid_test_is_the_scalar_test` checks it on random, boundary and non-finite
+/// matrices).
+///
+/// The three column lengths squared and the three pairwise dot products come from the
+/// transposed matrix, one lane each, as `r₀ ∘ r₀' + r₁ ∘ r₁' + r₂ ∘ r₂'` over its rows: every
+/// lane adds the same three products in the same order as the scalar `dot`, so the values
+/// are bit for bit the scalar ones. The scalar test takes the maximum of the six defects
+/// (`f32::max`, which drops a NaN) and compares it once; here each defect is compared on its
+/// own (a NaN fails). The two differ only when some defect is NaN while others pass, and a
+/// defect is NaN only when an entry is NaN (lengths squared are sums of squares, and an
+/// infinite product in a dot product comes with an infinite length that fails both) — and
+/// then the determinant below is NaN too, which fails both. The determinant `(x × y) · z`
+/// is the scalar one's products and differences in the same order (written out with
+/// swizzles so no fused multiply-add can enter).
+#[inline]
+fn is_rigid_a(m: Mat3A) -> bool {
+    let rows = m.transpose();
+    let (r0, r1, r2) = (rows.x_axis, rows.y_axis, rows.z_axis);
+    let lengths = r0 * r0 + r1 * r1 + r2 * r2;
+    // Lanes x·y, y·z, z·x.
+    let dots = r0 * r0.yzx() + r1 * r1.yzx() + r2 * r2.yzx();
+    let tol = Vec3A::splat(RIGID_TOLERANCE);
+    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+    let cross = (x.zxy() * y - x * y.zxy()).zxy();
+    (lengths - Vec3A::ONE).abs().cmple(tol).all()
+        && dots.abs().cmple(tol).all()
+        && cross.dot(z) > 0.0
 }
 
 /// The proper rotation of the polar decomposition of `m` (see
@@ -423,6 +454,64 @@ mod tests {
             1.0,
             1.0
         ))));
+    }
+
+    #[test]
+    fn simd_rigid_test_is_the_scalar_test() {
+        // Rotations, rotations scaled or sheared by a few multiples of the tolerance either
+        // side of it, mirrors, singular, huge and non-finite matrices: the SIMD test gives
+        // the scalar test's answer on every one, and both answers occur.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut cases = Vec::new();
+        for k in 0..4000 {
+            let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
+            let q = Quat::from_axis_angle(axis, rand() * 2.0 * core::f32::consts::PI);
+            let r = Mat3::from_quat(q);
+            // Defects from 0 to 2.5 × the tolerance, on one axis or as a shear.
+            let e = (k % 11) as f32 * 0.25 * RIGID_TOLERANCE;
+            let d = match k % 4 {
+                0 => Mat3::IDENTITY,
+                1 => Mat3::from_diagonal(Vec3::new(1.0 + e, 1.0, 1.0 - e)),
+                2 => Mat3::from_cols(Vec3::X, Vec3::new(e, 1.0, 0.0), Vec3::Z),
+                _ => Mat3::from_diagonal(Vec3::new(1.0, 1.0, -1.0)),
+            };
+            cases.push(r * d);
+        }
+        let specials = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            1e20,
+            1e-30,
+        ];
+        for (i, &v) in specials.iter().enumerate() {
+            for entry in 0..9 {
+                let mut a = Mat3::from_quat(Quat::from_rotation_y(0.3 * i as f32)).to_cols_array();
+                a[entry] = v;
+                cases.push(Mat3::from_cols_array(&a));
+            }
+            cases.push(Mat3::from_diagonal(Vec3::splat(v)));
+        }
+        cases.push(Mat3::ZERO);
+        let mut rigid = 0;
+        for m in &cases {
+            let scalar = is_rigid(*m);
+            assert_eq!(is_rigid_a(Mat3A::from(*m)), scalar, "{m:?}");
+            rigid += usize::from(scalar);
+        }
+        assert!(
+            rigid > 500 && rigid < cases.len() - 500,
+            "{rigid} of {}",
+            cases.len()
+        );
     }
 
     #[test]
