@@ -1,6 +1,6 @@
 //! World poses and skin palettes.
 
-use glam::{Mat3, Mat3A, Mat4, Quat, Vec3A, Vec3Swizzles};
+use glam::{Mat3, Mat3A, Mat4, Quat, Vec3A, Vec3Swizzles, Vec4};
 
 use crate::anim::AnimError;
 use crate::math::DualQuat;
@@ -157,6 +157,113 @@ fn is_rigid_a(m: Mat3A) -> bool {
     (lengths - Vec3A::ONE).abs().cmple(tol).all()
         && dots.abs().cmple(tol).all()
         && cross.dot(z) > 0.0
+}
+
+/// Whether [`PaletteJob`] splits four joints at a time ([`rigid_four`]). Its lanes repeat
+/// glam's SSE2 quaternion code operation for operation, so it is used only where glam runs
+/// that code and without fused multiply-adds (which glam would then use and these lanes
+/// would not); elsewhere every joint takes [`PaletteEntry::set_from_matrix`]. (glam's
+/// `scalar-math` feature, which this crate does not enable, would also break the match: the
+/// unit test `four_wide_palette_is_the_one_joint_path_bit_for_bit` would then fail.)
+const FOUR_WIDE: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2",
+    not(target_feature = "fma")
+));
+
+/// Four [`PaletteEntry::set_from_matrix`] at once, bit for bit: when all four are rigid
+/// ([`rigid_four`]) their fields are written from the four-lane result, else each entry
+/// takes the one-joint path.
+#[inline]
+fn set_four_from_matrices(out: &mut [PaletteEntry], m: &[Mat4; 4]) {
+    if let Some(rigid) = rigid_four(m) {
+        for ((entry, m), rigid) in out.iter_mut().zip(m).zip(rigid) {
+            entry.matrix = *m;
+            entry.rigid = rigid;
+            entry.scale_shear = Mat3::IDENTITY;
+        }
+    } else {
+        for (entry, m) in out.iter_mut().zip(m) {
+            entry.set_from_matrix(*m);
+        }
+    }
+}
+
+/// The rigid short cut of [`PaletteEntry::from_matrix`] for four matrices at once, one per
+/// SIMD lane (structure of arrays: `mCR` holds entry row `R` of column `C` of all four):
+/// `None` unless all four pass the rigid test, else their dual quaternions.
+///
+/// Every lane performs exactly the scalar operations of the one-joint path, in the same
+/// order, so the results are the same bits: the rigid test as [`is_rigid`] (lengths
+/// squared, dot products and `(x × y) · z` summed left to right, each defect compared on its
+/// own as in [`is_rigid_a`]); glam's `Quat::from_mat3` with its four branches all computed
+/// and the taken one selected per lane (same sums, `0.5 / sqrt`, products); glam's
+/// `Quat::normalize` (`q / sqrt((x² + z²) + (y² + w²))`); and glam's SSE2 quaternion
+/// product for the dual part `½ (0, t) ⊗ real`, whose sign constants are written as
+/// negations (a product with ±1 is exact). The unit test
+/// `four_wide_palette_is_the_one_joint_path_bit_for_bit` compares the bits.
+#[inline]
+fn rigid_four(m: &[Mat4; 4]) -> Option<[DualQuat; 4]> {
+    let [a, b, c, d] = m;
+    let c0 = Mat4::from_cols(a.x_axis, b.x_axis, c.x_axis, d.x_axis).transpose();
+    let c1 = Mat4::from_cols(a.y_axis, b.y_axis, c.y_axis, d.y_axis).transpose();
+    let c2 = Mat4::from_cols(a.z_axis, b.z_axis, c.z_axis, d.z_axis).transpose();
+    let c3 = Mat4::from_cols(a.w_axis, b.w_axis, c.w_axis, d.w_axis).transpose();
+    let (m00, m01, m02) = (c0.x_axis, c0.y_axis, c0.z_axis);
+    let (m10, m11, m12) = (c1.x_axis, c1.y_axis, c1.z_axis);
+    let (m20, m21, m22) = (c2.x_axis, c2.y_axis, c2.z_axis);
+    let (tx, ty, tz) = (c3.x_axis, c3.y_axis, c3.z_axis);
+    let (zero, one) = (Vec4::ZERO, Vec4::ONE);
+    let tol = Vec4::splat(RIGID_TOLERANCE);
+    let near = |v: Vec4| v.abs().cmple(tol);
+    let lengths = near(m00 * m00 + m01 * m01 + m02 * m02 - one)
+        & near(m10 * m10 + m11 * m11 + m12 * m12 - one)
+        & near(m20 * m20 + m21 * m21 + m22 * m22 - one);
+    let dots = near(m00 * m10 + m01 * m11 + m02 * m12)
+        & near(m10 * m20 + m11 * m21 + m12 * m22)
+        & near(m20 * m00 + m21 * m01 + m22 * m02);
+    let det = (m01 * m12 - m11 * m02) * m20
+        + (m02 * m10 - m12 * m00) * m21
+        + (m00 * m11 - m10 * m01) * m22;
+    if !(lengths & dots & det.cmpgt(zero)).all() {
+        return None;
+    }
+    // glam's `Quat::from_mat3` (DirectXMath's branches on m22, m11 - m00 and m11 + m00).
+    let (dif10, sum10) = (m11 - m00, m11 + m00);
+    let (omm22, opm22) = (one - m22, one + m22);
+    let (low_z, low_y, low_w) = (m22.cmple(zero), dif10.cmple(zero), sum10.cmple(zero));
+    let pick = |x: Vec4, y: Vec4, z: Vec4, w: Vec4| {
+        Vec4::select(low_z, Vec4::select(low_y, x, y), Vec4::select(low_w, z, w))
+    };
+    let four = pick(omm22 - dif10, omm22 + dif10, opm22 - sum10, opm22 + sum10);
+    let inv = Vec4::splat(0.5) / four.sqrt();
+    let (s01, d01) = (m01 + m10, m01 - m10);
+    let (s02, d20) = (m02 + m20, m20 - m02);
+    let (s12, d12) = (m12 + m21, m12 - m21);
+    let qx = pick(four, s01, s02, d12) * inv;
+    let qy = pick(s01, four, s12, d20) * inv;
+    let qz = pick(s02, s12, four, d01) * inv;
+    let qw = pick(d12, d20, d01, four) * inv;
+    // `DualQuat::from_rotation_translation`: the rotation normalised, then ½ (0, t) ⊗ real.
+    let length = ((qx * qx + qz * qz) + (qy * qy + qw * qw)).sqrt();
+    let (rx, ry, rz, rw) = (qx / length, qy / length, qz / length, qw / length);
+    let half = Vec4::splat(0.5);
+    let dx = ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half;
+    let dy = ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half;
+    let dz = ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half;
+    let dw = ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half;
+    let real = Mat4::from_cols(rx, ry, rz, rw).transpose();
+    let dual = Mat4::from_cols(dx, dy, dz, dw).transpose();
+    let lane = |real: Vec4, dual: Vec4| DualQuat {
+        real: Quat::from_vec4(real),
+        dual: Quat::from_vec4(dual),
+    };
+    Some([
+        lane(real.x_axis, dual.x_axis),
+        lane(real.y_axis, dual.y_axis),
+        lane(real.z_axis, dual.z_axis),
+        lane(real.w_axis, dual.w_axis),
+    ])
 }
 
 /// The proper rotation of the polar decomposition of `m` (see
@@ -319,8 +426,28 @@ impl PaletteJob<'_> {
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
         for (skin, palette) in self.rig.skins.iter().zip(self.palettes.iter_mut()) {
-            for ((entry, &joint), ibm) in
-                palette.iter_mut().zip(&skin.joints).zip(&skin.inverse_bind)
+            let (joints, inverse_bind) = (&skin.joints[..palette.len()], &skin.inverse_bind);
+            let mut done = 0;
+            if FOUR_WIDE {
+                for ((four, j), ibm) in palette
+                    .chunks_exact_mut(4)
+                    .zip(joints.chunks_exact(4))
+                    .zip(inverse_bind.chunks_exact(4))
+                {
+                    let m = [
+                        self.world[j[0]] * ibm[0],
+                        self.world[j[1]] * ibm[1],
+                        self.world[j[2]] * ibm[2],
+                        self.world[j[3]] * ibm[3],
+                    ];
+                    set_four_from_matrices(four, &m);
+                    done += 4;
+                }
+            }
+            for ((entry, &joint), ibm) in palette[done..]
+                .iter_mut()
+                .zip(&joints[done..])
+                .zip(&inverse_bind[done..])
             {
                 entry.set_from_matrix(self.world[joint] * *ibm);
             }
@@ -512,6 +639,66 @@ mod tests {
             "{rigid} of {}",
             cases.len()
         );
+    }
+
+    #[test]
+    fn four_wide_palette_is_the_one_joint_path_bit_for_bit() {
+        // Groups of four rigid matrices (any rotation, every branch of `from_mat3`), groups
+        // with one scaled, sheared, mirrored or non-finite member, and rigid matrices just
+        // inside and outside the tolerance: four at a time gives the one-joint path's bits.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut four_wide = 0;
+        for group in 0..3000 {
+            let m: [Mat4; 4] = core::array::from_fn(|i| {
+                let axis =
+                    Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
+                let q = Quat::from_axis_angle(axis, rand() * 2.0 * core::f32::consts::PI);
+                let t = Vec3::new(rand() - 0.5, rand() * 4.0, -rand()) * 10.0;
+                let rigid = Mat4::from_rotation_translation(q, t);
+                match (group % 7, i) {
+                    (1, 2) => rigid * Mat4::from_scale(Vec3::new(1.0, 1.3, 1.0)),
+                    (2, 0) => rigid * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
+                    (3, 3) => rigid * Mat4::from_scale(Vec3::splat(1.0 + 0.9e-6)),
+                    (4, 1) => {
+                        let mut a = rigid.to_cols_array();
+                        a[5] = f32::NAN;
+                        Mat4::from_cols_array(&a)
+                    }
+                    (5, _) => Mat4::from_rotation_translation(
+                        Quat::from_rotation_x(i as f32 * 0.5 * core::f32::consts::PI),
+                        t,
+                    ),
+                    _ => rigid,
+                }
+            });
+            let expected: Vec<PaletteEntry> =
+                m.iter().map(|&m| PaletteEntry::from_matrix(m)).collect();
+            let mut got = [PaletteEntry::default(); 4];
+            set_four_from_matrices(&mut got, &m);
+            four_wide += usize::from(rigid_four(&m).is_some());
+            for (g, e) in got.iter().zip(&expected) {
+                let bits = |p: &PaletteEntry| {
+                    let mut v: Vec<u32> = p.matrix.to_cols_array().map(f32::to_bits).to_vec();
+                    v.extend(p.rigid.real.to_array().map(f32::to_bits));
+                    v.extend(p.rigid.dual.to_array().map(f32::to_bits));
+                    v.extend(p.scale_shear.to_cols_array().map(f32::to_bits));
+                    v
+                };
+                assert_eq!(bits(g), bits(e), "group {group}: {m:?}");
+            }
+        }
+        if FOUR_WIDE {
+            assert!(
+                four_wide > 1000,
+                "only {four_wide} of 3000 groups went four wide"
+            );
+        }
     }
 
     #[test]
