@@ -9,7 +9,7 @@
 //!            ──▶ additive layers in order: pose · (reference⁻¹ · clip)^w
 //! ```
 
-use glam::{Quat, Vec3};
+use glam::{Mat4, Quat, Vec3, Vec4};
 
 use crate::anim::{AnimError, LocalPose};
 use crate::math::{dib, dlb, dlb_pair, sclerp, DibSettings, DualQuat};
@@ -331,7 +331,32 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
     }
     let (wa, wb) = (la.weight / total, lb.weight / total);
     let (pa, pb) = (la.pose, lb.pose);
-    for node in 0..output.locals.len() {
+    let mut first = 0;
+    if mode == BlendMode::Dlb && crate::anim::pose::FOUR_WIDE {
+        let n = output.locals.len();
+        for ((out, a), b) in output.locals[..n]
+            .chunks_exact_mut(4)
+            .zip(pa.locals[..n].chunks_exact(4))
+            .zip(pb.locals[..n].chunks_exact(4))
+        {
+            dlb_four(out, a, b, wa, wb);
+        }
+        first = n - n % 4;
+        for node in 0..first {
+            let weights_out = &mut output.morph_weights[node];
+            if !weights_out.is_empty() {
+                weights_out.fill(0.0);
+                for (o, v) in weights_out.iter_mut().zip(&pa.morph_weights[node]) {
+                    *o += v * wa;
+                }
+                for (o, v) in weights_out.iter_mut().zip(&pb.morph_weights[node]) {
+                    *o += v * wb;
+                }
+            }
+            output.animated[node] = pa.animated[node] | pb.animated[node];
+        }
+    }
+    for node in first..output.locals.len() {
         let (a, b) = (&pa.locals[node], &pb.locals[node]);
         let mut scale = Vec3::ZERO;
         scale += a.scale * wa;
@@ -357,6 +382,117 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
             scale,
         };
         output.animated[node] = pa.animated[node] | pb.animated[node];
+    }
+}
+
+/// The rigid part and scale of [`blend_two`]'s DLB for four nodes at once, one per SIMD
+/// lane (structure of arrays), bit for bit what the one-node loop computes for each.
+///
+/// Every lane performs the scalar operations of the one-node path in the same order, so
+/// its results are the same bits for finite inputs (a NaN stays a NaN, its payload not
+/// guaranteed): the scale `(0 + sₐ wₐ) + s_b w_b`; [`rigid`]'s glam `Quat::normalize`
+/// (`q / sqrt((x² + z²) + (y² + w²))`) and dual part `½ (0, t) ⊗ real`; then [`dlb_pair`]:
+/// the sign of `b` (or `a`, when `w_b > wₐ`) flipped where the real parts' dot product
+/// (the same grouping) is negative, the weighted sums, the identity where `|r|²` is 0 or not
+/// finite, `rotation = r · (1 / |r|)` and `translation = (d ⊗ r*).xyz · (2 / |r|²)`. The
+/// quaternion products are glam's SSE2 product written out (sign constants as negations;
+/// a product with ±1 is exact), so this runs only where glam runs that code
+/// ([`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)). The unit test
+/// `dlb_four_is_the_one_node_path_bit_for_bit` compares the bits.
+#[inline]
+fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
+    let soa = |p: &[Trs]| {
+        let q = Mat4::from_cols(
+            Vec4::from(p[0].rotation),
+            Vec4::from(p[1].rotation),
+            Vec4::from(p[2].rotation),
+            Vec4::from(p[3].rotation),
+        )
+        .transpose();
+        let t = Mat4::from_cols(
+            p[0].translation.extend(0.0),
+            p[1].translation.extend(0.0),
+            p[2].translation.extend(0.0),
+            p[3].translation.extend(0.0),
+        )
+        .transpose();
+        let s = Mat4::from_cols(
+            p[0].scale.extend(0.0),
+            p[1].scale.extend(0.0),
+            p[2].scale.extend(0.0),
+            p[3].scale.extend(0.0),
+        )
+        .transpose();
+        (q, t, s)
+    };
+    let (qa, ta, sa_) = soa(a);
+    let (qb, tb, sb_) = soa(b);
+    let zero = Vec4::ZERO;
+    let (wa4, wb4) = (Vec4::splat(wa), Vec4::splat(wb));
+    // Scale: `Vec3::ZERO + a.scale * wa + b.scale * wb`, per axis.
+    let scale = |a: Vec4, b: Vec4| (zero + a * wa4) + b * wb4;
+    let (sx, sy, sz) = (
+        scale(sa_.x_axis, sb_.x_axis),
+        scale(sa_.y_axis, sb_.y_axis),
+        scale(sa_.z_axis, sb_.z_axis),
+    );
+    // `DualQuat::from_rotation_translation`: normalised real part, dual `½ (0, t) ⊗ real`.
+    let unit = |q: &Mat4, t: &Mat4| {
+        let (x, y, z, w) = (q.x_axis, q.y_axis, q.z_axis, q.w_axis);
+        let length = ((x * x + z * z) + (y * y + w * w)).sqrt();
+        let (rx, ry, rz, rw) = (x / length, y / length, z / length, w / length);
+        let (tx, ty, tz) = (t.x_axis, t.y_axis, t.z_axis);
+        let half = Vec4::splat(0.5);
+        let dx = ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half;
+        let dy = ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half;
+        let dz = ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half;
+        let dw = ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half;
+        ([rx, ry, rz, rw], [dx, dy, dz, dw])
+    };
+    let (ra, da) = unit(&qa, &ta);
+    let (rb, db) = unit(&qb, &tb);
+    // `dlb_pair`: flip the input that is not the pivot where the real parts disagree.
+    let dot = (ra[0] * rb[0] + ra[2] * rb[2]) + (ra[1] * rb[1] + ra[3] * rb[3]);
+    let flip = dot.cmplt(zero);
+    let (sa, sb) = if wb > wa {
+        (Vec4::select(flip, Vec4::splat(-wa), wa4), wb4)
+    } else {
+        (wa4, Vec4::select(flip, Vec4::splat(-wb), wb4))
+    };
+    let r: [Vec4; 4] = core::array::from_fn(|i| ra[i] * sa + rb[i] * sb);
+    let d: [Vec4; 4] = core::array::from_fn(|i| da[i] * sa + db[i] * sb);
+    let n2 = (r[0] * r[0] + r[2] * r[2]) + (r[1] * r[1] + r[3] * r[3]);
+    let degenerate = n2.cmpeq(zero) | !n2.is_finite_mask();
+    // t = d ⊗ r* (glam's product with lhs d, rhs the conjugate of r).
+    let (lx, ly, lz, lw) = (d[0], d[1], d[2], d[3]);
+    let (cx, cy, cz, cw) = (-r[0], -r[1], -r[2], r[3]);
+    let tx = (lx * cw + lw * cx) + (-(lz * cy) + ly * cz);
+    let ty = (-(lx * cz) + lw * cy) + (lz * cx + ly * cw);
+    let tz = (lx * cy + lw * cz) + (lz * cw + -(ly * cx));
+    let inv = Vec4::ONE / n2.sqrt();
+    let two = Vec4::splat(2.0) / n2;
+    let pick = |v: Vec4, identity: f32| Vec4::select(degenerate, Vec4::splat(identity), v);
+    let rotation = Mat4::from_cols(
+        pick(r[0] * inv, 0.0),
+        pick(r[1] * inv, 0.0),
+        pick(r[2] * inv, 0.0),
+        pick(r[3] * inv, 1.0),
+    )
+    .transpose();
+    let translation = Mat4::from_cols(
+        pick(tx * two, 0.0),
+        pick(ty * two, 0.0),
+        pick(tz * two, 0.0),
+        zero,
+    )
+    .transpose();
+    let scale = Mat4::from_cols(sx, sy, sz, zero).transpose();
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = Trs {
+            translation: translation.col(i).truncate(),
+            rotation: Quat::from_vec4(rotation.col(i)),
+            scale: scale.col(i).truncate(),
+        };
     }
 }
 
@@ -440,6 +576,81 @@ mod tests {
         assert!(out.locals[2].scale.abs_diff_eq(Vec3::splat(2.0), 1e-6));
         // Node 0 is at rest in both layers.
         assert_eq!(out.locals[0], rig.nodes[0].rest);
+    }
+
+    #[test]
+    fn dlb_four_is_the_one_node_path_bit_for_bit() {
+        // Random rigid parts and scales, with nodes whose rotations disagree in sign (the
+        // flip), equal weights, either pivot, and a degenerate sum: the four-lane DLB gives
+        // the one-node path's bits.
+        let rig = crate::anim::test_rigs::chain(202);
+        let mut state = 0x853c_49e6_748f_ea9b_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        let mut a = LocalPose::rest(&rig);
+        let mut b = LocalPose::rest(&rig);
+        for (n, (la, lb)) in a.locals.iter_mut().zip(&mut b.locals).enumerate() {
+            let axis = Vec3::new(rand(), rand(), rand()).normalize_or(Vec3::X);
+            la.rotation = Quat::from_axis_angle(axis, 7.0 * rand());
+            lb.rotation = match n % 5 {
+                0 => -la.rotation,
+                1 => la.rotation * Quat::from_rotation_z(rand()),
+                _ => {
+                    Quat::from_axis_angle(Vec3::new(rand(), 1.0, rand()).normalize(), 9.0 * rand())
+                }
+            };
+            la.translation = Vec3::new(rand(), rand(), rand()) * 8.0;
+            lb.translation = if n % 5 == 0 {
+                la.translation
+            } else {
+                Vec3::new(rand(), rand(), rand())
+            };
+            la.scale = Vec3::new(1.0 + rand(), 1.0, 2.0 + rand());
+            lb.scale = Vec3::splat(1.0 + rand());
+        }
+        // A zero rotation normalises to NaN: the sum is degenerate, the result the identity.
+        a.locals[5].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+        b.locals[5].rotation = a.locals[5].rotation;
+        let bits = |t: &Trs| {
+            let mut v = t.translation.to_array().map(f32::to_bits).to_vec();
+            v.extend(t.rotation.to_array().map(f32::to_bits));
+            v.extend(t.scale.to_array().map(f32::to_bits));
+            v
+        };
+        let mut out = LocalPose::rest(&rig);
+        for (wa, wb) in [(0.5, 0.5), (0.3, 0.7), (0.9, 0.1), (1.0, 0.0)] {
+            blend_two(
+                [Layer::new(&a, wa), Layer::new(&b, wb)],
+                BlendMode::Dlb,
+                &a,
+                &mut out,
+            );
+            for (n, got) in out.locals.iter().enumerate() {
+                let (x, y) = (&a.locals[n], &b.locals[n]);
+                let mut scale = Vec3::ZERO;
+                scale += x.scale * wa;
+                scale += y.scale * wb;
+                let (rotation, translation) = dlb_pair(rigid(x), wa, rigid(y), wb);
+                let expected = Trs {
+                    translation,
+                    rotation,
+                    scale,
+                };
+                assert_eq!(bits(got), bits(&expected), "node {n}, weights {wa} {wb}");
+            }
+        }
+        // The degenerate sum really occurred (in a four-lane group).
+        blend_two(
+            [Layer::new(&a, 0.5), Layer::new(&b, 0.5)],
+            BlendMode::Dlb,
+            &a,
+            &mut out,
+        );
+        assert_eq!(out.locals[5].rotation, Quat::IDENTITY);
     }
 
     #[test]

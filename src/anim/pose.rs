@@ -165,7 +165,7 @@ fn is_rigid_a(m: Mat3A) -> bool {
 /// would not); elsewhere every joint takes [`PaletteEntry::set_from_matrix`]. (glam's
 /// `scalar-math` feature, which this crate does not enable, would also break the match: the
 /// unit test `four_wide_palette_is_the_one_joint_path_bit_for_bit` would then fail.)
-const FOUR_WIDE: bool = cfg!(all(
+pub(crate) const FOUR_WIDE: bool = cfg!(all(
     any(target_arch = "x86", target_arch = "x86_64"),
     target_feature = "sse2",
     not(target_feature = "fma")
