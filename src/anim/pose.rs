@@ -361,20 +361,96 @@ impl WorldJob<'_> {
         Ok(())
     }
 
-    /// Validates, then computes the world matrices.
+    /// Validates, then computes the world matrices: first every node's TRS matrix into
+    /// `world` (four nodes at a time where [`FOUR_WIDE`], [`trs_matrices_four`]), then in
+    /// rig order the `rest_matrix` where it applies and the product with the parent's
+    /// world matrix, final by then since parents precede children.
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
+        let mut first = 0;
+        if FOUR_WIDE {
+            for (out, locals) in self
+                .world
+                .chunks_exact_mut(4)
+                .zip(self.locals.chunks_exact(4))
+            {
+                trs_matrices_four(out, locals);
+                first += 4;
+            }
+        }
+        for (out, local) in self.world[first..].iter_mut().zip(&self.locals[first..]) {
+            *out = local.to_mat4();
+        }
         for (n, node) in self.rig.nodes.iter().enumerate() {
-            let local = match node.rest_matrix {
-                Some(m) if !self.animated[n] => m,
-                _ => self.locals[n].to_mat4(),
-            };
-            self.world[n] = match node.parent {
-                Some(p) => self.world[p] * local,
-                None => local,
-            };
+            if let Some(m) = node.rest_matrix {
+                if !self.animated[n] {
+                    self.world[n] = m;
+                }
+            }
+            if let Some(p) = node.parent {
+                self.world[n] = self.world[p] * self.world[n];
+            }
         }
         Ok(())
+    }
+}
+
+/// `Trs::to_mat4` of four nodes at once, one per SIMD lane, bit for bit: glam's
+/// `Mat4::from_scale_rotation_translation` (its quaternion-to-axes sums and products in
+/// the same order, every column scaled including its `0` row, translation column
+/// `(t, 1)`). The unit test `four_wide_world_is_the_one_node_path_bit_for_bit` compares
+/// the bits.
+#[inline]
+fn trs_matrices_four(out: &mut [Mat4], locals: &[Trs]) {
+    let q = Mat4::from_cols(
+        Vec4::from(locals[0].rotation),
+        Vec4::from(locals[1].rotation),
+        Vec4::from(locals[2].rotation),
+        Vec4::from(locals[3].rotation),
+    )
+    .transpose();
+    let s = Mat4::from_cols(
+        locals[0].scale.extend(0.0),
+        locals[1].scale.extend(0.0),
+        locals[2].scale.extend(0.0),
+        locals[3].scale.extend(0.0),
+    )
+    .transpose();
+    let (x, y, z, w) = (q.x_axis, q.y_axis, q.z_axis, q.w_axis);
+    let (x2, y2, z2) = (x + x, y + y, z + z);
+    let (xx, xy, xz) = (x * x2, x * y2, x * z2);
+    let (yy, yz, zz) = (y * y2, y * z2, z * z2);
+    let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+    let (one, zero) = (Vec4::ONE, Vec4::ZERO);
+    let (sx, sy, sz) = (s.x_axis, s.y_axis, s.z_axis);
+    let x_axis = Mat4::from_cols(
+        (one - (yy + zz)) * sx,
+        (xy + wz) * sx,
+        (xz - wy) * sx,
+        zero * sx,
+    )
+    .transpose();
+    let y_axis = Mat4::from_cols(
+        (xy - wz) * sy,
+        (one - (xx + zz)) * sy,
+        (yz + wx) * sy,
+        zero * sy,
+    )
+    .transpose();
+    let z_axis = Mat4::from_cols(
+        (xz + wy) * sz,
+        (yz - wx) * sz,
+        (one - (xx + yy)) * sz,
+        zero * sz,
+    )
+    .transpose();
+    for (i, (o, l)) in out.iter_mut().zip(locals).enumerate() {
+        *o = Mat4::from_cols(
+            x_axis.col(i),
+            y_axis.col(i),
+            z_axis.col(i),
+            l.translation.extend(1.0),
+        );
     }
 }
 
@@ -697,6 +773,69 @@ mod tests {
             assert!(
                 four_wide > 1000,
                 "only {four_wide} of 3000 groups went four wide"
+            );
+        }
+    }
+
+    #[test]
+    fn four_wide_world_is_the_one_node_path_bit_for_bit() {
+        // Random TRS (negative and zero scales among them), a rest matrix on animated and
+        // not animated nodes: the world pass gives the one-node `world[parent] · local`
+        // bits, and the tail that does not fill four lanes too.
+        let mut rig = crate::anim::test_rigs::chain(41);
+        let mut state = 0x6a09_e667_f3bc_c909_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        let shear = Mat4::from_cols_array(&[
+            1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0,
+        ]);
+        rig.nodes[6].rest_matrix = Some(shear);
+        rig.nodes[9].rest_matrix = Some(shear);
+        let mut locals = rig.rest_pose();
+        for (n, l) in locals.iter_mut().enumerate() {
+            let axis = Vec3::new(rand(), rand(), rand()).normalize_or(Vec3::Y);
+            l.rotation = Quat::from_axis_angle(axis, 7.0 * rand());
+            l.translation = Vec3::new(rand(), rand(), rand()) * 3.0;
+            l.scale = match n % 6 {
+                0 => Vec3::ONE,
+                1 => Vec3::new(-1.0, 1.0, 2.0),
+                2 => Vec3::new(0.0, 1.0, 1.0),
+                _ => Vec3::new(1.0 + rand(), 1.0 + rand(), 1.0 + rand()),
+            };
+        }
+        let mut animated = vec![true; rig.nodes.len()];
+        animated[9] = false;
+        let mut world = vec![Mat4::IDENTITY; rig.nodes.len()];
+        WorldJob {
+            rig: &rig,
+            locals: &locals,
+            animated: &animated,
+            world: &mut world,
+        }
+        .run()
+        .unwrap();
+        let mut expected: Vec<Mat4> = Vec::new();
+        for (n, node) in rig.nodes.iter().enumerate() {
+            let local = match node.rest_matrix {
+                Some(m) if !animated[n] => m,
+                _ => locals[n].to_mat4(),
+            };
+            let e = match node.parent {
+                Some(p) => expected[p] * local,
+                None => local,
+            };
+            expected.push(e);
+        }
+        assert_eq!(world[9], world[8] * shear);
+        for (n, (w, e)) in world.iter().zip(&expected).enumerate() {
+            assert_eq!(
+                w.to_cols_array().map(f32::to_bits),
+                e.to_cols_array().map(f32::to_bits),
+                "node {n}"
             );
         }
     }
