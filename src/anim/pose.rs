@@ -1,6 +1,6 @@
 //! World poses and skin palettes.
 
-use glam::{Mat3, Mat4, Quat};
+use glam::{Mat3, Mat3A, Mat4, Quat, Vec3A, Vec3Swizzles, Vec4};
 
 use crate::anim::AnimError;
 use crate::math::DualQuat;
@@ -59,12 +59,12 @@ impl PaletteEntry {
     #[inline]
     #[must_use]
     pub fn from_matrix(m: Mat4) -> Self {
-        let m3 = Mat3::from_mat4(m);
+        let m3 = Mat3A::from_mat4(m);
         let translation = m.w_axis.truncate();
-        if is_rigid(m3) {
+        if is_rigid_a(m3) {
             return Self {
                 matrix: m,
-                rigid: DualQuat::from_rotation_translation(Quat::from_mat3(&m3), translation),
+                rigid: DualQuat::from_rotation_translation(Quat::from_mat3a(&m3), translation),
                 scale_shear: Mat3::IDENTITY,
             };
         }
@@ -75,11 +75,11 @@ impl PaletteEntry {
     /// (no copy of a whole entry through a temporary).
     #[inline]
     fn set_from_matrix(&mut self, m: Mat4) {
-        let m3 = Mat3::from_mat4(m);
-        if is_rigid(m3) {
+        let m3 = Mat3A::from_mat4(m);
+        if is_rigid_a(m3) {
             self.matrix = m;
             self.rigid =
-                DualQuat::from_rotation_translation(Quat::from_mat3(&m3), m.w_axis.truncate());
+                DualQuat::from_rotation_translation(Quat::from_mat3a(&m3), m.w_axis.truncate());
             self.scale_shear = Mat3::IDENTITY;
         } else {
             *self = Self::from_matrix_polar(m);
@@ -113,8 +113,9 @@ impl PaletteEntry {
 /// split snaps it.
 pub(crate) const RIGID_TOLERANCE: f32 = 1e-6;
 
-/// Columns orthonormal to [`RIGID_TOLERANCE`] and a proper rotation (`det > 0`).
-#[inline]
+/// Columns orthonormal to [`RIGID_TOLERANCE`] and a proper rotation (`det > 0`): the
+/// scalar statement of the test, kept as the reference [`is_rigid_a`] is checked against.
+#[cfg(test)]
 fn is_rigid(m: Mat3) -> bool {
     let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
     let off = (x.length_squared() - 1.0)
@@ -126,6 +127,143 @@ fn is_rigid(m: Mat3) -> bool {
         .max(z.dot(x).abs());
     // `off <= tol` is false for NaN, so non-finite matrices take the general path.
     off <= RIGID_TOLERANCE && x.cross(y).dot(z) > 0.0
+}
+
+/// [`is_rigid`] on SIMD columns, the same answer for every input (the unit test
+/// `simd_rigid_test_is_the_scalar_test` checks it on random, boundary and non-finite
+/// matrices).
+///
+/// The three column lengths squared and the three pairwise dot products come from the
+/// transposed matrix, one lane each, as `r₀ ∘ r₀' + r₁ ∘ r₁' + r₂ ∘ r₂'` over its rows: every
+/// lane adds the same three products in the same order as the scalar `dot`, so the values
+/// are bit for bit the scalar ones. The scalar test takes the maximum of the six defects
+/// (`f32::max`, which drops a NaN) and compares it once; here each defect is compared on its
+/// own (a NaN fails). The two differ only when some defect is NaN while others pass, and a
+/// defect is NaN only when an entry is NaN (lengths squared are sums of squares, and an
+/// infinite product in a dot product comes with an infinite length that fails both) — and
+/// then the determinant below is NaN too, which fails both. The determinant `(x × y) · z`
+/// is the scalar one's products and differences in the same order (written out with
+/// swizzles so no fused multiply-add can enter).
+#[inline]
+fn is_rigid_a(m: Mat3A) -> bool {
+    let rows = m.transpose();
+    let (r0, r1, r2) = (rows.x_axis, rows.y_axis, rows.z_axis);
+    let lengths = r0 * r0 + r1 * r1 + r2 * r2;
+    // Lanes x·y, y·z, z·x.
+    let dots = r0 * r0.yzx() + r1 * r1.yzx() + r2 * r2.yzx();
+    let tol = Vec3A::splat(RIGID_TOLERANCE);
+    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+    let cross = (x.zxy() * y - x * y.zxy()).zxy();
+    (lengths - Vec3A::ONE).abs().cmple(tol).all()
+        && dots.abs().cmple(tol).all()
+        && cross.dot(z) > 0.0
+}
+
+/// Whether [`PaletteJob`] splits four joints at a time ([`rigid_four`]). Its lanes repeat
+/// glam's SSE2 quaternion code operation for operation, so it is used only where glam runs
+/// that code and without fused multiply-adds (which glam would then use and these lanes
+/// would not); elsewhere every joint takes [`PaletteEntry::set_from_matrix`]. (glam's
+/// `scalar-math` feature, which this crate does not enable, would also break the match: the
+/// unit test `four_wide_palette_is_the_one_joint_path_bit_for_bit` would then fail.)
+pub(crate) const FOUR_WIDE: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2",
+    not(target_feature = "fma")
+));
+
+/// Four [`PaletteEntry::set_from_matrix`] at once, bit for bit: when all four are rigid
+/// ([`rigid_four`]) their fields are written from the four-lane result, else each entry
+/// takes the one-joint path.
+#[inline]
+fn set_four_from_matrices(out: &mut [PaletteEntry], m: &[Mat4; 4]) {
+    if let Some(rigid) = rigid_four(m) {
+        for ((entry, m), rigid) in out.iter_mut().zip(m).zip(rigid) {
+            entry.matrix = *m;
+            entry.rigid = rigid;
+            entry.scale_shear = Mat3::IDENTITY;
+        }
+    } else {
+        for (entry, m) in out.iter_mut().zip(m) {
+            entry.set_from_matrix(*m);
+        }
+    }
+}
+
+/// The rigid short cut of [`PaletteEntry::from_matrix`] for four matrices at once, one per
+/// SIMD lane (structure of arrays: `mCR` holds entry row `R` of column `C` of all four):
+/// `None` unless all four pass the rigid test, else their dual quaternions.
+///
+/// Every lane performs exactly the scalar operations of the one-joint path, in the same
+/// order, so the results are the same bits: the rigid test as [`is_rigid`] (lengths
+/// squared, dot products and `(x × y) · z` summed left to right, each defect compared on its
+/// own as in [`is_rigid_a`]); glam's `Quat::from_mat3` with its four branches all computed
+/// and the taken one selected per lane (same sums, `0.5 / sqrt`, products); glam's
+/// `Quat::normalize` (`q / sqrt((x² + z²) + (y² + w²))`); and glam's SSE2 quaternion
+/// product for the dual part `½ (0, t) ⊗ real`, whose sign constants are written as
+/// negations (a product with ±1 is exact). The unit test
+/// `four_wide_palette_is_the_one_joint_path_bit_for_bit` compares the bits.
+#[inline]
+fn rigid_four(m: &[Mat4; 4]) -> Option<[DualQuat; 4]> {
+    let [a, b, c, d] = m;
+    let c0 = Mat4::from_cols(a.x_axis, b.x_axis, c.x_axis, d.x_axis).transpose();
+    let c1 = Mat4::from_cols(a.y_axis, b.y_axis, c.y_axis, d.y_axis).transpose();
+    let c2 = Mat4::from_cols(a.z_axis, b.z_axis, c.z_axis, d.z_axis).transpose();
+    let c3 = Mat4::from_cols(a.w_axis, b.w_axis, c.w_axis, d.w_axis).transpose();
+    let (m00, m01, m02) = (c0.x_axis, c0.y_axis, c0.z_axis);
+    let (m10, m11, m12) = (c1.x_axis, c1.y_axis, c1.z_axis);
+    let (m20, m21, m22) = (c2.x_axis, c2.y_axis, c2.z_axis);
+    let (tx, ty, tz) = (c3.x_axis, c3.y_axis, c3.z_axis);
+    let (zero, one) = (Vec4::ZERO, Vec4::ONE);
+    let tol = Vec4::splat(RIGID_TOLERANCE);
+    let near = |v: Vec4| v.abs().cmple(tol);
+    let lengths = near(m00 * m00 + m01 * m01 + m02 * m02 - one)
+        & near(m10 * m10 + m11 * m11 + m12 * m12 - one)
+        & near(m20 * m20 + m21 * m21 + m22 * m22 - one);
+    let dots = near(m00 * m10 + m01 * m11 + m02 * m12)
+        & near(m10 * m20 + m11 * m21 + m12 * m22)
+        & near(m20 * m00 + m21 * m01 + m22 * m02);
+    let det = (m01 * m12 - m11 * m02) * m20
+        + (m02 * m10 - m12 * m00) * m21
+        + (m00 * m11 - m10 * m01) * m22;
+    if !(lengths & dots & det.cmpgt(zero)).all() {
+        return None;
+    }
+    // glam's `Quat::from_mat3` (DirectXMath's branches on m22, m11 - m00 and m11 + m00).
+    let (dif10, sum10) = (m11 - m00, m11 + m00);
+    let (omm22, opm22) = (one - m22, one + m22);
+    let (low_z, low_y, low_w) = (m22.cmple(zero), dif10.cmple(zero), sum10.cmple(zero));
+    let pick = |x: Vec4, y: Vec4, z: Vec4, w: Vec4| {
+        Vec4::select(low_z, Vec4::select(low_y, x, y), Vec4::select(low_w, z, w))
+    };
+    let four = pick(omm22 - dif10, omm22 + dif10, opm22 - sum10, opm22 + sum10);
+    let inv = Vec4::splat(0.5) / four.sqrt();
+    let (s01, d01) = (m01 + m10, m01 - m10);
+    let (s02, d20) = (m02 + m20, m20 - m02);
+    let (s12, d12) = (m12 + m21, m12 - m21);
+    let qx = pick(four, s01, s02, d12) * inv;
+    let qy = pick(s01, four, s12, d20) * inv;
+    let qz = pick(s02, s12, four, d01) * inv;
+    let qw = pick(d12, d20, d01, four) * inv;
+    // `DualQuat::from_rotation_translation`: the rotation normalised, then ½ (0, t) ⊗ real.
+    let length = ((qx * qx + qz * qz) + (qy * qy + qw * qw)).sqrt();
+    let (rx, ry, rz, rw) = (qx / length, qy / length, qz / length, qw / length);
+    let half = Vec4::splat(0.5);
+    let dx = ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half;
+    let dy = ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half;
+    let dz = ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half;
+    let dw = ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half;
+    let real = Mat4::from_cols(rx, ry, rz, rw).transpose();
+    let dual = Mat4::from_cols(dx, dy, dz, dw).transpose();
+    let lane = |real: Vec4, dual: Vec4| DualQuat {
+        real: Quat::from_vec4(real),
+        dual: Quat::from_vec4(dual),
+    };
+    Some([
+        lane(real.x_axis, dual.x_axis),
+        lane(real.y_axis, dual.y_axis),
+        lane(real.z_axis, dual.z_axis),
+        lane(real.w_axis, dual.w_axis),
+    ])
 }
 
 /// The proper rotation of the polar decomposition of `m` (see
@@ -223,20 +361,96 @@ impl WorldJob<'_> {
         Ok(())
     }
 
-    /// Validates, then computes the world matrices.
+    /// Validates, then computes the world matrices: first every node's TRS matrix into
+    /// `world` (four nodes at a time where [`FOUR_WIDE`], [`trs_matrices_four`]), then in
+    /// rig order the `rest_matrix` where it applies and the product with the parent's
+    /// world matrix, final by then since parents precede children.
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
+        let mut first = 0;
+        if FOUR_WIDE {
+            for (out, locals) in self
+                .world
+                .chunks_exact_mut(4)
+                .zip(self.locals.chunks_exact(4))
+            {
+                trs_matrices_four(out, locals);
+                first += 4;
+            }
+        }
+        for (out, local) in self.world[first..].iter_mut().zip(&self.locals[first..]) {
+            *out = local.to_mat4();
+        }
         for (n, node) in self.rig.nodes.iter().enumerate() {
-            let local = match node.rest_matrix {
-                Some(m) if !self.animated[n] => m,
-                _ => self.locals[n].to_mat4(),
-            };
-            self.world[n] = match node.parent {
-                Some(p) => self.world[p] * local,
-                None => local,
-            };
+            if let Some(m) = node.rest_matrix {
+                if !self.animated[n] {
+                    self.world[n] = m;
+                }
+            }
+            if let Some(p) = node.parent {
+                self.world[n] = self.world[p] * self.world[n];
+            }
         }
         Ok(())
+    }
+}
+
+/// `Trs::to_mat4` of four nodes at once, one per SIMD lane, bit for bit: glam's
+/// `Mat4::from_scale_rotation_translation` (its quaternion-to-axes sums and products in
+/// the same order, every column scaled including its `0` row, translation column
+/// `(t, 1)`). The unit test `four_wide_world_is_the_one_node_path_bit_for_bit` compares
+/// the bits.
+#[inline]
+fn trs_matrices_four(out: &mut [Mat4], locals: &[Trs]) {
+    let q = Mat4::from_cols(
+        Vec4::from(locals[0].rotation),
+        Vec4::from(locals[1].rotation),
+        Vec4::from(locals[2].rotation),
+        Vec4::from(locals[3].rotation),
+    )
+    .transpose();
+    let s = Mat4::from_cols(
+        locals[0].scale.extend(0.0),
+        locals[1].scale.extend(0.0),
+        locals[2].scale.extend(0.0),
+        locals[3].scale.extend(0.0),
+    )
+    .transpose();
+    let (x, y, z, w) = (q.x_axis, q.y_axis, q.z_axis, q.w_axis);
+    let (x2, y2, z2) = (x + x, y + y, z + z);
+    let (xx, xy, xz) = (x * x2, x * y2, x * z2);
+    let (yy, yz, zz) = (y * y2, y * z2, z * z2);
+    let (wx, wy, wz) = (w * x2, w * y2, w * z2);
+    let (one, zero) = (Vec4::ONE, Vec4::ZERO);
+    let (sx, sy, sz) = (s.x_axis, s.y_axis, s.z_axis);
+    let x_axis = Mat4::from_cols(
+        (one - (yy + zz)) * sx,
+        (xy + wz) * sx,
+        (xz - wy) * sx,
+        zero * sx,
+    )
+    .transpose();
+    let y_axis = Mat4::from_cols(
+        (xy - wz) * sy,
+        (one - (xx + zz)) * sy,
+        (yz + wx) * sy,
+        zero * sy,
+    )
+    .transpose();
+    let z_axis = Mat4::from_cols(
+        (xz + wy) * sz,
+        (yz - wx) * sz,
+        (one - (xx + yy)) * sz,
+        zero * sz,
+    )
+    .transpose();
+    for (i, (o, l)) in out.iter_mut().zip(locals).enumerate() {
+        *o = Mat4::from_cols(
+            x_axis.col(i),
+            y_axis.col(i),
+            z_axis.col(i),
+            l.translation.extend(1.0),
+        );
     }
 }
 
@@ -288,8 +502,28 @@ impl PaletteJob<'_> {
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
         for (skin, palette) in self.rig.skins.iter().zip(self.palettes.iter_mut()) {
-            for ((entry, &joint), ibm) in
-                palette.iter_mut().zip(&skin.joints).zip(&skin.inverse_bind)
+            let (joints, inverse_bind) = (&skin.joints[..palette.len()], &skin.inverse_bind);
+            let mut done = 0;
+            if FOUR_WIDE {
+                for ((four, j), ibm) in palette
+                    .chunks_exact_mut(4)
+                    .zip(joints.chunks_exact(4))
+                    .zip(inverse_bind.chunks_exact(4))
+                {
+                    let m = [
+                        self.world[j[0]] * ibm[0],
+                        self.world[j[1]] * ibm[1],
+                        self.world[j[2]] * ibm[2],
+                        self.world[j[3]] * ibm[3],
+                    ];
+                    set_four_from_matrices(four, &m);
+                    done += 4;
+                }
+            }
+            for ((entry, &joint), ibm) in palette[done..]
+                .iter_mut()
+                .zip(&joints[done..])
+                .zip(&inverse_bind[done..])
             {
                 entry.set_from_matrix(self.world[joint] * *ibm);
             }
@@ -423,6 +657,187 @@ mod tests {
             1.0,
             1.0
         ))));
+    }
+
+    #[test]
+    fn simd_rigid_test_is_the_scalar_test() {
+        // Rotations, rotations scaled or sheared by a few multiples of the tolerance either
+        // side of it, mirrors, singular, huge and non-finite matrices: the SIMD test gives
+        // the scalar test's answer on every one, and both answers occur.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut cases = Vec::new();
+        for k in 0..4000 {
+            let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
+            let q = Quat::from_axis_angle(axis, rand() * 2.0 * core::f32::consts::PI);
+            let r = Mat3::from_quat(q);
+            // Defects from 0 to 2.5 × the tolerance, on one axis or as a shear.
+            let e = (k % 11) as f32 * 0.25 * RIGID_TOLERANCE;
+            let d = match k % 4 {
+                0 => Mat3::IDENTITY,
+                1 => Mat3::from_diagonal(Vec3::new(1.0 + e, 1.0, 1.0 - e)),
+                2 => Mat3::from_cols(Vec3::X, Vec3::new(e, 1.0, 0.0), Vec3::Z),
+                _ => Mat3::from_diagonal(Vec3::new(1.0, 1.0, -1.0)),
+            };
+            cases.push(r * d);
+        }
+        let specials = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            1e20,
+            1e-30,
+        ];
+        for (i, &v) in specials.iter().enumerate() {
+            for entry in 0..9 {
+                let mut a = Mat3::from_quat(Quat::from_rotation_y(0.3 * i as f32)).to_cols_array();
+                a[entry] = v;
+                cases.push(Mat3::from_cols_array(&a));
+            }
+            cases.push(Mat3::from_diagonal(Vec3::splat(v)));
+        }
+        cases.push(Mat3::ZERO);
+        let mut rigid = 0;
+        for m in &cases {
+            let scalar = is_rigid(*m);
+            assert_eq!(is_rigid_a(Mat3A::from(*m)), scalar, "{m:?}");
+            rigid += usize::from(scalar);
+        }
+        assert!(
+            rigid > 500 && rigid < cases.len() - 500,
+            "{rigid} of {}",
+            cases.len()
+        );
+    }
+
+    #[test]
+    fn four_wide_palette_is_the_one_joint_path_bit_for_bit() {
+        // Groups of four rigid matrices (any rotation, every branch of `from_mat3`), groups
+        // with one scaled, sheared, mirrored or non-finite member, and rigid matrices just
+        // inside and outside the tolerance: four at a time gives the one-joint path's bits.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut four_wide = 0;
+        for group in 0..3000 {
+            let m: [Mat4; 4] = core::array::from_fn(|i| {
+                let axis =
+                    Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
+                let q = Quat::from_axis_angle(axis, rand() * 2.0 * core::f32::consts::PI);
+                let t = Vec3::new(rand() - 0.5, rand() * 4.0, -rand()) * 10.0;
+                let rigid = Mat4::from_rotation_translation(q, t);
+                match (group % 7, i) {
+                    (1, 2) => rigid * Mat4::from_scale(Vec3::new(1.0, 1.3, 1.0)),
+                    (2, 0) => rigid * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
+                    (3, 3) => rigid * Mat4::from_scale(Vec3::splat(1.0 + 0.9e-6)),
+                    (4, 1) => {
+                        let mut a = rigid.to_cols_array();
+                        a[5] = f32::NAN;
+                        Mat4::from_cols_array(&a)
+                    }
+                    (5, _) => Mat4::from_rotation_translation(
+                        Quat::from_rotation_x(i as f32 * 0.5 * core::f32::consts::PI),
+                        t,
+                    ),
+                    _ => rigid,
+                }
+            });
+            let expected: Vec<PaletteEntry> =
+                m.iter().map(|&m| PaletteEntry::from_matrix(m)).collect();
+            let mut got = [PaletteEntry::default(); 4];
+            set_four_from_matrices(&mut got, &m);
+            four_wide += usize::from(rigid_four(&m).is_some());
+            for (g, e) in got.iter().zip(&expected) {
+                let bits = |p: &PaletteEntry| {
+                    let mut v: Vec<u32> = p.matrix.to_cols_array().map(f32::to_bits).to_vec();
+                    v.extend(p.rigid.real.to_array().map(f32::to_bits));
+                    v.extend(p.rigid.dual.to_array().map(f32::to_bits));
+                    v.extend(p.scale_shear.to_cols_array().map(f32::to_bits));
+                    v
+                };
+                assert_eq!(bits(g), bits(e), "group {group}: {m:?}");
+            }
+        }
+        if FOUR_WIDE {
+            assert!(
+                four_wide > 1000,
+                "only {four_wide} of 3000 groups went four wide"
+            );
+        }
+    }
+
+    #[test]
+    fn four_wide_world_is_the_one_node_path_bit_for_bit() {
+        // Random TRS (negative and zero scales among them), a rest matrix on animated and
+        // not animated nodes: the world pass gives the one-node `world[parent] · local`
+        // bits, and the tail that does not fill four lanes too.
+        let mut rig = crate::anim::test_rigs::chain(41);
+        let mut state = 0x6a09_e667_f3bc_c909_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        let shear = Mat4::from_cols_array(&[
+            1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0,
+        ]);
+        rig.nodes[6].rest_matrix = Some(shear);
+        rig.nodes[9].rest_matrix = Some(shear);
+        let mut locals = rig.rest_pose();
+        for (n, l) in locals.iter_mut().enumerate() {
+            let axis = Vec3::new(rand(), rand(), rand()).normalize_or(Vec3::Y);
+            l.rotation = Quat::from_axis_angle(axis, 7.0 * rand());
+            l.translation = Vec3::new(rand(), rand(), rand()) * 3.0;
+            l.scale = match n % 6 {
+                0 => Vec3::ONE,
+                1 => Vec3::new(-1.0, 1.0, 2.0),
+                2 => Vec3::new(0.0, 1.0, 1.0),
+                _ => Vec3::new(1.0 + rand(), 1.0 + rand(), 1.0 + rand()),
+            };
+        }
+        let mut animated = vec![true; rig.nodes.len()];
+        animated[9] = false;
+        let mut world = vec![Mat4::IDENTITY; rig.nodes.len()];
+        WorldJob {
+            rig: &rig,
+            locals: &locals,
+            animated: &animated,
+            world: &mut world,
+        }
+        .run()
+        .unwrap();
+        let mut expected: Vec<Mat4> = Vec::new();
+        for (n, node) in rig.nodes.iter().enumerate() {
+            let local = match node.rest_matrix {
+                Some(m) if !animated[n] => m,
+                _ => locals[n].to_mat4(),
+            };
+            let e = match node.parent {
+                Some(p) => expected[p] * local,
+                None => local,
+            };
+            expected.push(e);
+        }
+        assert_eq!(world[9], world[8] * shear);
+        for (n, (w, e)) in world.iter().zip(&expected).enumerate() {
+            assert_eq!(
+                w.to_cols_array().map(f32::to_bits),
+                e.to_cols_array().map(f32::to_bits),
+                "node {n}"
+            );
+        }
     }
 
     #[test]
