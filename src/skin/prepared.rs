@@ -47,20 +47,7 @@ pub(super) fn prepare_vertex<const PIVOT: bool>(
     out_joints: &mut [u16],
 ) -> (u16, u32) {
     let count = out_weights.len();
-    let mut total = 0.0f32;
-    let mut pivot = usize::MAX;
-    let mut pivot_w = 0.0f32;
-    for (slot, &w) in weights[..count].iter().enumerate() {
-        let nonzero = w != 0.0;
-        // Adding `+0.0` for a zero weight leaves the total (which starts at `+0.0`, so is
-        // never `-0.0`) unchanged: the scalar kernel's skip, without a branch.
-        total += if nonzero { w } else { 0.0 };
-        if PIVOT {
-            let take = nonzero & ((pivot == usize::MAX) | (w > pivot_w));
-            pivot = if take { slot } else { pivot };
-            pivot_w = if take { w } else { pivot_w };
-        }
-    }
+    let (total, pivot) = total_and_pivot::<PIVOT>(&weights[..count]);
     // Also rejects NaN totals.
     let valid = total > 0.0 && total.is_finite();
     let inv_total = 1.0 / total;
@@ -75,6 +62,29 @@ pub(super) fn prepare_vertex<const PIVOT: bool>(
         (true, false) => (0, u32::MAX),
         (true, true) => (joints[pivot], u32::MAX),
     }
+}
+
+/// The scalar kernel's weight total (the nonzero weights summed in slot order) and, with
+/// `PIVOT`, its pivot slot (the first slot of the largest nonzero weight; `usize::MAX` when
+/// no weight is nonzero, and always without `PIVOT`), without branches (random weights make
+/// the pivot comparison unpredictable).
+#[inline(always)]
+pub(super) fn total_and_pivot<const PIVOT: bool>(weights: &[f32]) -> (f32, usize) {
+    let mut total = 0.0f32;
+    let mut pivot = usize::MAX;
+    let mut pivot_w = 0.0f32;
+    for (slot, &w) in weights.iter().enumerate() {
+        let nonzero = w != 0.0;
+        // Adding `+0.0` for a zero weight leaves the total (which starts at `+0.0`, so is
+        // never `-0.0`) unchanged: the scalar kernel's skip, without a branch.
+        total += if nonzero { w } else { 0.0 };
+        if PIVOT {
+            let take = nonzero & ((pivot == usize::MAX) | (w > pivot_w));
+            pivot = if take { slot } else { pivot };
+            pivot_w = if take { w } else { pivot_w };
+        }
+    }
+    (total, pivot)
 }
 
 /// A primitive's influences prepared for the SIMD skinning kernels (see the module

@@ -4,9 +4,10 @@
 //! Both read the influences **prepared** ([`PreparedInfluences`], `prepared.rs`): per
 //! vertex the normalised weights `w · (1 / total)` (NaN in skipped zero-weight slots), the
 //! DQS pivot joint and a validity mask, computed by the scalar kernel's operations once per
-//! primitive; a job with raw influences prepares them per vertex (LBS) or per block (DQS)
-//! on the stack with the same function (`prepare_vertex`). So no kernel sums weights,
-//! searches a pivot or checks a joint index per frame.
+//! primitive; a job with raw influences prepares each vertex with the same function
+//! (`prepare_vertex`) into local arrays just before blending it (LBS and each DQS lane), so
+//! the prepared values stay in registers. So no kernel over prepared influences sums
+//! weights, searches a pivot or checks a joint index per frame.
 //!
 //! - **LBS** runs one vertex at a time with everything in registers (`lbs_vertex`): the
 //!   four blended palette columns as `Vec4` sums, then the position `c₀x + c₁y + c₂z + c₃`
@@ -67,7 +68,7 @@
 use glam::{Vec3, Vec3A, Vec4};
 
 use super::cpu::{morph_vertex, Deform, JobInputs};
-use super::prepared::{prepare_vertex, PreparedInfluences};
+use super::prepared::{prepare_vertex, total_and_pivot, PreparedInfluences};
 use super::SkinningMethod;
 use crate::anim::PaletteEntry;
 use crate::scene::Influences;
@@ -615,20 +616,95 @@ struct Block<'j, 'a> {
     inputs: &'j JobInputs<'a>,
     /// The raw influences (for a prepared job, the ones it was prepared from).
     influences: &'j Influences,
-    /// The prepared streams, when the job has them; else each block is prepared on the
-    /// stack.
+    /// The prepared streams, when the job has them; else each vertex is prepared as the
+    /// kernel reaches it.
     prepared: Option<&'j PreparedInfluences>,
     palette: &'j [PaletteEntry],
     start: usize,
 }
 
-/// One block's influences prepared on the stack (for jobs with raw influences): the
-/// layout of [`PreparedInfluences::block`], at most 8 lanes of 8 slots.
-struct Scratch {
-    weights: [f32; 64],
-    joints: [u16; 64],
-    pivots: [u16; 8],
-    valid: [u32; 8],
+/// Where the DQS kernel reads each lane's influences from.
+trait LaneSource {
+    /// For a skinned lane `lane` (weights with a positive finite total): `start(pivot
+    /// joint)`, then `add(.., joint, w · (1 / total))` for each slot of a nonzero weight, in
+    /// slot order; `None` for an unskinned lane.
+    fn blend_lane<A>(
+        &self,
+        lane: usize,
+        count: usize,
+        start: impl FnOnce(u16) -> A,
+        add: impl FnMut(&mut A, u16, f32),
+    ) -> Option<A>;
+}
+
+/// A block of a [`PreparedInfluences`]: the streams as they are (a skipped slot holds NaN).
+struct PreparedLanes<'a> {
+    weights: &'a [f32],
+    joints: &'a [u16],
+    pivots: &'a [u16],
+    valid: &'a [u32],
+}
+
+impl LaneSource for PreparedLanes<'_> {
+    #[inline(always)]
+    fn blend_lane<A>(
+        &self,
+        lane: usize,
+        count: usize,
+        start: impl FnOnce(u16) -> A,
+        mut add: impl FnMut(&mut A, u16, f32),
+    ) -> Option<A> {
+        if self.valid[lane] == 0 {
+            return None;
+        }
+        let at = lane * count;
+        let mut acc = start(self.pivots[lane]);
+        for (&j, &wn) in self.joints[at..at + count]
+            .iter()
+            .zip(&self.weights[at..at + count])
+        {
+            if !wn.is_nan() {
+                add(&mut acc, j, wn);
+            }
+        }
+        Some(acc)
+    }
+}
+
+/// A block of raw influences: each lane's total and pivot are found (`total_and_pivot`, the
+/// operations `prepare_vertex` uses) just before the kernel blends it, and each kept
+/// slot's weight is normalised as it is added, the scalar kernel's order. (Preparing the
+/// whole block into a stack buffer first and reading it back cost 6-8% more instructions
+/// than this; see the README's Performance section.)
+struct RawLanes<'a> {
+    joints: &'a [[u16; 8]],
+    weights: &'a [[f32; 8]],
+}
+
+impl LaneSource for RawLanes<'_> {
+    #[inline(always)]
+    fn blend_lane<A>(
+        &self,
+        lane: usize,
+        count: usize,
+        start: impl FnOnce(u16) -> A,
+        mut add: impl FnMut(&mut A, u16, f32),
+    ) -> Option<A> {
+        let (js, ws) = (&self.joints[lane][..count], &self.weights[lane][..count]);
+        let (total, pivot) = total_and_pivot::<true>(ws);
+        // Also rejects NaN totals.
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        let inv_total = 1.0 / total;
+        let mut acc = start(js[pivot]);
+        for (&j, &w) in js.iter().zip(ws) {
+            if w != 0.0 {
+                add(&mut acc, j, w * inv_total);
+            }
+        }
+        Some(acc)
+    }
 }
 
 impl Block<'_, '_> {
@@ -685,15 +761,44 @@ impl Block<'_, '_> {
         if KIND == 0 {
             return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
         }
+        match self.prepared {
+            Some(prepared) => self.run_dqs::<N, NORMALS, KIND, C, _>(
+                |v0| {
+                    let (weights, joints, pivots, valid) = prepared.block(v0, N);
+                    PreparedLanes {
+                        weights,
+                        joints,
+                        pivots,
+                        valid,
+                    }
+                },
+                out_positions,
+                out_normals,
+            ),
+            None => self.run_dqs::<N, NORMALS, KIND, C, _>(
+                |v0| RawLanes {
+                    joints: &self.influences.joints[v0..v0 + N],
+                    weights: &self.influences.weights[v0..v0 + N],
+                },
+                out_positions,
+                out_normals,
+            ),
+        }
+    }
+
+    /// The DQS kernel loop over the range's full blocks of `N`, each block's influences read
+    /// from `lanes(first vertex)`.
+    #[inline(always)]
+    fn run_dqs<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize, S>(
+        &self,
+        lanes: impl Fn(usize) -> S,
+        out_positions: &mut [Vec3],
+        out_normals: &mut [Vec3],
+    ) -> usize
+    where
+        S: LaneSource,
+    {
         let full = out_positions.len() / N * N;
-        let count = if C == 0 { self.influences.count } else { C };
-        // Reused by every block (filled afresh for each, `count` slots per lane).
-        let mut scratch = Scratch {
-            weights: [0.0; 64],
-            joints: [0; 64],
-            pivots: [0; 8],
-            valid: [0; 8],
-        };
         for b in (0..full).step_by(N) {
             let v0 = self.start + b;
             let mut p = V3::<N>::ZERO;
@@ -712,31 +817,7 @@ impl Block<'_, '_> {
                     n.set(lane, nl);
                 }
             }
-            let streams = match self.prepared {
-                Some(prepared) => prepared.block(v0, N),
-                None => {
-                    let joints = &self.influences.joints[v0..v0 + N];
-                    let weights = &self.influences.weights[v0..v0 + N];
-                    for lane in 0..N {
-                        let at = lane * count;
-                        let (pivot, valid) = prepare_vertex::<true>(
-                            &joints[lane],
-                            &weights[lane],
-                            &mut scratch.weights[at..at + count],
-                            &mut scratch.joints[at..at + count],
-                        );
-                        scratch.pivots[lane] = pivot;
-                        scratch.valid[lane] = valid;
-                    }
-                    (
-                        &scratch.weights[..N * count],
-                        &scratch.joints[..N * count],
-                        &scratch.pivots[..N],
-                        &scratch.valid[..N],
-                    )
-                }
-            };
-            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(streams, p, n);
+            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(&lanes(v0), p, n);
             for lane in 0..N {
                 out_positions[b + lane] = op.get(lane);
                 if NORMALS {
@@ -809,8 +890,8 @@ impl Block<'_, '_> {
         len
     }
 
-    /// `skin_vertex` of `cpu.rs` on `N` lanes; the normal is left unnormalised when not
-    /// `NORMALS` (and then unused).
+    /// `skin_vertex` of `cpu.rs` for DQS (`KIND` 1 or 2) on `N` lanes; the normal is left
+    /// unnormalised when not `NORMALS` (and then unused).
     ///
     /// The two stages of the module documentation. A lane
     /// whose weights do not sum to a positive finite total keeps zeros through the vector
@@ -818,70 +899,57 @@ impl Block<'_, '_> {
     #[inline(always)]
     fn vertex<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
-        (weights, joints, pivots, valid_in): (&[f32], &[u16], &[u16], &[u32]),
+        lanes: &impl LaneSource,
         p: V3<N>,
         n: V3<N>,
     ) -> (V3<N>, V3<N>) {
         let mut valid = M([0u32; N]);
-        valid.0.copy_from_slice(&valid_in[..N]);
-        // LBS: the four blended columns; DQS: the scale/shear columns (or the rigid fast
-        // path's diagonal and off-diagonal sums) and the blended dual quaternion.
-        let mut c = [V3::<N>::ZERO; 4];
+        // The scale/shear columns (or the rigid fast path's diagonal and off-diagonal sums)
+        // and the blended dual quaternion.
+        let mut c = [V3::<N>::ZERO; 3];
         let mut diag = F::<N>::ZERO;
         let mut off = F::<N>::ZERO;
         let mut real = V4::<N>::ZERO;
         let mut dual = V4::<N>::ZERO;
         let count = if C == 0 { self.influences.count } else { C };
         for lane in 0..N {
-            // An unskinned lane keeps zeros and is replaced by its bind vertex at the end
-            // (its slots are all skipped; its pivot names no joint).
-            if valid.0[lane] == 0 {
-                continue;
-            }
-            let at = lane * count;
-            let js = &joints[at..at + count];
-            let ws = &weights[at..at + count];
-            // A skipped slot holds NaN; a kept one its normalised weight.
-            if KIND == 0 {
-                let mut a = [Vec4::ZERO; 4];
-                for (&j, &wn) in js.iter().zip(ws) {
-                    if !wn.is_nan() {
-                        let m = &self.palette[usize::from(j)].matrix;
-                        a[0] += m.x_axis * wn;
-                        a[1] += m.y_axis * wn;
-                        a[2] += m.z_axis * wn;
-                        a[3] += m.w_axis * wn;
+            // An unskinned lane keeps zeros and is replaced by its bind vertex at the end.
+            let blend = lanes.blend_lane(
+                lane,
+                count,
+                |pivot| {
+                    let pivot_real = Vec4::from(self.palette[usize::from(pivot)].rigid.real);
+                    // Scale/shear columns (or the diagonal and off-diagonal sums), real and
+                    // dual parts.
+                    (
+                        pivot_real,
+                        [Vec3::ZERO; 3],
+                        [0.0f32; 2],
+                        Vec4::ZERO,
+                        Vec4::ZERO,
+                    )
+                },
+                |(pivot_real, s, dg_of, r_sum, d_sum), j, wn| {
+                    let e = &self.palette[usize::from(j)];
+                    if KIND == 1 {
+                        s[0] += e.scale_shear.x_axis * wn;
+                        s[1] += e.scale_shear.y_axis * wn;
+                        s[2] += e.scale_shear.z_axis * wn;
+                    } else {
+                        // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it.
+                        dg_of[0] += 1.0 * wn;
+                        dg_of[1] += 0.0 * wn;
                     }
-                }
-                for (col, a) in c.iter_mut().zip(a) {
-                    col.set(lane, a.truncate());
-                }
+                    let r = Vec4::from(e.rigid.real);
+                    let sign = if dot4(*pivot_real, r) < 0.0 { -wn } else { wn };
+                    *r_sum += r * sign;
+                    *d_sum += Vec4::from(e.rigid.dual) * sign;
+                },
+            );
+            let Some((_, s, [dg, of], r_sum, d_sum)) = blend else {
                 continue;
-            }
-            let pivot_real = Vec4::from(self.palette[usize::from(pivots[lane])].rigid.real);
-            let mut s = [Vec3::ZERO; 3];
-            let (mut dg, mut of) = (0.0f32, 0.0f32);
-            let mut r_sum = Vec4::ZERO;
-            let mut d_sum = Vec4::ZERO;
-            for (&j, &wn) in js.iter().zip(ws) {
-                if wn.is_nan() {
-                    continue;
-                }
-                let e = &self.palette[usize::from(j)];
-                if KIND == 1 {
-                    s[0] += e.scale_shear.x_axis * wn;
-                    s[1] += e.scale_shear.y_axis * wn;
-                    s[2] += e.scale_shear.z_axis * wn;
-                } else {
-                    // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it.
-                    dg += 1.0 * wn;
-                    of += 0.0 * wn;
-                }
-                let r = Vec4::from(e.rigid.real);
-                let sign = if dot4(pivot_real, r) < 0.0 { -wn } else { wn };
-                r_sum += r * sign;
-                d_sum += Vec4::from(e.rigid.dual) * sign;
-            }
+            };
+            valid.0[lane] = u32::MAX;
             if KIND == 1 {
                 for (col, s) in c.iter_mut().zip(s) {
                     col.set(lane, s);
@@ -894,20 +962,6 @@ impl Block<'_, '_> {
             dual.set(lane, d_sum.to_array());
         }
 
-        if KIND == 0 {
-            let a = Affine {
-                c0: c[0],
-                c1: c[1],
-                c2: c[2],
-            };
-            let out_p = valid.select3(a.apply_linear(p).add(c[3]), p);
-            let out_n = if NORMALS {
-                normalize_or_zero(valid.select3(a.cofactor_normal(n), n))
-            } else {
-                n
-            };
-            return (out_p, out_n);
-        }
         let a = if KIND == 1 {
             Affine {
                 c0: c[0],
@@ -1074,7 +1128,7 @@ mod tests {
     /// How a test job gives its influences.
     #[derive(Clone, Copy, Debug, PartialEq)]
     enum Form {
-        /// Raw `Influences` (each block prepared on the stack).
+        /// Raw `Influences` (each vertex prepared as the kernel reaches it).
         Raw,
         /// A `PreparedInfluences` built from them.
         Prepared,
