@@ -6,8 +6,8 @@
 //! - `8_inf_pos_nrm`: 8 influences, positions + normals;
 //!
 //! each on one thread (`SkinJob::run`) and on all cores (`SkinJob::run_parallel`), with the
-//! influences given raw (`Deform::Skinned`, ids `lbs`/`dqs`: each job prepares them block by
-//! block) and prepared once beforehand (`Deform::Prepared` with a `PreparedInfluences`, ids
+//! influences given raw (`Deform::Skinned`, ids `lbs`/`dqs`: each job prepares them vertex by
+//! vertex) and prepared once beforehand (`Deform::Prepared` with a `PreparedInfluences`, ids
 //! `lbs_prepared`/`dqs_prepared`: what `ScenePoser` runs every frame).
 //! Criterion reports time per iteration; vertices per second is 100 000 / that time, and the
 //! DQS/LBS ratio compares the two in the same run. The kernel width is the widest the CPU

@@ -16,8 +16,8 @@
 //! per primitive asks [`PreparedInfluences::is_built_from`] (a bitwise comparison, no
 //! arithmetic) or rebuilds it; [`super::ScenePoser`] does that each frame, so edits to a
 //! rig's influences take effect on the next frame. A [`super::Deform::Skinned`] job with
-//! raw influences prepares each block of vertices on the stack as it goes (no allocation,
-//! the same kernel body).
+//! raw influences prepares each vertex as the kernel reaches it, with the same operations
+//! (`total_and_pivot`, `prepare_vertex`), in registers and without allocating.
 //!
 //! Layout: vertex-major streams with `count` entries per vertex, in slot order: normalised
 //! weights (a skipped slot holds NaN, which no kept slot can hold: a nonzero finite weight
