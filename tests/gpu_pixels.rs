@@ -1718,3 +1718,100 @@ fn binned_lists_that_overflow_render_again_and_match_cpu() {
         &settings,
     );
 }
+
+#[test]
+fn bins_with_and_without_large_boxes_take_their_own_pipelines_and_match_cpu() {
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    // 512 x 256 pixels at ssaa 2: 1024 x 512 samples, 8 x 4 bins of 128. The left half
+    // (bin columns 0-3, up to x = 0 in NDC, sample 511) is one quad whose two triangles each
+    // have a whole bin of box in every bin there (the shared class), with small triangles in
+    // front of it; the right half holds only small triangles (boxes of about 13 x 13
+    // samples: the plain class), one grid over x in [0.05, 0.95], y in [-0.9, 0.9] (every bin
+    // of columns 4-7).
+    let mut positions = vec![
+        Vec3::new(-1.0, -1.0, -0.6),
+        Vec3::new(0.0, -1.0, -0.6),
+        Vec3::new(0.0, 1.0, -0.6),
+        Vec3::new(-1.0, 1.0, -0.6),
+    ];
+    let mut indices = vec![0, 1, 2, 0, 2, 3];
+    let mut small = |x: f32, y: f32, z: f32, positions: &mut Vec<Vec3>| {
+        let base = positions.len() as u32;
+        positions.extend([
+            Vec3::new(x, y, z),
+            Vec3::new(x + 0.025, y + 0.004, z),
+            Vec3::new(x + 0.01, y + 0.05, z - 0.1),
+        ]);
+        indices.extend([base, base + 1, base + 2]);
+    };
+    for row in 0..36 {
+        for col in 0..36 {
+            let (x, y) = (0.05 + 0.025 * col as f32, -0.9 + 0.05 * row as f32);
+            // Depths vary so that neighbours overlap at different depths.
+            small(x, y, -0.3 - 0.01 * ((row + col) % 5) as f32, &mut positions);
+        }
+    }
+    for k in 0..40 {
+        small(
+            -0.95 + 0.023 * k as f32,
+            -0.8 + 0.04 * k as f32,
+            -0.4,
+            &mut positions,
+        );
+    }
+    let mut mesh = Mesh::plain(positions, indices);
+    mesh.material.double_sided = true;
+    let items = [mesh.item()];
+    let view = View {
+        view_proj: Mat4::from_cols(Vec4::X, Vec4::Y, -Vec4::Z, Vec4::W),
+        light_dirs: [Vec3::Z, Vec3::Y],
+    };
+    let settings = FrameSettings {
+        width: 512,
+        height: 256,
+        ssaa: 2,
+        background: opaque(),
+        ..FrameSettings::default()
+    };
+    let covered = assert_identical_on_every_path(
+        &ctx,
+        &mut renderer,
+        "bin-classes",
+        &items,
+        &view,
+        &settings,
+    );
+    assert!(covered > 512 * 512, "{covered}: the left half is covered");
+    assert_eq!(renderer.last_bin_classes(), Some((16, 16)));
+    // Only large boxes: every bin with entries is shared; only small ones: every one plain.
+    let mut quad = Mesh::plain(mesh.positions[..4].to_vec(), vec![0, 1, 2, 0, 2, 3]);
+    quad.material.double_sided = true;
+    assert_identical_on_every_path(
+        &ctx,
+        &mut renderer,
+        "bin-classes-large",
+        &[quad.item()],
+        &view,
+        &settings,
+    );
+    assert_eq!(renderer.last_bin_classes(), Some((0, 16)));
+    let mut grid = Mesh::plain(
+        mesh.positions[4..].to_vec(),
+        (0..mesh.indices.len() as u32 - 6).collect(),
+    );
+    grid.material.double_sided = true;
+    assert_identical_on_every_path(
+        &ctx,
+        &mut renderer,
+        "bin-classes-small",
+        &[grid.item()],
+        &view,
+        &settings,
+    );
+    let (plain, shared) = renderer.last_bin_classes().expect("a binned frame");
+    assert_eq!(shared, 0);
+    assert!(plain >= 16, "{plain}");
+}

@@ -581,9 +581,13 @@ fn sample_weights(tri: u32, item: Item, i: u32, j: u32) -> SampleWeights {
 // turns the counts into list offsets and job starts (a job is up to BIN_CHUNK entries of one
 // bin); `bin_fill` writes each slot into its bins' lists; the raster passes run one
 // workgroup per job, each invocation rastering whole entries over their box's part of the
-// bin. `bin_state` holds, in u32 words: the header (BIN_TOTAL entries, BIN_JOBS jobs,
-// BIN_OVERFLOW), then per bin its count, list offset, fill cursor and first job, each array
-// `bins_x * bins_y` long.
+// bin. Bins come in two classes, each rastered by its own pipeline: `bin_setup` flags a bin
+// when the box of one of its entries within it has more than BIN_SHARED_AREA samples (the
+// shared class, whose pipeline leaves such entries to the whole workgroup after a barrier);
+// the other bins with entries (the plain class) run on a pipeline without the shared list
+// and barrier (BIN_SHARED false). `bin_state` holds, in u32 words: the header (BIN_TOTAL
+// entries, BIN_JOBS jobs, BIN_OVERFLOW, ..., each class's bins and jobs), then BIN_ARRAYS
+// arrays `bins_x * bins_y` long (see bin_array).
 
 // A stored setup in rasterisation order (the vertices after any swap); `live` is 0 for a
 // slot without a triangle (dropped, culled, an absent piece or an empty box).
@@ -600,7 +604,10 @@ struct SetupRecord {
 @group(0) @binding(16) var<storage, read_write> entries: array<u32>;
 
 // Where each per-bin array of `bin_state` starts (`which` 0: counts, 1: offsets, 2: fill
-// cursors, 3: first jobs).
+// cursors, 3: the first job (within its class) of each class list position, 4: the bins
+// with entries in bin order then the others backwards (for shading), 5: the large-box flags
+// bin_setup sets, 6: the class lists, the plain bins in bin order from position 0 and the
+// shared bins in bin order after them).
 // gpu only: binning bookkeeping.
 fn bin_array(which: u32) -> u32 {
     return BIN_HEADER + which * frame.bins_x * frame.bins_y;
@@ -701,12 +708,19 @@ fn bin_box(b: u32) -> vec4<i32> {
 var<workgroup> shared_slots: array<u32, BIN_CHUNK>;
 var<workgroup> shared_count: atomic<u32>;
 
+// Whether an entry's box within its bin (`bb`; empty when min > max) has more than
+// BIN_SHARED_AREA samples: the test that puts its bin in the shared class (bin_setup) and
+// the entry on the workgroup's shared list (share_entry).
+// gpu only: raster work distribution (the CPU rasters each triangle whole).
+fn box_shared(bb: vec4<i32>) -> bool {
+    return max(bb.z - bb.x + 1, 0) * max(bb.w - bb.y + 1, 0) > BIN_SHARED_AREA;
+}
+
 // Whether the entry of setup slot `slot` with box `bb` (within the bin; empty when min > max)
 // is left to the whole workgroup: then it is appended to `shared_slots`.
 // gpu only: raster work distribution (the CPU rasters each triangle whole).
 fn share_entry(slot: u32, bb: vec4<i32>) -> bool {
-    let area = max(bb.z - bb.x + 1, 0) * max(bb.w - bb.y + 1, 0);
-    if area > BIN_SHARED_AREA {
+    if box_shared(bb) {
         shared_slots[atomicAdd(&shared_count, 1u)] = slot;
         return true;
     }
@@ -728,20 +742,33 @@ struct BinJob {
     area: vec4<i32>,
 }
 
-// The job of workgroup `wid` (a 2D indirect dispatch, rows of groups.x): the bin is the last
-// one whose first job is at or before it (binary search over the first jobs, which never
-// decrease); nothing when past the last job, after an overflow or over the budget.
+// Which class of bins a binned raster pipeline takes: the shared class (a bin with an entry
+// whose box in it has more than BIN_SHARED_AREA samples; the pipeline shares such entries
+// out to the whole workgroup after a barrier), or, false, the plain class (every entry
+// rastered by the invocation that took it: no shared list, no barrier). The host builds
+// both; llvmpipe runs both sides of every branch under a lane mask, so the barrier and the
+// shared loop would cost every bin unless compiled out.
+override BIN_SHARED: bool = true;
+
+// The job of workgroup `wid` (a 2D indirect dispatch, rows of groups.x) among the jobs of
+// the pipeline's class (BIN_SHARED): the bin is the class list's last one whose first job is
+// at or before it (binary search over the list's first jobs, which never decrease within a
+// class); nothing when past the class's last job, after an overflow or over the budget.
 // gpu only: dispatch bookkeeping around rules::raster_triangle.
 fn bin_job(wid: vec3<u32>, groups: vec3<u32>) -> BinJob {
     var job: BinJob;
     job.keep = false;
     let index = wid.y * groups.x + wid.x;
-    if index >= atomicLoad(&bin_state[BIN_JOBS]) || frame_over_budget() {
+    let jobs = atomicLoad(&bin_state[select(BIN_PLAIN_JOBS, BIN_SHARED_JOBS, BIN_SHARED)]);
+    if index >= jobs || frame_over_budget() {
         return job;
     }
     let starts = bin_array(3u);
     var lo = 0u;
-    var hi = frame.bins_x * frame.bins_y;
+    if BIN_SHARED {
+        lo = atomicLoad(&bin_state[BIN_PLAIN_BINS]);
+    }
+    var hi = lo + atomicLoad(&bin_state[select(BIN_PLAIN_BINS, BIN_SHARED_BINS, BIN_SHARED)]);
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
         if atomicLoad(&bin_state[starts + mid]) <= index {
@@ -750,12 +777,13 @@ fn bin_job(wid: vec3<u32>, groups: vec3<u32>) -> BinJob {
             hi = mid;
         }
     }
+    let bin = atomicLoad(&bin_state[bin_array(6u) + lo]);
     let chunk = index - atomicLoad(&bin_state[starts + lo]);
-    let offset = atomicLoad(&bin_state[bin_array(1u) + lo]);
-    let count = atomicLoad(&bin_state[bin_array(0u) + lo]);
+    let offset = atomicLoad(&bin_state[bin_array(1u) + bin]);
+    let count = atomicLoad(&bin_state[bin_array(0u) + bin]);
     job.first = offset + chunk * BIN_CHUNK;
     job.end = offset + min(count, (chunk + 1u) * BIN_CHUNK);
-    job.area = bin_box(lo);
+    job.area = bin_box(bin);
     job.keep = job.first < job.end;
     return job;
 }

@@ -117,7 +117,8 @@ fn raster_id(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 // ---- The binned raster's passes (see common.wgsl; the raster loop of the 64-bit path is in
 // raster_atomic64.wgsl).
 
-// Stores one setup slot and counts it into the bins its sample box touches; on frames with
+// Stores one setup slot and counts it into the bins its sample box touches, flagging the bins
+// in which its box has more than BIN_SHARED_AREA samples (the shared class); on frames with
 // GPU-skinned vertices also adds its box to the raster work (this pass replaces
 // `raster_work` there). The bin loops run at most (16384 / BIN)^2 passes.
 // gpu only: binning bookkeeping (the work count mirrors validate::frame_raster_work in raster_work).
@@ -146,9 +147,20 @@ fn bin_slot(slot: u32, s: Setup) {
         }
         let bins = bins_of(bb);
         let counts = bin_array(0u);
+        let flags = bin_array(5u);
+        // Only a box of more than BIN_SHARED_AREA samples can have that many in one bin.
+        let large = box_shared(bb);
         for (var by = bins.y; by <= bins.w; by++) {
             for (var bx = bins.x; bx <= bins.z; bx++) {
-                atomicAdd(&bin_state[counts + u32(by) * frame.bins_x + u32(bx)], 1u);
+                let b = u32(by) * frame.bins_x + u32(bx);
+                atomicAdd(&bin_state[counts + b], 1u);
+                // The bin goes to the shared class (a store of 1, not a read-modify-write).
+                // The box is within the frame, so its part in the bin's square is its part in
+                // bin_box(b) (which clips the square to the frame), without a division.
+                let square = vec4<i32>(bx * BIN, by * BIN, bx * BIN + BIN - 1, by * BIN + BIN - 1);
+                if large && box_shared(box_meet(bb, square)) {
+                    atomicStore(&bin_state[flags + b], 1u);
+                }
             }
         }
     }
@@ -222,22 +234,36 @@ fn add_saturating(a: u32, b: u32) -> u32 {
 }
 
 var<workgroup> scan_entries: array<u32, WORKGROUP>;
-var<workgroup> scan_jobs: array<u32, WORKGROUP>;
+var<workgroup> scan_plain_jobs: array<u32, WORKGROUP>;
+var<workgroup> scan_shared_jobs: array<u32, WORKGROUP>;
 var<workgroup> scan_busy: array<u32, WORKGROUP>;
+var<workgroup> scan_plain: array<u32, WORKGROUP>;
 
 // Indirect dispatches, (x, y, z, unused) each, written by bin_scan: words 0-3 the binned
-// raster (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and 8-11 the one with it
-// (one of the two gets no workgroups, by the BIN_CLIPPED header word); by bin_setup_args:
-// 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by BIN_BEHIND); by
-// bin_scan again: 20-23 shade_background over the bins without entries.
-@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 24>;
+// raster of the plain class (jobs in rows of x), 4-7 the shade pass without SHADE_CLIP and
+// 8-11 the one with it (one of the two gets no workgroups, by the BIN_CLIPPED header word);
+// by bin_setup_args: 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by
+// BIN_BEHIND); by bin_scan again: 20-23 shade_background over the bins without entries and
+// 24-27 the binned raster of the shared class.
+@group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 28>;
 
-// One workgroup: exclusive prefix sums of the bins' entry counts (list offsets) and job
-// counts (first jobs), the totals in the header, and the raster's indirect dispatch. Each
-// invocation sums a run of at most (16384 / BIN)^2 / WORKGROUP consecutive bins, then the
-// workgroup scans the runs. When the lists would not fit the entry buffer (frame.bin_capacity
-// words) the header's BIN_OVERFLOW is set and no job runs: the host reads the total, grows
-// the buffer and renders the frame again.
+// A row-major indirect dispatch of `jobs` workgroups at word `at` of bin_dispatch.
+// gpu only: dispatch bookkeeping.
+fn job_dispatch(at: u32, jobs: u32) {
+    let x = min(jobs, DISPATCH_ROW);
+    bin_dispatch[at] = x;
+    bin_dispatch[at + 1u] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
+    bin_dispatch[at + 2u] = 1u;
+    bin_dispatch[at + 3u] = 0u;
+}
+
+// One workgroup: exclusive prefix sums of the bins' entry counts (list offsets), of the
+// bins with entries and of each class's bins and jobs (class list positions and first jobs),
+// the totals in the header, and the raster's two indirect dispatches. Each invocation sums a
+// run of at most (16384 / BIN)^2 / WORKGROUP consecutive bins, then the workgroup scans the
+// runs. When the lists would not fit the entry buffer (frame.bin_capacity words) the
+// header's BIN_OVERFLOW is set and no job runs: the host reads the total, grows the buffer
+// and renders the frame again.
 // gpu only: binning bookkeeping.
 @compute @workgroup_size(256)
 fn bin_scan(@builtin(local_invocation_index) lane: u32) {
@@ -246,75 +272,110 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
     let first = min(lane * per, n);
     let last = min(first + per, n);
     let counts = bin_array(0u);
+    let flags = bin_array(5u);
     var e = 0u;
-    var j = 0u;
+    var pj = 0u;
+    var sj = 0u;
     var busy = 0u;
+    var plain = 0u;
     for (var b = first; b < last; b++) {
         let c = atomicLoad(&bin_state[counts + b]);
+        let jobs = (c + BIN_CHUNK - 1u) / BIN_CHUNK;
+        let shared_bin = atomicLoad(&bin_state[flags + b]) != 0u;
         e = add_saturating(e, c);
-        j += (c + BIN_CHUNK - 1u) / BIN_CHUNK;
+        pj += select(jobs, 0u, shared_bin);
+        sj += select(0u, jobs, shared_bin);
         busy += select(0u, 1u, c > 0u);
+        plain += select(0u, 1u, c > 0u && !shared_bin);
     }
     scan_entries[lane] = e;
-    scan_jobs[lane] = j;
+    scan_plain_jobs[lane] = pj;
+    scan_shared_jobs[lane] = sj;
     scan_busy[lane] = busy;
+    scan_plain[lane] = plain;
     workgroupBarrier();
     // Inclusive scan of the runs (Hillis-Steele: log2(WORKGROUP) steps).
     for (var d = 1u; d < WORKGROUP; d *= 2u) {
         var ae = 0u;
-        var aj = 0u;
+        var apj = 0u;
+        var asj = 0u;
         var ab = 0u;
+        var ap = 0u;
         if lane >= d {
             ae = scan_entries[lane - d];
-            aj = scan_jobs[lane - d];
+            apj = scan_plain_jobs[lane - d];
+            asj = scan_shared_jobs[lane - d];
             ab = scan_busy[lane - d];
+            ap = scan_plain[lane - d];
         }
         workgroupBarrier();
         scan_entries[lane] = add_saturating(scan_entries[lane], ae);
-        scan_jobs[lane] = scan_jobs[lane] + aj;
+        scan_plain_jobs[lane] = scan_plain_jobs[lane] + apj;
+        scan_shared_jobs[lane] = scan_shared_jobs[lane] + asj;
         scan_busy[lane] = scan_busy[lane] + ab;
+        scan_plain[lane] = scan_plain[lane] + ap;
         workgroupBarrier();
     }
+    let all_busy = scan_busy[WORKGROUP - 1u];
+    let all_plain = scan_plain[WORKGROUP - 1u];
     // This run's exclusive starts, then each bin's.
     var offset = scan_entries[lane] - e;
-    var job = scan_jobs[lane] - j;
+    var plain_job = scan_plain_jobs[lane] - pj;
+    var shared_job = scan_shared_jobs[lane] - sj;
     // The bins with entries, in bin order: the ones the shade pass visits; the others from
     // the end of the list backwards (b - listed of them come before bin b).
     var listed = scan_busy[lane] - busy;
+    // Class list positions: the plain bins from 0, the shared ones after all the plain ones
+    // (listed - plain_at of them come before this run's next bin).
+    var plain_at = scan_plain[lane] - plain;
     for (var b = first; b < last; b++) {
         let c = atomicLoad(&bin_state[counts + b]);
+        let jobs = (c + BIN_CHUNK - 1u) / BIN_CHUNK;
         atomicStore(&bin_state[bin_array(1u) + b], offset);
-        atomicStore(&bin_state[bin_array(3u) + b], job);
         if c > 0u {
             atomicStore(&bin_state[bin_array(4u) + listed], b);
+            var at = all_plain + listed - plain_at;
+            var job = shared_job;
+            if atomicLoad(&bin_state[flags + b]) != 0u {
+                shared_job += jobs;
+            } else {
+                at = plain_at;
+                job = plain_job;
+                plain_at += 1u;
+                plain_job += jobs;
+            }
+            atomicStore(&bin_state[bin_array(6u) + at], b);
+            atomicStore(&bin_state[bin_array(3u) + at], job);
             listed += 1u;
         } else {
             atomicStore(&bin_state[bin_array(4u) + n - 1u - (b - listed)], b);
         }
         offset += c;
-        job += (c + BIN_CHUNK - 1u) / BIN_CHUNK;
     }
     if lane == WORKGROUP - 1u {
         let total = scan_entries[lane];
-        var jobs = scan_jobs[lane];
+        var plain_jobs = scan_plain_jobs[lane];
+        var shared_jobs = scan_shared_jobs[lane];
         atomicStore(&bin_state[BIN_TOTAL], total);
         if total > frame.bin_capacity {
             atomicStore(&bin_state[BIN_OVERFLOW], 1u);
-            jobs = 0u;
+            plain_jobs = 0u;
+            shared_jobs = 0u;
         }
-        atomicStore(&bin_state[BIN_JOBS], jobs);
-        let x = min(jobs, DISPATCH_ROW);
-        bin_dispatch[0] = x;
-        bin_dispatch[1] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
-        bin_dispatch[2] = 1u;
-        bin_dispatch[3] = 0u;
+        atomicStore(&bin_state[BIN_JOBS], plain_jobs + shared_jobs);
+        atomicStore(&bin_state[BIN_PLAIN_BINS], all_plain);
+        atomicStore(&bin_state[BIN_PLAIN_JOBS], plain_jobs);
+        atomicStore(&bin_state[BIN_SHARED_BINS], all_busy - all_plain);
+        atomicStore(&bin_state[BIN_SHARED_JOBS], shared_jobs);
+        job_dispatch(0u, plain_jobs);
+        job_dispatch(24u, shared_jobs);
         // The shade pass: a row of PIXEL_TILE-square workgroups per bin (shade_tiles in
         // src/raster/wgsl.rs: one sample per invocation in peeled frames, else one pixel of
         // ssaa^2 samples, ssaa a power of two), over the listed bins (every bin when
         // frame.shade_all_bins is set); the variant that redoes the clip only when a
         // triangle was clipped. shade_background takes the unlisted bins' rows.
         let sx = SHADE_TILES_PER_BIN >> select(2u * countTrailingZeros(frame.ssaa), 0u, frame.peel != 0u);
-        let sy = select(scan_busy[lane], frame.bins_x * frame.bins_y, frame.shade_all_bins != 0u);
+        let sy = select(all_busy, frame.bins_x * frame.bins_y, frame.shade_all_bins != 0u);
         let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
         bin_dispatch[4] = select(sx, 0u, clipped);
         bin_dispatch[5] = sy;
@@ -325,7 +386,7 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         bin_dispatch[10] = 1u;
         bin_dispatch[11] = 0u;
         bin_dispatch[20] = sx;
-        bin_dispatch[21] = select(n - scan_busy[lane], 0u, frame.shade_all_bins != 0u);
+        bin_dispatch[21] = select(n - all_busy, 0u, frame.shade_all_bins != 0u);
         bin_dispatch[22] = 1u;
         bin_dispatch[23] = 0u;
     }
@@ -378,8 +439,9 @@ fn two_pass_sample(s: Setup, tri: u32, i: i32, j: i32, id_pass: bool) {
 }
 
 // The binned two-pass raster: each invocation takes entries lane, lane + WORKGROUP, ... of
-// its workgroup's job and visits each one's sample box within the job's bin, or leaves a
-// box of more than BIN_SHARED_AREA samples to the whole workgroup (as bin_raster_key).
+// its workgroup's job and visits each one's sample box within the job's bin, or, in the
+// shared class (BIN_SHARED), leaves a box of more than BIN_SHARED_AREA samples to the whole
+// workgroup (as bin_raster_key).
 // mirrors: rules::raster_triangle, rules::visibility_key
 fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bool) {
     let job = bin_job(wid, groups);
@@ -388,8 +450,11 @@ fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bo
             let slot = entries[e];
             let s = setup_record(setups[slot]);
             let bb = box_meet(sample_box(s), job.area);
-            if share_entry(slot, bb) {
-                continue;
+            // Plain-class bins (BIN_SHARED false) have no entry to share.
+            if BIN_SHARED {
+                if share_entry(slot, bb) {
+                    continue;
+                }
             }
             for (var j = bb.y; j <= bb.w; j++) {
                 for (var i = bb.x; i <= bb.z; i++) {
@@ -398,16 +463,18 @@ fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bo
             }
         }
     }
-    workgroupBarrier();
-    let shared_total = atomicLoad(&shared_count);
-    let cell = shared_cell(lane);
-    for (var k = 0u; k < shared_total; k++) {
-        let slot = shared_slots[k];
-        let s = setup_record(setups[slot]);
-        let bb = box_meet(sample_box(s), job.area);
-        for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
-            for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
-                two_pass_sample(s, slot >> 1u, i, j, id_pass);
+    if BIN_SHARED {
+        workgroupBarrier();
+        let shared_total = atomicLoad(&shared_count);
+        let cell = shared_cell(lane);
+        for (var k = 0u; k < shared_total; k++) {
+            let slot = shared_slots[k];
+            let s = setup_record(setups[slot]);
+            let bb = box_meet(sample_box(s), job.area);
+            for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
+                for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
+                    two_pass_sample(s, slot >> 1u, i, j, id_pass);
+                }
             }
         }
     }

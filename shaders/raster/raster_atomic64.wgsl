@@ -46,11 +46,12 @@ fn key_sample(s: Setup, tri: u32, i: i32, j: i32) {
     }
 }
 
-// The binned raster (common.wgsl): one workgroup per job of one bin; each invocation takes
-// entries lane, lane + WORKGROUP, ... (at most BIN_CHUNK / WORKGROUP of them) and visits each
-// one's sample box within the bin, or, when that box has more than BIN_SHARED_AREA samples,
-// leaves it to the whole workgroup, which then visits each such box one sample per
-// invocation in every PIXEL_TILE-square cell. (The minimum key does not depend on the order.)
+// The binned raster (common.wgsl): one workgroup per job of one bin of the pipeline's class
+// (BIN_SHARED); each invocation takes entries lane, lane + WORKGROUP, ... (at most
+// BIN_CHUNK / WORKGROUP of them) and visits each one's sample box within the bin, or, in the
+// shared class, when that box has more than BIN_SHARED_AREA samples, leaves it to the whole
+// workgroup, which then visits each such box one sample per invocation in every
+// PIXEL_TILE-square cell. (The minimum key does not depend on the order.)
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn bin_raster_key(
@@ -64,8 +65,11 @@ fn bin_raster_key(
             let slot = entries[e];
             let s = setup_record(setups[slot]);
             let bb = box_meet(sample_box(s), job.area);
-            if share_entry(slot, bb) {
-                continue;
+            // Plain-class bins (BIN_SHARED false) have no entry to share.
+            if BIN_SHARED {
+                if share_entry(slot, bb) {
+                    continue;
+                }
             }
             for (var j = bb.y; j <= bb.w; j++) {
                 for (var i = bb.x; i <= bb.z; i++) {
@@ -74,16 +78,18 @@ fn bin_raster_key(
             }
         }
     }
-    workgroupBarrier();
-    let shared_total = atomicLoad(&shared_count);
-    let cell = shared_cell(lane);
-    for (var k = 0u; k < shared_total; k++) {
-        let slot = shared_slots[k];
-        let s = setup_record(setups[slot]);
-        let bb = box_meet(sample_box(s), job.area);
-        for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
-            for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
-                key_sample(s, slot >> 1u, i, j);
+    if BIN_SHARED {
+        workgroupBarrier();
+        let shared_total = atomicLoad(&shared_count);
+        let cell = shared_cell(lane);
+        for (var k = 0u; k < shared_total; k++) {
+            let slot = shared_slots[k];
+            let s = setup_record(setups[slot]);
+            let bb = box_meet(sample_box(s), job.area);
+            for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
+                for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
+                    key_sample(s, slot >> 1u, i, j);
+                }
             }
         }
     }

@@ -60,7 +60,7 @@ pub struct CpuRenderer {
     triangles: Vec<Option<TriangleRecord>>,
     bins: Vec<Vec<u32>>,
     frame: FrameShade,
-    encode: Vec<u8>,
+    encode: &'static [u8],
     /// Depth peeling (frames with `MASK` or `BLEND` materials): the keys of the layer
     /// being peeled, each sample's lower key bound for it, and its compositing so far.
     layer_keys: Vec<u64>,
@@ -93,7 +93,7 @@ impl FrameShade {
         Self {
             shading: Shading::default(),
             viewer: Vec3::ZERO,
-            srgb: srgb::decode_table(),
+            srgb: *srgb::decode_lut(),
             linear,
         }
     }
@@ -122,7 +122,7 @@ impl CpuRenderer {
             triangles: Vec::new(),
             bins: Vec::new(),
             frame: FrameShade::new(),
-            encode: srgb::encode_table(),
+            encode: srgb::encode_lut(),
             layer_keys: Vec::new(),
             lower: Vec::new(),
             composite: Vec::new(),
@@ -469,7 +469,7 @@ impl CpuRenderer {
                         alpha,
                         ssaa * ssaa,
                         background,
-                        &self.encode,
+                        self.encode,
                     ));
                 }
             });
@@ -521,7 +521,7 @@ impl CpuRenderer {
                         covered,
                         samples,
                         &settings.background,
-                        &self.encode,
+                        self.encode,
                     ));
                 }
             });

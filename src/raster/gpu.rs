@@ -20,9 +20,13 @@
 //! clipped and set up once and its setups counted into [`BIN`]-square screen bins, a
 //! one-workgroup scan gives each bin's list offset and its jobs of up to 512 entries, a fill
 //! pass writes the lists, and one workgroup per job rasters its entries, each within the bin
-//! (an indirect dispatch the scan writes): an entry with a small box by the invocation that
+//! (indirect dispatches the scan writes): an entry with a small box by the invocation that
 //! took it, one whose box in the bin has more than `BIN_SHARED_AREA` samples by the whole
-//! workgroup after a barrier. A frame whose lists overflow the entry buffer is
+//! workgroup after a barrier. The setup pass flags the bins holding such an entry, and the
+//! scan lists the two classes of bins apart, each rastered by its own pipeline: the flagged
+//! (shared) bins by the one with the workgroup list and barrier, the others (plain) by one
+//! built without them (`BIN_SHARED` false), which llvmpipe would otherwise run, masked, in
+//! every bin. A frame whose lists overflow the entry buffer is
 //! rendered again with room for the total its scan reported. [`RasterMode::Tiled`] keeps the
 //! raster it replaced: one invocation per (triangle, tile): the triangle's clamped sample
 //! bounding box is cut into [`RASTER_TILE`]-square tiles and dispatch z is the tile index,
@@ -93,10 +97,10 @@
 //! readback slot.
 
 use super::wgsl::{
-    self, FrameUniform, ItemUniform, BIN, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND, FLAG_COLORS,
-    FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS, FLAG_TEXTURE,
-    FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP, SHADE_COLORS,
-    SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
+    self, FrameUniform, ItemUniform, BIN, BIN_ARRAYS, BIN_HEADER, DISPATCH_ROW, FLAG_BLEND,
+    FLAG_COLORS, FLAG_DOUBLE_SIDED, FLAG_FLIP_WINDING, FLAG_MASK, FLAG_NEAREST, FLAG_NORMALS,
+    FLAG_TEXTURE, FLAG_UVS, LUT_WORDS, PIXEL_TILE, RASTER_TILE, SHADE_BASE_TEXTURE, SHADE_CLIP,
+    SHADE_COLORS, SHADE_EMISSIVE_MAP, SHADE_FACE_NORMAL, SHADE_METAL_ROUGH_MAP, SHADE_NORMAL_MAP,
     SHADE_OCCLUSION_MAP, SHADE_PBR, SHADE_PEEL, SHADE_TRANSPARENT, WORKGROUP,
 };
 use super::{
@@ -319,9 +323,16 @@ const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
 ];
 
 /// Bytes of the indirect dispatch arguments `bin_scan` and `bin_setup_args` write (WGSL
-/// `bin_dispatch`): the binned raster's, the shade pass's without and with [`SHADE_CLIP`],
-/// then `bin_setup`'s without and with the near-plane clip.
-const BIN_DISPATCH_BYTES: u64 = 96;
+/// `bin_dispatch`): the binned raster's of the plain class, the shade pass's without and with
+/// [`SHADE_CLIP`], `bin_setup`'s without and with the near-plane clip, `shade_background`'s,
+/// then the binned raster's of the shared class.
+const BIN_DISPATCH_BYTES: u64 = 112;
+/// Offset in `bin_dispatch` of the binned raster of the plain class (bins none of whose
+/// entries has more than `BIN_SHARED_AREA` samples in it).
+const PLAIN_RASTER_ARGS: u64 = 0;
+/// Offset in `bin_dispatch` of the binned raster of the shared class (the other bins with
+/// entries).
+const SHARED_RASTER_ARGS: u64 = 96;
 /// Offset in `bin_dispatch` of `shade_background` (the bins without entries).
 const SHADE_BACKGROUND_ARGS: u64 = 80;
 /// Offset in `bin_dispatch` of `bin_setup` without the near-plane clip.
@@ -863,9 +874,16 @@ pub struct GpuRenderer {
     bin_setup_args: Pass,
     bin_scan: Pass,
     bin_fill: Pass,
+    /// The binned raster of the shared class (`BIN_SHARED`: bins with an entry whose box in
+    /// the bin has more than `BIN_SHARED_AREA` samples, shared out to the workgroup after a
+    /// barrier) and, `_plain`, of the other bins with entries (no shared list, no barrier);
+    /// `bin_scan` gives each its jobs.
     bin_raster_depth: Pass,
     bin_raster_id: Pass,
     bin_raster_key: Option<Pass>,
+    bin_raster_depth_plain: Pass,
+    bin_raster_id_plain: Pass,
+    bin_raster_key_plain: Option<Pass>,
     /// The shade module and its pipelines built so far, one per set of `SHADE_FEATURES`
     /// bits (see `shade_features`).
     shade_module: wgpu::ShaderModule,
@@ -892,6 +910,9 @@ pub struct GpuRenderer {
     /// Whether the last binned frame's `bin_setup` ran with the near-plane clip (its project
     /// pass flagged a vertex behind the near plane); `None` before any binned frame.
     setup_clip: Option<bool>,
+    /// The last binned frame's bins with entries by class: (plain, shared); `None` before
+    /// any binned frame.
+    bin_classes: Option<(u32, u32)>,
     /// The bytes last uploaded to the index, item and attribute buffers.
     uploaded_indices: Mirror,
     uploaded_items: Mirror,
@@ -983,7 +1004,8 @@ impl GpuRenderer {
             "shade.wgsl",
             include_str!("../../shaders/raster/shade.wgsl"),
         );
-        let (raster_key, bin_raster_key) = if ctx.has_int64_atomics() {
+        let plain = &[("BIN_SHARED", 0.0)];
+        let (raster_key, bin_raster_key, bin_raster_key_plain) = if ctx.has_int64_atomics() {
             let atomic = module(
                 "raster_atomic64.wgsl",
                 include_str!("../../shaders/raster/raster_atomic64.wgsl"),
@@ -996,9 +1018,16 @@ impl GpuRenderer {
                     "bin_raster_key",
                     BIN_RASTER_BINDINGS,
                 )),
+                Some(Pass::with_constants(
+                    device,
+                    &atomic,
+                    "bin_raster_key",
+                    BIN_RASTER_BINDINGS,
+                    plain,
+                )),
             )
         } else {
-            (None, None)
+            (None, None, None)
         };
         let renderer = Self {
             clear: Pass::new(device, &raster, "clear", CLEAR_BINDINGS),
@@ -1021,6 +1050,21 @@ impl GpuRenderer {
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
             bin_raster_id: Pass::new(device, &raster, "bin_raster_id", BIN_RASTER_BINDINGS),
             bin_raster_key,
+            bin_raster_depth_plain: Pass::with_constants(
+                device,
+                &raster,
+                "bin_raster_depth",
+                BIN_RASTER_BINDINGS,
+                plain,
+            ),
+            bin_raster_id_plain: Pass::with_constants(
+                device,
+                &raster,
+                "bin_raster_id",
+                BIN_RASTER_BINDINGS,
+                plain,
+            ),
+            bin_raster_key_plain,
             shade: Vec::new(),
             peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
             shade_background: Pass::with_constants(
@@ -1053,6 +1097,7 @@ impl GpuRenderer {
             luts_uploaded: false,
             stop_after: None,
             setup_clip: None,
+            bin_classes: None,
             uploaded_indices: Mirror::default(),
             uploaded_items: Mirror::default(),
             uploaded_attributes: Mirror::default(),
@@ -1103,6 +1148,17 @@ impl GpuRenderer {
         self.setup_clip
     }
 
+    /// The bins with entries of the last binned frame read back, by class: those rastered
+    /// by the pipeline without the shared list (no entry has more than `BIN_SHARED_AREA`
+    /// samples of its box in the bin) and those rastered by the one with it; `None` before
+    /// any binned frame was read back. (A frame whose lists overflowed reports the classes
+    /// its scan found, though no job ran.)
+    #[doc(hidden)]
+    #[must_use]
+    pub fn last_bin_classes(&self) -> Option<(u32, u32)> {
+        self.bin_classes
+    }
+
     /// The bytes the last submitted frame uploaded (a test hook for the resident data).
     #[doc(hidden)]
     #[must_use]
@@ -1135,6 +1191,8 @@ impl GpuRenderer {
             &mut self.bin_fill,
             &mut self.bin_raster_depth,
             &mut self.bin_raster_id,
+            &mut self.bin_raster_depth_plain,
+            &mut self.bin_raster_id_plain,
             &mut self.peel_finish,
             &mut self.shade_background,
             &mut self.shade_background_transparent,
@@ -1143,10 +1201,14 @@ impl GpuRenderer {
         ] {
             pass.bind(device, buffers);
         }
-        for pass in [self.raster_key.as_mut(), self.bin_raster_key.as_mut()]
-            .into_iter()
-            .flatten()
-            .chain(self.shade.iter_mut().map(|(_, pass)| pass))
+        for pass in [
+            self.raster_key.as_mut(),
+            self.bin_raster_key.as_mut(),
+            self.bin_raster_key_plain.as_mut(),
+        ]
+        .into_iter()
+        .flatten()
+        .chain(self.shade.iter_mut().map(|(_, pass)| pass))
         {
             pass.bind(device, buffers);
         }
@@ -1360,7 +1422,7 @@ impl GpuRenderer {
         let bins_x = sample_width.div_ceil(BIN);
         let bins_y = sample_height.div_ceil(BIN);
         let bin_count = u64::from(bins_x) * u64::from(bins_y);
-        let bin_state_bytes = (u64::from(BIN_HEADER) + 5 * bin_count) * 4;
+        let bin_state_bytes = (u64::from(BIN_HEADER) + u64::from(BIN_ARRAYS) * bin_count) * 4;
         let setup_bytes = 2 * triangle_count * SETUP_RECORD_BYTES;
         let entry_words = self.bin_entries.max(2 * triangle_count + 4 * bin_count);
         let buffer_limit = ctx
@@ -1823,12 +1885,26 @@ impl GpuRenderer {
         binned: bool,
     ) -> Result<(), GpuError> {
         if binned {
+            // Each class of bins on its own pipeline, with the jobs bin_scan gave it.
             let args = &self.buffers.bin_dispatch;
-            match (&self.bin_raster_key, self.force_two_pass) {
-                (Some(key), false) => key.dispatch_indirect(pass, args, 0),
+            match (
+                &self.bin_raster_key_plain,
+                &self.bin_raster_key,
+                self.force_two_pass,
+            ) {
+                (Some(plain), Some(shared), false) => {
+                    plain.dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
+                    shared.dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
+                }
                 _ => {
-                    self.bin_raster_depth.dispatch_indirect(pass, args, 0);
-                    self.bin_raster_id.dispatch_indirect(pass, args, 0);
+                    self.bin_raster_depth_plain
+                        .dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
+                    self.bin_raster_depth
+                        .dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
+                    self.bin_raster_id_plain
+                        .dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
+                    self.bin_raster_id
+                        .dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
                 }
             }
             return Ok(());
@@ -1892,6 +1968,7 @@ impl GpuRenderer {
             .map(|rx| finish_map(bin_readback, BIN_HEADER_BYTES, &rx, read_bin_header));
         if let Some(Ok(header)) = &bins {
             self.setup_clip = Some(header.behind);
+            self.bin_classes = Some(header.classes);
         }
         let overflow = match bins {
             Some(Ok(BinHeader {
@@ -2440,6 +2517,8 @@ struct BinHeader {
     overflow: bool,
     /// Whether a vertex was behind the near plane (`bin_setup` ran with the clip).
     behind: bool,
+    /// The bins with entries of the plain and of the shared class.
+    classes: (u32, u32),
 }
 
 fn read_bin_header(bytes: &[u8]) -> BinHeader {
@@ -2454,6 +2533,7 @@ fn read_bin_header(bytes: &[u8]) -> BinHeader {
         total: u64::from(word(0)),
         overflow: word(2) != 0,
         behind: word(4) != 0,
+        classes: (word(5), word(7)),
     }
 }
 

@@ -2,7 +2,10 @@
 //!
 //! Both tables are computed in f64 from the exact sRGB transfer functions and then rounded
 //! once, so the CPU path and the GPU path (which receives them as uploaded buffers) use
-//! bit-identical values instead of evaluating `powf` in their own precision.
+//! bit-identical values instead of evaluating `powf` in their own precision. Each is
+//! computed once per process ([`decode_lut`], [`encode_lut`]) and shared by every renderer.
+
+use std::sync::OnceLock;
 
 /// Number of entries of the encode table: 12-bit linear input (`L >> 4` of a 16-bit value).
 pub const ENCODE_TABLE_LEN: usize = 4096;
@@ -28,9 +31,36 @@ pub fn encode(c: f64) -> f64 {
 }
 
 /// `SRGB_DECODE[b] = decode(b / 255)`, computed in f64 and rounded to f32: the linear value
-/// of every 8-bit sRGB texel byte.
+/// of every 8-bit sRGB texel byte. Computed once per process (a copy of [`decode_lut`]).
 #[must_use]
 pub fn decode_table() -> [f32; 256] {
+    *decode_lut()
+}
+
+/// `SRGB_ENCODE[i] = floor(255 * encode(i / 4095) + 0.5)` for `i ∈ 0..4096`: the 8-bit sRGB
+/// output of a 12-bit linear value. Always [`ENCODE_TABLE_LEN`] entries. Computed once per
+/// process (a copy of [`encode_lut`]).
+#[must_use]
+pub fn encode_table() -> Vec<u8> {
+    encode_lut().to_vec()
+}
+
+/// The decode table of [`decode_table`], computed on first use and kept for the process
+/// (every renderer and frame shares it: each entry is a `powf` in f64).
+#[must_use]
+pub fn decode_lut() -> &'static [f32; 256] {
+    static TABLE: OnceLock<[f32; 256]> = OnceLock::new();
+    TABLE.get_or_init(compute_decode_table)
+}
+
+/// The encode table of [`encode_table`], computed on first use and kept for the process.
+#[must_use]
+pub fn encode_lut() -> &'static [u8; ENCODE_TABLE_LEN] {
+    static TABLE: OnceLock<[u8; ENCODE_TABLE_LEN]> = OnceLock::new();
+    TABLE.get_or_init(compute_encode_table)
+}
+
+fn compute_decode_table() -> [f32; 256] {
     let mut table = [0.0f32; 256];
     for (byte, entry) in table.iter_mut().enumerate() {
         *entry = decode(byte as f64 / 255.0) as f32;
@@ -38,17 +68,14 @@ pub fn decode_table() -> [f32; 256] {
     table
 }
 
-/// `SRGB_ENCODE[i] = floor(255 * encode(i / 4095) + 0.5)` for `i ∈ 0..4096`: the 8-bit sRGB
-/// output of a 12-bit linear value. Always [`ENCODE_TABLE_LEN`] entries.
-#[must_use]
-pub fn encode_table() -> Vec<u8> {
-    (0..ENCODE_TABLE_LEN)
-        .map(|i| {
-            let srgb = encode(i as f64 / (ENCODE_TABLE_LEN - 1) as f64);
-            // The argument is within [0, 255.5], so the cast never saturates.
-            (255.0 * srgb + 0.5).floor() as u8
-        })
-        .collect()
+fn compute_encode_table() -> [u8; ENCODE_TABLE_LEN] {
+    let mut table = [0u8; ENCODE_TABLE_LEN];
+    for (i, entry) in table.iter_mut().enumerate() {
+        let srgb = encode(i as f64 / (ENCODE_TABLE_LEN - 1) as f64);
+        // The argument is within [0, 255.5], so the cast never saturates.
+        *entry = (255.0 * srgb + 0.5).floor() as u8;
+    }
+    table
 }
 
 #[cfg(test)]
@@ -82,6 +109,26 @@ mod tests {
             table.windows(2).all(|w| w[0] <= w[1]),
             "encode table must be non-decreasing"
         );
+    }
+
+    #[test]
+    fn tables_are_computed_once_and_equal_a_fresh_computation() {
+        // The kept tables are the same memory on every call, with the values a fresh
+        // computation gives (and the by-value copies equal them).
+        assert!(std::ptr::eq(decode_lut(), decode_lut()));
+        assert!(std::ptr::eq(encode_lut(), encode_lut()));
+        let fresh_decode = compute_decode_table();
+        let fresh_encode = compute_encode_table();
+        assert_eq!(
+            decode_lut().map(f32::to_bits),
+            fresh_decode.map(f32::to_bits)
+        );
+        assert_eq!(encode_lut(), &fresh_encode);
+        assert_eq!(
+            decode_table().map(f32::to_bits),
+            fresh_decode.map(f32::to_bits)
+        );
+        assert_eq!(encode_table(), fresh_encode.to_vec());
     }
 
     #[test]

@@ -109,8 +109,14 @@ pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
 pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// Header words of the bin state buffer (total entries, jobs, overflow, whether any
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
-/// then unused words up to a multiple of four).
-pub(crate) const BIN_HEADER: u32 = 8;
+/// the bins and jobs of the plain class (bins with entries, none of whose boxes within the
+/// bin has more than [`BIN_SHARED_AREA`] samples) and of the shared class (the other bins
+/// with entries), then unused words up to a multiple of four).
+pub(crate) const BIN_HEADER: u32 = 12;
+/// Arrays of `bins_x * bins_y` words after the bin state's header: counts, list offsets,
+/// fill cursors, the class lists' first jobs, the list of bins with entries (for shading),
+/// the large-box flags and the class lists (see `bin_array` in `common.wgsl`).
+pub(crate) const BIN_ARRAYS: u32 = 7;
 /// Bits of a stored setup's `live` word (WGSL `SetupRecord`): the slot holds a triangle to
 /// raster, its facing is front, and setup swapped its vertices 1 and 2.
 pub(crate) const SETUP_LIVE: u32 = 1;
@@ -326,6 +332,10 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_OVERFLOW", 2)
         .u32("BIN_CLIPPED", 3)
         .u32("BIN_BEHIND", 4)
+        .u32("BIN_PLAIN_BINS", 5)
+        .u32("BIN_PLAIN_JOBS", 6)
+        .u32("BIN_SHARED_BINS", 7)
+        .u32("BIN_SHARED_JOBS", 8)
         .u32("SETUP_LIVE", SETUP_LIVE)
         .u32("SETUP_FRONT", SETUP_FRONT)
         .u32("SETUP_SWAPPED", SETUP_SWAPPED)
@@ -518,8 +528,11 @@ mod tests {
         let bins = bins_per_side * bins_per_side;
         let run = bins.div_ceil(WORKGROUP);
         assert!(2 * (run + 1) + WORKGROUP.ilog2() + LOOP_SLACK < LLVMPIPE_LOOP_LIMIT);
-        // The bin state holds four arrays of every bin after its header, within u32 words.
-        assert!(u64::from(BIN_HEADER) + 4 * u64::from(bins) < u64::from(u32::MAX));
+        // The bin state holds BIN_ARRAYS arrays of every bin after its header, within u32
+        // words.
+        assert!(
+            u64::from(BIN_HEADER) + u64::from(BIN_ARRAYS) * u64::from(bins) < u64::from(u32::MAX)
+        );
     }
 
     #[test]
