@@ -584,8 +584,8 @@ fn sample_weights(tri: u32, item: Item, i: u32, j: u32) -> SampleWeights {
 // bin. Bins come in two classes, each rastered by its own pipeline: `bin_setup` flags a bin
 // when the box of one of its entries within it has more than BIN_SHARED_AREA samples (the
 // shared class, whose pipeline leaves such entries to the whole workgroup after a barrier);
-// the other bins with entries (the plain class) run on a pipeline without the shared list
-// and barrier (BIN_SHARED false). `bin_state` holds, in u32 words: the header (BIN_TOTAL
+// the other bins with entries (the plain class) run on entry points without the shared list
+// and barrier (`_plain`). `bin_state` holds, in u32 words: the header (BIN_TOTAL
 // entries, BIN_JOBS jobs, BIN_OVERFLOW, ..., each class's bins and jobs), then BIN_ARRAYS
 // arrays `bins_x * bins_y` long (see bin_array).
 
@@ -742,33 +742,28 @@ struct BinJob {
     area: vec4<i32>,
 }
 
-// Which class of bins a binned raster pipeline takes: the shared class (a bin with an entry
-// whose box in it has more than BIN_SHARED_AREA samples; the pipeline shares such entries
-// out to the whole workgroup after a barrier), or, false, the plain class (every entry
-// rastered by the invocation that took it: no shared list, no barrier). The host builds
-// both; llvmpipe runs both sides of every branch under a lane mask, so the barrier and the
-// shared loop would cost every bin unless compiled out.
-override BIN_SHARED: bool = true;
-
 // The job of workgroup `wid` (a 2D indirect dispatch, rows of groups.x) among the jobs of
-// the pipeline's class (BIN_SHARED): the bin is the class list's last one whose first job is
-// at or before it (binary search over the list's first jobs, which never decrease within a
-// class); nothing when past the class's last job, after an overflow or over the budget.
+// one class of bins (`shared_class`: the shared class, a bin with an entry whose box in it has more
+// than BIN_SHARED_AREA samples, else the plain class; each class has its own raster entry
+// points, so that the plain ones carry no workgroup list or barrier, which llvmpipe would run
+// in every bin): the bin is the class list's last one whose first job is at or before it
+// (binary search over the list's first jobs, which never decrease within a class); nothing
+// when past the class's last job, after an overflow or over the budget.
 // gpu only: dispatch bookkeeping around rules::raster_triangle.
-fn bin_job(wid: vec3<u32>, groups: vec3<u32>) -> BinJob {
+fn bin_job(wid: vec3<u32>, groups: vec3<u32>, shared_class: bool) -> BinJob {
     var job: BinJob;
     job.keep = false;
     let index = wid.y * groups.x + wid.x;
-    let jobs = atomicLoad(&bin_state[select(BIN_PLAIN_JOBS, BIN_SHARED_JOBS, BIN_SHARED)]);
+    let jobs = atomicLoad(&bin_state[select(BIN_PLAIN_JOBS, BIN_SHARED_JOBS, shared_class)]);
     if index >= jobs || frame_over_budget() {
         return job;
     }
     let starts = bin_array(3u);
     var lo = 0u;
-    if BIN_SHARED {
+    if shared_class {
         lo = atomicLoad(&bin_state[BIN_PLAIN_BINS]);
     }
-    var hi = lo + atomicLoad(&bin_state[select(BIN_PLAIN_BINS, BIN_SHARED_BINS, BIN_SHARED)]);
+    var hi = lo + atomicLoad(&bin_state[select(BIN_PLAIN_BINS, BIN_SHARED_BINS, shared_class)]);
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
         if atomicLoad(&bin_state[starts + mid]) <= index {

@@ -438,23 +438,39 @@ fn two_pass_sample(s: Setup, tri: u32, i: i32, j: i32, id_pass: bool) {
     }
 }
 
-// The binned two-pass raster: each invocation takes entries lane, lane + WORKGROUP, ... of
-// its workgroup's job and visits each one's sample box within the job's bin, or, in the
-// shared class (BIN_SHARED), leaves a box of more than BIN_SHARED_AREA samples to the whole
-// workgroup (as bin_raster_key).
+// The binned two-pass raster of the plain class: each invocation takes entries lane,
+// lane + WORKGROUP, ... of its workgroup's job and visits each one's sample box within the
+// job's bin (as bin_raster_key_plain: no workgroup memory, no barrier).
+// mirrors: rules::raster_triangle, rules::visibility_key
+fn bin_raster_two_pass_plain(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bool) {
+    let job = bin_job(wid, groups, false);
+    if !job.keep {
+        return;
+    }
+    for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
+        let slot = entries[e];
+        let s = setup_record(setups[slot]);
+        let bb = box_meet(sample_box(s), job.area);
+        for (var j = bb.y; j <= bb.w; j++) {
+            for (var i = bb.x; i <= bb.z; i++) {
+                two_pass_sample(s, slot >> 1u, i, j, id_pass);
+            }
+        }
+    }
+}
+
+// The binned two-pass raster of the shared class: as bin_raster_two_pass_plain, but a box of
+// more than BIN_SHARED_AREA samples is left to the whole workgroup (as bin_raster_key).
 // mirrors: rules::raster_triangle, rules::visibility_key
 fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bool) {
-    let job = bin_job(wid, groups);
+    let job = bin_job(wid, groups, true);
     if job.keep {
         for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
             let slot = entries[e];
             let s = setup_record(setups[slot]);
             let bb = box_meet(sample_box(s), job.area);
-            // Plain-class bins (BIN_SHARED false) have no entry to share.
-            if BIN_SHARED {
-                if share_entry(slot, bb) {
-                    continue;
-                }
+            if share_entry(slot, bb) {
+                continue;
             }
             for (var j = bb.y; j <= bb.w; j++) {
                 for (var i = bb.x; i <= bb.z; i++) {
@@ -463,24 +479,44 @@ fn bin_raster_two_pass(wid: vec3<u32>, groups: vec3<u32>, lane: u32, id_pass: bo
             }
         }
     }
-    if BIN_SHARED {
-        workgroupBarrier();
-        let shared_total = atomicLoad(&shared_count);
-        let cell = shared_cell(lane);
-        for (var k = 0u; k < shared_total; k++) {
-            let slot = shared_slots[k];
-            let s = setup_record(setups[slot]);
-            let bb = box_meet(sample_box(s), job.area);
-            for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
-                for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
-                    two_pass_sample(s, slot >> 1u, i, j, id_pass);
-                }
+    workgroupBarrier();
+    let shared_total = atomicLoad(&shared_count);
+    let cell = shared_cell(lane);
+    for (var k = 0u; k < shared_total; k++) {
+        let slot = shared_slots[k];
+        let s = setup_record(setups[slot]);
+        let bb = box_meet(sample_box(s), job.area);
+        for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
+            for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
+                two_pass_sample(s, slot >> 1u, i, j, id_pass);
             }
         }
     }
 }
 
-// Binned fallback pass 1: the minimum depth per sample.
+// Binned fallback pass 1 of the plain class: the minimum depth per sample.
+// mirrors: rules::raster_triangle, rules::visibility_key
+@compute @workgroup_size(256)
+fn bin_raster_depth_plain(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    bin_raster_two_pass_plain(wid, groups, lane, false);
+}
+
+// Binned fallback pass 2 of the plain class: the lowest triangle id at the minimum depth.
+// mirrors: rules::raster_triangle, rules::visibility_key
+@compute @workgroup_size(256)
+fn bin_raster_id_plain(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    bin_raster_two_pass_plain(wid, groups, lane, true);
+}
+
+// Binned fallback pass 1 of the shared class: the minimum depth per sample.
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn bin_raster_depth(
@@ -491,7 +527,8 @@ fn bin_raster_depth(
     bin_raster_two_pass(wid, groups, lane, false);
 }
 
-// Binned fallback pass 2: the lowest triangle id among the fragments at the minimum depth.
+// Binned fallback pass 2 of the shared class: the lowest triangle id among the fragments at
+// the minimum depth.
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn bin_raster_id(

@@ -46,12 +46,38 @@ fn key_sample(s: Setup, tri: u32, i: i32, j: i32) {
     }
 }
 
-// The binned raster (common.wgsl): one workgroup per job of one bin of the pipeline's class
-// (BIN_SHARED); each invocation takes entries lane, lane + WORKGROUP, ... (at most
-// BIN_CHUNK / WORKGROUP of them) and visits each one's sample box within the bin, or, in the
-// shared class, when that box has more than BIN_SHARED_AREA samples, leaves it to the whole
-// workgroup, which then visits each such box one sample per invocation in every
-// PIXEL_TILE-square cell. (The minimum key does not depend on the order.)
+// The binned raster of the plain class (common.wgsl): one workgroup per job of one bin none
+// of whose entries has more than BIN_SHARED_AREA samples of its box in the bin; each
+// invocation takes entries lane, lane + WORKGROUP, ... (at most BIN_CHUNK / WORKGROUP of
+// them) and visits each one's sample box within the bin. No workgroup memory, no barrier.
+// (The minimum key does not depend on the order.)
+// mirrors: rules::raster_triangle, rules::visibility_key
+@compute @workgroup_size(256)
+fn bin_raster_key_plain(
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lane: u32,
+) {
+    let job = bin_job(wid, groups, false);
+    if !job.keep {
+        return;
+    }
+    for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
+        let slot = entries[e];
+        let s = setup_record(setups[slot]);
+        let bb = box_meet(sample_box(s), job.area);
+        for (var j = bb.y; j <= bb.w; j++) {
+            for (var i = bb.x; i <= bb.z; i++) {
+                key_sample(s, slot >> 1u, i, j);
+            }
+        }
+    }
+}
+
+// The binned raster of the shared class (bins with an entry whose box in the bin has more
+// than BIN_SHARED_AREA samples): as bin_raster_key_plain, but an invocation leaves an entry
+// with such a box to the whole workgroup, which after a barrier visits each such box one
+// sample per invocation in every PIXEL_TILE-square cell.
 // mirrors: rules::raster_triangle, rules::visibility_key
 @compute @workgroup_size(256)
 fn bin_raster_key(
@@ -59,17 +85,14 @@ fn bin_raster_key(
     @builtin(num_workgroups) groups: vec3<u32>,
     @builtin(local_invocation_index) lane: u32,
 ) {
-    let job = bin_job(wid, groups);
+    let job = bin_job(wid, groups, true);
     if job.keep {
         for (var e = job.first + lane; e < job.end; e += WORKGROUP) {
             let slot = entries[e];
             let s = setup_record(setups[slot]);
             let bb = box_meet(sample_box(s), job.area);
-            // Plain-class bins (BIN_SHARED false) have no entry to share.
-            if BIN_SHARED {
-                if share_entry(slot, bb) {
-                    continue;
-                }
+            if share_entry(slot, bb) {
+                continue;
             }
             for (var j = bb.y; j <= bb.w; j++) {
                 for (var i = bb.x; i <= bb.z; i++) {
@@ -78,18 +101,16 @@ fn bin_raster_key(
             }
         }
     }
-    if BIN_SHARED {
-        workgroupBarrier();
-        let shared_total = atomicLoad(&shared_count);
-        let cell = shared_cell(lane);
-        for (var k = 0u; k < shared_total; k++) {
-            let slot = shared_slots[k];
-            let s = setup_record(setups[slot]);
-            let bb = box_meet(sample_box(s), job.area);
-            for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
-                for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
-                    key_sample(s, slot >> 1u, i, j);
-                }
+    workgroupBarrier();
+    let shared_total = atomicLoad(&shared_count);
+    let cell = shared_cell(lane);
+    for (var k = 0u; k < shared_total; k++) {
+        let slot = shared_slots[k];
+        let s = setup_record(setups[slot]);
+        let bb = box_meet(sample_box(s), job.area);
+        for (var j = bb.y + cell.y; j <= bb.w; j += i32(PIXEL_TILE)) {
+            for (var i = bb.x + cell.x; i <= bb.z; i += i32(PIXEL_TILE)) {
+                key_sample(s, slot >> 1u, i, j);
             }
         }
     }

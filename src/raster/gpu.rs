@@ -24,8 +24,9 @@
 //! took it, one whose box in the bin has more than `BIN_SHARED_AREA` samples by the whole
 //! workgroup after a barrier. The setup pass flags the bins holding such an entry, and the
 //! scan lists the two classes of bins apart, each rastered by its own pipeline: the flagged
-//! (shared) bins by the one with the workgroup list and barrier, the others (plain) by one
-//! built without them (`BIN_SHARED` false), which llvmpipe would otherwise run, masked, in
+//! (shared) bins by the one with the workgroup list and barrier, the others (plain) by entry
+//! points without them (`bin_raster_key_plain`, ...), whose barrier (and workgroup memory,
+//! which wgpu zero-initialises behind a barrier of its own) llvmpipe would otherwise run in
 //! every bin. A frame whose lists overflow the entry buffer is
 //! rendered again with room for the total its scan reported. [`RasterMode::Tiled`] keeps the
 //! raster it replaced: one invocation per (triangle, tile): the triangle's clamped sample
@@ -874,10 +875,10 @@ pub struct GpuRenderer {
     bin_setup_args: Pass,
     bin_scan: Pass,
     bin_fill: Pass,
-    /// The binned raster of the shared class (`BIN_SHARED`: bins with an entry whose box in
-    /// the bin has more than `BIN_SHARED_AREA` samples, shared out to the workgroup after a
-    /// barrier) and, `_plain`, of the other bins with entries (no shared list, no barrier);
-    /// `bin_scan` gives each its jobs.
+    /// The binned raster of the shared class (bins with an entry whose box in the bin has
+    /// more than `BIN_SHARED_AREA` samples, shared out to the workgroup after a barrier)
+    /// and, `_plain`, of the other bins with entries (entry points with no workgroup list
+    /// and no barrier); `bin_scan` gives each its jobs.
     bin_raster_depth: Pass,
     bin_raster_id: Pass,
     bin_raster_key: Option<Pass>,
@@ -1004,7 +1005,6 @@ impl GpuRenderer {
             "shade.wgsl",
             include_str!("../../shaders/raster/shade.wgsl"),
         );
-        let plain = &[("BIN_SHARED", 0.0)];
         let (raster_key, bin_raster_key, bin_raster_key_plain) = if ctx.has_int64_atomics() {
             let atomic = module(
                 "raster_atomic64.wgsl",
@@ -1018,12 +1018,11 @@ impl GpuRenderer {
                     "bin_raster_key",
                     BIN_RASTER_BINDINGS,
                 )),
-                Some(Pass::with_constants(
+                Some(Pass::new(
                     device,
                     &atomic,
-                    "bin_raster_key",
+                    "bin_raster_key_plain",
                     BIN_RASTER_BINDINGS,
-                    plain,
                 )),
             )
         } else {
@@ -1050,19 +1049,17 @@ impl GpuRenderer {
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
             bin_raster_id: Pass::new(device, &raster, "bin_raster_id", BIN_RASTER_BINDINGS),
             bin_raster_key,
-            bin_raster_depth_plain: Pass::with_constants(
+            bin_raster_depth_plain: Pass::new(
                 device,
                 &raster,
-                "bin_raster_depth",
+                "bin_raster_depth_plain",
                 BIN_RASTER_BINDINGS,
-                plain,
             ),
-            bin_raster_id_plain: Pass::with_constants(
+            bin_raster_id_plain: Pass::new(
                 device,
                 &raster,
-                "bin_raster_id",
+                "bin_raster_id_plain",
                 BIN_RASTER_BINDINGS,
-                plain,
             ),
             bin_raster_key_plain,
             shade: Vec::new(),

@@ -23,7 +23,7 @@
 //! | `depth_at`, `covered_quotient` | `rules::sample_depth` |
 //! | `sample_box`, `kept_box` | `rules::sample_bounds` |
 //! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
-//! | `bin_raster_key`, `key_sample`, `bin_raster_depth`, `bin_raster_id`, `bin_raster_two_pass`, `two_pass_sample` | `rules::raster_triangle`, `rules::visibility_key` |
+//! | `bin_raster_key`, `bin_raster_key_plain`, `key_sample`, `bin_raster_depth`, `bin_raster_id`, `bin_raster_two_pass`, `bin_raster_depth_plain`, `bin_raster_id_plain`, `bin_raster_two_pass_plain`, `two_pass_sample` | `rules::raster_triangle`, `rules::visibility_key` |
 //! | `setup_record` | `rules::signed_area` |
 //! | `raster_work` | `validate::frame_raster_work` |
 //! | `frame_over_budget` | `validate::validate_frame` |
@@ -552,9 +552,11 @@ mod tests {
                 text.contains("raster_job(gid, groups)"),
                 "{file}: no raster pass"
             );
+            // Both classes of bins, each on its own entry points.
             assert!(
-                text.contains("bin_job(wid, groups)"),
-                "{file}: no binned raster pass"
+                text.contains("bin_job(wid, groups, false)")
+                    && text.contains("bin_job(wid, groups, true)"),
+                "{file}: no binned raster pass of each class"
             );
             // The binned passes take an entry's whole box only met with the job's bin.
             assert_eq!(
