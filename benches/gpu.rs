@@ -15,7 +15,8 @@
 //!   ordinary wgpu render pipeline with as many samples per pixel.
 //! - **Per-pass profiles** (`passes/<scene>/<k>_<pass>`): the GPU frame cut after each of
 //!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
-//!   between its cut and the one before.
+//!   between its cut and the one before. The group then prints how many of the frame's bins
+//!   with entries the binned raster ran on the plain and on the shared pipeline.
 //!
 //! - **Sequences** (`sequence_8_interleaved/<size>`): 8 Fox frames at staggered times through
 //!   the frame pipeline, as `rigblend render --frames` renders them: on the CPU, on the GPU
@@ -529,6 +530,10 @@ fn bench_passes(
         });
     });
     group.finish();
+    // Which raster pipeline the frame's bins took (after any case of the group ran).
+    if let Some((plain, shared)) = renderer.last_bin_classes() {
+        eprintln!("passes/{name}: bins with entries: {plain} plain, {shared} shared");
+    }
 }
 
 /// A view straight down -z onto x, y in [-1, 1] (depth `-z`), as in `benches/render.rs`.
