@@ -23,7 +23,7 @@
 //! | `depth_at`, `covered_quotient` | `rules::sample_depth` |
 //! | `sample_box`, `kept_box` | `rules::sample_bounds` |
 //! | `raster_key`, `raster_depth`, `raster_id`, `raster_two_pass` | `rules::raster_triangle`, `rules::visibility_key` |
-//! | `bin_raster_key`, `key_sample`, `bin_raster_depth`, `bin_raster_id`, `bin_raster_two_pass`, `two_pass_sample` | `rules::raster_triangle`, `rules::visibility_key` |
+//! | `bin_raster_key`, `bin_raster_key_plain`, `key_sample`, `bin_raster_depth`, `bin_raster_id`, `bin_raster_two_pass`, `bin_raster_depth_plain`, `bin_raster_id_plain`, `bin_raster_two_pass_plain`, `two_pass_sample` | `rules::raster_triangle`, `rules::visibility_key` |
 //! | `setup_record` | `rules::signed_area` |
 //! | `raster_work` | `validate::frame_raster_work` |
 //! | `frame_over_budget` | `validate::validate_frame` |
@@ -109,8 +109,14 @@ pub(crate) const BIN_CHUNK: u32 = 2 * WORKGROUP;
 pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// Header words of the bin state buffer (total entries, jobs, overflow, whether any
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
-/// then unused words up to a multiple of four).
-pub(crate) const BIN_HEADER: u32 = 8;
+/// the bins and jobs of the plain class (bins with entries, none of whose boxes within the
+/// bin has more than [`BIN_SHARED_AREA`] samples) and of the shared class (the other bins
+/// with entries), then unused words up to a multiple of four).
+pub(crate) const BIN_HEADER: u32 = 12;
+/// Arrays of `bins_x * bins_y` words after the bin state's header: counts, list offsets,
+/// fill cursors, the class lists' first jobs, the list of bins with entries (for shading),
+/// the large-box flags and the class lists (see `bin_array` in `common.wgsl`).
+pub(crate) const BIN_ARRAYS: u32 = 7;
 /// Bits of a stored setup's `live` word (WGSL `SetupRecord`): the slot holds a triangle to
 /// raster, its facing is front, and setup swapped its vertices 1 and 2.
 pub(crate) const SETUP_LIVE: u32 = 1;
@@ -326,6 +332,10 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_OVERFLOW", 2)
         .u32("BIN_CLIPPED", 3)
         .u32("BIN_BEHIND", 4)
+        .u32("BIN_PLAIN_BINS", 5)
+        .u32("BIN_PLAIN_JOBS", 6)
+        .u32("BIN_SHARED_BINS", 7)
+        .u32("BIN_SHARED_JOBS", 8)
         .u32("SETUP_LIVE", SETUP_LIVE)
         .u32("SETUP_FRONT", SETUP_FRONT)
         .u32("SETUP_SWAPPED", SETUP_SWAPPED)
@@ -518,8 +528,11 @@ mod tests {
         let bins = bins_per_side * bins_per_side;
         let run = bins.div_ceil(WORKGROUP);
         assert!(2 * (run + 1) + WORKGROUP.ilog2() + LOOP_SLACK < LLVMPIPE_LOOP_LIMIT);
-        // The bin state holds four arrays of every bin after its header, within u32 words.
-        assert!(u64::from(BIN_HEADER) + 4 * u64::from(bins) < u64::from(u32::MAX));
+        // The bin state holds BIN_ARRAYS arrays of every bin after its header, within u32
+        // words.
+        assert!(
+            u64::from(BIN_HEADER) + u64::from(BIN_ARRAYS) * u64::from(bins) < u64::from(u32::MAX)
+        );
     }
 
     #[test]
@@ -539,9 +552,11 @@ mod tests {
                 text.contains("raster_job(gid, groups)"),
                 "{file}: no raster pass"
             );
+            // Both classes of bins, each on its own entry points.
             assert!(
-                text.contains("bin_job(wid, groups)"),
-                "{file}: no binned raster pass"
+                text.contains("bin_job(wid, groups, false)")
+                    && text.contains("bin_job(wid, groups, true)"),
+                "{file}: no binned raster pass of each class"
             );
             // The binned passes take an entry's whole box only met with the job's bin.
             assert_eq!(
