@@ -362,7 +362,7 @@ impl WorldJob<'_> {
     }
 
     /// Validates, then computes the world matrices: first every node's TRS matrix into
-    /// `world` (four nodes at a time where [`FOUR_WIDE`], [`trs_matrices_four`]), then in
+    /// `world` (four nodes at a time on x86 with SSE2 and without `fma`), then in
     /// rig order the `rest_matrix` where it applies and the product with the parent's
     /// world matrix, final by then since parents precede children.
     pub fn run(&mut self) -> Result<(), AnimError> {
