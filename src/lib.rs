@@ -33,8 +33,6 @@
 //!   renderers that implement them.
 //! - [`output`]: PNG, PNG sequences, GIF and APNG, all through one atomic file writer;
 //!   image differences.
-//! - [`bake`]: a request sampled into tracks, keyframe reduction in world space, and the
-//!   glTF file it writes.
 //! - [`pipeline`]: one frame pipeline (evaluate, skin, draw, frame, render) with reused
 //!   buffers, on either backend.
 //! - `gpu` (feature `gpu`): the wgpu device the GPU halves run on.
@@ -118,6 +116,8 @@ pub mod pipeline;
 pub mod raster;
 pub mod scene;
 pub mod skin;
+#[cfg(test)]
+mod test_rng;
 
 /// The README's Rust examples, compiled as doctests so they stay true.
 #[cfg(all(doctest, feature = "gpu"))]

@@ -584,13 +584,8 @@ mod tests {
         // flip), equal weights, either pivot, and a degenerate sum: the four-lane DLB gives
         // the one-node path's bits.
         let rig = crate::anim::test_rigs::chain(202);
-        let mut state = 0x853c_49e6_748f_ea9b_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x853c_49e6_748f_ea9b);
+        let mut rand = move || rng.centred();
         let mut a = LocalPose::rest(&rig);
         let mut b = LocalPose::rest(&rig);
         for (n, (la, lb)) in a.locals.iter_mut().zip(&mut b.locals).enumerate() {

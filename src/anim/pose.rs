@@ -621,13 +621,8 @@ mod tests {
     fn rigid_short_cut_agrees_with_the_polar_split() {
         // Rotations (about random axes, up to 180°) times translations: the short cut and
         // the f64 polar factor agree to f32 rounding, and both snap S to the identity.
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rand = move || rng.unit();
         let (mut worst, mut short_cuts) = (0.0f32, 0);
         for _ in 0..2000 {
             let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
@@ -664,13 +659,8 @@ mod tests {
         // Rotations, rotations scaled or sheared by a few multiples of the tolerance either
         // side of it, mirrors, singular, huge and non-finite matrices: the SIMD test gives
         // the scalar test's answer on every one, and both answers occur.
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x2545_f491_4f6c_dd1d);
+        let mut rand = move || rng.unit();
         let mut cases = Vec::new();
         for k in 0..4000 {
             let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Z);
@@ -722,13 +712,8 @@ mod tests {
         // Groups of four rigid matrices (any rotation, every branch of `from_mat3`), groups
         // with one scaled, sheared, mirrored or non-finite member, and rigid matrices just
         // inside and outside the tolerance: four at a time gives the one-joint path's bits.
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rand = move || rng.unit();
         let mut four_wide = 0;
         for group in 0..3000 {
             let m: [Mat4; 4] = core::array::from_fn(|i| {
@@ -783,13 +768,8 @@ mod tests {
         // not animated nodes: the world pass gives the one-node `world[parent] · local`
         // bits, and the tail that does not fill four lanes too.
         let mut rig = crate::anim::test_rigs::chain(41);
-        let mut state = 0x6a09_e667_f3bc_c909_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x6a09_e667_f3bc_c909);
+        let mut rand = move || rng.centred();
         let shear = Mat4::from_cols_array(&[
             1.0, 0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0,
         ]);

@@ -1044,13 +1044,8 @@ mod tests {
         // Key pairs from 1e-4 rad to nearly 180° apart about random axes, random sign of
         // the far key, sampled at many fractions; the error is the rotation angle between
         // the f32 sample and the f64 slerp. nlerp (what ozz uses) is measured beside it.
-        let mut state = 0x1234_5678_9abc_def1_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::test_rng::Xorshift::new(0x1234_5678_9abc_def1);
+        let mut rand = move || rng.unit_f64();
         let (mut worst, mut worst_nlerp_wide) = (0.0f64, 0.0f64);
         for i in 0..4000 {
             let axis = |r: &mut dyn FnMut() -> f64| {
@@ -1167,13 +1162,10 @@ mod tests {
             let mut backward = probes.clone();
             backward.reverse();
             orders.push(backward);
-            let mut state = 0x2545_f491_4f6c_dd1d_u64;
+            let mut rng = crate::test_rng::Xorshift::new(0x2545_f491_4f6c_dd1d);
             let mut scrambled = probes.clone();
             for i in (1..scrambled.len()).rev() {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                scrambled.swap(i, (state % (i as u64 + 1)) as usize);
+                scrambled.swap(i, rng.below(i as u64 + 1) as usize);
             }
             orders.push(scrambled);
             orders.push(probes.iter().step_by(37).copied().collect());

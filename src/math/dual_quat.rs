@@ -695,13 +695,8 @@ mod tests {
     /// Random rigid motions: angles over the whole range (180° included), both signs,
     /// translations up to 10 units.
     fn random_motions(count: usize, seed: u64) -> Vec<DualQuat> {
-        let mut state = seed;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::Xorshift::new(seed);
+        let mut rand = move || rng.unit();
         (0..count)
             .map(|i| {
                 let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5);
