@@ -3,7 +3,7 @@
 //! interpolation formulas are written out again in this file, independently of
 //! `rigblend::anim::sample`), plus the `rigblend pose` command as a subprocess.
 
-use std::path::PathBuf;
+mod support;
 
 use glam::{Mat3, Quat, Vec3};
 use rigblend::anim::{
@@ -13,41 +13,10 @@ use rigblend::anim::{
 use rigblend::math::{rotation_distance, sclerp, DualQuat};
 use rigblend::scene::{Channel, Interpolation, Property, Rig};
 
-const MODELS: &[&str] = &[
-    "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
-    "AnimatedTriangle/glTF/AnimatedTriangle.gltf",
-    "BoxAnimated/glTF-Binary/BoxAnimated.glb",
-    "CesiumMan/glTF-Binary/CesiumMan.glb",
-    "CesiumMilkTruck/glTF-Binary/CesiumMilkTruck.glb",
-    "Fox/glTF-Binary/Fox.glb",
-    "InterpolationTest/glTF-Binary/InterpolationTest.glb",
-    "RiggedFigure/glTF-Binary/RiggedFigure.glb",
-    "RiggedSimple/glTF-Binary/RiggedSimple.glb",
-    "SimpleMorph/glTF/SimpleMorph.gltf",
-    "SimpleSkin/glTF/SimpleSkin.gltf",
-];
-
 const FOX: &str = "Fox/glTF-Binary/Fox.glb";
 
-fn samples() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/samples"
-    ));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        dir.display()
-    );
-    eprintln!("skipping: {} not found", dir.display());
-    None
-}
-
 fn load(dir: &std::path::Path, rel: &str) -> Rig {
-    rigblend::import::load(&dir.join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    support::load(&dir.join(rel))
 }
 
 fn single(clip: usize, time: f32) -> ([ClipWeight; 1], f32) {
@@ -206,9 +175,11 @@ fn check_channel(rig: &Rig, ev: &mut Evaluator, clip: usize, c: &Channel, t: f32
 
 #[test]
 fn rotation_at_a_keyframe_time_equals_the_stored_keyframe() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let mut checked = 0;
-    for rel in MODELS {
+    for rel in support::SAMPLE_MODELS {
         let rig = load(&dir, rel);
         let mut ev = Evaluator::new(&rig);
         for clip in 0..rig.clips.len() {
@@ -236,7 +207,9 @@ fn rotation_at_a_keyframe_time_equals_the_stored_keyframe() {
 
 #[test]
 fn interpolation_test_matches_spec_formulas_at_keys_and_midpoints() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rig = load(&dir, "InterpolationTest/glTF-Binary/InterpolationTest.glb");
     let mut ev = Evaluator::new(&rig);
     let mut seen = [false; 3];
@@ -267,8 +240,10 @@ fn interpolation_test_matches_spec_formulas_at_keys_and_midpoints() {
 
 #[test]
 fn all_models_pose_finitely_at_several_times_in_every_mode() {
-    let Some(dir) = samples() else { return };
-    for rel in MODELS {
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
+    for rel in support::SAMPLE_MODELS {
         let rig = load(&dir, rel);
         let mut ev = Evaluator::new(&rig);
         let clip_sets: Vec<Vec<ClipWeight>> = match rig.clips.len() {
@@ -335,7 +310,9 @@ fn fox_clip(rig: &Rig, name: &str) -> usize {
 
 #[test]
 fn fox_walk_run_half_blend_stays_rigid_and_finite() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rig = load(&dir, FOX);
     let (walk, run) = (fox_clip(&rig, "Walk"), fox_clip(&rig, "Run"));
     let clips = [
@@ -407,7 +384,9 @@ fn sample_clip(rig: &Rig, clip: usize, time: f32) -> LocalPose {
 
 #[test]
 fn two_clip_sclerp_blend_equals_math_sclerp_of_sampled_poses() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rig = load(&dir, FOX);
     let (walk, run) = (fox_clip(&rig, "Walk"), fox_clip(&rig, "Run"));
     let mut ev = Evaluator::new(&rig);
@@ -448,7 +427,9 @@ fn two_clip_sclerp_blend_equals_math_sclerp_of_sampled_poses() {
 
 #[test]
 fn loop_and_pingpong_map_times_into_the_clip() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rig = load(&dir, FOX);
     let walk = fox_clip(&rig, "Walk");
     let (start, end) = (rig.clips[walk].start, rig.clips[walk].end);
@@ -504,7 +485,9 @@ fn rigblend() -> std::process::Command {
 #[cfg(feature = "cli")]
 #[test]
 fn pose_cli_prints_every_scene_node_and_rejects_bad_input() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     for rel in [
         FOX,
         "SimpleMorph/glTF/SimpleMorph.gltf",
@@ -625,7 +608,9 @@ fn pose_cli_prints_every_scene_node_and_rejects_bad_input() {
 /// world height keeps moving.
 #[test]
 fn root_motion_in_place_holds_world_horizontal_and_keeps_height() {
-    let Some(dir) = samples() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     for (rel, clip, root) in [
         (FOX, "Run", "b_Hip_01"),
         (FOX, "Walk", "b_Hip_01"),
@@ -693,8 +678,10 @@ fn pose_bits(pose: &LocalPose) -> Vec<u32> {
 
 #[test]
 fn cursor_playback_and_seeks_equal_stateless_sampling_bit_for_bit() {
-    let Some(dir) = samples() else { return };
-    for rel in MODELS {
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
+    for rel in support::SAMPLE_MODELS {
         let rig = load(&dir, rel);
         for clip in 0..rig.clips.len() {
             let bindings = ClipBindings::new(&rig, clip).unwrap();

@@ -2,24 +2,12 @@
 //! table in `../shared/gltf/README.md` (written independently of this crate), plus numeric
 //! spot checks against a tiny raw-buffer reader written here.
 
-use std::path::{Path, PathBuf};
+mod support;
+
+use std::path::Path;
 
 use rigblend::import;
 use rigblend::scene::{Interpolation, Property, Rig, Topology};
-
-fn corpus() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        dir.display()
-    );
-    eprintln!("skipping: {} not found", dir.display());
-    None
-}
 
 /// Expected facts per model, copied from the README table.
 struct Expect {
@@ -165,7 +153,7 @@ const MODELS: &[Expect] = &[
 ];
 
 fn load(dir: &Path, rel: &str) -> Rig {
-    let path = dir.join("samples").join(rel);
+    let path = dir.join(rel);
     import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -242,7 +230,9 @@ fn check_invariants(name: &str, rig: &Rig) {
 
 #[test]
 fn all_samples_match_the_readme_table() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     for e in MODELS {
         let rig = load(&dir, e.path);
         let name = e.name;
@@ -294,7 +284,9 @@ fn all_samples_match_the_readme_table() {
 
 #[test]
 fn fox_clip_names_and_textures() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rig = load(&dir, "Fox/glTF-Binary/Fox.glb");
     let names: Vec<_> = rig
         .clips
@@ -381,7 +373,7 @@ fn raw_floats(raw: &Raw, accessor: usize) -> Vec<f32> {
 /// Channel `channel` of animation `animation`: the raw times and values must equal the
 /// imported ones exactly (keyframes are kept as stored).
 fn check_channel(dir: &Path, rel: &str, animation: usize, channel: usize) {
-    let path = dir.join("samples").join(rel);
+    let path = dir.join(rel);
     let raw = read_raw(&path);
     let rig = import::load(&path).unwrap();
     let a = &raw.json["animations"][animation];
@@ -401,7 +393,9 @@ fn check_channel(dir: &Path, rel: &str, animation: usize, channel: usize) {
 
 #[test]
 fn keyframes_equal_the_raw_buffers() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     check_channel(&dir, "AnimatedTriangle/glTF/AnimatedTriangle.gltf", 0, 0);
     check_channel(&dir, "Fox/glTF-Binary/Fox.glb", 1, 5);
     check_channel(
@@ -415,9 +409,11 @@ fn keyframes_equal_the_raw_buffers() {
 
 #[test]
 fn inverse_bind_matrices_equal_the_raw_buffer() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     let rel = "CesiumMan/glTF-Binary/CesiumMan.glb";
-    let path = dir.join("samples").join(rel);
+    let path = dir.join(rel);
     let raw = read_raw(&path);
     let rig = import::load(&path).unwrap();
     let ibm = raw_floats(
@@ -466,12 +462,14 @@ fn raw_u16x4(raw: &Raw, accessor: usize) -> Vec<[u16; 4]> {
 
 #[test]
 fn skinned_vertices_equal_the_raw_buffers() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::samples_dir() else {
+        return;
+    };
     for rel in [
         "SimpleSkin/glTF/SimpleSkin.gltf",
         "RiggedSimple/glTF-Binary/RiggedSimple.glb",
     ] {
-        let path = dir.join("samples").join(rel);
+        let path = dir.join(rel);
         let raw = read_raw(&path);
         let rig = import::load(&path).unwrap();
         let attributes = &raw.json["meshes"][0]["primitives"][0]["attributes"];

@@ -1,25 +1,8 @@
 //! `rigblend info` as a subprocess: text, JSON, and a missing file.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod support;
 
-fn sample(rel: &str) -> Option<PathBuf> {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/samples"
-    ))
-    .join(rel);
-    if path.is_file() {
-        return Some(path);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        path.display()
-    );
-    eprintln!("skipping: {} not found", path.display());
-    None
-}
+use std::process::Command;
 
 fn rigblend() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rigblend"))
@@ -27,7 +10,7 @@ fn rigblend() -> Command {
 
 #[test]
 fn json_describes_fox() {
-    let Some(fox) = sample("Fox/glTF-Binary/Fox.glb") else {
+    let Some(fox) = support::sample_file("Fox/glTF-Binary/Fox.glb") else {
         return;
     };
     let out = rigblend()
@@ -70,7 +53,8 @@ fn json_describes_fox() {
 
 #[test]
 fn json_reports_morph_targets_and_interpolations() {
-    let Some(path) = sample("InterpolationTest/glTF-Binary/InterpolationTest.glb") else {
+    let Some(path) = support::sample_file("InterpolationTest/glTF-Binary/InterpolationTest.glb")
+    else {
         return;
     };
     let out = rigblend()
@@ -94,7 +78,8 @@ fn json_reports_morph_targets_and_interpolations() {
         (3, 3, 3)
     );
 
-    let Some(path) = sample("AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb") else {
+    let Some(path) = support::sample_file("AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb")
+    else {
         return;
     };
     let out = rigblend()
@@ -110,7 +95,7 @@ fn json_reports_morph_targets_and_interpolations() {
 
 #[test]
 fn text_describes_a_skin() {
-    let Some(path) = sample("SimpleSkin/glTF/SimpleSkin.gltf") else {
+    let Some(path) = support::sample_file("SimpleSkin/glTF/SimpleSkin.gltf") else {
         return;
     };
     let out = rigblend().arg("info").arg(&path).output().unwrap();

@@ -4,6 +4,8 @@
 //!
 //! Also unit tests for specific rejections on small hand-made files with data URIs.
 
+mod support;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -13,23 +15,6 @@ use rigblend::import::{self, ImportError};
 
 /// Longest a single load may take before the test calls it a hang.
 const WATCHDOG: Duration = Duration::from_secs(5);
-
-fn corpus() -> Option<PathBuf> {
-    let dir = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/invalid"
-    ));
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but {} is missing",
-        dir.display()
-    );
-    eprintln!("skipping: {} not found", dir.display());
-    None
-}
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
     let mut entries: Vec<_> = std::fs::read_dir(dir)
@@ -99,7 +84,9 @@ fn load_with_watchdog(path: &Path) -> Outcome {
 
 #[test]
 fn invalid_corpus_loads_or_rejects_cleanly() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::invalid_dir() else {
+        return;
+    };
     let mut files = Vec::new();
     walk(&dir, &mut files);
     assert!(files.len() > 300, "corpus has {} files", files.len());
@@ -154,7 +141,9 @@ fn invalid_corpus_loads_or_rejects_cleanly() {
 /// alike) must load or fail cleanly, never panic.
 #[test]
 fn corrupted_samples_never_panic() {
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::invalid_dir() else {
+        return;
+    };
     let samples = dir.join("../samples");
     for rel in [
         "BoxAnimated/glTF-Binary/BoxAnimated.glb",
@@ -228,7 +217,9 @@ fn json_mutations_never_panic() {
             _ => {}
         }
     }
-    let Some(dir) = corpus() else { return };
+    let Some(dir) = support::invalid_dir() else {
+        return;
+    };
     let samples = dir.join("../samples");
     for rel in [
         "RiggedSimple/glTF-Binary/RiggedSimple.glb",

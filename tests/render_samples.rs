@@ -7,20 +7,6 @@ mod support;
 use rigblend::anim::ClipWeight;
 use rigblend::skin::SkinningMethod;
 
-const MODELS: &[&str] = &[
-    "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
-    "AnimatedTriangle/glTF/AnimatedTriangle.gltf",
-    "BoxAnimated/glTF-Binary/BoxAnimated.glb",
-    "CesiumMan/glTF-Binary/CesiumMan.glb",
-    "CesiumMilkTruck/glTF-Binary/CesiumMilkTruck.glb",
-    "Fox/glTF-Binary/Fox.glb",
-    "InterpolationTest/glTF-Binary/InterpolationTest.glb",
-    "RiggedFigure/glTF-Binary/RiggedFigure.glb",
-    "RiggedSimple/glTF-Binary/RiggedSimple.glb",
-    "SimpleMorph/glTF/SimpleMorph.gltf",
-    "SimpleSkin/glTF/SimpleSkin.gltf",
-];
-
 const SIZE: (u32, u32) = (128, 128);
 
 /// The camera fits the bounding sphere of the posed model over the whole clip, with a 10%
@@ -41,7 +27,7 @@ fn every_sample_renders_with_coverage_in_range() {
     let background = support::default_background_rgba();
     let mut failures = Vec::new();
     let mut rendered = 0;
-    for rel in MODELS {
+    for rel in support::SAMPLE_MODELS {
         let rig = support::load(&dir.join(rel));
         let clips: Vec<ClipWeight> = if rig.clips.is_empty() {
             Vec::new()
@@ -98,7 +84,7 @@ fn every_sample_renders_with_coverage_in_range() {
             ));
         }
     }
-    assert_eq!(rendered, 2 * MODELS.len());
+    assert_eq!(rendered, 2 * support::SAMPLE_MODELS.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 

@@ -1,5 +1,5 @@
-//! Helpers shared by the render tests (`golden`, `render_samples`, `render_cli`): where the
-//! assets and sample models live, and a one-frame CPU renderer built on the library's frame
+//! Helpers shared by the integration tests: where the assets and the shared glTF corpora
+//! live (skipping with a printed reason when absent, failing when `CI` is set), and a one-frame CPU renderer built on the library's frame
 //! pipeline (`rigblend::pipeline`), as the CLI renders.
 //!
 //! Each test file includes this with `mod support;` and uses a subset, hence the
@@ -23,6 +23,21 @@ pub fn asset(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// The 11 rigged and animated Khronos sample models, relative to [`samples_dir`].
+pub const SAMPLE_MODELS: &[&str] = &[
+    "AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb",
+    "AnimatedTriangle/glTF/AnimatedTriangle.gltf",
+    "BoxAnimated/glTF-Binary/BoxAnimated.glb",
+    "CesiumMan/glTF-Binary/CesiumMan.glb",
+    "CesiumMilkTruck/glTF-Binary/CesiumMilkTruck.glb",
+    "Fox/glTF-Binary/Fox.glb",
+    "InterpolationTest/glTF-Binary/InterpolationTest.glb",
+    "RiggedFigure/glTF-Binary/RiggedFigure.glb",
+    "RiggedSimple/glTF-Binary/RiggedSimple.glb",
+    "SimpleMorph/glTF/SimpleMorph.gltf",
+    "SimpleSkin/glTF/SimpleSkin.gltf",
+];
+
 /// `../shared/gltf/samples`, or `None` (with a printed reason) when it is absent.
 ///
 /// # Panics
@@ -40,6 +55,25 @@ pub fn features_dir() -> Option<PathBuf> {
     shared_gltf_dir("features")
 }
 
+/// `../shared/gltf/invalid` (the glTF-Validator's malformed inputs), or `None` (with a
+/// printed reason) when it is absent.
+///
+/// # Panics
+/// When it is absent and `CI` is set.
+pub fn invalid_dir() -> Option<PathBuf> {
+    shared_gltf_dir("invalid")
+}
+
+/// The sample model at `rel` (one of [`SAMPLE_MODELS`]), or `None` (with a printed reason)
+/// when it is absent.
+///
+/// # Panics
+/// When it is absent and `CI` is set.
+pub fn sample_file(rel: &str) -> Option<PathBuf> {
+    let path = samples_dir()?.join(rel);
+    present(path, Path::is_file)
+}
+
 /// `../shared/gltf/<corpus>`, or `None` (with a printed reason) when it is absent.
 ///
 /// # Panics
@@ -48,15 +82,21 @@ fn shared_gltf_dir(corpus: &str) -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/gltf")
         .join(corpus);
-    if dir.is_dir() {
-        return Some(dir);
+    present(dir, Path::is_dir)
+}
+
+/// `path` when `exists` says it is there; otherwise `None` after printing why the test
+/// skips, or a panic when `CI` is set (CI must run every test, not skip it).
+fn present(path: PathBuf, exists: impl Fn(&Path) -> bool) -> Option<PathBuf> {
+    if exists(&path) {
+        return Some(path);
     }
     assert!(
         std::env::var_os("CI").is_none(),
         "CI is set but {} is missing",
-        dir.display()
+        path.display()
     );
-    eprintln!("skipping: {} not found", dir.display());
+    eprintln!("skipping: {} not found", path.display());
     None
 }
 
