@@ -14,7 +14,7 @@
 //!      LocalPose (locals, morph weights, animated flags)
 //! ```
 
-use glam::{Quat, Vec3};
+use glam::{Mat4, Quat, Vec3, Vec4};
 
 use crate::anim::AnimError;
 use crate::math::{sclerp, DualQuat};
@@ -248,6 +248,18 @@ const SLERP_RATIO: [f32; SLERP_TERMS] = {
     r
 };
 
+/// `i²` for `i = 1..=SLERP_TERMS` (exact in `f32`).
+const SLERP_SQUARES: [f32; SLERP_TERMS] = {
+    let mut r = [0.0; SLERP_TERMS];
+    let mut i = 0;
+    while i < SLERP_TERMS {
+        let n = (i + 1) as f32;
+        r[i] = n * n;
+        i += 1;
+    }
+    r
+};
+
 /// Terms of the slerp series after the first: with `1 − x ≤ 0.3` each term is at most
 /// 0.15 of the one before, so ten leave a remainder below `1e-8`.
 const SLERP_TERMS: usize = 10;
@@ -365,6 +377,257 @@ fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
             slerp(a, b, u)
         }
         _ => sample_rotation_in(channel, span),
+    }
+}
+
+/// Four [`slerp`]s between normalised key pairs at one common `u`, one per SIMD lane
+/// (structure of arrays), bit for bit what [`sample_rotation_fast`] gives each channel.
+///
+/// `keys[l]` holds lane `l`'s two raw keys `(x, y, z, w, x, y, z, w)`. Every lane performs
+/// the one-channel operations in the same order: glam's SSE2 `Quat::normalize` of both keys
+/// (`q / sqrt((x² + z²) + (y² + w²))`) and `Quat::dot` (the same grouping); the far key
+/// negated where the dot is negative; the arc halving computed for all lanes and selected
+/// where `cos θ < 0.7` (which half is common to the lanes, since `u` is); the series of
+/// [`slerp_weights`] with a per-lane stop mask (the loop runs until every lane's stop test
+/// has passed, and a lane keeps the weights it had when its own test passed, so each lane
+/// sums exactly the terms the one-channel loop sums); and the final normalisation. So it
+/// runs only where glam runs that SSE2 code without fused multiply-adds
+/// ([`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)). The unit test
+/// `four_wide_rotations_are_the_one_channel_path_bit_for_bit` compares the bits.
+#[inline]
+fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
+    let half_of = |h: usize| {
+        Mat4::from_cols(
+            Vec4::from_slice(&keys[0][h..h + 4]),
+            Vec4::from_slice(&keys[1][h..h + 4]),
+            Vec4::from_slice(&keys[2][h..h + 4]),
+            Vec4::from_slice(&keys[3][h..h + 4]),
+        )
+        .transpose()
+    };
+    let (ka, kb) = (half_of(0), half_of(4));
+    type Lanes = [Vec4; 4];
+    let dot = |a: &Lanes, b: &Lanes| (a[0] * b[0] + a[2] * b[2]) + (a[1] * b[1] + a[3] * b[3]);
+    let normalize = |q: Lanes| {
+        let length = dot(&q, &q).sqrt();
+        [q[0] / length, q[1] / length, q[2] / length, q[3] / length]
+    };
+    let a = normalize([ka.x_axis, ka.y_axis, ka.z_axis, ka.w_axis]);
+    let b = normalize([kb.x_axis, kb.y_axis, kb.z_axis, kb.w_axis]);
+    let zero = Vec4::ZERO;
+    // Shorter arc: `b` and the cosine negated where the cosine is negative.
+    // (A product with ±1 is exact: `b · −1` is glam's `-b`, and `b · 1` is `b`.)
+    let x = dot(&a, &b);
+    let sign = Vec4::select(x.cmplt(zero), Vec4::NEG_ONE, Vec4::ONE);
+    let x = x * sign;
+    let b: Lanes = core::array::from_fn(|i| b[i] * sign);
+    // Wide arcs: split at the exact midpoint, keep the half holding `u`.
+    let halve = x.cmplt(Vec4::splat(SLERP_HALVE_BELOW));
+    let (a, b, u4, x) = if halve.any() {
+        let m = normalize(core::array::from_fn(|i| a[i] + b[i]));
+        let (ha, hb, hu, hx) = if u <= 0.5 {
+            (a, m, 2.0 * u, dot(&a, &m))
+        } else {
+            (m, b, 2.0 * u - 1.0, dot(&m, &b))
+        };
+        let pick = |h: &Lanes, w: &Lanes| -> Lanes {
+            core::array::from_fn(|i| Vec4::select(halve, h[i], w[i]))
+        };
+        (
+            pick(&ha, &a),
+            pick(&hb, &b),
+            Vec4::select(halve, Vec4::splat(hu), Vec4::splat(u)),
+            Vec4::select(halve, hx, x),
+        )
+    } else {
+        (a, b, Vec4::splat(u), x)
+    };
+    // `slerp_weights(x.min(1.0), u)` per lane (`minps` returns 1 for a NaN lane, as
+    // `f32::min` does).
+    let d = x.min(Vec4::ONE) - Vec4::ONE;
+    let (s0, s1) = (Vec4::ONE - u4, u4);
+    let (q0, q1) = (s0 * s0, s1 * s1);
+    let (mut t0, mut t1) = (s0, s1);
+    let (mut w0, mut w1) = (s0, s1);
+    let mut active = glam::BVec4A::splat(true);
+    for (&n2, &ratio) in SLERP_SQUARES.iter().zip(&SLERP_RATIO) {
+        let (n2, ratio) = (Vec4::splat(n2), Vec4::splat(ratio));
+        t0 *= d * (q0 - n2) * ratio;
+        t1 *= d * (q1 - n2) * ratio;
+        w0 = Vec4::select(active, w0 + t0, w0);
+        w1 = Vec4::select(active, w1 + t1, w1);
+        active &= !(t0.abs() + t1.abs()).cmplt(Vec4::splat(1e-9));
+        if !active.any() {
+            break;
+        }
+    }
+    let q = normalize(core::array::from_fn(|i| a[i] * w0 + b[i] * w1));
+    let q = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
+    [
+        Quat::from_vec4(q.x_axis),
+        Quat::from_vec4(q.y_axis),
+        Quat::from_vec4(q.z_axis),
+        Quat::from_vec4(q.w_axis),
+    ]
+}
+
+/// The rotation channels `rotations` of one key group (all located at `span`; `keys` is the
+/// group's keyframe count), written into `locals` in list order: LINEAR channels between
+/// keys four at a time ([`slerp_four`], where [`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)),
+/// every other one by [`sample_rotation_fast`]. Bit for bit the one-channel loop.
+#[inline]
+fn sample_rotations(
+    channels: &[Channel],
+    rotations: &[usize],
+    keys: usize,
+    span: Span,
+    t: f32,
+    locals: &mut [Trs],
+) {
+    let span_of = |ch: &Channel| {
+        if ch.times.len() == keys {
+            span
+        } else {
+            locate(&ch.times, t)
+        }
+    };
+    let Span::Between { k, u, .. } = span else {
+        for &i in rotations {
+            let ch = &channels[i];
+            locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
+        }
+        return;
+    };
+    if !crate::anim::pose::FOUR_WIDE {
+        for &i in rotations {
+            let ch = &channels[i];
+            locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
+        }
+        return;
+    }
+    // Up to four LINEAR channels waiting for a lane; flushed when full, before any other
+    // channel (so every write happens in list order) and at the end.
+    const NONE: &[f32; 8] = &[0.0; 8];
+    let mut nodes = [0usize; 4];
+    let mut pending = [NONE; 4];
+    let mut count = 0;
+    let flush = |locals: &mut [Trs], nodes: &[usize; 4], pending: &mut [&[f32; 8]; 4], count| {
+        match count {
+            0 => {}
+            1 => {
+                let v = pending[0];
+                let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+                let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
+                locals[nodes[0]].rotation = slerp(a, b, u);
+            }
+            _ => {
+                // Idle lanes repeat lane 0 (their results are dropped).
+                for l in count..4 {
+                    pending[l] = pending[0];
+                }
+                let q = slerp_four(*pending, u);
+                for l in 0..count {
+                    locals[nodes[l]].rotation = q[l];
+                }
+            }
+        }
+    };
+    for &i in rotations {
+        let ch = &channels[i];
+        let lane = if ch.times.len() == keys
+            && ch.interpolation == Interpolation::Linear
+            && ch.components == 4
+        {
+            ch.values
+                .get(4 * k..4 * k + 8)
+                .and_then(|v| v.try_into().ok())
+        } else {
+            None
+        };
+        match lane {
+            Some(v) => {
+                nodes[count] = ch.node;
+                pending[count] = v;
+                count += 1;
+                if count == 4 {
+                    flush(locals, &nodes, &mut pending, count);
+                    count = 0;
+                }
+            }
+            None => {
+                flush(locals, &nodes, &mut pending, count);
+                count = 0;
+                locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
+            }
+        }
+    }
+    flush(locals, &nodes, &mut pending, count);
+}
+
+/// Which part of a node's [`Trs`] a list of vector channels writes.
+#[derive(Clone, Copy)]
+enum VecPart {
+    Translation,
+    Scale,
+}
+
+/// The translation or scale channels `list` of one key group (all located at `span`; `keys`
+/// is the group's keyframe count), written into `locals` in list order. Between keys,
+/// LINEAR channels of the group's grid are read straight from their key arrays with the
+/// span matched once for the group (`a + (b − a) u`, the operations of
+/// [`sample_vec3_fast`], so the same bits); every other channel takes
+/// [`sample_vec3_fast`].
+#[inline]
+fn sample_vec3s(
+    channels: &[Channel],
+    list: &[usize],
+    keys: usize,
+    span: Span,
+    t: f32,
+    locals: &mut [Trs],
+    part: VecPart,
+) {
+    let mut write = |node: usize, v: Vec3| {
+        let local = &mut locals[node];
+        match part {
+            VecPart::Translation => local.translation = v,
+            VecPart::Scale => local.scale = v,
+        }
+    };
+    let span_of = |ch: &Channel| {
+        if ch.times.len() == keys {
+            span
+        } else {
+            locate(&ch.times, t)
+        }
+    };
+    let Span::Between { k, u, .. } = span else {
+        for &i in list {
+            let ch = &channels[i];
+            write(ch.node, sample_vec3_fast(ch, span_of(ch)));
+        }
+        return;
+    };
+    for &i in list {
+        let ch = &channels[i];
+        let pair: Option<&[f32; 6]> = if ch.times.len() == keys
+            && ch.interpolation == Interpolation::Linear
+            && ch.components == 3
+        {
+            ch.values
+                .get(3 * k..3 * k + 6)
+                .and_then(|v| v.try_into().ok())
+        } else {
+            None
+        };
+        let v = match pair {
+            Some(v) => {
+                let (a, b) = (Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5]));
+                a + (b - a) * u
+            }
+            None => sample_vec3_fast(ch, span_of(ch)),
+        };
+        write(ch.node, v);
     }
 }
 
@@ -830,19 +1093,33 @@ impl SampleJob<'_> {
                     }
                 };
                 if spec {
-                    for &i in &g.rotations {
-                        let ch = &clip.channels[i];
-                        out.locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
-                    }
-                    for &i in &g.translations {
-                        let ch = &clip.channels[i];
-                        out.locals[ch.node].translation = sample_vec3_fast(ch, span_of(ch));
-                    }
+                    sample_rotations(
+                        &clip.channels,
+                        &g.rotations,
+                        g.keys,
+                        span,
+                        t,
+                        &mut out.locals,
+                    );
+                    sample_vec3s(
+                        &clip.channels,
+                        &g.translations,
+                        g.keys,
+                        span,
+                        t,
+                        &mut out.locals,
+                        VecPart::Translation,
+                    );
                 }
-                for &i in &g.scales {
-                    let ch = &clip.channels[i];
-                    out.locals[ch.node].scale = sample_vec3_fast(ch, span_of(ch));
-                }
+                sample_vec3s(
+                    &clip.channels,
+                    &g.scales,
+                    g.keys,
+                    span,
+                    t,
+                    &mut out.locals,
+                    VecPart::Scale,
+                );
                 for &i in &g.weights {
                     let ch = &clip.channels[i];
                     sample_channel_in(ch, span_of(ch), &mut out.morph_weights[ch.node]);
@@ -1131,6 +1408,172 @@ mod tests {
         let (a, b) = (Quat::IDENTITY, Quat::from_xyzw(1.0, 0.0, 0.0, 0.0));
         let q = slerp(a, b, 0.5);
         assert!(q.x > 0.0 && (q.x - q.w).abs() < 1e-6, "{q}");
+    }
+
+    /// The bits of a quaternion, for exact comparisons (`-0.0` and `0.0` differ).
+    fn quat_bits(q: Quat) -> [u32; 4] {
+        q.to_array().map(f32::to_bits)
+    }
+
+    #[test]
+    fn four_wide_rotations_are_the_one_channel_path_bit_for_bit() {
+        // Random key pairs (raw, not normalised) over every kind of arc: tiny (a term or
+        // two of the series), moderate, wide (halved first) and near 180° on either side
+        // of the dot's sign; each group of four mixes kinds, so the lanes stop after
+        // different term counts and only some halve.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let key_pair = |rand: &mut dyn FnMut() -> f32, kind: u32| -> [f32; 8] {
+            let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::X);
+            let a = Quat::from_axis_angle(axis, rand() * 6.0 - 3.0);
+            let other = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Y);
+            let angle = match kind % 5 {
+                0 => rand() * 1e-3,
+                1 => 0.05 + rand() * 0.5,
+                2 => 1.6 + rand() * 1.2,
+                3 => core::f32::consts::PI - rand() * 1e-3,
+                _ => core::f32::consts::PI + rand() * 1e-3,
+            };
+            let mut b = Quat::from_axis_angle(other, angle) * a;
+            if kind % 3 == 0 {
+                b = -b;
+            }
+            // Unnormalised keys, as files may store them.
+            let (sa, sb) = (0.5 + rand(), 0.5 + rand());
+            let (a, b) = (a * sa, b * sb);
+            [a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w]
+        };
+        let one = |v: &[f32; 8], u: f32| {
+            let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+            let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
+            slerp(a, b, u)
+        };
+        let mut halved_mixed = 0;
+        let mut terms_mixed = 0;
+        if crate::anim::pose::FOUR_WIDE {
+            for group in 0..8000u32 {
+                let keys: [[f32; 8]; 4] = core::array::from_fn(|l| {
+                    key_pair(
+                        &mut rand,
+                        group
+                            .wrapping_mul(7)
+                            .wrapping_add(l as u32 * (1 + group % 4)),
+                    )
+                });
+                // Spans just after or before a key (`u` within 1e-6 of 0 or 1) are where a
+                // lane's own term count shows in its bits: a weight of 1e-7 still changes
+                // with the terms after its stop.
+                let u = match group % 9 {
+                    0 => 0.0,
+                    1 => 1.0,
+                    2 => 0.5,
+                    3 | 6 => 1e-8 * (1.0 + 99.0 * rand()),
+                    4 | 7 => 1.0 - 6e-8 * (1.0 + 99.0 * rand()),
+                    5 => 1e-4 * rand(),
+                    _ => rand(),
+                };
+                let got = slerp_four(core::array::from_fn(|l| &keys[l]), u);
+                for l in 0..4 {
+                    assert_eq!(
+                        quat_bits(got[l]),
+                        quat_bits(one(&keys[l], u)),
+                        "group {group}, lane {l}, u {u}: {:?}",
+                        keys[l]
+                    );
+                }
+                let cosines: Vec<f32> = keys
+                    .iter()
+                    .map(|v| {
+                        let a = Quat::from_slice(&v[..4]).normalize();
+                        a.dot(Quat::from_slice(&v[4..]).normalize()).abs()
+                    })
+                    .collect();
+                let halves = cosines.iter().filter(|&&x| x < SLERP_HALVE_BELOW).count();
+                halved_mixed += usize::from(halves > 0 && halves < 4);
+                terms_mixed += usize::from(
+                    cosines.iter().any(|&x| x > 0.999_999) && cosines.iter().any(|&x| x < 0.9),
+                );
+            }
+            // The groups did exercise the per-lane selects.
+            assert!(
+                halved_mixed > 1000 && terms_mixed > 500,
+                "{halved_mixed} {terms_mixed}"
+            );
+        }
+
+        // A key group's rotation list as `SampleJob` walks it: LINEAR channels in runs not a
+        // multiple of four, interleaved with STEP and CUBICSPLINE channels and one whose key
+        // count differs from the group's, at keys and between them.
+        let times = [0.0, 0.5, 1.0];
+        let kinds = [
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Step,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::CubicSpline,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+            Interpolation::Linear,
+        ];
+        let mut channels: Vec<Channel> = kinds
+            .iter()
+            .enumerate()
+            .map(|(node, &interpolation)| {
+                let (p, q) = (
+                    key_pair(&mut rand, node as u32),
+                    key_pair(&mut rand, node as u32 + 2),
+                );
+                let keys = [&p[..4], &p[4..], &q[..4]];
+                let values: Vec<f32> = match interpolation {
+                    Interpolation::CubicSpline => keys
+                        .iter()
+                        .flat_map(|k| [0.1, -0.2, 0.3, 0.0].iter().chain(*k).chain(&[0.0; 4]))
+                        .copied()
+                        .collect(),
+                    _ => keys.concat(),
+                };
+                channel(node, Property::Rotation, interpolation, &times, &values)
+            })
+            .collect();
+        // Node 12's channel has its own (two-key) grid.
+        channels[12].times = vec![0.0, 1.0];
+        channels[12].values.truncate(8);
+        for count in [1, 2, 3, 4, 5, 7, 8, 9, 13, 18] {
+            let list: Vec<usize> = (0..count).collect();
+            for t in [0.0, 0.5, 1.0, 0.1, 0.25, 0.3, 0.77, 0.999] {
+                let span = locate(&times, t);
+                let mut got = vec![Trs::IDENTITY; kinds.len()];
+                sample_rotations(&channels, &list, times.len(), span, t, &mut got);
+                for &i in &list {
+                    let ch = &channels[i];
+                    let own = if ch.times.len() == times.len() {
+                        span
+                    } else {
+                        locate(&ch.times, t)
+                    };
+                    assert_eq!(
+                        quat_bits(got[i].rotation),
+                        quat_bits(sample_rotation_fast(ch, own)),
+                        "{count} channels, channel {i}, t {t}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
