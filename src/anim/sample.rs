@@ -9,7 +9,8 @@
 //!           │   1. map time into [start, end] (PlayMode)
 //!           │   2. reset output to the rest pose
 //!           │   3. per key grid: find the keys once, apply its channels property by
-//!           │      property (InterpMode::Spec), or ScLERP rigid parts (Screw)
+//!           │      property (InterpMode::Spec: LINEAR rotations four channels at a time,
+//!           │      bit for bit the one-channel slerp), or ScLERP rigid parts (Screw)
 //!           ▼
 //!      LocalPose (locals, morph weights, animated flags)
 //! ```
