@@ -9,9 +9,9 @@
 //!            ──▶ additive layers in order: pose · (reference⁻¹ · clip)^w
 //! ```
 
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{Quat, Vec3, Vec4};
 
-use crate::anim::{AnimError, LocalPose};
+use crate::anim::{lanes, AnimError, LocalPose};
 use crate::math::{dib, dlb, dlb_pair, sclerp, DibSettings, DualQuat};
 use crate::scene::{Rig, Trs};
 
@@ -332,7 +332,7 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
     let (wa, wb) = (la.weight / total, lb.weight / total);
     let (pa, pb) = (la.pose, lb.pose);
     let mut first = 0;
-    if mode == BlendMode::Dlb && crate::anim::pose::FOUR_WIDE {
+    if mode == BlendMode::Dlb && lanes::FOUR_WIDE {
         let n = output.locals.len();
         for ((out, a), b) in output.locals[..n]
             .chunks_exact_mut(4)
@@ -397,33 +397,15 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
 /// finite, `rotation = r · (1 / |r|)` and `translation = (d ⊗ r*).xyz · (2 / |r|²)`. The
 /// quaternion products are glam's SSE2 product written out (sign constants as negations;
 /// a product with ±1 is exact), so this runs only where glam runs that code
-/// ([`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)). The unit test
+/// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
 /// `dlb_four_is_the_one_node_path_bit_for_bit` compares the bits.
 #[inline]
 fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let soa = |p: &[Trs]| {
-        let q = Mat4::from_cols(
-            Vec4::from(p[0].rotation),
-            Vec4::from(p[1].rotation),
-            Vec4::from(p[2].rotation),
-            Vec4::from(p[3].rotation),
-        )
-        .transpose();
-        let t = Mat4::from_cols(
-            p[0].translation.extend(0.0),
-            p[1].translation.extend(0.0),
-            p[2].translation.extend(0.0),
-            p[3].translation.extend(0.0),
-        )
-        .transpose();
-        let s = Mat4::from_cols(
-            p[0].scale.extend(0.0),
-            p[1].scale.extend(0.0),
-            p[2].scale.extend(0.0),
-            p[3].scale.extend(0.0),
-        )
-        .transpose();
-        (q, t, s)
+        let q = lanes::transpose(core::array::from_fn(|i| p[i].rotation.into()));
+        let t = lanes::transpose(core::array::from_fn(|i| p[i].translation.extend(0.0)));
+        let s = lanes::transpose(core::array::from_fn(|i| p[i].scale.extend(0.0)));
+        (q, [t[0], t[1], t[2]], s)
     };
     let (qa, ta, sa_) = soa(a);
     let (qb, tb, sb_) = soa(b);
@@ -432,27 +414,19 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     // Scale: `Vec3::ZERO + a.scale * wa + b.scale * wb`, per axis.
     let scale = |a: Vec4, b: Vec4| (zero + a * wa4) + b * wb4;
     let (sx, sy, sz) = (
-        scale(sa_.x_axis, sb_.x_axis),
-        scale(sa_.y_axis, sb_.y_axis),
-        scale(sa_.z_axis, sb_.z_axis),
+        scale(sa_[0], sb_[0]),
+        scale(sa_[1], sb_[1]),
+        scale(sa_[2], sb_[2]),
     );
     // `DualQuat::from_rotation_translation`: normalised real part, dual `½ (0, t) ⊗ real`.
-    let unit = |q: &Mat4, t: &Mat4| {
-        let (x, y, z, w) = (q.x_axis, q.y_axis, q.z_axis, q.w_axis);
-        let length = ((x * x + z * z) + (y * y + w * w)).sqrt();
-        let (rx, ry, rz, rw) = (x / length, y / length, z / length, w / length);
-        let (tx, ty, tz) = (t.x_axis, t.y_axis, t.z_axis);
-        let half = Vec4::splat(0.5);
-        let dx = ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half;
-        let dy = ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half;
-        let dz = ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half;
-        let dw = ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half;
-        ([rx, ry, rz, rw], [dx, dy, dz, dw])
+    let unit = |q: &lanes::Lanes, t: [Vec4; 3]| {
+        let r = lanes::normalize(q);
+        (r, lanes::half_translation_product(&r, t))
     };
-    let (ra, da) = unit(&qa, &ta);
-    let (rb, db) = unit(&qb, &tb);
+    let (ra, da) = unit(&qa, ta);
+    let (rb, db) = unit(&qb, tb);
     // `dlb_pair`: flip the input that is not the pivot where the real parts disagree.
-    let dot = (ra[0] * rb[0] + ra[2] * rb[2]) + (ra[1] * rb[1] + ra[3] * rb[3]);
+    let dot = lanes::dot(&ra, &rb);
     let flip = dot.cmplt(zero);
     let (sa, sb) = if wb > wa {
         (Vec4::select(flip, Vec4::splat(-wa), wa4), wb4)
@@ -461,7 +435,7 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     };
     let r: [Vec4; 4] = core::array::from_fn(|i| ra[i] * sa + rb[i] * sb);
     let d: [Vec4; 4] = core::array::from_fn(|i| da[i] * sa + db[i] * sb);
-    let n2 = (r[0] * r[0] + r[2] * r[2]) + (r[1] * r[1] + r[3] * r[3]);
+    let n2 = lanes::dot(&r, &r);
     let degenerate = n2.cmpeq(zero) | !n2.is_finite_mask();
     // t = d ⊗ r* (glam's product with lhs d, rhs the conjugate of r).
     let (lx, ly, lz, lw) = (d[0], d[1], d[2], d[3]);
@@ -472,26 +446,24 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let inv = Vec4::ONE / n2.sqrt();
     let two = Vec4::splat(2.0) / n2;
     let pick = |v: Vec4, identity: f32| Vec4::select(degenerate, Vec4::splat(identity), v);
-    let rotation = Mat4::from_cols(
+    let rotation = lanes::transpose([
         pick(r[0] * inv, 0.0),
         pick(r[1] * inv, 0.0),
         pick(r[2] * inv, 0.0),
         pick(r[3] * inv, 1.0),
-    )
-    .transpose();
-    let translation = Mat4::from_cols(
+    ]);
+    let translation = lanes::transpose([
         pick(tx * two, 0.0),
         pick(ty * two, 0.0),
         pick(tz * two, 0.0),
         zero,
-    )
-    .transpose();
-    let scale = Mat4::from_cols(sx, sy, sz, zero).transpose();
+    ]);
+    let scale = lanes::transpose([sx, sy, sz, zero]);
     for (i, o) in out.iter_mut().enumerate() {
         *o = Trs {
-            translation: translation.col(i).truncate(),
-            rotation: Quat::from_vec4(rotation.col(i)),
-            scale: scale.col(i).truncate(),
+            translation: translation[i].truncate(),
+            rotation: Quat::from_vec4(rotation[i]),
+            scale: scale[i].truncate(),
         };
     }
 }

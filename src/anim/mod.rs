@@ -47,6 +47,7 @@ mod blend;
 mod error;
 mod eval;
 mod ik;
+mod lanes;
 mod pose;
 mod root_motion;
 mod sample;

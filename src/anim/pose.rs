@@ -2,6 +2,7 @@
 
 use glam::{Mat3, Mat3A, Mat4, Quat, Vec3A, Vec3Swizzles, Vec4};
 
+use crate::anim::lanes::{self, FOUR_WIDE};
 use crate::anim::AnimError;
 use crate::math::DualQuat;
 use crate::scene::{Rig, Trs};
@@ -159,18 +160,6 @@ fn is_rigid_a(m: Mat3A) -> bool {
         && cross.dot(z) > 0.0
 }
 
-/// Whether [`PaletteJob`] splits four joints at a time ([`rigid_four`]). Its lanes repeat
-/// glam's SSE2 quaternion code operation for operation, so it is used only where glam runs
-/// that code and without fused multiply-adds (which glam would then use and these lanes
-/// would not); elsewhere every joint takes [`PaletteEntry::set_from_matrix`]. (glam's
-/// `scalar-math` feature, which this crate does not enable, would also break the match: the
-/// unit test `four_wide_palette_is_the_one_joint_path_bit_for_bit` would then fail.)
-pub(crate) const FOUR_WIDE: bool = cfg!(all(
-    any(target_arch = "x86", target_arch = "x86_64"),
-    target_feature = "sse2",
-    not(target_feature = "fma")
-));
-
 /// Four [`PaletteEntry::set_from_matrix`] at once, bit for bit: when all four are rigid
 /// ([`rigid_four`]) their fields are written from the four-lane result, else each entry
 /// takes the one-joint path.
@@ -205,14 +194,10 @@ fn set_four_from_matrices(out: &mut [PaletteEntry], m: &[Mat4; 4]) {
 #[inline]
 fn rigid_four(m: &[Mat4; 4]) -> Option<[DualQuat; 4]> {
     let [a, b, c, d] = m;
-    let c0 = Mat4::from_cols(a.x_axis, b.x_axis, c.x_axis, d.x_axis).transpose();
-    let c1 = Mat4::from_cols(a.y_axis, b.y_axis, c.y_axis, d.y_axis).transpose();
-    let c2 = Mat4::from_cols(a.z_axis, b.z_axis, c.z_axis, d.z_axis).transpose();
-    let c3 = Mat4::from_cols(a.w_axis, b.w_axis, c.w_axis, d.w_axis).transpose();
-    let (m00, m01, m02) = (c0.x_axis, c0.y_axis, c0.z_axis);
-    let (m10, m11, m12) = (c1.x_axis, c1.y_axis, c1.z_axis);
-    let (m20, m21, m22) = (c2.x_axis, c2.y_axis, c2.z_axis);
-    let (tx, ty, tz) = (c3.x_axis, c3.y_axis, c3.z_axis);
+    let [m00, m01, m02, _] = lanes::transpose([a.x_axis, b.x_axis, c.x_axis, d.x_axis]);
+    let [m10, m11, m12, _] = lanes::transpose([a.y_axis, b.y_axis, c.y_axis, d.y_axis]);
+    let [m20, m21, m22, _] = lanes::transpose([a.z_axis, b.z_axis, c.z_axis, d.z_axis]);
+    let [tx, ty, tz, _] = lanes::transpose([a.w_axis, b.w_axis, c.w_axis, d.w_axis]);
     let (zero, one) = (Vec4::ZERO, Vec4::ONE);
     let tol = Vec4::splat(RIGID_TOLERANCE);
     let near = |v: Vec4| v.abs().cmple(tol);
@@ -245,25 +230,14 @@ fn rigid_four(m: &[Mat4; 4]) -> Option<[DualQuat; 4]> {
     let qz = pick(s02, s12, four, d01) * inv;
     let qw = pick(d12, d20, d01, four) * inv;
     // `DualQuat::from_rotation_translation`: the rotation normalised, then ½ (0, t) ⊗ real.
-    let length = ((qx * qx + qz * qz) + (qy * qy + qw * qw)).sqrt();
-    let (rx, ry, rz, rw) = (qx / length, qy / length, qz / length, qw / length);
-    let half = Vec4::splat(0.5);
-    let dx = ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half;
-    let dy = ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half;
-    let dz = ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half;
-    let dw = ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half;
-    let real = Mat4::from_cols(rx, ry, rz, rw).transpose();
-    let dual = Mat4::from_cols(dx, dy, dz, dw).transpose();
+    let unit = lanes::normalize(&[qx, qy, qz, qw]);
+    let dual = lanes::transpose(lanes::half_translation_product(&unit, [tx, ty, tz]));
+    let real = lanes::transpose(unit);
     let lane = |real: Vec4, dual: Vec4| DualQuat {
         real: Quat::from_vec4(real),
         dual: Quat::from_vec4(dual),
     };
-    Some([
-        lane(real.x_axis, dual.x_axis),
-        lane(real.y_axis, dual.y_axis),
-        lane(real.z_axis, dual.z_axis),
-        lane(real.w_axis, dual.w_axis),
-    ])
+    Some(core::array::from_fn(|i| lane(real[i], dual[i])))
 }
 
 /// The proper rotation of the polar decomposition of `m` (see
@@ -402,55 +376,33 @@ impl WorldJob<'_> {
 /// the bits.
 #[inline]
 fn trs_matrices_four(out: &mut [Mat4], locals: &[Trs]) {
-    let q = Mat4::from_cols(
-        Vec4::from(locals[0].rotation),
-        Vec4::from(locals[1].rotation),
-        Vec4::from(locals[2].rotation),
-        Vec4::from(locals[3].rotation),
-    )
-    .transpose();
-    let s = Mat4::from_cols(
-        locals[0].scale.extend(0.0),
-        locals[1].scale.extend(0.0),
-        locals[2].scale.extend(0.0),
-        locals[3].scale.extend(0.0),
-    )
-    .transpose();
-    let (x, y, z, w) = (q.x_axis, q.y_axis, q.z_axis, q.w_axis);
+    let [x, y, z, w] = lanes::transpose(core::array::from_fn(|i| locals[i].rotation.into()));
+    let [sx, sy, sz, _] = lanes::transpose(core::array::from_fn(|i| locals[i].scale.extend(0.0)));
     let (x2, y2, z2) = (x + x, y + y, z + z);
     let (xx, xy, xz) = (x * x2, x * y2, x * z2);
     let (yy, yz, zz) = (y * y2, y * z2, z * z2);
     let (wx, wy, wz) = (w * x2, w * y2, w * z2);
     let (one, zero) = (Vec4::ONE, Vec4::ZERO);
-    let (sx, sy, sz) = (s.x_axis, s.y_axis, s.z_axis);
-    let x_axis = Mat4::from_cols(
+    let x_axis = lanes::transpose([
         (one - (yy + zz)) * sx,
         (xy + wz) * sx,
         (xz - wy) * sx,
         zero * sx,
-    )
-    .transpose();
-    let y_axis = Mat4::from_cols(
+    ]);
+    let y_axis = lanes::transpose([
         (xy - wz) * sy,
         (one - (xx + zz)) * sy,
         (yz + wx) * sy,
         zero * sy,
-    )
-    .transpose();
-    let z_axis = Mat4::from_cols(
+    ]);
+    let z_axis = lanes::transpose([
         (xz + wy) * sz,
         (yz - wx) * sz,
         (one - (xx + yy)) * sz,
         zero * sz,
-    )
-    .transpose();
+    ]);
     for (i, (o, l)) in out.iter_mut().zip(locals).enumerate() {
-        *o = Mat4::from_cols(
-            x_axis.col(i),
-            y_axis.col(i),
-            z_axis.col(i),
-            l.translation.extend(1.0),
-        );
+        *o = Mat4::from_cols(x_axis[i], y_axis[i], z_axis[i], l.translation.extend(1.0));
     }
 }
 

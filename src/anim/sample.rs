@@ -15,9 +15,9 @@
 //!      LocalPose (locals, morph weights, animated flags)
 //! ```
 
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{Quat, Vec3, Vec4};
 
-use crate::anim::AnimError;
+use crate::anim::{lanes, AnimError};
 use crate::math::{sclerp, DualQuat};
 use crate::scene::{Channel, Interpolation, Property, Rig, Trs};
 
@@ -393,28 +393,19 @@ fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
 /// has passed, and a lane keeps the weights it had when its own test passed, so each lane
 /// sums exactly the terms the one-channel loop sums); and the final normalisation. So it
 /// runs only where glam runs that SSE2 code without fused multiply-adds
-/// ([`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)). The unit test
+/// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
 /// `four_wide_rotations_are_the_one_channel_path_bit_for_bit` compares the bits.
 #[inline]
 fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
     let half_of = |h: usize| {
-        Mat4::from_cols(
-            Vec4::from_slice(&keys[0][h..h + 4]),
-            Vec4::from_slice(&keys[1][h..h + 4]),
-            Vec4::from_slice(&keys[2][h..h + 4]),
-            Vec4::from_slice(&keys[3][h..h + 4]),
-        )
-        .transpose()
+        lanes::transpose(core::array::from_fn(|i| {
+            Vec4::from_slice(&keys[i][h..h + 4])
+        }))
     };
-    let (ka, kb) = (half_of(0), half_of(4));
-    type Lanes = [Vec4; 4];
-    let dot = |a: &Lanes, b: &Lanes| (a[0] * b[0] + a[2] * b[2]) + (a[1] * b[1] + a[3] * b[3]);
-    let normalize = |q: Lanes| {
-        let length = dot(&q, &q).sqrt();
-        [q[0] / length, q[1] / length, q[2] / length, q[3] / length]
-    };
-    let a = normalize([ka.x_axis, ka.y_axis, ka.z_axis, ka.w_axis]);
-    let b = normalize([kb.x_axis, kb.y_axis, kb.z_axis, kb.w_axis]);
+    let (dot, normalize) = (lanes::dot, lanes::normalize);
+    let a = normalize(&half_of(0));
+    let b = normalize(&half_of(4));
+    type Lanes = lanes::Lanes;
     let zero = Vec4::ZERO;
     // Shorter arc: `b` and the cosine negated where the cosine is negative.
     // (A product with ±1 is exact: `b · −1` is glam's `-b`, and `b · 1` is `b`.)
@@ -425,7 +416,7 @@ fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
     // Wide arcs: split at the exact midpoint, keep the half holding `u`.
     let halve = x.cmplt(Vec4::splat(SLERP_HALVE_BELOW));
     let (a, b, u4, x) = if halve.any() {
-        let m = normalize(core::array::from_fn(|i| a[i] + b[i]));
+        let m = normalize(&core::array::from_fn(|i| a[i] + b[i]));
         let (ha, hb, hu, hx) = if u <= 0.5 {
             (a, m, 2.0 * u, dot(&a, &m))
         } else {
@@ -462,19 +453,13 @@ fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
             break;
         }
     }
-    let q = normalize(core::array::from_fn(|i| a[i] * w0 + b[i] * w1));
-    let q = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
-    [
-        Quat::from_vec4(q.x_axis),
-        Quat::from_vec4(q.y_axis),
-        Quat::from_vec4(q.z_axis),
-        Quat::from_vec4(q.w_axis),
-    ]
+    let q = lanes::transpose(normalize(&core::array::from_fn(|i| a[i] * w0 + b[i] * w1)));
+    q.map(Quat::from_vec4)
 }
 
 /// The rotation channels `rotations` of one key group (all located at `span`; `keys` is the
 /// group's keyframe count), written into `locals` in list order: LINEAR channels between
-/// keys four at a time ([`slerp_four`], where [`FOUR_WIDE`](crate::anim::pose::FOUR_WIDE)),
+/// keys four at a time ([`slerp_four`], where [`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)),
 /// every other one by [`sample_rotation_fast`]. Bit for bit the one-channel loop.
 #[inline]
 fn sample_rotations(
@@ -499,7 +484,7 @@ fn sample_rotations(
         }
         return;
     };
-    if !crate::anim::pose::FOUR_WIDE {
+    if !crate::anim::lanes::FOUR_WIDE {
         for &i in rotations {
             let ch = &channels[i];
             locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
@@ -1451,7 +1436,7 @@ mod tests {
         };
         let mut halved_mixed = 0;
         let mut terms_mixed = 0;
-        if crate::anim::pose::FOUR_WIDE {
+        if crate::anim::lanes::FOUR_WIDE {
             for group in 0..8000u32 {
                 let keys: [[f32; 8]; 4] = core::array::from_fn(|l| {
                     key_pair(

@@ -1,0 +1,116 @@
+//! Four joints or channels at once, one per SIMD lane, giving bit for bit what glam gives
+//! one at a time.
+//!
+//! The palette split, the two-layer DLB, the world pass's TRS matrices and the slerp of
+//! LINEAR rotation keys each run four items as a structure of arrays (`[x, y, z, w]`, one
+//! `Vec4` per component, lane `i` holding item `i`). For their results to be the scalar
+//! path's bits, every lane must perform glam 0.34's operations in glam's order; the pieces
+//! that several of them share live here, so that order is written down once:
+//! [`dot`] and [`normalize`] (glam's SSE2 `Vec4::dot`/`Quat::normalize` grouping) and
+//! [`half_translation_product`] (the dual part of `DualQuat::from_rotation_translation`,
+//! glam's SSE2 quaternion product). [`FOUR_WIDE`] says where glam runs that code.
+
+use glam::{Mat4, Vec4};
+
+/// Whether the four-lane passes run. Their lanes repeat glam's SSE2 code operation for
+/// operation, so they are used only where glam runs that code and without fused
+/// multiply-adds (which glam would then use and these lanes would not); elsewhere every
+/// item takes its one-at-a-time path. (glam's `scalar-math` feature, which this crate does
+/// not enable, would also break the match: the bit-for-bit unit tests of the palette, DLB,
+/// world and slerp lanes would then fail.)
+pub(crate) const FOUR_WIDE: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2",
+    not(target_feature = "fma")
+));
+
+/// Four quaternions (or other 4-vectors) as lanes: `[x, y, z, w]`, lane `i` from item `i`.
+pub(crate) type Lanes = [Vec4; 4];
+
+/// The transpose of four columns: four items in, their components as lanes out (and back).
+#[inline]
+pub(crate) fn transpose(items: [Vec4; 4]) -> Lanes {
+    let m = Mat4::from_cols(items[0], items[1], items[2], items[3]).transpose();
+    [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
+}
+
+/// glam's SSE2 4-vector dot product per lane: `(x·x' + z·z') + (y·y' + w·w')`.
+#[inline]
+pub(crate) fn dot(a: &Lanes, b: &Lanes) -> Vec4 {
+    (a[0] * b[0] + a[2] * b[2]) + (a[1] * b[1] + a[3] * b[3])
+}
+
+/// glam's `Quat::normalize` per lane: `q / sqrt(q · q)`, with [`dot`]'s grouping.
+#[inline]
+pub(crate) fn normalize(q: &Lanes) -> Lanes {
+    let length = dot(q, q).sqrt();
+    [q[0] / length, q[1] / length, q[2] / length, q[3] / length]
+}
+
+/// The dual part of `DualQuat::from_rotation_translation` per lane: `½ (0, t) ⊗ r` for a
+/// unit rotation `r` and translation `t = [x, y, z]`, as glam's SSE2 quaternion product
+/// computes it (its sign constants written as negations: a product with ±1 is exact, and
+/// the zero `w` of `(0, t)` still multiplies, as there).
+#[inline]
+pub(crate) fn half_translation_product(r: &Lanes, t: [Vec4; 3]) -> Lanes {
+    let [rx, ry, rz, rw] = *r;
+    let [tx, ty, tz] = t;
+    let (zero, half) = (Vec4::ZERO, Vec4::splat(0.5));
+    [
+        ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half,
+        ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half,
+        ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half,
+        ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn lanes_give_glams_bits_one_item_at_a_time() {
+        // Unnormalised quaternions over several magnitudes and translations: each lane of
+        // `normalize`, `dot` and `half_translation_product` is glam's own result bit for bit
+        // (where glam runs the SSE2 code these lanes repeat).
+        if !FOUR_WIDE {
+            return;
+        }
+        let mut rng = crate::test_rng::Xorshift::new(0x5851_f42d_4c95_7f2d);
+        for round in 0..2000 {
+            let scale = [1e-3, 0.7, 1.0, 40.0][round % 4];
+            let q: [Vec4; 4] = core::array::from_fn(|_| {
+                Vec4::new(rng.signed(), rng.signed(), rng.signed(), rng.signed()) * scale
+            });
+            let t: [Vec3; 4] =
+                core::array::from_fn(|_| Vec3::new(rng.signed(), rng.signed(), rng.signed()) * 9.0);
+            let lanes = transpose(q);
+            let unit = normalize(&lanes);
+            let cos = dot(&lanes, &unit);
+            let tl = transpose(core::array::from_fn(|i| t[i].extend(0.0)));
+            let dual = transpose(half_translation_product(&unit, [tl[0], tl[1], tl[2]]));
+            let unit_items = transpose(unit);
+            for i in 0..4 {
+                let expected = Quat::from_vec4(q[i]).normalize();
+                assert_eq!(
+                    Quat::from_vec4(unit_items[i]).to_array().map(f32::to_bits),
+                    expected.to_array().map(f32::to_bits),
+                    "normalize, round {round} lane {i}"
+                );
+                assert_eq!(
+                    cos.to_array()[i].to_bits(),
+                    q[i].dot(expected.into()).to_bits(),
+                    "dot, round {round} lane {i}"
+                );
+                let glam_dual =
+                    Vec4::from(Quat::from_xyzw(t[i].x, t[i].y, t[i].z, 0.0) * expected) * 0.5;
+                assert_eq!(
+                    dual[i].to_array().map(f32::to_bits),
+                    glam_dual.to_array().map(f32::to_bits),
+                    "dual, round {round} lane {i}"
+                );
+            }
+        }
+    }
+}
