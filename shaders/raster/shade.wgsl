@@ -442,30 +442,21 @@ fn shaded_bin(row: u32) -> u32 {
     return atomicLoad(&bin_state[bin_array(4u) + row]);
 }
 
-// The levels of sample (i, j) with key `key` in a one-layer frame: the shaded colour's
-// (alpha level 65535), or the background's (alpha level 0) for an empty key.
-// mirrors: cpu::shade_triangle_sample, shade::quantize
-fn sample_levels(key: vec2<u32>, i: u32, j: u32) -> vec4<u32> {
-    let bg = frame.background;
-    var levels = vec4<u32>(bg.x, bg.y, bg.z, 0u);
-    // llvmpipe runs the shading for background samples too, masked (a loop of at most one
-    // pass instead of this `if` was measured slower, so the branch stays).
-    if key.x != EMPTY {
-        let rgba = shade_sample(key.x, i, j);
-        levels = vec4<u32>(quantise(rgba.x), quantise(rgba.y), quantise(rgba.z), 0xffffu);
-    }
-    return levels;
-}
-
-// Shading and resolve of one output pixel of a one-layer frame: its ssaa x ssaa samples
-// shaded in turn (`sample_levels`), their levels summed and resolved (`resolve`) into the
-// RGBA8 pixel, with no per-sample colour buffer in between. One invocation per pixel in
+// Shading and resolve of one output pixel of a one-layer frame: its ssaa x ssaa samples'
+// keys read into a mask of the covered ones, each covered sample shaded in turn (levels of
+// the quantised colour, alpha level 65535) and each empty one counted as the background's
+// levels (alpha level 0), the sums resolved (`resolve`) into the RGBA8 pixel, with no
+// per-sample colour buffer in between. The covered samples are visited by a loop over the
+// mask, not a branch per sample: llvmpipe runs both sides of a branch under a lane mask,
+// but leaves a loop once no lane of its vector has a pass left, so a vector of background
+// pixels shades nothing and one of pixels with one covered sample each shades once (the
+// sums are integers, so the order does not matter). One invocation per pixel in
 // PIXEL_TILE-square workgroups, a row of `shade_tiles(ssaa)` workgroups per bin: row y
 // covers `shaded_bin(y)`. The pixels of an unlisted bin are all background (no raster job
 // wrote its keys): `shade_background` writes them. (llvmpipe runs both sides of every
 // branch, so only a dispatch can skip them.) Pipelines are built per SHADE_FEATURES set;
 // SHADE_TRANSPARENT picks the resolve rule.
-// mirrors: cpu::shade_triangle_sample, shade::light_intensity, shade::resolve_pixel, shade::resolve_pixel_alpha
+// mirrors: cpu::shade_triangle_sample, shade::light_intensity, shade::quantize, shade::resolve_pixel, shade::resolve_pixel_alpha
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
 fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
     let ssaa = frame.ssaa;
@@ -473,18 +464,30 @@ fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
     if first.x >= frame.sample_width || first.y >= frame.sample_height {
         return;
     }
-    var sum = vec3<u32>(0u, 0u, 0u);
-    var alpha_sum = 0u;
+    let shift = countTrailingZeros(ssaa);
+    // Bit sy ssaa + sx: sample (first.x + sx, first.y + sy) has a key (ssaa^2 <= 16 bits).
+    var covered = 0u;
     for (var sy = 0u; sy < ssaa; sy++) {
         let j = first.y + sy;
         for (var sx = 0u; sx < ssaa; sx++) {
             let i = first.x + sx;
-            let l = sample_levels(visibility[j * frame.sample_width + i], i, j);
-            sum += l.xyz;
-            alpha_sum += l.w;
+            if visibility[j * frame.sample_width + i].x != EMPTY {
+                covered |= 1u << (sy * ssaa + sx);
+            }
         }
     }
-    let shift = countTrailingZeros(ssaa);
+    let bg = frame.background;
+    var sum = vec3<u32>(bg.x, bg.y, bg.z) * (ssaa * ssaa - countOneBits(covered));
+    var alpha_sum = 0u;
+    while covered != 0u {
+        let k = countTrailingZeros(covered);
+        covered &= covered - 1u;
+        let i = first.x + (k & (ssaa - 1u));
+        let j = first.y + (k >> shift);
+        let rgba = shade_sample(visibility[j * frame.sample_width + i].x, i, j);
+        sum += vec3<u32>(quantise(rgba.x), quantise(rgba.y), quantise(rgba.z));
+        alpha_sum += 0xffffu;
+    }
     let pixel = (first.y >> shift) * frame.width + (first.x >> shift);
     pixels[pixel] = resolve(sum, alpha_sum, has_feature(SHADE_TRANSPARENT));
 }

@@ -13,8 +13,10 @@
 //! ```
 //!
 //! One-layer frames shade and resolve in one pass (`shade_pixels`): each invocation takes
-//! one output pixel, shades its ssaa² samples in turn and writes the resolved RGBA8 pixel,
-//! with no per-sample colour buffer and no downsample pass.
+//! one output pixel, reads its ssaa² keys into a mask of the covered samples, shades those
+//! in a loop over the mask (so a vector of llvmpipe lanes with nothing covered shades
+//! nothing) and writes the resolved RGBA8 pixel, with no per-sample colour buffer and no
+//! downsample pass.
 //!
 //! The raster is binned (`docs/render-spec.md`, "the binned raster"): each triangle is
 //! clipped and set up once and its setups counted into [`BIN`]-square screen bins, a

@@ -45,8 +45,7 @@
 //! | `whole_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `stored_sample_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `downsample`, `resolve`, `shade_background` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
-//! | `shade_pixels` | `cpu::shade_triangle_sample`, `shade::light_intensity`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
-//! | `sample_levels` | `cpu::shade_triangle_sample`, `shade::quantize` |
+//! | `shade_pixels` | `cpu::shade_triangle_sample`, `shade::light_intensity`, `shade::quantize`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
 //! | `above_lower` | `rules::raster_layer` |
 //! | `composite_layer` | `shade::surface`, `shade::Composite::add` |
 //! | `peel_finish` | `shade::Composite::levels` |
