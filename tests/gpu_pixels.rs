@@ -531,6 +531,26 @@ fn opaque() -> Background {
     Background::Opaque(Vec4::new(0.05, 0.1, 0.2, 1.0))
 }
 
+/// A frame of `width × height` pixels at `ssaa` on the opaque test background.
+fn opaque_frame(width: u32, height: u32, ssaa: u32) -> FrameSettings {
+    FrameSettings {
+        width,
+        height,
+        ssaa,
+        background: opaque(),
+        ..FrameSettings::default()
+    }
+}
+
+/// A view whose clip space is the vertices' own coordinates, `z` flipped (so `z < 0` is
+/// in front), lit from the viewer and from above.
+fn clip_space_view() -> View {
+    View {
+        view_proj: Mat4::from_cols(Vec4::X, Vec4::Y, -Vec4::Z, Vec4::W),
+        light_dirs: [Vec3::Z, Vec3::Y],
+    }
+}
+
 /// UVs so far outside [0, 1] that `floor(u * w)` leaves i32, and non-finite UVs: the texel
 /// index conversion saturates (NaN to 0) on both paths. Before the shader spelled the
 /// conversion out, llvmpipe gave -2^31 for 2^31 and above and for NaN, so nearest sampling
@@ -821,13 +841,7 @@ fn buffers_are_reused_across_frame_sizes() {
     let big_items: Vec<DrawItem> = big.iter().map(Mesh::item).collect();
     let small_items: Vec<DrawItem> = small.iter().map(Mesh::item).collect();
     let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
-    let large = FrameSettings {
-        width: 64,
-        height: 64,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let large = opaque_frame(64, 64, 2);
     let tiny = FrameSettings {
         width: 8,
         height: 8,
@@ -864,13 +878,7 @@ fn invalid_input_is_an_error_not_a_panic() {
     };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = view_from(Vec3::new(0.0, 0.0, 3.0), 1.0);
-    let settings = FrameSettings {
-        width: 8,
-        height: 8,
-        ssaa: 1,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let settings = opaque_frame(8, 8, 1);
     let mut bad = quad(Vec2::splat(-0.5), Vec2::splat(0.5), 0.0, Vec4::ONE);
     bad.indices[4] = 9;
     let err = renderer
@@ -965,13 +973,7 @@ fn skinned_buffer_items_render_like_host_items() {
     // A host item before the skinned one, so the copy lands at a non-zero vertex offset.
     let other = quad(Vec2::new(-2.0, -2.0), Vec2::new(-1.0, -1.0), 0.0, Vec4::ONE);
     let view = view_from(Vec3::new(0.5, 0.5, 3.0), 1.0);
-    let settings = FrameSettings {
-        width: 48,
-        height: 48,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let settings = opaque_frame(48, 48, 2);
     let a = renderer
         .render(&ctx, &[other.item(), host], &view, &settings)
         .expect("host");
@@ -1040,13 +1042,7 @@ fn camera_inside_a_box_sees_its_walls() {
             light_dirs: [Vec3::new(0.3, 0.8, 0.5).normalize(), Vec3::NEG_Y],
         };
         for ssaa in [1, 2] {
-            let settings = FrameSettings {
-                width,
-                height,
-                ssaa,
-                background: opaque(),
-                ..FrameSettings::default()
-            };
+            let settings = opaque_frame(width, height, ssaa);
             let items = [walls.item()];
             let case = format!("inside-box-{width}x{height}-ssaa{ssaa}-fov{fov}");
             let covered = assert_identical_on_every_path(
@@ -1091,13 +1087,7 @@ fn camera_inside_a_box_sees_its_walls() {
         ),
         light_dirs: [Vec3::new(0.3, 0.8, 0.5).normalize(), Vec3::NEG_Y],
     };
-    let settings = FrameSettings {
-        width,
-        height,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let settings = opaque_frame(width, height, 2);
     let covered = assert_identical_on_every_path(
         &ctx,
         &mut renderer,
@@ -1147,13 +1137,7 @@ fn raster_budget_holds_for_gpu_skinned_vertices() {
     };
     let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
     let view = view_from(Vec3::new(0.3, 0.4, 3.0), 1.0);
-    let mut settings = FrameSettings {
-        width: 40,
-        height: 40,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let mut settings = opaque_frame(40, 40, 2);
     // An ordinary frame: exactly at its budget it renders as the host frame and the CPU;
     // one sample less and it is refused with the exact work.
     let mesh = sphere(1.0, 12, 20, Vec3::ZERO);
@@ -1425,13 +1409,7 @@ mod models {
                 let gpu = gpu_items(&rig, posed, &skinner);
                 assert_eq!(cpu_items.len(), gpu.len());
                 for ssaa in [1, 2] {
-                    let settings = FrameSettings {
-                        width,
-                        height,
-                        ssaa,
-                        background: opaque(),
-                        ..FrameSettings::default()
-                    };
+                    let settings = opaque_frame(width, height, ssaa);
                     let label = format!("{name}{clip_name}-t{time:.3}-{method:?}-ssaa{ssaa}");
                     // The raster alone: the GPU renderer on the CPU-posed vertices.
                     let host: Vec<DrawItem> = cpu_items.clone();
@@ -1548,13 +1526,7 @@ mod large_triangles {
             view_proj: Mat4::IDENTITY,
             light_dirs: [Vec3::Z, Vec3::new(0.0, 0.6, 0.8)],
         };
-        let settings = FrameSettings {
-            width: 256,
-            height: 256,
-            ssaa: 2,
-            background: opaque(),
-            ..FrameSettings::default()
-        };
+        let settings = opaque_frame(256, 256, 2);
         let covered = assert_identical_on_every_path(
             &ctx,
             &mut renderer,
@@ -1680,17 +1652,8 @@ fn binned_lists_that_overflow_render_again_and_match_cpu() {
     let mut mesh = Mesh::plain(positions, indices);
     mesh.material.double_sided = true;
     let items = [mesh.item()];
-    let view = View {
-        view_proj: Mat4::from_cols(Vec4::X, Vec4::Y, -Vec4::Z, Vec4::W),
-        light_dirs: [Vec3::Z, Vec3::Y],
-    };
-    let settings = FrameSettings {
-        width: 300,
-        height: 200,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let view = clip_space_view();
+    let settings = opaque_frame(300, 200, 2);
     for round in 0..2 {
         let covered = assert_identical_on_every_path(
             &ctx,
@@ -1765,17 +1728,8 @@ fn bins_with_and_without_large_boxes_take_their_own_pipelines_and_match_cpu() {
     let mut mesh = Mesh::plain(positions, indices);
     mesh.material.double_sided = true;
     let items = [mesh.item()];
-    let view = View {
-        view_proj: Mat4::from_cols(Vec4::X, Vec4::Y, -Vec4::Z, Vec4::W),
-        light_dirs: [Vec3::Z, Vec3::Y],
-    };
-    let settings = FrameSettings {
-        width: 512,
-        height: 256,
-        ssaa: 2,
-        background: opaque(),
-        ..FrameSettings::default()
-    };
+    let view = clip_space_view();
+    let settings = opaque_frame(512, 256, 2);
     let covered = assert_identical_on_every_path(
         &ctx,
         &mut renderer,

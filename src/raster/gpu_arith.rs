@@ -227,13 +227,8 @@ fn probe_source() -> String {
 /// Random inputs in [0, 1) (a fixed xorshift stream), and per input the two unit vectors
 /// its angles give, computed once on the CPU for both sides.
 fn probe_inputs() -> (Vec<Vec4>, Vec<Vec4>) {
-    let mut s = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut next = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 40) as f32 / (1u64 << 24) as f32
-    };
+    let mut rng = crate::test_rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
+    let mut next = || rng.unit();
     let inputs: Vec<Vec4> = (0..INPUTS)
         .map(|_| Vec4::new(next(), next(), next(), next()))
         .collect();
