@@ -611,6 +611,58 @@ fn lbs_vertex<const NORMALS: bool>(
     (out_p.into(), normalize3(cofactor3(c0, c1, c2, n)).into())
 }
 
+/// Where a range's bind vertices come from. When no morph target moves any vertex (none
+/// has a nonzero weight and something to add), `morph_vertex` returns each bind position
+/// and normal as they are, so the kernels read the range's slices directly instead of
+/// calling it per vertex (which re-reads the job's fields, checks every index and sets up
+/// its loop over the targets: about 22 instructions a vertex of the LBS kernel).
+#[derive(Clone, Copy)]
+enum BindVertices<'a> {
+    /// The range's positions and normals, as they are.
+    Plain {
+        positions: &'a [Vec3],
+        normals: Option<&'a [Vec3]>,
+    },
+    /// `morph_vertex` per vertex.
+    Morphed(&'a JobInputs<'a>),
+}
+
+impl<'a> BindVertices<'a> {
+    /// The bind vertices of `start..start + len`.
+    #[inline(always)]
+    fn new(i: &'a JobInputs<'a>, start: usize, len: usize) -> Self {
+        let morphs = i.targets.iter().zip(i.morph_weights).any(|(t, &w)| {
+            w != 0.0 && (t.positions.is_some() || (i.normals.is_some() && t.normals.is_some()))
+        });
+        if morphs {
+            Self::Morphed(i)
+        } else {
+            Self::Plain {
+                positions: &i.positions[start..start + len],
+                normals: i.normals.map(|ns| &ns[start..start + len]),
+            }
+        }
+    }
+
+    /// Vertex `start + k` (`start` the one given to `new`), morphed: `morph_vertex`'s
+    /// result.
+    #[inline(always)]
+    fn get(self, start: usize, k: usize) -> (Vec3, Vec3) {
+        match self {
+            Self::Plain { positions, normals } => {
+                (positions[k], normals.map_or(Vec3::ZERO, |ns| ns[k]))
+            }
+            Self::Morphed(i) => morph_vertex(
+                i.positions,
+                i.normals,
+                i.targets,
+                i.morph_weights,
+                start + k,
+            ),
+        }
+    }
+}
+
 /// One validated range of a skinned job.
 struct Block<'j, 'a> {
     inputs: &'j JobInputs<'a>,
@@ -799,19 +851,13 @@ impl Block<'_, '_> {
         S: LaneSource,
     {
         let full = out_positions.len() / N * N;
+        let bind = BindVertices::new(self.inputs, self.start, full);
         for b in (0..full).step_by(N) {
             let v0 = self.start + b;
             let mut p = V3::<N>::ZERO;
             let mut n = V3::<N>::ZERO;
             for lane in 0..N {
-                let i = self.inputs;
-                let (pl, nl) = morph_vertex(
-                    i.positions,
-                    i.normals,
-                    i.targets,
-                    i.morph_weights,
-                    v0 + lane,
-                );
+                let (pl, nl) = bind.get(self.start, b + lane);
                 p.set(lane, pl);
                 if NORMALS {
                     n.set(lane, nl);
@@ -838,13 +884,13 @@ impl Block<'_, '_> {
     ) -> usize {
         let len = out_positions.len();
         let count = if C == 0 { self.influences.count } else { C };
-        let i = self.inputs;
-        let morph = |v| morph_vertex(i.positions, i.normals, i.targets, i.morph_weights, v);
+        let bind = BindVertices::new(self.inputs, self.start, len);
+        let morph = |k: usize| bind.get(self.start, k);
         match self.prepared {
             Some(prepared) => {
                 let (weights, joints, _, valid) = prepared.block(self.start, len);
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
-                    let (p, n) = morph(self.start + k);
+                    let (p, n) = morph(k);
                     let at = k * count;
                     let (op, on) = lbs_vertex::<NORMALS>(
                         self.palette,
@@ -864,7 +910,7 @@ impl Block<'_, '_> {
                 let joints = &self.influences.joints[self.start..self.start + len];
                 let weights = &self.influences.weights[self.start..self.start + len];
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
-                    let (p, n) = morph(self.start + k);
+                    let (p, n) = morph(k);
                     let (mut ws, mut js) = ([0.0f32; 8], [0u16; 8]);
                     let (_, valid) = prepare_vertex::<false>(
                         &joints[k],
@@ -1180,6 +1226,21 @@ mod tests {
     }
 
     fn check_all_widths(c: &Case, label: &str) {
+        check_widths(c, label);
+        // The same without morphing (zero morph weights), where the kernels read the bind
+        // vertices directly instead of through `morph_vertex`.
+        let unmorphed = Case {
+            positions: c.positions.clone(),
+            normals: c.normals.clone(),
+            influences: c.influences.clone(),
+            palette: c.palette.clone(),
+            targets: c.targets.clone(),
+            morph_weights: vec![0.0; c.morph_weights.len()],
+        };
+        check_widths(&unmorphed, &format!("{label}, unmorphed"));
+    }
+
+    fn check_widths(c: &Case, label: &str) {
         for method in [SkinningMethod::Dqs, SkinningMethod::Lbs] {
             for with_normals in [true, false] {
                 // The reference: the scalar kernel on the raw influences.
