@@ -615,7 +615,7 @@ fn lbs_vertex<const NORMALS: bool>(
 /// has a nonzero weight and something to add), `morph_vertex` returns each bind position
 /// and normal as they are, so the kernels read the range's slices directly instead of
 /// calling it per vertex (which re-reads the job's fields, checks every index and sets up
-/// its loop over the targets: about 22 instructions a vertex of the LBS kernel).
+/// its loop over the targets: 18 to 25 instructions a vertex of the LBS kernel).
 #[derive(Clone, Copy)]
 enum BindVertices<'a> {
     /// The range's positions and normals, as they are.
