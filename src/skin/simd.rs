@@ -1070,36 +1070,25 @@ mod tests {
     use crate::skin::Deform;
     use glam::{Mat3, Mat4, Quat};
 
-    /// xorshift, so failures reproduce.
-    struct Rng(u64);
+    use crate::test_rng::Xorshift as Rng;
 
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-        fn f(&mut self) -> f32 {
-            (self.next() >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn signed(&mut self) -> f32 {
-            self.f() * 2.0 - 1.0
-        }
-        fn vec3(&mut self) -> Vec3 {
-            Vec3::new(self.signed(), self.signed(), self.signed())
-        }
+    fn random_vec3(rng: &mut Rng) -> Vec3 {
+        Vec3::new(rng.signed(), rng.signed(), rng.signed())
     }
 
     fn rigid(rng: &mut Rng) -> PaletteEntry {
-        let q = Quat::from_axis_angle(rng.vec3().normalize_or(Vec3::Y), rng.f() * 6.3);
-        PaletteEntry::from_matrix(Mat4::from_rotation_translation(q, rng.vec3() * 3.0))
+        let q = Quat::from_axis_angle(random_vec3(rng).normalize_or(Vec3::Y), rng.unit() * 6.3);
+        PaletteEntry::from_matrix(Mat4::from_rotation_translation(q, random_vec3(rng) * 3.0))
     }
 
     fn scaled(rng: &mut Rng) -> PaletteEntry {
-        let q = Quat::from_axis_angle(rng.vec3().normalize_or(Vec3::X), rng.f() * 6.3);
-        let s = Vec3::new(0.5 + rng.f(), 0.5 + rng.f(), -0.5 - rng.f());
-        PaletteEntry::from_matrix(Mat4::from_scale_rotation_translation(s, q, rng.vec3()))
+        let q = Quat::from_axis_angle(random_vec3(rng).normalize_or(Vec3::X), rng.unit() * 6.3);
+        let s = Vec3::new(0.5 + rng.unit(), 0.5 + rng.unit(), -0.5 - rng.unit());
+        PaletteEntry::from_matrix(Mat4::from_scale_rotation_translation(
+            s,
+            q,
+            random_vec3(rng),
+        ))
     }
 
     /// One scenario: a mesh, its influences, a palette, morph targets.
@@ -1116,7 +1105,7 @@ mod tests {
     /// zero, one nonzero weight, zero-length normals, negative and tiny weights, equal
     /// weights (pivot ties), and joints outside the palette in zero-weight slots.
     fn case(seed: u64, vertices: usize, count: usize, palette: Vec<PaletteEntry>) -> Case {
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let joints_len = palette.len() as u16;
         let mut influences = Influences {
             count,
@@ -1125,17 +1114,17 @@ mod tests {
         let mut positions = Vec::new();
         let mut normals = Vec::new();
         for v in 0..vertices {
-            positions.push(rng.vec3() * 2.0);
+            positions.push(random_vec3(&mut rng) * 2.0);
             normals.push(if v % 7 == 3 {
                 Vec3::ZERO
             } else {
-                rng.vec3().normalize_or(Vec3::Z)
+                random_vec3(&mut rng).normalize_or(Vec3::Z)
             });
             let mut j = [0u16; 8];
             let mut w = [0f32; 8];
             for k in 0..count {
-                j[k] = (rng.next() % u64::from(joints_len)) as u16;
-                w[k] = rng.f();
+                j[k] = (rng.next_u64() % u64::from(joints_len)) as u16;
+                w[k] = rng.unit();
             }
             match v % 11 {
                 0 => w = [0.0; 8],
@@ -1158,8 +1147,8 @@ mod tests {
         }
         let targets = vec![MorphTarget {
             tangents: None,
-            positions: Some((0..vertices).map(|_| rng.vec3() * 0.1).collect()),
-            normals: Some((0..vertices).map(|_| rng.vec3() * 0.1).collect()),
+            positions: Some((0..vertices).map(|_| random_vec3(&mut rng) * 0.1).collect()),
+            normals: Some((0..vertices).map(|_| random_vec3(&mut rng) * 0.1).collect()),
         }];
         Case {
             positions,
@@ -1277,7 +1266,7 @@ mod tests {
     fn every_width_matches_the_scalar_kernel_with_rigid_palettes() {
         // Every slot count, not only the common 4 and 8.
         for count in 1..=8 {
-            let mut rng = Rng(0x51ED + count as u64);
+            let mut rng = Rng::new(0x51ED + count as u64);
             let palette: Vec<_> = (0..13).map(|_| rigid(&mut rng)).collect();
             assert!(is_rigid(&palette));
             // 203 vertices: full blocks of 4 and 8 and a tail.
@@ -1288,7 +1277,7 @@ mod tests {
     #[test]
     fn every_width_matches_the_scalar_kernel_with_scale_and_shear() {
         for count in [1, 3, 4, 5, 8] {
-            let mut rng = Rng(0xABCD + count as u64);
+            let mut rng = Rng::new(0xABCD + count as u64);
             let mut palette: Vec<_> = (0..9).map(|_| rigid(&mut rng)).collect();
             palette.extend((0..4).map(|_| scaled(&mut rng)));
             // A degenerate joint (zero scale) and a sheared one.
@@ -1309,7 +1298,7 @@ mod tests {
     fn every_width_matches_the_scalar_kernel_on_antipodal_quaternions() {
         // Every joint twice, once with its real part negated (the same rotation), and
         // joints about 180° apart, so sign alignment to the pivot decides every blend.
-        let mut rng = Rng(0xA471);
+        let mut rng = Rng::new(0xA471);
         let mut palette = Vec::new();
         for _ in 0..6 {
             let e = rigid(&mut rng);
@@ -1357,7 +1346,7 @@ mod tests {
 
     #[test]
     fn the_rigid_fast_path_equals_the_general_two_phase_path() {
-        let mut rng = Rng(0xF00D);
+        let mut rng = Rng::new(0xF00D);
         let palette: Vec<_> = (0..10).map(|_| rigid(&mut rng)).collect();
         let c = case(3, 96, 4, palette);
         let prepared_influences = PreparedInfluences::new(c.influences.clone()).expect("prepares");
@@ -1405,7 +1394,7 @@ mod tests {
         // `-0.0`) changes nothing on any width, as in the scalar kernel: rigid palettes (the
         // entry's matrix and dual quaternion poisoned) and two-phase ones (its scale/shear
         // too).
-        let mut rng = Rng(0x0DD);
+        let mut rng = Rng::new(0x0DD);
         let base: Vec<_> = (0..5).map(|_| rigid(&mut rng)).collect();
         let mut poisoned = rigid(&mut rng);
         poisoned.matrix.x_axis = Vec4::splat(f32::NAN);
@@ -1444,7 +1433,7 @@ mod tests {
 
     #[test]
     fn non_finite_weights_leave_the_vertex_in_place_on_every_width() {
-        let mut rng = Rng(0xBAD);
+        let mut rng = Rng::new(0xBAD);
         let palette: Vec<_> = (0..4).map(|_| rigid(&mut rng)).collect();
         let mut c = case(8, 24, 4, palette);
         for (v, (j, w)) in c
