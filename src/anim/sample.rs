@@ -366,16 +366,22 @@ fn sample_vec3_fast(channel: &Channel, span: Span) -> Vec3 {
     }
 }
 
+/// The slerp at `u` of the two stored rotation keys `v[0..4]` and `v[4..8]`, each
+/// normalised first.
+#[inline]
+fn slerp_stored_pair(v: &[f32], u: f32) -> Quat {
+    let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+    let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
+    slerp(a, b, u)
+}
+
 /// [`sample_rotation_in`] with LINEAR keys read straight from the key array (the same
 /// operations, so the same bits); everything else takes the general path.
 #[inline]
 fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
     match (span, channel.interpolation) {
         (Span::Between { k, u, .. }, Interpolation::Linear) if channel.components == 4 => {
-            let v = &channel.values[4 * k..4 * k + 8];
-            let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
-            let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
-            slerp(a, b, u)
+            slerp_stored_pair(&channel.values[4 * k..4 * k + 8], u)
         }
         _ => sample_rotation_in(channel, span),
     }
@@ -470,27 +476,14 @@ fn sample_rotations(
     t: f32,
     locals: &mut [Trs],
 ) {
-    let span_of = |ch: &Channel| {
-        if ch.times.len() == keys {
-            span
-        } else {
-            locate(&ch.times, t)
-        }
-    };
-    let Span::Between { k, u, .. } = span else {
+    let span_of = |ch: &Channel| channel_span(ch, keys, span, t);
+    let (Span::Between { k, u, .. }, true) = (span, crate::anim::lanes::FOUR_WIDE) else {
         for &i in rotations {
             let ch = &channels[i];
             locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
         }
         return;
     };
-    if !crate::anim::lanes::FOUR_WIDE {
-        for &i in rotations {
-            let ch = &channels[i];
-            locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
-        }
-        return;
-    }
     // Up to four LINEAR channels waiting for a lane; flushed when full, before any other
     // channel (so every write happens in list order) and at the end.
     const NONE: &[f32; 8] = &[0.0; 8];
@@ -500,12 +493,7 @@ fn sample_rotations(
     let flush = |locals: &mut [Trs], nodes: &[usize; 4], pending: &mut [&[f32; 8]; 4], count| {
         match count {
             0 => {}
-            1 => {
-                let v = pending[0];
-                let a = Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
-                let b = Quat::from_xyzw(v[4], v[5], v[6], v[7]).normalize();
-                locals[nodes[0]].rotation = slerp(a, b, u);
-            }
+            1 => locals[nodes[0]].rotation = slerp_stored_pair(pending[0], u),
             _ => {
                 // Idle lanes repeat lane 0 (their results are dropped).
                 for l in count..4 {
@@ -520,17 +508,7 @@ fn sample_rotations(
     };
     for &i in rotations {
         let ch = &channels[i];
-        let lane = if ch.times.len() == keys
-            && ch.interpolation == Interpolation::Linear
-            && ch.components == 4
-        {
-            ch.values
-                .get(4 * k..4 * k + 8)
-                .and_then(|v| v.try_into().ok())
-        } else {
-            None
-        };
-        match lane {
+        match linear_key_pair::<8>(ch, keys, k) {
             Some(v) => {
                 nodes[count] = ch.node;
                 pending[count] = v;
@@ -548,6 +526,29 @@ fn sample_rotations(
         }
     }
     flush(locals, &nodes, &mut pending, count);
+}
+
+/// The span of `ch` at `t` in a key group of `keys` keyframes located at `span`: the group's
+/// span when the channel's times are the grid's (checked when the plan was made), else its
+/// own (a channel of another length belongs to another rig).
+#[inline]
+fn channel_span(ch: &Channel, keys: usize, span: Span, t: f32) -> Span {
+    if ch.times.len() == keys {
+        span
+    } else {
+        locate(&ch.times, t)
+    }
+}
+
+/// The two stored keys `k` and `k + 1` of a LINEAR channel on the group's grid of `keys`
+/// keyframes, as `PAIR = 2 × components` values; `None` for any other channel.
+#[inline]
+fn linear_key_pair<const PAIR: usize>(ch: &Channel, keys: usize, k: usize) -> Option<&[f32; PAIR]> {
+    let n = PAIR / 2;
+    if ch.times.len() != keys || ch.interpolation != Interpolation::Linear || ch.components != n {
+        return None;
+    }
+    ch.values.get(n * k..n * k + PAIR)?.try_into().ok()
 }
 
 /// Which part of a node's [`Trs`] a list of vector channels writes.
@@ -580,13 +581,7 @@ fn sample_vec3s(
             VecPart::Scale => local.scale = v,
         }
     };
-    let span_of = |ch: &Channel| {
-        if ch.times.len() == keys {
-            span
-        } else {
-            locate(&ch.times, t)
-        }
-    };
+    let span_of = |ch: &Channel| channel_span(ch, keys, span, t);
     let Span::Between { k, u, .. } = span else {
         for &i in list {
             let ch = &channels[i];
@@ -596,17 +591,7 @@ fn sample_vec3s(
     };
     for &i in list {
         let ch = &channels[i];
-        let pair: Option<&[f32; 6]> = if ch.times.len() == keys
-            && ch.interpolation == Interpolation::Linear
-            && ch.components == 3
-        {
-            ch.values
-                .get(3 * k..3 * k + 6)
-                .and_then(|v| v.try_into().ok())
-        } else {
-            None
-        };
-        let v = match pair {
+        let v = match linear_key_pair::<6>(ch, keys, k) {
             Some(v) => {
                 let (a, b) = (Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5]));
                 a + (b - a) * u
@@ -1069,15 +1054,7 @@ impl SampleJob<'_> {
                     Some(keys) => locate_from(times, t, &mut keys[g.lead]),
                     None => locate(times, t),
                 };
-                // Each channel's own times are the grid's (checked when the plan was made);
-                // one whose length differs belongs to another rig and locates its own keys.
-                let span_of = |ch: &Channel| {
-                    if ch.times.len() == g.keys {
-                        span
-                    } else {
-                        locate(&ch.times, t)
-                    }
-                };
+                let span_of = |ch: &Channel| channel_span(ch, g.keys, span, t);
                 if spec {
                     sample_rotations(
                         &clip.channels,
