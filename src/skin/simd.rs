@@ -886,8 +886,39 @@ impl Block<'_, '_> {
         let count = if C == 0 { self.influences.count } else { C };
         let bind = BindVertices::new(self.inputs, self.start, len);
         let morph = |k: usize| bind.get(self.start, k);
-        match self.prepared {
-            Some(prepared) => {
+        match (self.prepared, bind) {
+            // The usual case (prepared, nothing morphs): every stream zipped, so no index is
+            // computed or bounds-checked per vertex (159 -> 137 instructions a vertex for 4
+            // influences with normals, see `docs/performance.md`).
+            (Some(prepared), BindVertices::Plain { positions, normals }) => {
+                // `validate` requires normals whenever they are skinned, so the zips below
+                // run over every vertex.
+                debug_assert!(!NORMALS || normals.is_some_and(|n| n.len() == len));
+                let (weights, joints, _, valid) = prepared.block(self.start, len);
+                let streams = weights
+                    .chunks_exact(count)
+                    .zip(joints.chunks_exact(count))
+                    .zip(valid);
+                let skin = |p: Vec3, n: Vec3, ((w, j), &v): ((&[f32], &[u16]), &u32)| {
+                    lbs_vertex::<NORMALS>(self.palette, w, j, v != 0, p, n)
+                };
+                if NORMALS {
+                    let vertices = positions.iter().zip(normals.unwrap_or_default());
+                    for (((out_p, out_n), (&p, &n)), s) in out_positions
+                        .iter_mut()
+                        .zip(out_normals.iter_mut())
+                        .zip(vertices)
+                        .zip(streams)
+                    {
+                        (*out_p, *out_n) = skin(p, n, s);
+                    }
+                } else {
+                    for ((out_p, &p), s) in out_positions.iter_mut().zip(positions).zip(streams) {
+                        *out_p = skin(p, Vec3::ZERO, s).0;
+                    }
+                }
+            }
+            (Some(prepared), _) => {
                 let (weights, joints, _, valid) = prepared.block(self.start, len);
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
                     let (p, n) = morph(k);
@@ -906,7 +937,7 @@ impl Block<'_, '_> {
                     }
                 }
             }
-            None => {
+            (None, _) => {
                 let joints = &self.influences.joints[self.start..self.start + len];
                 let weights = &self.influences.weights[self.start..self.start + len];
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
