@@ -332,16 +332,19 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
     let (wa, wb) = (la.weight / total, lb.weight / total);
     let (pa, pb) = (la.pose, lb.pose);
     let mut first = 0;
-    if mode == BlendMode::Dlb && lanes::FOUR_WIDE {
-        let n = output.locals.len();
-        for ((out, a), b) in output.locals[..n]
-            .chunks_exact_mut(4)
-            .zip(pa.locals[..n].chunks_exact(4))
-            .zip(pb.locals[..n].chunks_exact(4))
-        {
-            dlb_four(out, a, b, wa, wb);
+    // Four nodes at a time where a lane kernel gives the one-node path's bits: DLB at any
+    // weights, ScLERP where `sclerp` takes its closed form (`t = w_b = 0.5`).
+    // (Each kernel is its own instance of `four_nodes`, so it is inlined into its loop.)
+    let lanes_done = match mode {
+        _ if !lanes::FOUR_WIDE => None,
+        BlendMode::Dlb => Some(four_nodes(dlb_four, output, pa, pb, wa, wb)),
+        BlendMode::Sclerp if wb == 0.5 => {
+            Some(four_nodes(sclerp_half_four, output, pa, pb, wa, wb))
         }
-        first = n - n % 4;
+        BlendMode::Sclerp => None,
+    };
+    if let Some(done) = lanes_done {
+        first = done;
         for node in 0..first {
             let weights_out = &mut output.morph_weights[node];
             if !weights_out.is_empty() {
@@ -383,6 +386,31 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
         };
         output.animated[node] = pa.animated[node] | pb.animated[node];
     }
+}
+
+/// Runs a four-node lane kernel over the whole groups of four of `output`'s nodes; returns
+/// the number of nodes it wrote (the rest are left to the one-node loop).
+#[inline]
+fn four_nodes<K>(
+    kernel: K,
+    output: &mut LocalPose,
+    pa: &LocalPose,
+    pb: &LocalPose,
+    wa: f32,
+    wb: f32,
+) -> usize
+where
+    K: Fn(&mut [Trs], &[Trs], &[Trs], f32, f32),
+{
+    let n = output.locals.len();
+    for ((out, a), b) in output.locals[..n]
+        .chunks_exact_mut(4)
+        .zip(pa.locals[..n].chunks_exact(4))
+        .zip(pb.locals[..n].chunks_exact(4))
+    {
+        kernel(out, a, b, wa, wb);
+    }
+    n - n % 4
 }
 
 /// The rigid part and scale of [`blend_two`]'s DLB for four nodes at once, one per SIMD
@@ -438,11 +466,7 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let n2 = lanes::dot(&r, &r);
     let degenerate = n2.cmpeq(zero) | !n2.is_finite_mask();
     // t = d ⊗ r* (glam's product with lhs d, rhs the conjugate of r).
-    let (lx, ly, lz, lw) = (d[0], d[1], d[2], d[3]);
-    let (cx, cy, cz, cw) = (-r[0], -r[1], -r[2], r[3]);
-    let tx = (lx * cw + lw * cx) + (-(lz * cy) + ly * cz);
-    let ty = (-(lx * cz) + lw * cy) + (lz * cx + ly * cw);
-    let tz = (lx * cy + lw * cz) + (lz * cw + -(ly * cx));
+    let [tx, ty, tz, _] = lanes::quat_product(&d, &lanes::conjugate(&r));
     let inv = Vec4::ONE / n2.sqrt();
     let two = Vec4::splat(2.0) / n2;
     let pick = |v: Vec4, identity: f32| Vec4::select(degenerate, Vec4::splat(identity), v);
@@ -458,6 +482,91 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
         pick(tz * two, 0.0),
         zero,
     ]);
+    let scale = lanes::transpose([sx, sy, sz, zero]);
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = Trs {
+            translation: translation[i].truncate(),
+            rotation: Quat::from_vec4(rotation[i]),
+            scale: scale[i].truncate(),
+        };
+    }
+}
+
+/// `DualQuat::normalize` per lane: both parts times `1 / |r|`, then `d − r (r · d)`; the
+/// identity where `|r|` is 0 or not finite.
+#[inline]
+fn unit_dual_four(r: &lanes::Lanes, d: &lanes::Lanes) -> (lanes::Lanes, lanes::Lanes) {
+    let n = lanes::dot(r, r).sqrt();
+    let degenerate = n.cmpeq(Vec4::ZERO) | !n.is_finite_mask();
+    let inv = Vec4::ONE / n;
+    let r = lanes::times(r, inv);
+    let d = lanes::times(d, inv);
+    let along = lanes::dot(&r, &d);
+    let d: lanes::Lanes = core::array::from_fn(|i| d[i] - r[i] * along);
+    let identity = [0.0, 0.0, 0.0, 1.0];
+    (
+        core::array::from_fn(|i| Vec4::select(degenerate, Vec4::splat(identity[i]), r[i])),
+        core::array::from_fn(|i| Vec4::select(degenerate, Vec4::ZERO, d[i])),
+    )
+}
+
+/// [`blend_two`]'s ScLERP at `w_b = 0.5` (the closed form of [`sclerp`] at `t = 0.5`) for
+/// four nodes at once, one per SIMD lane, bit for bit what the one-node path computes for
+/// each.
+///
+/// Every lane performs the one-node path's operations in its order, each branch a per-lane
+/// select: the scale as in [`dlb_four`]; [`rigid`] of both inputs (as there); `sclerp`'s
+/// `DualQuat::normalize` of each (the identity where `|r|` is 0 or not finite); `b` negated
+/// (times −1, which is glam's `-q`) where the real parts' dot is negative, then again where
+/// the relative rotation `a.real* ⊗ b.real` needs the canonical sign flip
+/// (`needs_sign_flip` of its `[w, x, y, z]`); the sum `a + b` normalised the same way;
+/// then [`rigid_parts`]: rotation `normalize(normalize(r))`, translation
+/// `(d ⊗ r*).xyz · (2 / |r|²)`. Products, dots and normalisations are glam's SSE2
+/// operation order ([`lanes`]), so this runs only where glam runs that code
+/// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
+/// `sclerp_half_four_is_the_one_node_path_bit_for_bit` compares the bits.
+#[inline]
+fn sclerp_half_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
+    let soa = |p: &[Trs]| {
+        let q = lanes::transpose(core::array::from_fn(|i| p[i].rotation.into()));
+        let t = lanes::transpose(core::array::from_fn(|i| p[i].translation.extend(0.0)));
+        let s = lanes::transpose(core::array::from_fn(|i| p[i].scale.extend(0.0)));
+        (q, [t[0], t[1], t[2]], s)
+    };
+    let (qa, ta, sa) = soa(a);
+    let (qb, tb, sb) = soa(b);
+    let zero = Vec4::ZERO;
+    let (wa4, wb4) = (Vec4::splat(wa), Vec4::splat(wb));
+    let scale = |a: Vec4, b: Vec4| (zero + a * wa4) + b * wb4;
+    let (sx, sy, sz) = (
+        scale(sa[0], sb[0]),
+        scale(sa[1], sb[1]),
+        scale(sa[2], sb[2]),
+    );
+    // `rigid`, then `sclerp`'s normalisation of each input.
+    let unit = |q: &lanes::Lanes, t: [Vec4; 3]| {
+        let r = lanes::normalize(q);
+        unit_dual_four(&r, &lanes::half_translation_product(&r, t))
+    };
+    let (ra, da) = unit(&qa, ta);
+    let (rb, db) = unit(&qb, tb);
+    let (one, minus_one) = (Vec4::ONE, Vec4::splat(-1.0));
+    // `b` onto `a`'s side.
+    let side = Vec4::select(lanes::dot(&ra, &rb).cmplt(zero), minus_one, one);
+    let (rb, db) = (lanes::times(&rb, side), lanes::times(&db, side));
+    // The side the general path ends on (the relative rotation's canonical sign).
+    let rel = lanes::quat_product(&lanes::conjugate(&ra), &rb);
+    let side = Vec4::select(lanes::sign_flip_mask(&rel), minus_one, one);
+    let (rb, db) = (lanes::times(&rb, side), lanes::times(&db, side));
+    let sum_r: lanes::Lanes = core::array::from_fn(|i| ra[i] + rb[i]);
+    let sum_d: lanes::Lanes = core::array::from_fn(|i| da[i] + db[i]);
+    let (r, d) = unit_dual_four(&sum_r, &sum_d);
+    // `rigid_parts`: `to_rotation_translation`, then the rotation normalised once more.
+    let rotation = lanes::normalize(&lanes::normalize(&r));
+    let two = Vec4::splat(2.0) / lanes::dot(&r, &r);
+    let t = lanes::quat_product(&d, &lanes::conjugate(&r));
+    let rotation = lanes::transpose(rotation);
+    let translation = lanes::transpose([t[0] * two, t[1] * two, t[2] * two, zero]);
     let scale = lanes::transpose([sx, sy, sz, zero]);
     for (i, o) in out.iter_mut().enumerate() {
         *o = Trs {
@@ -618,6 +727,186 @@ mod tests {
             &mut out,
         );
         assert_eq!(out.locals[5].rotation, Quat::IDENTITY);
+    }
+
+    /// Random rigid parts for the ScLERP lane test: node `n`'s pair is of kind `n % 12`.
+    fn sclerp_pair(n: usize, rng: &mut crate::test_rng::Xorshift) -> (Trs, Trs) {
+        use core::f32::consts::PI;
+        let mut v = || Vec3::new(rng.signed(), rng.signed(), rng.signed());
+        let axis = v().normalize_or(Vec3::X);
+        let other = v().normalize_or(Vec3::Y);
+        let (angle, k) = (7.0 * v().x, v().y);
+        let a_rot = Quat::from_axis_angle(axis, angle);
+        let (a_t, b_t) = (v() * 8.0, v() * 8.0);
+        let half_turn = |q: Quat| q * Quat::from_xyzw(other.x, other.y, other.z, 0.0);
+        let (a, b) = match n % 12 {
+            // The same motion with the other sign (the dot's flip).
+            0 => (a_rot, -a_rot),
+            // Nearby rotations, either sign.
+            1 => (a_rot, a_rot * Quat::from_rotation_z(0.1 * k)),
+            2 => (a_rot, -(a_rot * Quat::from_axis_angle(other, 1e-3 * k))),
+            // Relative rotation a half turn (its w zero or rounding to ±tiny), either sign.
+            3 => (a_rot, half_turn(a_rot)),
+            4 => (a_rot, -half_turn(a_rot)),
+            // Relative w exactly 0: the sign rule's x, y and z steps (and -0 components).
+            5 => {
+                let pick = [
+                    Quat::from_xyzw(-1.0, 0.0, 0.0, 0.0),
+                    Quat::from_xyzw(0.0, -1.0, 0.0, 0.0),
+                    Quat::from_xyzw(-0.0, 0.0, -1.0, -0.0),
+                    Quat::from_xyzw(0.0, 0.6, -0.8, 0.0),
+                    Quat::from_xyzw(0.0, -0.6, 0.8, -0.0),
+                    Quat::from_xyzw(0.6, 0.0, 0.8, 0.0),
+                ];
+                (Quat::IDENTITY, pick[(n / 12) % pick.len()])
+            }
+            // Near-antipodal: a relative angle just off 180° either way.
+            6 => {
+                let e = [1e-7, -1e-7, 3e-4, -3e-4][(n / 12) % 4];
+                (a_rot, a_rot * Quat::from_axis_angle(other, PI + e))
+            }
+            // Unnormalised inputs of several magnitudes.
+            7 => (a_rot * 1e-3, Quat::from_axis_angle(other, angle * k) * 40.0),
+            // Unrelated rotations.
+            _ => (a_rot, Quat::from_axis_angle(other, 9.0 * k)),
+        };
+        let scale = |s: f32| Vec3::new(1.0 + s, 1.0, 2.0 - s);
+        let (a_t, b_t) = match n % 7 {
+            0 => (Vec3::ZERO, Vec3::ZERO),
+            1 => (a_t * 1e30, b_t * -1e30),
+            2 => (Vec3::ZERO, b_t),
+            _ => (a_t, b_t),
+        };
+        (
+            Trs {
+                translation: a_t,
+                rotation: a,
+                scale: scale(k),
+            },
+            Trs {
+                translation: b_t,
+                rotation: b,
+                scale: scale(-k),
+            },
+        )
+    }
+
+    /// The bits of a node's parts, every NaN as one value (a NaN's payload is not part of
+    /// the match).
+    fn trs_bits(t: &Trs) -> Vec<u32> {
+        let bits = |f: f32| if f.is_nan() { u32::MAX } else { f.to_bits() };
+        let mut v: Vec<u32> = t.translation.to_array().map(bits).to_vec();
+        v.extend(t.rotation.to_array().map(bits));
+        v.extend(t.scale.to_array().map(bits));
+        v
+    }
+
+    #[test]
+    fn sclerp_half_four_is_the_one_node_path_bit_for_bit() {
+        // Random pairs of every kind of `sclerp_pair` plus non-finite inputs, on rigs whose
+        // node counts are and are not multiples of four, at equal weights (ScLERP's closed
+        // form, in lanes) compared with `rigid_parts(sclerp(..))` node by node; then the same
+        // blend with masks of 1 (the general loop, one node at a time) and with a masked
+        // additive layer on top, against the lane result with the additive applied per node.
+        let mut rng = crate::test_rng::Xorshift::new(0x2f69_3d1a_b7c4_5e03);
+        let mut checked = 0usize;
+        for joints in [0, 2, 3, 4, 6, 401] {
+            let rig = chain(joints);
+            let mut a = LocalPose::rest(&rig);
+            let mut b = LocalPose::rest(&rig);
+            for (n, (la, lb)) in a.locals.iter_mut().zip(&mut b.locals).enumerate() {
+                (*la, *lb) = sclerp_pair(n, &mut rng);
+            }
+            a.animated.fill(true);
+            if joints == 401 {
+                // A zero rotation (the identity, whatever its translation), an infinite
+                // and a NaN one, and infinite translations: what the scalar path gives,
+                // NaN where it gives NaN.
+                a.locals[9].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+                b.locals[10].rotation = Quat::from_xyzw(f32::INFINITY, 0.0, 0.0, 1.0);
+                a.locals[11].rotation = Quat::from_xyzw(0.0, f32::NAN, 0.0, 1.0);
+                b.locals[13].translation = Vec3::new(f32::INFINITY, 0.0, 1.0);
+                a.locals[14].translation = Vec3::splat(f32::MAX);
+                a.locals[15].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+                b.locals[15].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+            }
+            let mut out = LocalPose::rest(&rig);
+            for (wa, wb) in [(0.5, 0.5), (2.0, 2.0), (1e-3, 1e-3)] {
+                let plain = [Layer::new(&a, wa), Layer::new(&b, wb)];
+                blend_two(plain, BlendMode::Sclerp, &a, &mut out);
+                for (n, got) in out.locals.iter().enumerate() {
+                    let (x, y) = (&a.locals[n], &b.locals[n]);
+                    let mut scale = Vec3::ZERO;
+                    scale += x.scale * 0.5;
+                    scale += y.scale * 0.5;
+                    let (rotation, translation) = rigid_parts(sclerp(rigid(x), rigid(y), 0.5));
+                    let expected = Trs {
+                        translation,
+                        rotation,
+                        scale,
+                    };
+                    assert_eq!(
+                        trs_bits(got),
+                        trs_bits(&expected),
+                        "{joints} joints, node {n} (kind {}), weights {wa} {wb}: {x:?} {y:?}",
+                        n % 12
+                    );
+                    checked += 1;
+                }
+                // The general loop (masks of exactly 1) agrees, and so does an additive
+                // layer applied on top of the lanes' result.
+                let ones = vec![1.0; rig.nodes.len()];
+                let half: Vec<f32> = (0..rig.nodes.len()).map(|n| (n % 3) as f32 * 0.5).collect();
+                let masked = [
+                    Layer {
+                        mask: Some(ones.as_slice()),
+                        ..plain[0]
+                    },
+                    plain[1],
+                ];
+                let general = run(&rig, &masked, BlendMode::Sclerp).unwrap();
+                let additive = Layer {
+                    additive: true,
+                    reference: Some(&b),
+                    mask: Some(half.as_slice()),
+                    ..Layer::new(&a, 0.8)
+                };
+                let with_additive =
+                    run(&rig, &[plain[0], plain[1], additive], BlendMode::Sclerp).unwrap();
+                for (n, &m) in half.iter().enumerate() {
+                    assert_eq!(
+                        trs_bits(&general.locals[n]),
+                        trs_bits(&out.locals[n]),
+                        "{n}"
+                    );
+                    let mut expected = out.locals[n];
+                    if m > 0.0 {
+                        apply_additive(&mut expected, &b.locals[n], &a.locals[n], 0.8 * m);
+                    }
+                    assert_eq!(
+                        trs_bits(&with_additive.locals[n]),
+                        trs_bits(&expected),
+                        "additive, {n}"
+                    );
+                }
+                assert_eq!(general.animated, out.animated);
+            }
+        }
+        assert_eq!(checked, 3 * (1 + 3 + 4 + 5 + 7 + 402));
+        // The inputs reached the cases they are for: an antipodal pair blends to `a`'s
+        // rotation side, a zero rotation gives the identity in a four-lane group.
+        let rig = chain(401);
+        let (mut a, mut b) = (LocalPose::rest(&rig), LocalPose::rest(&rig));
+        a.locals[2].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+        b.locals[2].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+        let mut out = LocalPose::rest(&rig);
+        blend_two(
+            [Layer::new(&a, 1.0), Layer::new(&b, 1.0)],
+            BlendMode::Sclerp,
+            &a,
+            &mut out,
+        );
+        assert_eq!(out.locals[2].rotation, Quat::IDENTITY);
     }
 
     #[test]

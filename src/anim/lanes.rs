@@ -1,16 +1,19 @@
 //! Four joints or channels at once, one per SIMD lane, giving bit for bit what glam gives
 //! one at a time.
 //!
-//! The palette split, the two-layer DLB, the world pass's TRS matrices and the slerp of
-//! LINEAR rotation keys each run four items as a structure of arrays (`[x, y, z, w]`, one
-//! `Vec4` per component, lane `i` holding item `i`). For their results to be the scalar
-//! path's bits, every lane must perform glam 0.34's operations in glam's order; the pieces
-//! that several of them share live here, so that order is written down once:
-//! [`dot`] and [`normalize`] (glam's SSE2 `Vec4::dot`/`Quat::normalize` grouping) and
-//! [`half_translation_product`] (the dual part of `DualQuat::from_rotation_translation`,
-//! glam's SSE2 quaternion product). [`FOUR_WIDE`] says where glam runs that code.
+//! The palette split, the two-layer DLB, the two-layer ScLERP at equal weights (its closed
+//! form), the world pass's TRS matrices and the slerp of LINEAR rotation keys each run four
+//! items as a structure of arrays (`[x, y, z, w]`, one `Vec4` per component, lane `i`
+//! holding item `i`). For their results to be the scalar path's bits, every lane must
+//! perform glam 0.34's operations in glam's order; the pieces that several of them share
+//! live here, so that order is written down once: [`dot`] and [`normalize`] (glam's SSE2
+//! `Vec4::dot`/`Quat::normalize` grouping), [`half_translation_product`] (the dual part of
+//! `DualQuat::from_rotation_translation`), [`quat_product`] and [`conjugate`] (glam's SSE2
+//! `Quat` product and conjugate), [`times`] (a per-lane factor; ±1 is glam's `-q`) and
+//! [`sign_flip_mask`] (the canonical sign rule as a lane mask). [`FOUR_WIDE`] says where
+//! glam runs that code.
 
-use glam::{Mat4, Vec4};
+use glam::{BVec4A, Mat4, Vec4};
 
 /// Whether the four-lane passes run. Their lanes repeat glam's SSE2 code operation for
 /// operation, so they are used only where glam runs that code and without fused
@@ -48,20 +51,55 @@ pub(crate) fn normalize(q: &Lanes) -> Lanes {
 }
 
 /// The dual part of `DualQuat::from_rotation_translation` per lane: `½ (0, t) ⊗ r` for a
-/// unit rotation `r` and translation `t = [x, y, z]`, as glam's SSE2 quaternion product
-/// computes it (its sign constants written as negations: a product with ±1 is exact, and
-/// the zero `w` of `(0, t)` still multiplies, as there).
+/// unit rotation `r` and translation `t = [x, y, z]`: [`quat_product`] (the zero `w` of
+/// `(0, t)` still multiplies, as in glam) and then the halving.
 #[inline]
 pub(crate) fn half_translation_product(r: &Lanes, t: [Vec4; 3]) -> Lanes {
-    let [rx, ry, rz, rw] = *r;
     let [tx, ty, tz] = t;
-    let (zero, half) = (Vec4::ZERO, Vec4::splat(0.5));
+    times(
+        &quat_product(&[tx, ty, tz, Vec4::ZERO], r),
+        Vec4::splat(0.5),
+    )
+}
+
+/// glam's SSE2 quaternion product `l ⊗ r` per lane (`Quat::mul_quat` without fused
+/// multiply-adds: its four partial products, its ±1 sign constants written as negations,
+/// which are exact, and its grouping of the sums).
+#[inline]
+pub(crate) fn quat_product(l: &Lanes, r: &Lanes) -> Lanes {
+    let [lx, ly, lz, lw] = *l;
+    let [rx, ry, rz, rw] = *r;
     [
-        ((tx * rw + zero * rx) + (-(tz * ry) + ty * rz)) * half,
-        ((-(tx * rz) + zero * ry) + (tz * rx + ty * rw)) * half,
-        ((tx * ry + zero * rz) + (tz * rw + -(ty * rx))) * half,
-        ((-(tx * rx) + zero * rw) + (-(tz * rz) + -(ty * ry))) * half,
+        (lx * rw + lw * rx) + (-(lz * ry) + ly * rz),
+        (-(lx * rz) + lw * ry) + (lz * rx + ly * rw),
+        (lx * ry + lw * rz) + (lz * rw + -(ly * rx)),
+        (-(lx * rx) + lw * rw) + (-(lz * rz) + -(ly * ry)),
     ]
+}
+
+/// glam's `Quat::conjugate` per lane: `x, y, z` negated (a sign flip, exact).
+#[inline]
+pub(crate) fn conjugate(q: &Lanes) -> Lanes {
+    [-q[0], -q[1], -q[2], q[3]]
+}
+
+/// Every component of `q` times `s`, lane by lane (with `s` = ±1 per lane this is glam's
+/// `-q`, which is `q * -1.0`, where a lane's `s` is −1).
+#[inline]
+pub(crate) fn times(q: &Lanes, s: Vec4) -> Lanes {
+    [q[0] * s, q[1] * s, q[2] * s, q[3] * s]
+}
+
+/// `needs_sign_flip` (`crate::math::canonical`) per lane, as a mask: the first of
+/// `w, x, y, z` that is not zero (`-0` counts as zero) is negative. A NaN met before any
+/// nonzero component is "not zero and not negative", so no flip, as there.
+#[inline]
+pub(crate) fn sign_flip_mask(q: &Lanes) -> BVec4A {
+    let zero = Vec4::ZERO;
+    let [x, y, z, w] = *q;
+    let after_y = y.cmplt(zero) | (y.cmpeq(zero) & z.cmplt(zero));
+    let after_x = x.cmplt(zero) | (x.cmpeq(zero) & after_y);
+    w.cmplt(zero) | (w.cmpeq(zero) & after_x)
 }
 
 #[cfg(test)]
