@@ -1230,50 +1230,6 @@ mod models {
     use rigblend::skin::{PosedPrimitive, ScenePoser, SkinningMethod};
     use std::path::Path;
 
-    /// Every `.gltf`/`.glb` under `samples/<Name>/<variant>/`, one per model (the first
-    /// variant found), or `None` when the corpus is absent and CI is not set.
-    fn sample_models() -> Option<Vec<PathBuf>> {
-        let dir = PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/gltf/samples"
-        ));
-        let Ok(models) = std::fs::read_dir(&dir) else {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI is set but {} is missing",
-                dir.display()
-            );
-            eprintln!("skipping model pixel tests: {} is absent", dir.display());
-            return None;
-        };
-        let mut found = Vec::new();
-        let mut names: Vec<PathBuf> = models.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        names.sort();
-        for model in names {
-            let mut variants: Vec<PathBuf> = std::fs::read_dir(&model)
-                .into_iter()
-                .flatten()
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_dir())
-                .collect();
-            variants.sort();
-            let file = variants.iter().find_map(|v| {
-                let mut files: Vec<PathBuf> = std::fs::read_dir(v)
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| p.extension().is_some_and(|x| x == "gltf" || x == "glb"))
-                    .collect();
-                files.sort();
-                files.into_iter().next()
-            });
-            if let Some(file) = file {
-                found.push(file);
-            }
-        }
-        Some(found)
-    }
-
     /// GPU items in the CPU poser's order, each drawing the skinner's buffer for the same
     /// (node, mesh, primitive); materials and attributes as `raster::draw_items`.
     fn gpu_items<'a>(
@@ -1450,7 +1406,7 @@ mod models {
         let Some(ctx) = support::gpu_context("GPU pixel tests") else {
             return;
         };
-        let Some(models) = sample_models() else {
+        let Some(models) = support::sample_files() else {
             return;
         };
         assert!(!models.is_empty(), "no sample models found");

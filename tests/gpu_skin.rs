@@ -371,41 +371,13 @@ fn gpu_skinner_reports_bad_frames() {
 #[test]
 fn gpu_skinning_matches_cpu_on_sample_models() {
     use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
-    let dir = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/gltf/samples"
-    ));
-    if !dir.is_dir() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but {} is missing",
-            dir.display()
-        );
-        eprintln!("skipping: {} is absent", dir.display());
+    let Some(mut files) = support::sample_files() else {
         return;
-    }
+    };
     let Some(ctx) = support::gpu_context("GPU skinning test") else {
         return;
     };
     let exact = bit_exact_expected(&ctx);
-    let mut files = Vec::new();
-    for model in std::fs::read_dir(dir).expect("samples directory") {
-        let model = model.expect("entry").path();
-        let name = model.file_name().unwrap().to_string_lossy().to_string();
-        let glb = model.join("glTF-Binary").join(format!("{name}.glb"));
-        let gltf = model.join("glTF").join(format!("{name}.gltf"));
-        if glb.is_file() {
-            files.push(glb);
-        } else if gltf.is_file() {
-            files.push(gltf);
-        }
-    }
-    files.sort();
-    assert!(
-        !files.is_empty(),
-        "no sample models under {}",
-        dir.display()
-    );
     // rigblend's own rigs (twist, bend, character) as well.
     let assets = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
     if let Ok(entries) = std::fs::read_dir(assets) {

@@ -4,6 +4,8 @@
 //! DQS and collapses under LBS, and the scene poser's rules (unskinned nodes, mirrored
 //! winding, default scene, buffer reuse).
 
+mod support;
+
 use glam::{Mat3, Mat4, Quat, Vec3};
 use rigblend::anim::{FramePose, PaletteEntry};
 use rigblend::math::DualQuat;
@@ -736,18 +738,6 @@ mod reference {
     }
 }
 
-fn samples_dir() -> Option<std::path::PathBuf> {
-    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf"));
-    if dir.is_dir() {
-        Some(dir.to_path_buf())
-    } else if std::env::var_os("CI").is_some() {
-        panic!("CI is set but {} is missing", dir.display());
-    } else {
-        eprintln!("skipping: {} is absent", dir.display());
-        None
-    }
-}
-
 /// Three keyframe times of a clip: its first, a middle and its last keyframe.
 fn keyframe_times(rig: &Rig, clip: usize) -> Vec<f32> {
     let mut times: Vec<f32> = rig.clips[clip]
@@ -763,13 +753,10 @@ fn keyframe_times(rig: &Rig, clip: usize) -> Vec<f32> {
 #[test]
 fn sample_models_match_an_independent_f64_implementation() {
     use rigblend::anim::{ClipWeight, Evaluator, PoseRequest};
-    let Some(dir) = samples_dir() else { return };
     for name in ["RiggedSimple", "CesiumMan", "Fox"] {
-        let path = dir
-            .join("samples")
-            .join(name)
-            .join("glTF-Binary")
-            .join(format!("{name}.glb"));
+        let Some(path) = support::sample_file(&format!("{name}/glTF-Binary/{name}.glb")) else {
+            return;
+        };
         let rig =
             rigblend::import::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut evaluator = Evaluator::new(&rig);

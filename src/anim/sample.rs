@@ -1379,30 +1379,26 @@ mod tests {
         // two of the series), moderate, wide (halved first) and near 180° on either side
         // of the dot's sign; each group of four mixes kinds, so the lanes stop after
         // different term counts and only some halve.
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut rand = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
-        let key_pair = |rand: &mut dyn FnMut() -> f32, kind: u32| -> [f32; 8] {
-            let axis = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::X);
-            let a = Quat::from_axis_angle(axis, rand() * 6.0 - 3.0);
-            let other = Vec3::new(rand() - 0.5, rand() - 0.5, rand() - 0.5).normalize_or(Vec3::Y);
+        let mut rng = crate::test_rng::Xorshift::new(0x2545_f491_4f6c_dd1d);
+        let key_pair = |rng: &mut crate::test_rng::Xorshift, kind: u32| -> [f32; 8] {
+            let axis = Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5)
+                .normalize_or(Vec3::X);
+            let a = Quat::from_axis_angle(axis, rng.unit() * 6.0 - 3.0);
+            let other = Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5)
+                .normalize_or(Vec3::Y);
             let angle = match kind % 5 {
-                0 => rand() * 1e-3,
-                1 => 0.05 + rand() * 0.5,
-                2 => 1.6 + rand() * 1.2,
-                3 => core::f32::consts::PI - rand() * 1e-3,
-                _ => core::f32::consts::PI + rand() * 1e-3,
+                0 => rng.unit() * 1e-3,
+                1 => 0.05 + rng.unit() * 0.5,
+                2 => 1.6 + rng.unit() * 1.2,
+                3 => core::f32::consts::PI - rng.unit() * 1e-3,
+                _ => core::f32::consts::PI + rng.unit() * 1e-3,
             };
             let mut b = Quat::from_axis_angle(other, angle) * a;
             if kind % 3 == 0 {
                 b = -b;
             }
             // Unnormalised keys, as files may store them.
-            let (sa, sb) = (0.5 + rand(), 0.5 + rand());
+            let (sa, sb) = (0.5 + rng.unit(), 0.5 + rng.unit());
             let (a, b) = (a * sa, b * sb);
             [a.x, a.y, a.z, a.w, b.x, b.y, b.z, b.w]
         };
@@ -1417,7 +1413,7 @@ mod tests {
             for group in 0..8000u32 {
                 let keys: [[f32; 8]; 4] = core::array::from_fn(|l| {
                     key_pair(
-                        &mut rand,
+                        &mut rng,
                         group
                             .wrapping_mul(7)
                             .wrapping_add(l as u32 * (1 + group % 4)),
@@ -1430,10 +1426,10 @@ mod tests {
                     0 => 0.0,
                     1 => 1.0,
                     2 => 0.5,
-                    3 | 6 => 1e-8 * (1.0 + 99.0 * rand()),
-                    4 | 7 => 1.0 - 6e-8 * (1.0 + 99.0 * rand()),
-                    5 => 1e-4 * rand(),
-                    _ => rand(),
+                    3 | 6 => 1e-8 * (1.0 + 99.0 * rng.unit()),
+                    4 | 7 => 1.0 - 6e-8 * (1.0 + 99.0 * rng.unit()),
+                    5 => 1e-4 * rng.unit(),
+                    _ => rng.unit(),
                 };
                 let got = slerp_four(core::array::from_fn(|l| &keys[l]), u);
                 for l in 0..4 {
@@ -1493,8 +1489,8 @@ mod tests {
             .enumerate()
             .map(|(node, &interpolation)| {
                 let (p, q) = (
-                    key_pair(&mut rand, node as u32),
-                    key_pair(&mut rand, node as u32 + 2),
+                    key_pair(&mut rng, node as u32),
+                    key_pair(&mut rng, node as u32 + 2),
                 );
                 let keys = [&p[..4], &p[4..], &q[..4]];
                 let values: Vec<f32> = match interpolation {

@@ -74,6 +74,15 @@ pub fn sample_file(rel: &str) -> Option<PathBuf> {
     present(path, Path::is_file)
 }
 
+/// Every model of [`SAMPLE_MODELS`], in that order, or `None` (with a printed reason) when
+/// the corpus or any of its models is absent.
+///
+/// # Panics
+/// When one is absent and `CI` is set.
+pub fn sample_files() -> Option<Vec<PathBuf>> {
+    SAMPLE_MODELS.iter().map(|rel| sample_file(rel)).collect()
+}
+
 /// `../shared/gltf/<corpus>`, or `None` (with a printed reason) when it is absent.
 ///
 /// # Panics
