@@ -1725,3 +1725,98 @@ fn bins_with_and_without_large_boxes_take_their_own_pipelines_and_match_cpu() {
     assert_eq!(shared, 0);
     assert!(plain >= 16, "{plain}");
 }
+
+/// A textured floor running from just below the eye into the distance, sampled with each
+/// mipmapped minification filter: the near samples are magnified (level 0 only), the far
+/// ones minified over the mip chain (blended between two levels under `*_MIPMAP_LINEAR`),
+/// so SIMD vectors of samples with no blending lane, with every lane blending and with
+/// both meet in one frame. The shader samples the one or two levels in a loop that
+/// llvmpipe leaves early when no lane blends; the frame must stay identical to the CPU's.
+/// That both regimes occur is checked on the CPU: against the same frame sampled from
+/// level 0 alone (`MinFilter::Linear`), some covered pixels differ (minified) and some do
+/// not (magnified).
+#[test]
+fn magnified_and_blended_mip_samples_in_one_frame_match_cpu_exactly() {
+    let Some(ctx) = support::gpu_context("GPU pixel tests") else {
+        return;
+    };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    let floor = |min_filter: MinFilter| {
+        let mut mesh = Mesh::plain(
+            vec![
+                Vec3::new(-1.5, -0.6, 2.2),
+                Vec3::new(1.5, -0.6, 2.2),
+                Vec3::new(1.5, -0.6, -30.0),
+                Vec3::new(-1.5, -0.6, -30.0),
+            ],
+            vec![0, 1, 2, 0, 2, 3],
+        );
+        mesh.uvs = Some(vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 16.0),
+            Vec2::new(0.0, 16.0),
+        ]);
+        mesh.material.base_color_texture = Some(TextureRef {
+            image: 0,
+            texcoord: 0,
+            wrap_u: Wrap::Repeat,
+            wrap_v: Wrap::MirroredRepeat,
+            filter: Filter::Linear,
+            min_filter,
+            transform: UvTransform::IDENTITY,
+        });
+        let mut image = test_image(32, 32);
+        image.build_mips();
+        mesh.texture = Some(image);
+        mesh
+    };
+    let view = view_from(Vec3::new(0.0, 0.1, 2.6), 96.0 / 72.0);
+    for ssaa in [1, 2, 4] {
+        let settings = opaque_frame(96, 72, ssaa);
+        let level0 =
+            render_cpu(&[floor(MinFilter::Linear).item()], &view, &settings).expect("CPU render");
+        for min_filter in [
+            MinFilter::LinearMipmapLinear,
+            MinFilter::NearestMipmapLinear,
+            MinFilter::LinearMipmapNearest,
+        ] {
+            let mesh = floor(min_filter);
+            let case = format!("mip-floor-{min_filter:?}-ssaa{ssaa}");
+            let covered = assert_identical_on_every_path(
+                &ctx,
+                &mut renderer,
+                &case,
+                &[mesh.item()],
+                &view,
+                &settings,
+            );
+            assert!(covered > 0, "{case}: nothing covered");
+            if min_filter == MinFilter::LinearMipmapLinear {
+                let cpu = render_cpu(&[mesh.item()], &view, &settings).expect("CPU render");
+                let background = render_cpu(&[], &view, &settings).expect("CPU render");
+                let (mut minified, mut magnified) = (0, 0);
+                for ((a, b), bg) in cpu
+                    .rgba8
+                    .chunks(4)
+                    .zip(level0.rgba8.chunks(4))
+                    .zip(background.rgba8.chunks(4))
+                {
+                    if a == bg {
+                        continue;
+                    }
+                    if a == b {
+                        magnified += 1;
+                    } else {
+                        minified += 1;
+                    }
+                }
+                eprintln!("{case}: {magnified} pixels as level 0, {minified} from the mip chain");
+                assert!(
+                    magnified > 0 && minified > 0,
+                    "{case}: the floor should show both magnified and minified samples"
+                );
+            }
+        }
+    }
+}

@@ -265,7 +265,7 @@ fn texture_lod(dx: vec2<f32>, dy: vec2<f32>, width: u32, height: u32) -> f32 {
 // Filter codes as `min_filter_code` in src/raster/gpu.rs.
 // mirrors: shade::sample_texture_lod
 // The filter picks the level(s) and whether a level is sampled nearest first, so that the
-// shader has two `sample_level` calls, not five (every branch runs on llvmpipe).
+// shader has one `sample_level` call, not five (every branch runs on llvmpipe).
 fn sample_texture_lod(tex: Tex, uv: vec2<f32>, lod: f32) -> vec4<f32> {
     let code = tex.min_filter;
     let top = f32(tex.levels);
@@ -291,12 +291,21 @@ fn sample_texture_lod(tex: Tex, uv: vec2<f32>, lod: f32) -> vec4<f32> {
         second = min(first + 1u, tex.levels);
         blend = true;
     }
-    let s0 = sample_level(tex, level_of(tex, first), uv, nearest);
-    if !blend {
-        return s0;
+    // The level(s) in a loop of one or two passes, not a branch: llvmpipe runs both sides
+    // of a branch under a lane mask, but leaves a loop once no lane of its vector has a
+    // pass left, so a vector with no blending lane (all magnified, say) samples one level.
+    // The sum is the spec's s0 (1 - f) + s1 f (or s0) exactly: it starts from +0, and a
+    // level's sample is +0 or above (texels and weights are) or NaN, so 0 + x is x.
+    var sum = vec4<f32>(0.0, 0.0, 0.0, 0.0);
+    var level = first;
+    var weight = select(1.0, 1.0 - f, blend);
+    let passes = select(1u, 2u, blend);
+    for (var k = 0u; k < passes; k++) {
+        sum = sum + sample_level(tex, level_of(tex, level), uv, nearest) * weight;
+        level = second;
+        weight = f;
     }
-    let s1 = sample_level(tex, level_of(tex, second), uv, nearest);
-    return s0 * (1.0 - f) + s1 * f;
+    return sum;
 }
 
 // gpu only: attribute fetch from the packed attribute buffer.
