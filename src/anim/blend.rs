@@ -429,30 +429,12 @@ where
 /// `dlb_four_is_the_one_node_path_bit_for_bit` compares the bits.
 #[inline]
 fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
-    let soa = |p: &[Trs]| {
-        let q = lanes::transpose(core::array::from_fn(|i| p[i].rotation.into()));
-        let t = lanes::transpose(core::array::from_fn(|i| p[i].translation.extend(0.0)));
-        let s = lanes::transpose(core::array::from_fn(|i| p[i].scale.extend(0.0)));
-        (q, [t[0], t[1], t[2]], s)
-    };
-    let (qa, ta, sa_) = soa(a);
-    let (qb, tb, sb_) = soa(b);
+    let (a, b) = (lanes::TrsLanes::load(a), lanes::TrsLanes::load(b));
     let zero = Vec4::ZERO;
     let (wa4, wb4) = (Vec4::splat(wa), Vec4::splat(wb));
-    // Scale: `Vec3::ZERO + a.scale * wa + b.scale * wb`, per axis.
-    let scale = |a: Vec4, b: Vec4| (zero + a * wa4) + b * wb4;
-    let (sx, sy, sz) = (
-        scale(sa_[0], sb_[0]),
-        scale(sa_[1], sb_[1]),
-        scale(sa_[2], sb_[2]),
-    );
-    // `DualQuat::from_rotation_translation`: normalised real part, dual `½ (0, t) ⊗ real`.
-    let unit = |q: &lanes::Lanes, t: [Vec4; 3]| {
-        let r = lanes::normalize(q);
-        (r, lanes::half_translation_product(&r, t))
-    };
-    let (ra, da) = unit(&qa, ta);
-    let (rb, db) = unit(&qb, tb);
+    let scale = blend_scales_four(&a.scale, &b.scale, wa, wb);
+    let (ra, da) = rigid_four(&a);
+    let (rb, db) = rigid_four(&b);
     // `dlb_pair`: flip the input that is not the pivot where the real parts disagree.
     let dot = lanes::dot(&ra, &rb);
     let flip = dot.cmplt(zero);
@@ -470,26 +452,37 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let inv = Vec4::ONE / n2.sqrt();
     let two = Vec4::splat(2.0) / n2;
     let pick = |v: Vec4, identity: f32| Vec4::select(degenerate, Vec4::splat(identity), v);
-    let rotation = lanes::transpose([
-        pick(r[0] * inv, 0.0),
-        pick(r[1] * inv, 0.0),
-        pick(r[2] * inv, 0.0),
-        pick(r[3] * inv, 1.0),
-    ]);
-    let translation = lanes::transpose([
-        pick(tx * two, 0.0),
-        pick(ty * two, 0.0),
-        pick(tz * two, 0.0),
-        zero,
-    ]);
-    let scale = lanes::transpose([sx, sy, sz, zero]);
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = Trs {
-            translation: translation[i].truncate(),
-            rotation: Quat::from_vec4(rotation[i]),
-            scale: scale[i].truncate(),
-        };
+    lanes::TrsLanes {
+        rotation: [
+            pick(r[0] * inv, 0.0),
+            pick(r[1] * inv, 0.0),
+            pick(r[2] * inv, 0.0),
+            pick(r[3] * inv, 1.0),
+        ],
+        translation: [
+            pick(tx * two, 0.0),
+            pick(ty * two, 0.0),
+            pick(tz * two, 0.0),
+        ],
+        scale,
     }
+    .store(out);
+}
+
+/// The scale of [`blend_two`]'s two-layer blends per lane: `Vec3::ZERO + a · wₐ + b · w_b`,
+/// per axis, in that order.
+#[inline]
+fn blend_scales_four(a: &[Vec4; 3], b: &[Vec4; 3], wa: f32, wb: f32) -> [Vec4; 3] {
+    let (wa, wb) = (Vec4::splat(wa), Vec4::splat(wb));
+    core::array::from_fn(|i| (Vec4::ZERO + a[i] * wa) + b[i] * wb)
+}
+
+/// [`rigid`] per lane (`DualQuat::from_rotation_translation`): the real part glam's
+/// `Quat::normalize` of the rotation, the dual part `½ (0, t) ⊗ real`.
+#[inline]
+fn rigid_four(nodes: &lanes::TrsLanes) -> (lanes::Lanes, lanes::Lanes) {
+    let r = lanes::normalize(&nodes.rotation);
+    (r, lanes::half_translation_product(&r, nodes.translation))
 }
 
 /// `DualQuat::normalize` per lane: both parts times `1 / |r|`, then `d − r (r · d)`; the
@@ -527,29 +520,16 @@ fn unit_dual_four(r: &lanes::Lanes, d: &lanes::Lanes) -> (lanes::Lanes, lanes::L
 /// `sclerp_half_four_is_the_one_node_path_bit_for_bit` compares the bits.
 #[inline]
 fn sclerp_half_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
-    let soa = |p: &[Trs]| {
-        let q = lanes::transpose(core::array::from_fn(|i| p[i].rotation.into()));
-        let t = lanes::transpose(core::array::from_fn(|i| p[i].translation.extend(0.0)));
-        let s = lanes::transpose(core::array::from_fn(|i| p[i].scale.extend(0.0)));
-        (q, [t[0], t[1], t[2]], s)
-    };
-    let (qa, ta, sa) = soa(a);
-    let (qb, tb, sb) = soa(b);
+    let (a, b) = (lanes::TrsLanes::load(a), lanes::TrsLanes::load(b));
     let zero = Vec4::ZERO;
-    let (wa4, wb4) = (Vec4::splat(wa), Vec4::splat(wb));
-    let scale = |a: Vec4, b: Vec4| (zero + a * wa4) + b * wb4;
-    let (sx, sy, sz) = (
-        scale(sa[0], sb[0]),
-        scale(sa[1], sb[1]),
-        scale(sa[2], sb[2]),
-    );
+    let scale = blend_scales_four(&a.scale, &b.scale, wa, wb);
     // `rigid`, then `sclerp`'s normalisation of each input.
-    let unit = |q: &lanes::Lanes, t: [Vec4; 3]| {
-        let r = lanes::normalize(q);
-        unit_dual_four(&r, &lanes::half_translation_product(&r, t))
+    let unit = |nodes: &lanes::TrsLanes| {
+        let (r, d) = rigid_four(nodes);
+        unit_dual_four(&r, &d)
     };
-    let (ra, da) = unit(&qa, ta);
-    let (rb, db) = unit(&qb, tb);
+    let (ra, da) = unit(&a);
+    let (rb, db) = unit(&b);
     let (one, minus_one) = (Vec4::ONE, Vec4::splat(-1.0));
     // `b` onto `a`'s side.
     let side = Vec4::select(lanes::dot(&ra, &rb).cmplt(zero), minus_one, one);
@@ -565,16 +545,12 @@ fn sclerp_half_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let rotation = lanes::normalize(&lanes::normalize(&r));
     let two = Vec4::splat(2.0) / lanes::dot(&r, &r);
     let t = lanes::quat_product(&d, &lanes::conjugate(&r));
-    let rotation = lanes::transpose(rotation);
-    let translation = lanes::transpose([t[0] * two, t[1] * two, t[2] * two, zero]);
-    let scale = lanes::transpose([sx, sy, sz, zero]);
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = Trs {
-            translation: translation[i].truncate(),
-            rotation: Quat::from_vec4(rotation[i]),
-            scale: scale[i].truncate(),
-        };
+    lanes::TrsLanes {
+        rotation,
+        translation: [t[0] * two, t[1] * two, t[2] * two],
+        scale,
     }
+    .store(out);
 }
 
 /// `pose ← pose · (reference⁻¹ · clip)^w` on the rigid part; scale is multiplied by

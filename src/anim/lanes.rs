@@ -10,10 +10,12 @@
 //! `Vec4::dot`/`Quat::normalize` grouping), [`half_translation_product`] (the dual part of
 //! `DualQuat::from_rotation_translation`), [`quat_product`] and [`conjugate`] (glam's SSE2
 //! `Quat` product and conjugate), [`times`] (a per-lane factor; ±1 is glam's `-q`) and
-//! [`sign_flip_mask`] (the canonical sign rule as a lane mask). [`FOUR_WIDE`] says where
-//! glam runs that code.
+//! [`sign_flip_mask`] (the canonical sign rule as a lane mask); [`TrsLanes`] moves four nodes'
+//! transforms into lanes and back. [`FOUR_WIDE`] says where glam runs that code.
 
-use glam::{BVec4A, Mat4, Vec4};
+use glam::{BVec4A, Mat4, Quat, Vec4};
+
+use crate::scene::Trs;
 
 /// Whether the four-lane passes run. Their lanes repeat glam's SSE2 code operation for
 /// operation, so they are used only where glam runs that code and without fused
@@ -35,6 +37,48 @@ pub(crate) type Lanes = [Vec4; 4];
 pub(crate) fn transpose(items: [Vec4; 4]) -> Lanes {
     let m = Mat4::from_cols(items[0], items[1], items[2], items[3]).transpose();
     [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
+}
+
+/// Four nodes' local transforms as lanes: rotation `[x, y, z, w]`, translation and scale
+/// `[x, y, z]`, lane `i` holding node `i`.
+#[derive(Clone, Copy)]
+pub(crate) struct TrsLanes {
+    pub rotation: Lanes,
+    pub translation: [Vec4; 3],
+    pub scale: [Vec4; 3],
+}
+
+impl TrsLanes {
+    /// The first four nodes of `nodes`, one per lane.
+    #[inline]
+    pub(crate) fn load(nodes: &[Trs]) -> Self {
+        let rotation = transpose(core::array::from_fn(|i| nodes[i].rotation.into()));
+        let [tx, ty, tz, _] = transpose(core::array::from_fn(|i| nodes[i].translation.extend(0.0)));
+        let [sx, sy, sz, _] = transpose(core::array::from_fn(|i| nodes[i].scale.extend(0.0)));
+        Self {
+            rotation,
+            translation: [tx, ty, tz],
+            scale: [sx, sy, sz],
+        }
+    }
+
+    /// Writes lane `i` to `nodes[i]`, for the first four nodes (no component is changed on
+    /// the way: transposes move bits).
+    #[inline]
+    pub(crate) fn store(&self, nodes: &mut [Trs]) {
+        let rotation = transpose(self.rotation);
+        let [tx, ty, tz] = self.translation;
+        let translation = transpose([tx, ty, tz, Vec4::ZERO]);
+        let [sx, sy, sz] = self.scale;
+        let scale = transpose([sx, sy, sz, Vec4::ZERO]);
+        for (i, node) in nodes[..4].iter_mut().enumerate() {
+            *node = Trs {
+                translation: translation[i].truncate(),
+                rotation: Quat::from_vec4(rotation[i]),
+                scale: scale[i].truncate(),
+            };
+        }
+    }
 }
 
 /// glam's SSE2 4-vector dot product per lane: `(x·x' + z·z') + (y·y' + w·w')`.
@@ -106,6 +150,37 @@ pub(crate) fn sign_flip_mask(q: &Lanes) -> BVec4A {
 mod tests {
     use super::*;
     use glam::{Quat, Vec3};
+
+    #[test]
+    fn trs_lanes_store_what_they_load() {
+        // Every component's bits, NaN payloads and signed zeros included, come back where
+        // they were; a fifth node past the four is left alone.
+        let mut rng = crate::test_rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
+        let mut v = || Vec3::new(rng.signed(), rng.signed(), rng.signed());
+        let mut nodes: Vec<Trs> = (0..5)
+            .map(|_| Trs {
+                translation: v() * 100.0,
+                rotation: Quat::from_vec4(v().extend(0.25)),
+                scale: v(),
+            })
+            .collect();
+        nodes[1].translation.y = -0.0;
+        nodes[2].scale.z = f32::from_bits(0x7fc0_1234);
+        nodes[3].rotation = Quat::from_xyzw(f32::INFINITY, -0.0, f32::NAN, 1.0);
+        let bits = |t: &Trs| {
+            let mut b: Vec<u32> = t.translation.to_array().map(f32::to_bits).to_vec();
+            b.extend(t.rotation.to_array().map(f32::to_bits));
+            b.extend(t.scale.to_array().map(f32::to_bits));
+            b
+        };
+        let before: Vec<Vec<u32>> = nodes.iter().map(bits).collect();
+        let mut out = vec![Trs::IDENTITY; 5];
+        TrsLanes::load(&nodes).store(&mut out);
+        for i in 0..4 {
+            assert_eq!(bits(&out[i]), before[i], "node {i}");
+        }
+        assert_eq!(bits(&out[4]), bits(&Trs::IDENTITY));
+    }
 
     #[test]
     fn lanes_give_glams_bits_one_item_at_a_time() {
