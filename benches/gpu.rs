@@ -12,7 +12,10 @@
 //!   the GPU renderer, with and without reading the image and visibility buffer back: a
 //!   synthetic 50k-triangle sphere, and the Fox sample (posed at t = 0.5 s of its first
 //!   clip); `render_pipeline` is the baseline, the same vertex buffers drawn by an
-//!   ordinary wgpu render pipeline with as many samples per pixel.
+//!   ordinary wgpu render pipeline with as many samples per pixel. `sphere_50k_blend` is the
+//!   sphere with a double-sided `BLEND` material at alpha 0.5, a depth-peeled frame (front
+//!   and back layers composited; the baseline draws it opaque, and the per-pass profile and
+//!   the tiled and two-pass variants are left out, since a peeled frame runs whole).
 //! - **Per-pass profiles** (`passes/<scene>/<k>_<pass>`): the GPU frame cut after each of
 //!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
 //!   between its cut and the one before. The group then prints how many of the frame's bins
@@ -52,7 +55,7 @@ use rigblend::raster::{
     GpuRenderer, RasterMode, RenderOutput, Vertices, View,
 };
 use rigblend::scene::{
-    Influences, Material, Mesh, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
+    AlphaMode, Influences, Material, Mesh, Node, Primitive, Rig, Scene, Skin, Topology, Trs,
 };
 use rigblend::skin::{Deform, GpuSkinner, PosedPrimitive, SkinJob, SkinnedVertex, SkinningMethod};
 use wgpu::util::DeviceExt;
@@ -145,6 +148,10 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
     let triangles: usize = items.iter().map(|i| i.indices.len() / 3).sum();
     eprintln!("{name}: {triangles} triangles, 512x512, ssaa 2");
 
+    // Depth-peeled frames run whole (no pass profile) and only binned.
+    let peeled = items
+        .iter()
+        .any(|i| i.material.alpha_mode != AlphaMode::Opaque);
     let mut group = c.benchmark_group(format!("frame_512/{name}"));
     group.sample_size(10);
     let mut cpu = CpuRenderer::new();
@@ -164,6 +171,11 @@ fn bench_scene(c: &mut Criterion, name: &str, items: &[DrawItem], gpu: Option<&G
                     .expect("GPU render")
             });
         });
+        if peeled {
+            group.finish();
+            bench_render_pipeline(c, name, items, &view, &settings, ctx);
+            return;
+        }
         // The raster before binning (one invocation per triangle and tile), same run.
         renderer.set_raster_mode(RasterMode::Tiled);
         group.bench_function("gpu_tiled_with_readback", |b| {
@@ -650,6 +662,21 @@ fn frames(c: &mut Criterion) {
         flip_winding: false,
     };
     bench_scene(c, "sphere_50k", &[item], ctx.as_ref());
+    let blend = Material {
+        base_color_factor: Vec4::new(0.8, 0.6, 0.4, 0.5),
+        alpha_mode: AlphaMode::Blend,
+        double_sided: true,
+        ..s.material.clone()
+    };
+    bench_scene(
+        c,
+        "sphere_50k_blend",
+        &[DrawItem {
+            material: &blend,
+            ..item
+        }],
+        ctx.as_ref(),
+    );
     if let Some((rig, posed)) = fox() {
         let items = draw_items(&rig, &posed);
         bench_scene(c, "fox", &items, ctx.as_ref());
