@@ -537,7 +537,12 @@ fn composite_layer(sample: u32, i: u32, j: u32, key: vec2<u32>) {
         t = a.w;
     }
     var closed = true;
-    if key.x != EMPTY {
+    // The layer's surface (if the sample has one) in a loop of zero or one passes, not a
+    // branch: llvmpipe runs both sides of a branch under a lane mask, but leaves a loop
+    // once no lane of its vector has a pass left, so a vector of samples with no surface in
+    // this layer (background, or closed by an earlier layer) shades nothing.
+    let passes = select(0u, 1u, key.x != EMPTY);
+    for (var k = 0u; k < passes; k++) {
         let rgba = shade_sample(key.x, i, j);
         let item = items[item_of(key.x)];
         if (item.flags & FLAG_BLEND) != 0u {
