@@ -33,6 +33,18 @@ struct Projected {
 // key bound for the layer being rasterised, as (low word, high word) of the u64; 0 for
 // layer 1, u64::MAX once the sample is closed. Read by the raster passes, written by shade.
 @group(0) @binding(11) var<storage, read_write> lower: array<vec2<u32>>;
+// Word 0: the samples still open after the last peeled layer
+// (RenderOutput::unresolved_samples); word 1: whether a sample stayed open after the layer
+// just shaded (set by shade, read and reset by peel_gate_args).
+@group(0) @binding(13) var<storage, read_write> unresolved: array<atomic<u32>, 2>;
+// The gate of a binned depth-peeled frame's further layers: the visibility clear's dispatch
+// (x, y, z, unused; from the host), then the next layer's dispatches `peel_gate_args`
+// writes, a copy of bin_dispatch's 28 words and the clear's.
+struct PeelGate {
+    clear: array<u32, 4>,
+    args: array<u32, 32>,
+}
+@group(0) @binding(18) var<storage, read_write> peel_gate: PeelGate;
 
 // Whether a covered fragment with this depth and triangle id takes part in the layer
 // being rasterised: always in one-layer frames, else when its key >= the sample's bound.

@@ -257,6 +257,26 @@ fn job_dispatch(at: u32, jobs: u32) {
     bin_dispatch[at + 3u] = 0u;
 }
 
+// Before each further layer of a binned depth-peeled frame: the layer's clear, raster and
+// shade get the frame's workgroups when a sample stayed open after the layer before, else
+// none, and the flag is reset for this layer's shade to set. A layer with every sample
+// closed would change nothing (its raster admits no key at a closed sample, its shade
+// returns at one), so skipping it leaves every output as it was; the CPU stops there too.
+// gpu only: dispatch bookkeeping.
+@compute @workgroup_size(256)
+fn peel_gate_args(@builtin(local_invocation_index) lane: u32) {
+    if lane != 0u {
+        return;
+    }
+    let open = atomicExchange(&unresolved[1], 0u) != 0u;
+    for (var w = 0u; w < 28u; w++) {
+        peel_gate.args[w] = select(0u, bin_dispatch[w], open);
+    }
+    for (var w = 0u; w < 4u; w++) {
+        peel_gate.args[28u + w] = select(0u, peel_gate.clear[w], open);
+    }
+}
+
 // One workgroup: exclusive prefix sums of the bins' entry counts (list offsets), of the
 // bins with entries and of each class's bins and jobs (class list positions and first jobs),
 // the totals in the header, and the raster's two indirect dispatches. Each invocation sums a

@@ -17,8 +17,6 @@
 @group(0) @binding(9) var<storage, read_write> pixels: array<u32>;
 // Depth peeling: each sample's compositing so far, premultiplied colour and transmittance.
 @group(0) @binding(12) var<storage, read_write> accum: array<vec4<f32>>;
-// Samples still open after the last peeled layer (RenderOutput::unresolved_samples).
-@group(0) @binding(13) var<storage, read_write> unresolved: array<atomic<u32>>;
 
 // The shading features of the frame's items (the SHADE_* bits, src/raster/wgsl.rs), set per
 // pipeline: the code of a feature no item uses is compiled out, since llvmpipe runs both
@@ -563,6 +561,8 @@ fn composite_layer(sample: u32, i: u32, j: u32, key: vec2<u32>) {
     } else {
         // key + 1 as a u64 (the low word is a triangle id, below u32::MAX).
         lower[sample] = vec2<u32>(key.x + 1u, key.y + select(0u, 1u, key.x == EMPTY));
+        // The next layer runs (binned frames, see peel_gate_args).
+        atomicStore(&unresolved[1], 1u);
     }
 }
 

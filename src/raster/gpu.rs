@@ -77,7 +77,9 @@
 //! composites the layer into
 //! `accum` and sets the next bound; after layer 1 the visibility buffer is copied out, then
 //! `clear ─▶ raster ─▶ shade` runs for each further layer up to
-//! [`super::shade::MAX_LAYERS`], and `peel_finish` turns each sample's compositing into its
+//! [`super::shade::MAX_LAYERS`] (binned, behind `peel_gate_args`, which gives the layer its
+//! workgroups only while the shade before left a sample open, as the CPU stops its layers),
+//! and `peel_finish` turns each sample's compositing into its
 //! levels (and counts the samples left open) before the downsample resolves them per
 //! pixel. Frames without such materials record exactly the passes above.
 //!
@@ -261,6 +263,11 @@ const BIN_SETUP_ARGS_BINDINGS: &[(u32, Slot)] = &[
     (15, Slot::ReadWrite),
     (17, Slot::ReadWrite),
 ];
+const PEEL_GATE_BINDINGS: &[(u32, Slot)] = &[
+    (13, Slot::ReadWrite),
+    (17, Slot::ReadWrite),
+    (18, Slot::ReadWrite),
+];
 const BIN_SCAN_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
     (15, Slot::ReadWrite),
@@ -300,6 +307,7 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (9, Slot::ReadWrite),
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
+    (13, Slot::ReadWrite),
     (14, Slot::ReadWrite),
     (15, Slot::ReadWrite),
 ];
@@ -316,7 +324,8 @@ const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (12, Slot::ReadWrite),
     (13, Slot::ReadWrite),
 ];
-/// Bytes of the unresolved-sample counter (WGSL `unresolved`, one u32).
+/// Bytes of the unresolved-sample counter (WGSL `unresolved[0]`, one u32), the part of
+/// the buffer read back; `unresolved[1]` is the open flag of the layer just shaded.
 const UNRESOLVED_BYTES: u64 = 4;
 const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -346,6 +355,18 @@ const BIN_SETUP_CLIP_ARGS: u64 = 64;
 const SHADE_PLAIN_ARGS: u64 = 16;
 /// Offset in `bin_dispatch` of the shade pass with [`SHADE_CLIP`].
 const SHADE_CLIP_ARGS: u64 = 32;
+
+/// Bytes of the gate of a binned depth-peeled frame's further layers (WGSL `peel_gate`): the
+/// visibility clear's dispatch (x, y, z, unused; written by the host), then the layer's
+/// dispatches `peel_gate_args` writes from it and the open flag the shade pass sets
+/// (`unresolved[1]`): a copy of `bin_dispatch` (at its offsets from [`GATED_BIN_ARGS`]) and
+/// the clear's. (The flag is in another buffer: a pass may not bind the buffer its indirect
+/// dispatch reads.)
+const PEEL_GATE_BYTES: u64 = 16 + BIN_DISPATCH_BYTES + 16;
+/// Offset in `peel_gate` of its copy of `bin_dispatch` (the layer's raster and shade).
+const GATED_BIN_ARGS: u64 = 16;
+/// Offset in `peel_gate` of the layer's visibility clear.
+const GATED_CLEAR_ARGS: u64 = GATED_BIN_ARGS + BIN_DISPATCH_BYTES;
 
 /// The workgroups (x, y) of a dispatch of `invocations` (x and y, see WGSL `linear_index`),
 /// or [`GpuError::OverLimit`] past the device's limit (`layers` is dispatch z).
@@ -587,6 +608,8 @@ struct FrameBuffers {
     entries: GrowBuffer,
     /// The binned raster's indirect dispatch arguments (WGSL `bin_dispatch`).
     bin_dispatch: wgpu::Buffer,
+    /// The further layers' dispatches of a binned depth-peeled frame (WGSL `peel_gate`).
+    peel_gate: wgpu::Buffer,
 }
 
 /// The host-readable copies of one frame: the image, visibility and unresolved count, the
@@ -641,7 +664,7 @@ impl FrameBuffers {
             accum: GrowBuffer::new(device, "gpu raster peel compositing", U::STORAGE),
             unresolved: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("gpu raster unresolved samples"),
-                size: UNRESOLVED_BYTES,
+                size: 2 * UNRESOLVED_BYTES,
                 usage: U::STORAGE | U::COPY_SRC | U::COPY_DST,
                 mapped_at_creation: false,
             }),
@@ -662,6 +685,12 @@ impl FrameBuffers {
                 label: Some("gpu raster bin dispatch"),
                 size: BIN_DISPATCH_BYTES,
                 usage: U::STORAGE | U::INDIRECT,
+                mapped_at_creation: false,
+            }),
+            peel_gate: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("gpu raster peel gate"),
+                size: PEEL_GATE_BYTES,
+                usage: U::STORAGE | U::INDIRECT | U::COPY_DST,
                 mapped_at_creation: false,
             }),
         }
@@ -686,7 +715,8 @@ impl FrameBuffers {
             14 => &self.setups.buffer,
             15 => &self.bin_state.buffer,
             16 => &self.entries.buffer,
-            _ => &self.bin_dispatch,
+            17 => &self.bin_dispatch,
+            _ => &self.peel_gate,
         }
     }
 }
@@ -875,6 +905,9 @@ pub struct GpuRenderer {
     bin_setup: Pass,
     bin_setup_plain: Pass,
     bin_setup_args: Pass,
+    /// Before each further layer of a binned depth-peeled frame: its dispatches, or none
+    /// once no sample is open.
+    peel_gate_args: Pass,
     bin_scan: Pass,
     bin_fill: Pass,
     /// The binned raster of the shared class (bins with an entry whose box in the bin has
@@ -1046,6 +1079,7 @@ impl GpuRenderer {
                 &[("BIN_SETUP_CLIP", 0.0)],
             ),
             bin_setup_args: Pass::new(device, &raster, "bin_setup_args", BIN_SETUP_ARGS_BINDINGS),
+            peel_gate_args: Pass::new(device, &raster, "peel_gate_args", PEEL_GATE_BINDINGS),
             bin_scan: Pass::new(device, &raster, "bin_scan", BIN_SCAN_BINDINGS),
             bin_fill: Pass::new(device, &raster, "bin_fill", BIN_FILL_BINDINGS),
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
@@ -1186,6 +1220,7 @@ impl GpuRenderer {
             &mut self.bin_setup,
             &mut self.bin_setup_plain,
             &mut self.bin_setup_args,
+            &mut self.peel_gate_args,
             &mut self.bin_scan,
             &mut self.bin_fill,
             &mut self.bin_raster_depth,
@@ -1673,6 +1708,16 @@ impl GpuRenderer {
             // Layer 1's bound is 0 everywhere (every key takes part).
             encoder.clear_buffer(&self.buffers.lower.buffer, 0, Some(sample_count * 8));
             encoder.clear_buffer(&self.buffers.unresolved, 0, None);
+            if binned {
+                // The clear's dispatch for the further layers (its limit checked here); the
+                // open flag was zeroed with the unresolved count.
+                let (x, y) = dispatch_size(ctx, "visibility clear", 2 * sample_count32, 1)?;
+                ctx.queue.write_buffer(
+                    &self.buffers.peel_gate,
+                    0,
+                    bytemuck::cast_slice(&[x, y, 1, 0]),
+                );
+            }
         }
         if binned {
             encoder.clear_buffer(&self.buffers.bin_state.buffer, 0, Some(bin_state_bytes));
@@ -1733,10 +1778,10 @@ impl GpuRenderer {
                 )?;
             }
             if runs(FramePass::Raster) {
-                self.raster(ctx, &mut pass, tris, raster_tiles, binned)?;
+                self.raster(ctx, &mut pass, tris, raster_tiles, binned, false)?;
             }
             if runs(FramePass::Shade) {
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame, false)?;
             }
             // One-layer frames: `shade_pixels` resolved the pixels (`Downsample` runs
             // nothing).
@@ -1757,11 +1802,31 @@ impl GpuRenderer {
                 label: Some("gpu render peeled layers"),
                 timestamp_writes: None,
             });
+            // Binned, each further layer runs only while a sample is open (as on the CPU):
+            // `peel_gate_args` gives its clear, raster and shade their workgroups or none.
+            // A layer with every sample closed would change nothing. Tiled frames (a
+            // baseline) run every layer.
             for _ in 1..MAX_LAYERS {
-                self.clear
-                    .dispatch(ctx, &mut pass, "visibility clear", 2 * sample_count32, 1)?;
-                self.raster(ctx, &mut pass, frame.triangle_count, raster_tiles, binned)?;
-                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame)?;
+                if binned {
+                    self.peel_gate_args
+                        .dispatch(ctx, &mut pass, "peel gate", 1, 1)?;
+                    self.clear.dispatch_indirect(
+                        &mut pass,
+                        &self.buffers.peel_gate,
+                        GATED_CLEAR_ARGS,
+                    );
+                } else {
+                    self.clear.dispatch(
+                        ctx,
+                        &mut pass,
+                        "visibility clear",
+                        2 * sample_count32,
+                        1,
+                    )?;
+                }
+                let tris = frame.triangle_count;
+                self.raster(ctx, &mut pass, tris, raster_tiles, binned, binned)?;
+                self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame, binned)?;
             }
             self.peel_finish
                 .dispatch(ctx, &mut pass, "peel finish", sample_count32, 1)?;
@@ -1849,32 +1914,43 @@ impl GpuRenderer {
         plain: Option<usize>,
         clip: usize,
         frame: &FrameUniform,
+        gated: bool,
     ) -> Result<(), GpuError> {
-        let args = &self.buffers.bin_dispatch;
+        let (args, base) = self.bin_args(gated);
         match plain {
             Some(plain) => {
                 self.shade[plain]
                     .1
-                    .dispatch_indirect(pass, args, SHADE_PLAIN_ARGS);
+                    .dispatch_indirect(pass, args, base + SHADE_PLAIN_ARGS);
                 self.shade[clip]
                     .1
-                    .dispatch_indirect(pass, args, SHADE_CLIP_ARGS);
+                    .dispatch_indirect(pass, args, base + SHADE_CLIP_ARGS);
                 let background = if frame.transparent != 0 {
                     &self.shade_background_transparent
                 } else {
                     &self.shade_background
                 };
-                background.dispatch_indirect(pass, args, SHADE_BACKGROUND_ARGS);
+                background.dispatch_indirect(pass, args, base + SHADE_BACKGROUND_ARGS);
                 Ok(())
             }
             None => self.shade[clip].1.dispatch_bins(ctx, pass, frame),
         }
     }
 
+    /// Where a binned pass finds its indirect dispatch: `bin_dispatch`, or (`gated`, a further
+    /// layer of a depth-peeled frame) the gate's copy of it.
+    fn bin_args(&self, gated: bool) -> (&wgpu::Buffer, u64) {
+        if gated {
+            (&self.buffers.peel_gate, GATED_BIN_ARGS)
+        } else {
+            (&self.buffers.bin_dispatch, 0)
+        }
+    }
+
     /// The raster of one layer: binned, one workgroup per job of a bin's list (an indirect
-    /// dispatch the scan wrote; the lists serve every layer of the frame), or tiled, one
-    /// invocation per (triangle, tile of its sample box), z the tile; the 64-bit path or the
-    /// two 32-bit passes.
+    /// dispatch the scan wrote, or its gated copy; the lists serve every layer of the frame),
+    /// or tiled, one invocation per (triangle, tile of its sample box), z the tile; the 64-bit
+    /// path or the two 32-bit passes.
     fn raster(
         &self,
         ctx: &GpuContext,
@@ -1882,28 +1958,30 @@ impl GpuRenderer {
         tris: u32,
         raster_tiles: u32,
         binned: bool,
+        gated: bool,
     ) -> Result<(), GpuError> {
         if binned {
             // Each class of bins on its own pipeline, with the jobs bin_scan gave it.
-            let args = &self.buffers.bin_dispatch;
+            let (args, base) = self.bin_args(gated);
+            let (plain_args, shared_args) = (base + PLAIN_RASTER_ARGS, base + SHARED_RASTER_ARGS);
             match (
                 &self.bin_raster_key_plain,
                 &self.bin_raster_key,
                 self.force_two_pass,
             ) {
                 (Some(plain), Some(shared), false) => {
-                    plain.dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
-                    shared.dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
+                    plain.dispatch_indirect(pass, args, plain_args);
+                    shared.dispatch_indirect(pass, args, shared_args);
                 }
                 _ => {
                     self.bin_raster_depth_plain
-                        .dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
+                        .dispatch_indirect(pass, args, plain_args);
                     self.bin_raster_depth
-                        .dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
+                        .dispatch_indirect(pass, args, shared_args);
                     self.bin_raster_id_plain
-                        .dispatch_indirect(pass, args, PLAIN_RASTER_ARGS);
+                        .dispatch_indirect(pass, args, plain_args);
                     self.bin_raster_id
-                        .dispatch_indirect(pass, args, SHARED_RASTER_ARGS);
+                        .dispatch_indirect(pass, args, shared_args);
                 }
             }
             return Ok(());
