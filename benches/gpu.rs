@@ -15,7 +15,9 @@
 //!   ordinary wgpu render pipeline with as many samples per pixel. `sphere_50k_blend` is the
 //!   sphere with a double-sided `BLEND` material at alpha 0.5, a depth-peeled frame (front
 //!   and back layers composited; the baseline draws it opaque, and the per-pass profile and
-//!   the tiled and two-pass variants are left out, since a peeled frame runs whole).
+//!   the tiled and two-pass variants are left out, since a peeled frame runs whole);
+//!   `sphere_50k_glass` is the opaque sphere behind a small double-sided `BLEND` sphere, a
+//!   peeled frame whose further layers matter only in the few bins the small one covers.
 //! - **Per-pass profiles** (`passes/<scene>/<k>_<pass>`): the GPU frame cut after each of
 //!   its passes in turn (see `GpuRenderer::set_stop_after`); a pass's cost is the difference
 //!   between its cut and the one before. The group then prints how many of the frame's bins
@@ -675,6 +677,30 @@ fn frames(c: &mut Criterion) {
             material: &blend,
             ..item
         }],
+        ctx.as_ref(),
+    );
+    // The opaque sphere behind a small see-through one (1,600 triangles, radius 0.3): a
+    // peeled frame whose further layer is needed only in the few bins the small one covers.
+    let mut glass = sphere(20, 40);
+    for p in &mut glass.positions {
+        *p = *p * 0.3 + Vec3::new(0.0, 0.0, 1.4);
+    }
+    bench_scene(
+        c,
+        "sphere_50k_glass",
+        &[
+            item,
+            DrawItem {
+                vertices: Vertices::Host {
+                    positions: &glass.positions,
+                    normals: Some(&glass.normals),
+                },
+                uvs: Some(&glass.uvs),
+                indices: &glass.indices,
+                material: &blend,
+                ..item
+            },
+        ],
         ctx.as_ref(),
     );
     if let Some((rig, posed)) = fox() {

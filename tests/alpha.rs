@@ -490,6 +490,82 @@ fn layers_beyond_the_limit_are_counted() {
     }
 }
 
+/// A frame of 5 × 3 bins (320 × 192 at ssaa 2) whose bins need different numbers of peeled
+/// layers: three see-through quads over an opaque backdrop on the left (4 layers), one in
+/// the middle (2), six on the right (more than the limit: unresolved samples) and the
+/// backdrop alone elsewhere (1). The GPU rasters and shades a further layer only in the
+/// bins a layer before left a sample open; the CPU stops per sample. Both must agree on
+/// every pixel, key and count.
+#[test]
+fn bins_needing_different_layer_counts_match_cpu() {
+    let blend = |x: (f32, f32), y: (f32, f32), n: usize| -> Vec<Quad> {
+        (0..n)
+            .map(|k| {
+                let c = Vec4::new(1.0, k as f32 / n as f32, 0.2, 0.4);
+                solid((x.0, y.0), (x.1, y.1), 0.1 * k as f32, c, AlphaMode::Blend)
+            })
+            .collect()
+    };
+    let mut quads = vec![solid(
+        (-3.0, -3.0),
+        (3.0, 3.0),
+        -0.5,
+        Vec4::new(0.0, 0.0, 1.0, 1.0),
+        AlphaMode::Opaque,
+    )];
+    quads.extend(blend((-1.5, -0.6), (-1.0, 1.0), 3));
+    quads.extend(blend((-0.3, 0.2), (-0.4, 0.3), 1));
+    quads.extend(blend((0.7, 1.4), (0.6, 1.2), 6));
+    let s = FrameSettings {
+        width: 320,
+        height: 192,
+        ..synthetic_settings(Background::default())
+    };
+    let cpu = render_cpu(&items(&quads), &view(), &s).unwrap();
+    assert!(
+        cpu.unresolved_samples > 100,
+        "the six-quad stack runs past the limit"
+    );
+    let backdrop = [cpu.rgba8[0], cpu.rgba8[1], cpu.rgba8[2]];
+    let see_through = cpu
+        .rgba8
+        .chunks_exact(4)
+        .filter(|p| p[..3] != backdrop)
+        .count();
+    assert!(
+        see_through > 1000,
+        "{see_through} pixels show a see-through quad"
+    );
+    let Some(ctx) = support::gpu_context("the GPU half") else {
+        return;
+    };
+    let mut renderer = GpuRenderer::new(&ctx).expect("pipelines");
+    for path in [VisibilityPath::Atomic64, VisibilityPath::TwoPass32] {
+        renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
+        if renderer.visibility_path() != path {
+            continue;
+        }
+        let out = renderer.render(&ctx, &items(&quads), &view(), &s).unwrap();
+        let differing = out
+            .rgba8
+            .chunks_exact(4)
+            .zip(cpu.rgba8.chunks_exact(4))
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differing, 0, "{path:?}: pixels differing from the CPU");
+        assert!(
+            out.visibility == cpu.visibility,
+            "{path:?}: visibility differs"
+        );
+        assert_eq!(out.unresolved_samples, cpu.unresolved_samples, "{path:?}");
+        println!(
+            "{path:?}: {} pixels identical, {} unresolved samples on both",
+            cpu.rgba8.len() / 4,
+            cpu.unresolved_samples
+        );
+    }
+}
+
 #[test]
 fn transparent_background_keeps_straight_alpha() {
     let quads = vec![

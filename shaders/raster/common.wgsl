@@ -619,10 +619,34 @@ struct SetupRecord {
 // cursors, 3: the first job (within its class) of each class list position, 4: the bins
 // with entries in bin order then the others backwards (for shading), 5: the large-box flags
 // bin_setup sets, 6: the class lists, the plain bins in bin order from position 0 and the
-// shared bins in bin order after them).
+// shared bins in bin order after them, 7: binned depth-peeled frames, 1 + the last layer
+// (from 0) after which the bin had a sample open, 0 if none; it only grows).
 // gpu only: binning bookkeeping.
 fn bin_array(which: u32) -> u32 {
     return BIN_HEADER + which * frame.bins_x * frame.bins_y;
+}
+
+// Whether bin `bin` takes part in the layer being peeled (BIN_PEEL_LAYER, from 0) of a
+// binned depth-peeled frame: every bin in layer 0, in a later one a bin whose samples the
+// layer before left one open (its word of bin_array(7) reached the layer; `>=`, since the
+// shade pass of this layer may already have raised it). Every bin in other frames. The
+// samples of a bin left out are closed: raster and shade would change nothing there.
+// gpu only: skipping closed bins' work (the CPU skips closed samples).
+fn bin_in_layer(bin: u32) -> bool {
+    if frame.peel_bins == 0u {
+        return true;
+    }
+    let layer = atomicLoad(&bin_state[BIN_PEEL_LAYER]);
+    return atomicLoad(&bin_state[bin_array(7u) + bin]) >= layer;
+}
+
+// Records that a sample of bin `bin` stays open after the layer being peeled.
+// gpu only: skipping closed bins' work.
+fn bin_left_open(bin: u32) {
+    if frame.peel_bins != 0u {
+        let layer = atomicLoad(&bin_state[BIN_PEEL_LAYER]);
+        atomicMax(&bin_state[bin_array(7u) + bin], layer + 1u);
+    }
 }
 
 // A stored setup as the raster loops take it (i64 coordinates, area recomputed: positive
@@ -791,6 +815,6 @@ fn bin_job(wid: vec3<u32>, groups: vec3<u32>, shared_class: bool) -> BinJob {
     job.first = offset + chunk * BIN_CHUNK;
     job.end = offset + min(count, (chunk + 1u) * BIN_CHUNK);
     job.area = bin_box(bin);
-    job.keep = job.first < job.end;
+    job.keep = job.first < job.end && bin_in_layer(bin);
     return job;
 }

@@ -269,6 +269,7 @@ fn peel_gate_args(@builtin(local_invocation_index) lane: u32) {
         return;
     }
     let open = atomicExchange(&unresolved[1], 0u) != 0u;
+    atomicAdd(&bin_state[BIN_PEEL_LAYER], 1u);
     for (var w = 0u; w < 28u; w++) {
         peel_gate.args[w] = select(0u, bin_dispatch[w], open);
     }

@@ -507,21 +507,22 @@ fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
 // mirrors: cpu::shade_triangle_sample, shade::light_intensity
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
 fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
-    let at = bin_block(shaded_bin(wid.y), wid.x, lid, 1u);
+    let bin = shaded_bin(wid.y);
+    let at = bin_block(bin, wid.x, lid, 1u);
     let i = at.x;
     let j = at.y;
-    if i >= frame.sample_width || j >= frame.sample_height {
+    if i >= frame.sample_width || j >= frame.sample_height || !bin_in_layer(bin) {
         return;
     }
     let sample = j * frame.sample_width + i;
-    composite_layer(sample, i, j, visibility[sample]);
+    composite_layer(sample, i, j, bin, visibility[sample]);
 }
 
 // The front-to-back compositing of one peeled layer of a sample (key: its least key at or
 // above the sample's bound): the layer's surface class by the item's alpha mode, the "over"
 // step in the spec's operation order, and the bound of the next layer.
 // mirrors: shade::surface, shade::Composite::add
-fn composite_layer(sample: u32, i: u32, j: u32, key: vec2<u32>) {
+fn composite_layer(sample: u32, i: u32, j: u32, bin: u32, key: vec2<u32>) {
     let bound = lower[sample];
     if bound.x == EMPTY && bound.y == EMPTY {
         return;
@@ -561,8 +562,9 @@ fn composite_layer(sample: u32, i: u32, j: u32, key: vec2<u32>) {
     } else {
         // key + 1 as a u64 (the low word is a triangle id, below u32::MAX).
         lower[sample] = vec2<u32>(key.x + 1u, key.y + select(0u, 1u, key.x == EMPTY));
-        // The next layer runs (binned frames, see peel_gate_args).
+        // The next layer runs (binned frames, see peel_gate_args), in this bin.
         atomicStore(&unresolved[1], 1u);
+        bin_left_open(bin);
     }
 }
 

@@ -265,6 +265,7 @@ const BIN_SETUP_ARGS_BINDINGS: &[(u32, Slot)] = &[
 ];
 const PEEL_GATE_BINDINGS: &[(u32, Slot)] = &[
     (13, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
     (17, Slot::ReadWrite),
     (18, Slot::ReadWrite),
 ];
@@ -1567,7 +1568,7 @@ impl GpuRenderer {
             check_work: u32::from(budget.is_some()),
             peel: u32::from(peel),
             shade_all_bins: u32::from(peel || !binned),
-            pad0: 0,
+            peel_bins: u32::from(peel && binned),
             pad1: 0,
             pad2: 0,
             bins_x,

@@ -110,12 +110,14 @@ pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
 /// the bins and jobs of the plain class (bins with entries, none of whose boxes within the
 /// bin has more than [`BIN_SHARED_AREA`] samples) and of the shared class (the other bins
-/// with entries), then unused words up to a multiple of four).
+/// with entries), the layer being peeled (from 0; binned depth-peeled frames), then unused
+/// words up to a multiple of four).
 pub(crate) const BIN_HEADER: u32 = 12;
 /// Arrays of `bins_x * bins_y` words after the bin state's header: counts, list offsets,
 /// fill cursors, the class lists' first jobs, the list of bins with entries (for shading),
-/// the large-box flags and the class lists (see `bin_array` in `common.wgsl`).
-pub(crate) const BIN_ARRAYS: u32 = 7;
+/// the large-box flags, the class lists and the peeled layers each bin takes part in (see
+/// `bin_array` in `common.wgsl`).
+pub(crate) const BIN_ARRAYS: u32 = 8;
 /// Bits of a stored setup's `live` word (WGSL `SetupRecord`): the slot holds a triangle to
 /// raster, its facing is front, and setup swapped its vertices 1 and 2.
 pub(crate) const SETUP_LIVE: u32 = 1;
@@ -242,7 +244,9 @@ wgsl_struct! {
         /// `bin_scan` listed (the others hold background samples only, whose pixels
         /// `shade_background` writes).
         shade_all_bins: u32,
-        pad0: u32,
+        /// 1 when a depth-peeled frame is binned: a further layer rasters and shades only
+        /// the bins with a sample the layer before left open (`bin_in_layer`).
+        peel_bins: u32,
         pad1: u32,
         pad2: u32,
     }
@@ -335,6 +339,7 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_PLAIN_JOBS", 6)
         .u32("BIN_SHARED_BINS", 7)
         .u32("BIN_SHARED_JOBS", 8)
+        .u32("BIN_PEEL_LAYER", 9)
         .u32("SETUP_LIVE", SETUP_LIVE)
         .u32("SETUP_FRONT", SETUP_FRONT)
         .u32("SETUP_SWAPPED", SETUP_SWAPPED)
