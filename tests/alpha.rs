@@ -546,17 +546,9 @@ fn bins_needing_different_layer_counts_match_cpu() {
             continue;
         }
         let out = renderer.render(&ctx, &items(&quads), &view(), &s).unwrap();
-        let differing = out
-            .rgba8
-            .chunks_exact(4)
-            .zip(cpu.rgba8.chunks_exact(4))
-            .filter(|(a, b)| a != b)
-            .count();
+        let (differing, keys) = support::differences(&out, &cpu);
         assert_eq!(differing, 0, "{path:?}: pixels differing from the CPU");
-        assert!(
-            out.visibility == cpu.visibility,
-            "{path:?}: visibility differs"
-        );
+        assert_eq!(keys, 0, "{path:?}: visibility differs");
         assert_eq!(out.unresolved_samples, cpu.unresolved_samples, "{path:?}");
         println!(
             "{path:?}: {} pixels identical, {} unresolved samples on both",

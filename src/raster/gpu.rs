@@ -358,11 +358,11 @@ const SHADE_PLAIN_ARGS: u64 = 16;
 const SHADE_CLIP_ARGS: u64 = 32;
 
 /// Bytes of the gate of a binned depth-peeled frame's further layers (WGSL `peel_gate`): the
-/// visibility clear's dispatch (x, y, z, unused; written by the host), then the layer's
-/// dispatches `peel_gate_args` writes from it and the open flag the shade pass sets
-/// (`unresolved[1]`): a copy of `bin_dispatch` (at its offsets from [`GATED_BIN_ARGS`]) and
-/// the clear's. (The flag is in another buffer: a pass may not bind the buffer its indirect
-/// dispatch reads.)
+/// visibility clear's dispatch (x, y, z, unused; written by the host), then what
+/// `peel_gate_args` writes for the next layer: a copy of `bin_dispatch` (at its offsets from
+/// [`GATED_BIN_ARGS`]) and of the clear's, or zeros when the shade pass left no sample open.
+/// (That flag, `unresolved[1]`, is in another buffer: a pass may not bind the buffer its
+/// indirect dispatch reads.)
 const PEEL_GATE_BYTES: u64 = 16 + BIN_DISPATCH_BYTES + 16;
 /// Offset in `peel_gate` of its copy of `bin_dispatch` (the layer's raster and shade).
 const GATED_BIN_ARGS: u64 = 16;
