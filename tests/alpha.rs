@@ -558,6 +558,74 @@ fn bins_needing_different_layer_counts_match_cpu() {
     }
 }
 
+/// A 5 × 3-bin frame whose see-through quads (a stack of six, past the layer limit, and a
+/// MASK quad) cover a few bins and leave the others empty, with no backdrop: the GPU's
+/// first layer shades only the bins with entries, so the samples of the empty bins are
+/// never visited and must still come out as closed background, over an opaque and over a
+/// transparent background. Pixels, keys and the unresolved count against the CPU.
+#[test]
+fn peeled_frame_with_empty_bins_matches_cpu() {
+    let mut quads: Vec<Quad> = (0..6)
+        .map(|k| {
+            let c = Vec4::new(0.9, k as f32 / 6.0, 0.3, 0.35);
+            solid(
+                (-0.9, -0.5),
+                (-0.4, 0.1),
+                0.1 * k as f32,
+                c,
+                AlphaMode::Blend,
+            )
+        })
+        .collect();
+    let ramp = |a: f32| Vec4::new(0.2, 0.8, 0.4, a);
+    quads.push(quad(
+        (0.1, 0.2),
+        (0.5, 0.6),
+        0.0,
+        [ramp(0.0), ramp(1.0), ramp(1.0), ramp(0.0)],
+        AlphaMode::Mask(0.5),
+    ));
+    let ctx = support::gpu_context("the GPU half");
+    let mut renderer = ctx
+        .as_ref()
+        .map(|c| GpuRenderer::new(c).expect("pipelines"));
+    for background in [Background::default(), Background::Transparent] {
+        let s = FrameSettings {
+            width: 320,
+            height: 192,
+            ..synthetic_settings(background)
+        };
+        let cpu = render_cpu(&items(&quads), &view(), &s).unwrap();
+        let covered = cpu.visibility.iter().filter(|&&k| k != u64::MAX).count();
+        let samples = cpu.visibility.len();
+        assert!(
+            covered > 1000 && covered < samples / 4,
+            "{covered} of {samples} samples covered: most bins empty"
+        );
+        assert!(
+            cpu.unresolved_samples > 100,
+            "the stack runs past the limit"
+        );
+        let (Some(ctx), Some(renderer)) = (ctx.as_ref(), renderer.as_mut()) else {
+            continue;
+        };
+        for path in [VisibilityPath::Atomic64, VisibilityPath::TwoPass32] {
+            renderer.set_force_two_pass(path == VisibilityPath::TwoPass32);
+            if renderer.visibility_path() != path {
+                continue;
+            }
+            let out = renderer.render(ctx, &items(&quads), &view(), &s).unwrap();
+            let (differing, keys) = support::differences(&out, &cpu);
+            assert_eq!(differing, 0, "{background:?} {path:?}: pixels differ");
+            assert_eq!(keys, 0, "{background:?} {path:?}: visibility differs");
+            assert_eq!(
+                out.unresolved_samples, cpu.unresolved_samples,
+                "{background:?} {path:?}: unresolved samples"
+            );
+        }
+    }
+}
+
 #[test]
 fn transparent_background_keeps_straight_alpha() {
     let quads = vec![

@@ -33,15 +33,12 @@ struct Projected {
 // key bound for the layer being rasterised, as (low word, high word) of the u64; 0 for
 // layer 1, u64::MAX once the sample is closed. Read by the raster passes, written by shade.
 @group(0) @binding(11) var<storage, read_write> lower: array<vec2<u32>>;
-// Word 0: the samples still open after the last peeled layer
-// (RenderOutput::unresolved_samples); word 1: whether a sample stayed open after the layer
-// just shaded (set by shade, read and reset by peel_gate_args).
-@group(0) @binding(13) var<storage, read_write> unresolved: array<atomic<u32>, 2>;
-// The gate of a binned depth-peeled frame's further layers: the visibility clear's dispatch
-// (x, y, z, unused; from the host), then the next layer's dispatches `peel_gate_args`
-// writes, a copy of bin_dispatch's 28 words and the clear's.
+// The samples still open after the last peeled layer (RenderOutput::unresolved_samples).
+@group(0) @binding(13) var<storage, read_write> unresolved: array<atomic<u32>, 1>;
+// The dispatches of a binned depth-peeled frame's next further layer, which
+// `peel_gate_args` writes: bin_dispatch's 28 words over the bins taking part in the layer,
+// then their visibility clear's (clear_bins).
 struct PeelGate {
-    clear: array<u32, 4>,
     args: array<u32, 32>,
 }
 @group(0) @binding(18) var<storage, read_write> peel_gate: PeelGate;
@@ -620,24 +617,12 @@ struct SetupRecord {
 // with entries in bin order then the others backwards (for shading), 5: the large-box flags
 // bin_setup sets, 6: the class lists, the plain bins in bin order from position 0 and the
 // shared bins in bin order after them, 7: binned depth-peeled frames, 1 + the last layer
-// (from 0) after which the bin had a sample open, 0 if none; it only grows).
+// (from 0) after which the bin had a sample open, 0 if none; it only grows). In a further
+// layer of a binned depth-peeled frame, 3, 4 and 6 list only the bins taking part in it
+// (peel_gate_args).
 // gpu only: binning bookkeeping.
 fn bin_array(which: u32) -> u32 {
     return BIN_HEADER + which * frame.bins_x * frame.bins_y;
-}
-
-// Whether bin `bin` takes part in the layer being peeled (BIN_PEEL_LAYER, from 0) of a
-// binned depth-peeled frame: every bin in layer 0, in a later one a bin whose samples the
-// layer before left one open (its word of bin_array(7) reached the layer; `>=`, since the
-// shade pass of this layer may already have raised it). Every bin in other frames. The
-// samples of a bin left out are closed: raster and shade would change nothing there.
-// gpu only: skipping closed bins' work (the CPU skips closed samples).
-fn bin_in_layer(bin: u32) -> bool {
-    if frame.peel_bins == 0u {
-        return true;
-    }
-    let layer = atomicLoad(&bin_state[BIN_PEEL_LAYER]);
-    return atomicLoad(&bin_state[bin_array(7u) + bin]) >= layer;
 }
 
 // Records that a sample of bin `bin` stays open after the layer being peeled.
@@ -815,6 +800,6 @@ fn bin_job(wid: vec3<u32>, groups: vec3<u32>, shared_class: bool) -> BinJob {
     job.first = offset + chunk * BIN_CHUNK;
     job.end = offset + min(count, (chunk + 1u) * BIN_CHUNK);
     job.area = bin_box(bin);
-    job.keep = job.first < job.end && bin_in_layer(bin);
+    job.keep = job.first < job.end;
     return job;
 }

@@ -244,63 +244,64 @@ var<workgroup> scan_plain: array<u32, WORKGROUP>;
 // 8-11 the one with it (one of the two gets no workgroups, by the BIN_CLIPPED header word);
 // by bin_setup_args: 12-15 bin_setup without BIN_SETUP_CLIP and 16-19 with it (likewise, by
 // BIN_BEHIND); by bin_scan again: 20-23 shade_background over the bins without entries and
-// 24-27 the binned raster of the shared class.
+// 24-27 the binned raster of the shared class. peel_gate_args writes the same layout for a
+// further peeled layer into peel_gate (with the layer's clear in words 28-31).
 @group(0) @binding(17) var<storage, read_write> bin_dispatch: array<u32, 28>;
+
+// A row-major indirect dispatch of `jobs` workgroups: (x, y, 1, 0).
+// gpu only: dispatch bookkeeping.
+fn job_words(jobs: u32) -> vec4<u32> {
+    let x = min(jobs, DISPATCH_ROW);
+    return vec4<u32>(x, select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u), 1u, 0u);
+}
 
 // A row-major indirect dispatch of `jobs` workgroups at word `at` of bin_dispatch.
 // gpu only: dispatch bookkeeping.
 fn job_dispatch(at: u32, jobs: u32) {
-    let x = min(jobs, DISPATCH_ROW);
-    bin_dispatch[at] = x;
-    bin_dispatch[at + 1u] = select(0u, (jobs + x - 1u) / max(x, 1u), jobs > 0u);
-    bin_dispatch[at + 2u] = 1u;
-    bin_dispatch[at + 3u] = 0u;
-}
-
-// Before each further layer of a binned depth-peeled frame: the layer's clear, raster and
-// shade get the frame's workgroups when a sample stayed open after the layer before, else
-// none, and the flag is reset for this layer's shade to set. A layer with every sample
-// closed would change nothing (its raster admits no key at a closed sample, its shade
-// returns at one), so skipping it leaves every output as it was; the CPU stops there too.
-// gpu only: dispatch bookkeeping.
-@compute @workgroup_size(256)
-fn peel_gate_args(@builtin(local_invocation_index) lane: u32) {
-    if lane != 0u {
-        return;
-    }
-    let open = atomicExchange(&unresolved[1], 0u) != 0u;
-    atomicAdd(&bin_state[BIN_PEEL_LAYER], 1u);
-    for (var w = 0u; w < 28u; w++) {
-        peel_gate.args[w] = select(0u, bin_dispatch[w], open);
-    }
-    for (var w = 0u; w < 4u; w++) {
-        peel_gate.args[28u + w] = select(0u, peel_gate.clear[w], open);
+    let w = job_words(jobs);
+    for (var k = 0u; k < 4u; k++) {
+        bin_dispatch[at + k] = w[k];
     }
 }
 
-// One workgroup: exclusive prefix sums of the bins' entry counts (list offsets), of the
-// bins with entries and of each class's bins and jobs (class list positions and first jobs),
-// the totals in the header, and the raster's two indirect dispatches. Each invocation sums a
-// run of at most (16384 / BIN)^2 / WORKGROUP consecutive bins, then the workgroup scans the
-// runs. When the lists would not fit the entry buffer (frame.bin_capacity words) the
-// header's BIN_OVERFLOW is set and no job runs: the host reads the total, grows the buffer
-// and renders the frame again.
+// The totals of a scan over the bins (scan_bins): list entries of every bin, then of the
+// bins taking part, the jobs of each class, the bins with entries and the plain ones.
+struct BinScan {
+    entries: u32,
+    plain_jobs: u32,
+    shared_jobs: u32,
+    busy: u32,
+    plain: u32,
+}
+
+// One workgroup's scan over the bins with entries that take part in peeled layer `layer`
+// (from 0; every bin with entries in layer 0, so in every frame's first scan, bin_scan; in a
+// later layer of a binned depth-peeled frame, peel_gate_args, the bins in which the layer
+// before left a sample open, whose bin_array(7) word reached the layer). Exclusive prefix
+// sums of their entry counts (list offsets, layer 0 only), of the bins and of each class's
+// bins and jobs (class list positions and first jobs), written into bin_array(1), (3), (4)
+// and (6), and the class totals into the header's job view (BIN_PLAIN_BINS to
+// BIN_SHARED_JOBS), which bin_job reads. Each invocation sums a run of at most
+// (16384 / BIN)^2 / WORKGROUP consecutive bins, then the workgroup scans the runs. Only
+// bin_array(0) (counts), (5) (flags) and (7) (layers) are read, none of them written here.
+// A bin without entries never takes part in a later layer: its samples have no surface, so
+// layer 0 closes them all. The totals are those of the last invocation.
 // gpu only: binning bookkeeping.
-@compute @workgroup_size(256)
-fn bin_scan(@builtin(local_invocation_index) lane: u32) {
+fn scan_bins(lane: u32, layer: u32) -> BinScan {
     let n = frame.bins_x * frame.bins_y;
     let per = (n + WORKGROUP - 1u) / WORKGROUP;
     let first = min(lane * per, n);
     let last = min(first + per, n);
     let counts = bin_array(0u);
     let flags = bin_array(5u);
+    let full = layer == 0u;
     var e = 0u;
     var pj = 0u;
     var sj = 0u;
     var busy = 0u;
     var plain = 0u;
     for (var b = first; b < last; b++) {
-        let c = atomicLoad(&bin_state[counts + b]);
+        let c = bin_count_in_layer(b, layer);
         let jobs = (c + BIN_CHUNK - 1u) / BIN_CHUNK;
         let shared_bin = atomicLoad(&bin_state[flags + b]) != 0u;
         e = add_saturating(e, c);
@@ -337,25 +338,31 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         scan_plain[lane] = scan_plain[lane] + ap;
         workgroupBarrier();
     }
-    let all_busy = scan_busy[WORKGROUP - 1u];
-    let all_plain = scan_plain[WORKGROUP - 1u];
+    var totals: BinScan;
+    totals.entries = scan_entries[WORKGROUP - 1u];
+    totals.plain_jobs = scan_plain_jobs[WORKGROUP - 1u];
+    totals.shared_jobs = scan_shared_jobs[WORKGROUP - 1u];
+    totals.busy = scan_busy[WORKGROUP - 1u];
+    totals.plain = scan_plain[WORKGROUP - 1u];
     // This run's exclusive starts, then each bin's.
     var offset = scan_entries[lane] - e;
     var plain_job = scan_plain_jobs[lane] - pj;
     var shared_job = scan_shared_jobs[lane] - sj;
     // The bins with entries, in bin order: the ones the shade pass visits; the others from
-    // the end of the list backwards (b - listed of them come before bin b).
+    // the end of the list backwards (b - listed of them come before bin b; layer 0 only).
     var listed = scan_busy[lane] - busy;
     // Class list positions: the plain bins from 0, the shared ones after all the plain ones
     // (listed - plain_at of them come before this run's next bin).
     var plain_at = scan_plain[lane] - plain;
     for (var b = first; b < last; b++) {
-        let c = atomicLoad(&bin_state[counts + b]);
+        let c = bin_count_in_layer(b, layer);
         let jobs = (c + BIN_CHUNK - 1u) / BIN_CHUNK;
-        atomicStore(&bin_state[bin_array(1u) + b], offset);
+        if full {
+            atomicStore(&bin_state[bin_array(1u) + b], offset);
+        }
         if c > 0u {
             atomicStore(&bin_state[bin_array(4u) + listed], b);
-            var at = all_plain + listed - plain_at;
+            var at = totals.plain + listed - plain_at;
             var job = shared_job;
             if atomicLoad(&bin_state[flags + b]) != 0u {
                 shared_job += jobs;
@@ -368,49 +375,145 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
             atomicStore(&bin_state[bin_array(6u) + at], b);
             atomicStore(&bin_state[bin_array(3u) + at], job);
             listed += 1u;
-        } else {
+        } else if full {
             atomicStore(&bin_state[bin_array(4u) + n - 1u - (b - listed)], b);
         }
         offset += c;
     }
     if lane == WORKGROUP - 1u {
-        let total = scan_entries[lane];
-        var plain_jobs = scan_plain_jobs[lane];
-        var shared_jobs = scan_shared_jobs[lane];
-        atomicStore(&bin_state[BIN_TOTAL], total);
-        if total > frame.bin_capacity {
+        if full && totals.entries > frame.bin_capacity {
             atomicStore(&bin_state[BIN_OVERFLOW], 1u);
-            plain_jobs = 0u;
-            shared_jobs = 0u;
         }
-        atomicStore(&bin_state[BIN_JOBS], plain_jobs + shared_jobs);
-        atomicStore(&bin_state[BIN_PLAIN_BINS], all_plain);
-        atomicStore(&bin_state[BIN_PLAIN_JOBS], plain_jobs);
-        atomicStore(&bin_state[BIN_SHARED_BINS], all_busy - all_plain);
-        atomicStore(&bin_state[BIN_SHARED_JOBS], shared_jobs);
-        job_dispatch(0u, plain_jobs);
-        job_dispatch(24u, shared_jobs);
+        if atomicLoad(&bin_state[BIN_OVERFLOW]) != 0u {
+            totals.plain_jobs = 0u;
+            totals.shared_jobs = 0u;
+        }
+        atomicStore(&bin_state[BIN_PLAIN_BINS], totals.plain);
+        atomicStore(&bin_state[BIN_PLAIN_JOBS], totals.plain_jobs);
+        atomicStore(&bin_state[BIN_SHARED_BINS], totals.busy - totals.plain);
+        atomicStore(&bin_state[BIN_SHARED_JOBS], totals.shared_jobs);
+    }
+    return totals;
+}
+
+// The list entries of bin `b` when it takes part in peeled layer `layer` (see scan_bins),
+// else 0.
+// gpu only: binning bookkeeping.
+fn bin_count_in_layer(b: u32, layer: u32) -> u32 {
+    let c = atomicLoad(&bin_state[bin_array(0u) + b]);
+    if layer == 0u {
+        return c;
+    }
+    return select(0u, c, atomicLoad(&bin_state[bin_array(7u) + b]) >= layer);
+}
+
+// The shade pass's two indirect dispatches (words 4-11 of bin_dispatch): a row of
+// `tiles` PIXEL_TILE-square workgroups per shaded bin, `rows` bins, all to the variant that
+// redoes the clip when a triangle was clipped (BIN_CLIPPED), else all to the other.
+// gpu only: dispatch bookkeeping.
+fn shade_words(tiles: u32, rows: u32) -> array<vec4<u32>, 2> {
+    let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
+    return array<vec4<u32>, 2>(
+        vec4<u32>(select(tiles, 0u, clipped), rows, 1u, 0u),
+        vec4<u32>(select(0u, tiles, clipped), rows, 1u, 0u),
+    );
+}
+
+// One workgroup: the scan of every bin with entries (scan_bins at layer 0), the totals in
+// the header, and the indirect dispatches of the raster's two classes and of the shade
+// passes. When the lists would not fit the entry buffer (frame.bin_capacity words) the
+// header's BIN_OVERFLOW is set and no job runs: the host reads the total, grows the buffer
+// and renders the frame again.
+// gpu only: binning bookkeeping.
+@compute @workgroup_size(256)
+fn bin_scan(@builtin(local_invocation_index) lane: u32) {
+    let totals = scan_bins(lane, 0u);
+    if lane == WORKGROUP - 1u {
+        let n = frame.bins_x * frame.bins_y;
+        atomicStore(&bin_state[BIN_TOTAL], totals.entries);
+        atomicStore(&bin_state[BIN_JOBS], totals.plain_jobs + totals.shared_jobs);
+        atomicStore(&bin_state[BIN_LISTED_PLAIN], totals.plain);
+        atomicStore(&bin_state[BIN_LISTED_SHARED], totals.busy - totals.plain);
+        job_dispatch(0u, totals.plain_jobs);
+        job_dispatch(24u, totals.shared_jobs);
         // The shade pass: a row of PIXEL_TILE-square workgroups per bin (shade_tiles in
         // src/raster/wgsl.rs: one sample per invocation in peeled frames, else one pixel of
-        // ssaa^2 samples, ssaa a power of two), over the listed bins (every bin when
-        // frame.shade_all_bins is set); the variant that redoes the clip only when a
-        // triangle was clipped. shade_background takes the unlisted bins' rows.
+        // ssaa^2 samples, ssaa a power of two), over the bins with entries; the variant
+        // that redoes the clip only when a triangle was clipped. shade_background takes
+        // the other bins' rows in a one-layer frame (in a depth-peeled one peel_finish
+        // and the downsample write their samples and pixels).
         let sx = SHADE_TILES_PER_BIN >> select(2u * countTrailingZeros(frame.ssaa), 0u, frame.peel != 0u);
-        let sy = select(all_busy, frame.bins_x * frame.bins_y, frame.shade_all_bins != 0u);
-        let clipped = atomicLoad(&bin_state[BIN_CLIPPED]) != 0u;
-        bin_dispatch[4] = select(sx, 0u, clipped);
-        bin_dispatch[5] = sy;
-        bin_dispatch[6] = 1u;
-        bin_dispatch[7] = 0u;
-        bin_dispatch[8] = select(0u, sx, clipped);
-        bin_dispatch[9] = sy;
-        bin_dispatch[10] = 1u;
-        bin_dispatch[11] = 0u;
+        let sy = totals.busy;
+        let shade = shade_words(sx, sy);
+        for (var k = 0u; k < 4u; k++) {
+            bin_dispatch[4u + k] = shade[0][k];
+            bin_dispatch[8u + k] = shade[1][k];
+        }
         bin_dispatch[20] = sx;
-        bin_dispatch[21] = select(n - all_busy, 0u, frame.shade_all_bins != 0u);
+        bin_dispatch[21] = select(n - totals.busy, 0u, frame.peel != 0u);
         bin_dispatch[22] = 1u;
         bin_dispatch[23] = 0u;
     }
+}
+
+// The layer number a gate's invocations share (peel_gate_args).
+var<workgroup> gate_layer: u32;
+
+// Before each further layer of a binned depth-peeled frame (one workgroup): the layer's
+// number goes up, and the layer's clear, raster and shade get workgroups over only the bins
+// in which the layer before left a sample open (scan_bins narrows the lists that bin_job and
+// the shade pass read to them), in peel_gate's copy of the bin_dispatch layout, with the
+// clear of those bins' samples (clear_bins) in words 28-31. A closed sample would not change
+// in a further layer (its raster admits no key there and its shade returns), so leaving its
+// bin out leaves every output as it was; with every sample closed no bin takes part and the
+// layer runs no workgroup, where the CPU stops too.
+// gpu only: dispatch bookkeeping.
+@compute @workgroup_size(256)
+fn peel_gate_args(@builtin(local_invocation_index) lane: u32) {
+    if lane == 0u {
+        gate_layer = atomicAdd(&bin_state[BIN_PEEL_LAYER], 1u) + 1u;
+    }
+    let layer = workgroupUniformLoad(&gate_layer);
+    let totals = scan_bins(lane, layer);
+    if lane == WORKGROUP - 1u {
+        let rows = totals.busy;
+        let shade = shade_words(SHADE_TILES_PER_BIN, rows);
+        let plain_jobs = job_words(totals.plain_jobs);
+        let shared_jobs = job_words(totals.shared_jobs);
+        for (var k = 0u; k < 4u; k++) {
+            peel_gate.args[k] = plain_jobs[k];
+            peel_gate.args[4u + k] = shade[0][k];
+            peel_gate.args[8u + k] = shade[1][k];
+            peel_gate.args[12u + k] = 0u;
+            peel_gate.args[16u + k] = 0u;
+            peel_gate.args[20u + k] = 0u;
+            peel_gate.args[24u + k] = shared_jobs[k];
+        }
+        let clear = vec4<u32>(u32(BIN * BIN) / WORKGROUP, rows, 1u, 0u);
+        for (var k = 0u; k < 4u; k++) {
+            peel_gate.args[28u + k] = clear[k];
+        }
+    }
+}
+
+// The visibility clear of a further layer of a binned depth-peeled frame: row y of the
+// dispatch clears the samples of the y-th bin peel_gate_args listed (those taking part in
+// the layer), one sample per invocation. A bin left out keeps an earlier layer's keys,
+// which nothing reads any more: no raster job or shade workgroup of a later layer runs in
+// it, `peel_finish` reads the compositing state only, and the readback's keys are layer 1's.
+// gpu only: the CPU clears its visibility buffer per layer.
+@compute @workgroup_size(256)
+fn clear_bins(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let area = bin_box(atomicLoad(&bin_state[bin_array(4u) + wid.y]));
+    let local = wid.x * WORKGROUP + lane;
+    let i = area.x + i32(local % u32(BIN));
+    let j = area.y + i32(local / u32(BIN));
+    if i > area.z || j > area.w {
+        return;
+    }
+    let sample = u32(j) * frame.sample_width + u32(i);
+    atomicStore(&visibility[2u * sample], EMPTY);
+    atomicStore(&visibility[2u * sample + 1u], EMPTY);
 }
 
 // Writes each live slot of triangle `tri` into the lists of the bins it was counted in

@@ -439,8 +439,9 @@ fn bin_block(bin: u32, tile: u32, lid: vec3<u32>, span: u32) -> vec2<u32> {
     );
 }
 
-// The bin that row `row` of a shade dispatch covers: bin `row` (frame.shade_all_bins), or
-// the row-th bin `bin_scan` listed as having entries.
+// The bin that row `row` of a shade dispatch covers: bin `row` (frame.shade_all_bins: a
+// tiled frame), or the row-th bin of bin_array(4): those with entries (bin_scan), in a
+// further layer of a binned depth-peeled frame those taking part in it (peel_gate_args).
 // gpu only: the binned shade pass's dispatch over occupied bins (the CPU shades by rows).
 fn shaded_bin(row: u32) -> u32 {
     if frame.shade_all_bins != 0u {
@@ -502,8 +503,9 @@ fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
 // Shading of one sample of a depth-peeled frame (frames with MASK or BLEND materials): one
 // peeled layer composited into `accum` (`composite_layer`); `peel_finish` then writes the
 // samples' levels and `downsample` resolves them. One invocation per sample in
-// PIXEL_TILE-square workgroups, a row of `shade_tiles(1)` workgroups per bin (peeled
-// frames shade every bin).
+// PIXEL_TILE-square workgroups, a row of `shade_tiles(1)` workgroups per bin (tiled, every
+// bin; binned, the bins with entries in the first layer and in a further one those in
+// which the layer before left a sample open).
 // mirrors: cpu::shade_triangle_sample, shade::light_intensity
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
 fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>) {
@@ -511,7 +513,7 @@ fn shade(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) li
     let at = bin_block(bin, wid.x, lid, 1u);
     let i = at.x;
     let j = at.y;
-    if i >= frame.sample_width || j >= frame.sample_height || !bin_in_layer(bin) {
+    if i >= frame.sample_width || j >= frame.sample_height {
         return;
     }
     let sample = j * frame.sample_width + i;
@@ -562,8 +564,7 @@ fn composite_layer(sample: u32, i: u32, j: u32, bin: u32, key: vec2<u32>) {
     } else {
         // key + 1 as a u64 (the low word is a triangle id, below u32::MAX).
         lower[sample] = vec2<u32>(key.x + 1u, key.y + select(0u, 1u, key.x == EMPTY));
-        // The next layer runs (binned frames, see peel_gate_args), in this bin.
-        atomicStore(&unresolved[1], 1u);
+        // The next layer runs in this bin (binned frames, see peel_gate_args).
         bin_left_open(bin);
     }
 }
@@ -585,7 +586,13 @@ fn peel_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
         c = a.xyz;
         t = a.w;
     }
-    if bound.x != EMPTY || bound.y != EMPTY {
+    // Open: a bound other than u64::MAX. A bound still 0 after every layer is a sample the
+    // shade pass never visited, in a bin without entries of a binned frame (composite_layer
+    // leaves every sample it visits closed or with a bound of key + 1 > 0): it has no
+    // surface, so it is closed, and its colour is the background's (c = 0, t = 1), what a
+    // visit would have composited.
+    let never_shaded = bound.x == 0u && bound.y == 0u;
+    if (bound.x != EMPTY || bound.y != EMPTY) && !never_shaded {
         atomicAdd(&unresolved[0], 1u);
     }
     var rgb = c;

@@ -77,8 +77,10 @@
 //! composites the layer into
 //! `accum` and sets the next bound; after layer 1 the visibility buffer is copied out, then
 //! `clear ─▶ raster ─▶ shade` runs for each further layer up to
-//! [`super::shade::MAX_LAYERS`] (binned, behind `peel_gate_args`, which gives the layer its
-//! workgroups only while the shade before left a sample open, as the CPU stops its layers),
+//! [`super::shade::MAX_LAYERS`] (binned, behind `peel_gate_args`, which narrows the bin
+//! lists to the bins in which the shade before left a sample open and gives the layer's
+//! clear (`clear_bins`), raster and shade workgroups over those bins only, none once every
+//! sample is closed, where the CPU stops its layers),
 //! and `peel_finish` turns each sample's compositing into its
 //! levels (and counts the samples left open) before the downsample resolves them per
 //! pixel. Frames without such materials record exactly the passes above.
@@ -264,10 +266,14 @@ const BIN_SETUP_ARGS_BINDINGS: &[(u32, Slot)] = &[
     (17, Slot::ReadWrite),
 ];
 const PEEL_GATE_BINDINGS: &[(u32, Slot)] = &[
-    (13, Slot::ReadWrite),
+    (0, Slot::Uniform),
     (15, Slot::ReadWrite),
-    (17, Slot::ReadWrite),
     (18, Slot::ReadWrite),
+];
+const CLEAR_BINS_BINDINGS: &[(u32, Slot)] = &[
+    (0, Slot::Uniform),
+    (5, Slot::ReadWrite),
+    (15, Slot::ReadWrite),
 ];
 const BIN_SCAN_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -325,8 +331,7 @@ const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
     (12, Slot::ReadWrite),
     (13, Slot::ReadWrite),
 ];
-/// Bytes of the unresolved-sample counter (WGSL `unresolved[0]`, one u32), the part of
-/// the buffer read back; `unresolved[1]` is the open flag of the layer just shaded.
+/// Bytes of the unresolved-sample counter (WGSL `unresolved`, one u32).
 const UNRESOLVED_BYTES: u64 = 4;
 const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
@@ -357,15 +362,14 @@ const SHADE_PLAIN_ARGS: u64 = 16;
 /// Offset in `bin_dispatch` of the shade pass with [`SHADE_CLIP`].
 const SHADE_CLIP_ARGS: u64 = 32;
 
-/// Bytes of the gate of a binned depth-peeled frame's further layers (WGSL `peel_gate`): the
-/// visibility clear's dispatch (x, y, z, unused; written by the host), then what
-/// `peel_gate_args` writes for the next layer: a copy of `bin_dispatch` (at its offsets from
-/// [`GATED_BIN_ARGS`]) and of the clear's, or zeros when the shade pass left no sample open.
-/// (That flag, `unresolved[1]`, is in another buffer: a pass may not bind the buffer its
-/// indirect dispatch reads.)
-const PEEL_GATE_BYTES: u64 = 16 + BIN_DISPATCH_BYTES + 16;
-/// Offset in `peel_gate` of its copy of `bin_dispatch` (the layer's raster and shade).
-const GATED_BIN_ARGS: u64 = 16;
+/// Bytes of the gate of a binned depth-peeled frame's further layers (WGSL `peel_gate`):
+/// what `peel_gate_args` writes for the next layer, the dispatches of `bin_dispatch`'s
+/// layout (at its offsets from [`GATED_BIN_ARGS`]) over the bins taking part in the layer,
+/// then their visibility clear's (`clear_bins`). A buffer of its own, not part of
+/// `bin_dispatch` or `bin_state`: a pass may not bind the buffer its indirect dispatch reads.
+const PEEL_GATE_BYTES: u64 = BIN_DISPATCH_BYTES + 16;
+/// Offset in `peel_gate` of its dispatches in `bin_dispatch`'s layout (raster and shade).
+const GATED_BIN_ARGS: u64 = 0;
 /// Offset in `peel_gate` of the layer's visibility clear.
 const GATED_CLEAR_ARGS: u64 = GATED_BIN_ARGS + BIN_DISPATCH_BYTES;
 
@@ -665,7 +669,7 @@ impl FrameBuffers {
             accum: GrowBuffer::new(device, "gpu raster peel compositing", U::STORAGE),
             unresolved: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("gpu raster unresolved samples"),
-                size: 2 * UNRESOLVED_BYTES,
+                size: UNRESOLVED_BYTES,
                 usage: U::STORAGE | U::COPY_SRC | U::COPY_DST,
                 mapped_at_creation: false,
             }),
@@ -691,7 +695,7 @@ impl FrameBuffers {
             peel_gate: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("gpu raster peel gate"),
                 size: PEEL_GATE_BYTES,
-                usage: U::STORAGE | U::INDIRECT | U::COPY_DST,
+                usage: U::STORAGE | U::INDIRECT,
                 mapped_at_creation: false,
             }),
         }
@@ -906,9 +910,13 @@ pub struct GpuRenderer {
     bin_setup: Pass,
     bin_setup_plain: Pass,
     bin_setup_args: Pass,
-    /// Before each further layer of a binned depth-peeled frame: its dispatches, or none
-    /// once no sample is open.
+    /// Before each further layer of a binned depth-peeled frame: the bin lists narrowed to
+    /// the bins with a sample open and the layer's dispatches over them (none once no
+    /// sample is open).
     peel_gate_args: Pass,
+    /// The visibility clear of a further layer of a binned depth-peeled frame, over the
+    /// bins `peel_gate_args` listed.
+    clear_bins: Pass,
     bin_scan: Pass,
     bin_fill: Pass,
     /// The binned raster of the shared class (bins with an entry whose box in the bin has
@@ -1081,6 +1089,7 @@ impl GpuRenderer {
             ),
             bin_setup_args: Pass::new(device, &raster, "bin_setup_args", BIN_SETUP_ARGS_BINDINGS),
             peel_gate_args: Pass::new(device, &raster, "peel_gate_args", PEEL_GATE_BINDINGS),
+            clear_bins: Pass::new(device, &raster, "clear_bins", CLEAR_BINS_BINDINGS),
             bin_scan: Pass::new(device, &raster, "bin_scan", BIN_SCAN_BINDINGS),
             bin_fill: Pass::new(device, &raster, "bin_fill", BIN_FILL_BINDINGS),
             bin_raster_depth: Pass::new(device, &raster, "bin_raster_depth", BIN_RASTER_BINDINGS),
@@ -1222,6 +1231,7 @@ impl GpuRenderer {
             &mut self.bin_setup_plain,
             &mut self.bin_setup_args,
             &mut self.peel_gate_args,
+            &mut self.clear_bins,
             &mut self.bin_scan,
             &mut self.bin_fill,
             &mut self.bin_raster_depth,
@@ -1567,7 +1577,7 @@ impl GpuRenderer {
             work_max_hi: (max_work >> 32) as u32,
             check_work: u32::from(budget.is_some()),
             peel: u32::from(peel),
-            shade_all_bins: u32::from(peel || !binned),
+            shade_all_bins: u32::from(!binned),
             peel_bins: u32::from(peel && binned),
             pad1: 0,
             pad2: 0,
@@ -1709,16 +1719,6 @@ impl GpuRenderer {
             // Layer 1's bound is 0 everywhere (every key takes part).
             encoder.clear_buffer(&self.buffers.lower.buffer, 0, Some(sample_count * 8));
             encoder.clear_buffer(&self.buffers.unresolved, 0, None);
-            if binned {
-                // The clear's dispatch for the further layers (its limit checked here); the
-                // open flag was zeroed with the unresolved count.
-                let (x, y) = dispatch_size(ctx, "visibility clear", 2 * sample_count32, 1)?;
-                ctx.queue.write_buffer(
-                    &self.buffers.peel_gate,
-                    0,
-                    bytemuck::cast_slice(&[x, y, 1, 0]),
-                );
-            }
         }
         if binned {
             encoder.clear_buffer(&self.buffers.bin_state.buffer, 0, Some(bin_state_bytes));
@@ -1803,15 +1803,16 @@ impl GpuRenderer {
                 label: Some("gpu render peeled layers"),
                 timestamp_writes: None,
             });
-            // Binned, each further layer runs only while a sample is open (as on the CPU):
-            // `peel_gate_args` gives its clear, raster and shade their workgroups or none.
-            // A layer with every sample closed would change nothing. Tiled frames (a
-            // baseline) run every layer.
+            // Binned, each further layer runs over the bins the layer before left a sample
+            // open in, and not at all once every sample is closed (where the CPU stops):
+            // `peel_gate_args` narrows the bin lists to them and gives the layer's clear,
+            // raster and shade their workgroups over them. A closed sample would not change
+            // in a further layer. Tiled frames (a baseline) run every layer over every sample.
             for _ in 1..MAX_LAYERS {
                 if binned {
                     self.peel_gate_args
                         .dispatch(ctx, &mut pass, "peel gate", 1, 1)?;
-                    self.clear.dispatch_indirect(
+                    self.clear_bins.dispatch_indirect(
                         &mut pass,
                         &self.buffers.peel_gate,
                         GATED_CLEAR_ARGS,
@@ -2611,7 +2612,7 @@ fn read_bin_header(bytes: &[u8]) -> BinHeader {
         total: u64::from(word(0)),
         overflow: word(2) != 0,
         behind: word(4) != 0,
-        classes: (word(5), word(7)),
+        classes: (word(10), word(11)),
     }
 }
 

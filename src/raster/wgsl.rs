@@ -110,8 +110,9 @@ pub(crate) const BIN_SHARED_AREA: u32 = 512;
 /// triangle of the frame was clipped at the near plane, whether any vertex is behind it,
 /// the bins and jobs of the plain class (bins with entries, none of whose boxes within the
 /// bin has more than [`BIN_SHARED_AREA`] samples) and of the shared class (the other bins
-/// with entries), the layer being peeled (from 0; binned depth-peeled frames), then unused
-/// words up to a multiple of four).
+/// with entries) that the raster jobs read (in a further layer of a binned depth-peeled
+/// frame, only the bins taking part in it), the layer being peeled (from 0), then the
+/// frame's bins with entries of each class (what the host reads back)).
 pub(crate) const BIN_HEADER: u32 = 12;
 /// Arrays of `bins_x * bins_y` words after the bin state's header: counts, list offsets,
 /// fill cursors, the class lists' first jobs, the list of bins with entries (for shading),
@@ -239,13 +240,15 @@ wgsl_struct! {
         bins_y: u32,
         /// Words of the bin list buffer: a frame whose lists need more reports an overflow.
         bin_capacity: u32,
-        /// 1 when the shade pass visits every bin (workgroup row y is bin y): depth peeled
-        /// and tiled frames; 0 when it visits only the bins with list entries that
-        /// `bin_scan` listed (the others hold background samples only, whose pixels
-        /// `shade_background` writes).
+        /// 1 when the shade pass visits every bin (workgroup row y is bin y): tiled
+        /// frames; 0 when it visits only the bins with list entries that `bin_scan`
+        /// listed (the others hold background samples only, whose pixels
+        /// `shade_background` writes, or in a depth-peeled frame `peel_finish` and the
+        /// downsample).
         shade_all_bins: u32,
-        /// 1 when a depth-peeled frame is binned: a further layer rasters and shades only
-        /// the bins with a sample the layer before left open (`bin_in_layer`).
+        /// 1 when a depth-peeled frame is binned: each bin records the last layer after
+        /// which it had a sample open (`bin_left_open`), and a further layer rasters and
+        /// shades only the bins the layer before left open (`peel_gate_args`).
         peel_bins: u32,
         pad1: u32,
         pad2: u32,
@@ -340,6 +343,8 @@ pub(crate) fn preamble() -> String {
         .u32("BIN_SHARED_BINS", 7)
         .u32("BIN_SHARED_JOBS", 8)
         .u32("BIN_PEEL_LAYER", 9)
+        .u32("BIN_LISTED_PLAIN", 10)
+        .u32("BIN_LISTED_SHARED", 11)
         .u32("SETUP_LIVE", SETUP_LIVE)
         .u32("SETUP_FRONT", SETUP_FRONT)
         .u32("SETUP_SWAPPED", SETUP_SWAPPED)
