@@ -440,8 +440,8 @@ fn bin_scan(@builtin(local_invocation_index) lane: u32) {
         // src/raster/wgsl.rs: one sample per invocation in peeled frames, else one pixel of
         // ssaa^2 samples, ssaa a power of two), over the bins with entries; the variant
         // that redoes the clip only when a triangle was clipped. shade_background takes
-        // the other bins' rows in a one-layer frame (in a depth-peeled one peel_finish
-        // and the downsample write their samples and pixels).
+        // the other bins' rows in a one-layer frame (in a depth-peeled one the downsample
+        // resolves their samples with the others).
         let sx = SHADE_TILES_PER_BIN >> select(2u * countTrailingZeros(frame.ssaa), 0u, frame.peel != 0u);
         let sy = totals.busy;
         let shade = shade_words(sx, sy);
@@ -500,7 +500,7 @@ fn peel_gate_args(@builtin(local_invocation_index) lane: u32) {
 // dispatch clears the samples of the y-th bin peel_gate_args listed (those taking part in
 // the layer), one sample per invocation. A bin left out keeps an earlier layer's keys,
 // which nothing reads any more: no raster job or shade workgroup of a later layer runs in
-// it, `peel_finish` reads the compositing state only, and the readback's keys are layer 1's.
+// it, the downsample reads the compositing state only, and the readback's keys are layer 1's.
 // gpu only: the CPU clears its visibility buffer per layer.
 @compute @workgroup_size(256)
 fn clear_bins(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lane: u32) {

@@ -10,9 +10,6 @@
 // Lookup tables then texels: [0, 256) sRGB decode (f32 bits), [256, 4352) sRGB encode,
 // then every texture's RGBA8 texels, one u32 each.
 @group(0) @binding(7) var<storage, read> texels: array<u32>;
-// Per sample: (R | G << 16, B | A << 16), R, G, B the spec's 16-bit linear `L` (or `P`),
-// A its alpha level `Aq` (65535 covered-opaque, 0 background).
-@group(0) @binding(8) var<storage, read_write> samples: array<vec2<u32>>;
 // Per output pixel: RGBA8 packed little-endian (R in the low byte).
 @group(0) @binding(9) var<storage, read_write> pixels: array<u32>;
 // Depth peeling: each sample's compositing so far, premultiplied colour and transmittance.
@@ -501,8 +498,8 @@ fn shade_pixels(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation
 }
 
 // Shading of one sample of a depth-peeled frame (frames with MASK or BLEND materials): one
-// peeled layer composited into `accum` (`composite_layer`); `peel_finish` then writes the
-// samples' levels and `downsample` resolves them. One invocation per sample in
+// peeled layer composited into `accum` (`composite_layer`); after the last layer
+// `downsample` resolves the samples' levels per pixel. One invocation per sample in
 // PIXEL_TILE-square workgroups, a row of `shade_tiles(1)` workgroups per bin (tiled, every
 // bin; binned, the bins with entries in the first layer and in a further one those in
 // which the layer before left a sample open).
@@ -569,15 +566,10 @@ fn composite_layer(sample: u32, i: u32, j: u32, bin: u32, key: vec2<u32>) {
     }
 }
 
-// The levels of a peeled sample once its layers are composited, and the count of samples
-// still open after the last layer.
+// The levels (red, green, blue, alpha) of a peeled sample once its layers are composited,
+// counting it into `unresolved` when it is still open.
 // mirrors: shade::Composite::levels
-@compute @workgroup_size(256)
-fn peel_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let sample = linear_index(gid, groups);
-    if sample >= frame.sample_count {
-        return;
-    }
+fn peeled_levels(sample: u32) -> vec4<u32> {
     let bound = lower[sample];
     var c = vec3<f32>(0.0, 0.0, 0.0);
     var t = 1.0;
@@ -602,10 +594,7 @@ fn peel_finish(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     } else {
         alpha = quantise(1.0 - t);
     }
-    samples[sample] = vec2<u32>(
-        quantise(rgb.x) | (quantise(rgb.y) << 16u),
-        quantise(rgb.z) | (alpha << 16u),
-    );
+    return vec4<u32>(quantise(rgb.x), quantise(rgb.y), quantise(rgb.z), alpha);
 }
 
 // The shaded linear colour (not clamped) and alpha `base.a` of sample (i, j) of
@@ -752,10 +741,12 @@ fn resolve(sum: vec3<u32>, alpha_sum: u32, transparent: bool) -> u32 {
     return r | (g << 8u) | (b << 16u) | (alpha << 24u);
 }
 
-// The box downsample and sRGB encode of one output pixel of a depth-peeled frame (from the
-// levels `peel_finish` wrote per sample), one invocation per pixel over a 2D dispatch of
-// PIXEL_TILE-square workgroups (no index division).
-// mirrors: shade::resolve_pixel, shade::resolve_pixel_alpha
+// The box downsample and sRGB encode of one output pixel of a depth-peeled frame once its
+// layers are composited: each of its samples' levels (peeled_levels, which counts the
+// samples left open), summed and resolved, one invocation per pixel over a 2D dispatch of
+// PIXEL_TILE-square workgroups (no index division). The sums are integers, so the order of
+// the samples does not matter.
+// mirrors: shade::Composite::levels, shade::resolve_pixel, shade::resolve_pixel_alpha
 @compute @workgroup_size(PIXEL_TILE, PIXEL_TILE)
 fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     let px = gid.x;
@@ -770,9 +761,9 @@ fn downsample(@builtin(global_invocation_id) gid: vec3<u32>) {
     for (var sy = 0u; sy < ssaa; sy++) {
         let row = first + sy * frame.sample_width;
         for (var sx = 0u; sx < ssaa; sx++) {
-            let s = samples[row + sx];
-            sum += vec3<u32>(s.x & 0xffffu, s.x >> 16u, s.y & 0xffffu);
-            alpha_sum += s.y >> 16u;
+            let levels = peeled_levels(row + sx);
+            sum += levels.xyz;
+            alpha_sum += levels.w;
         }
     }
     pixels[py * frame.width + px] = resolve(sum, alpha_sum, RESOLVE_TRANSPARENT);

@@ -249,15 +249,17 @@ impl GpuContext {
     /// # Errors
     /// As [`GpuContext::wait`].
     pub fn wait_for(&self, index: wgpu::SubmissionIndex, during: &str) -> Result<(), GpuError> {
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(index),
-                timeout: None,
-            })
-            .map_err(|e| GpuError::DeviceLost {
-                message: e.to_string(),
-            })?;
-        self.check(during)
+        let polled = self.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: None,
+        });
+        // A submission wgpu refused (a validation error) has no index to wait for: the
+        // error it reported says why, the failed poll only that it never ran.
+        self.check(during)?;
+        polled.map_err(|e| GpuError::DeviceLost {
+            message: e.to_string(),
+        })?;
+        Ok(())
     }
 
     /// Checks a storage buffer of `bytes` against the device limits before creating it.

@@ -81,9 +81,9 @@
 //! lists to the bins in which the shade before left a sample open and gives the layer's
 //! clear (`clear_bins`), raster and shade workgroups over those bins only, none once every
 //! sample is closed, where the CPU stops its layers),
-//! and `peel_finish` turns each sample's compositing into its
-//! levels (and counts the samples left open) before the downsample resolves them per
-//! pixel. Frames without such materials record exactly the passes above.
+//! and the downsample turns each sample's compositing into its levels (counting the samples
+//! left open) and resolves them per pixel. Frames without such materials record exactly
+//! the passes above.
 //!
 //! Buffers grow to the largest frame seen and are reused (never shrunk); bind groups are
 //! rebuilt only when a buffer grows. What a frame uploads:
@@ -310,7 +310,6 @@ const SHADE_BINDINGS: &[(u32, Slot)] = &[
     (5, Slot::Read),
     (6, Slot::Read),
     (7, Slot::Read),
-    (8, Slot::ReadWrite),
     (9, Slot::ReadWrite),
     (11, Slot::ReadWrite),
     (12, Slot::ReadWrite),
@@ -324,20 +323,15 @@ const SHADE_BACKGROUND_BINDINGS: &[(u32, Slot)] = &[
     (9, Slot::ReadWrite),
     (15, Slot::ReadWrite),
 ];
-const PEEL_FINISH_BINDINGS: &[(u32, Slot)] = &[
-    (0, Slot::Uniform),
-    (8, Slot::ReadWrite),
-    (11, Slot::ReadWrite),
-    (12, Slot::ReadWrite),
-    (13, Slot::ReadWrite),
-];
 /// Bytes of the unresolved-sample counter (WGSL `unresolved`, one u32).
 const UNRESOLVED_BYTES: u64 = 4;
 const DOWNSAMPLE_BINDINGS: &[(u32, Slot)] = &[
     (0, Slot::Uniform),
     (7, Slot::Read),
-    (8, Slot::ReadWrite),
     (9, Slot::ReadWrite),
+    (11, Slot::ReadWrite),
+    (12, Slot::ReadWrite),
+    (13, Slot::ReadWrite),
 ];
 
 /// Bytes of the indirect dispatch arguments `bin_scan` and `bin_setup_args` write (WGSL
@@ -592,7 +586,6 @@ struct FrameBuffers {
     visibility: GrowBuffer,
     attributes: GrowBuffer,
     texels: GrowBuffer,
-    samples: GrowBuffer,
     pixels: GrowBuffer,
     /// Where frames are copied to be read on the host: two, so that a sequence
     /// ([`GpuSequence`]) reads frame k from one while frame k + 1 is copied into the other.
@@ -662,7 +655,6 @@ impl FrameBuffers {
             visibility: GrowBuffer::new(device, "gpu raster visibility", U::STORAGE | U::COPY_SRC),
             attributes: GrowBuffer::new(device, "gpu raster attributes", storage_in),
             texels: GrowBuffer::new(device, "gpu raster texels", storage_in),
-            samples: GrowBuffer::new(device, "gpu raster samples", U::STORAGE),
             pixels: GrowBuffer::new(device, "gpu raster pixels", U::STORAGE | U::COPY_SRC),
             readbacks: [ReadbackSlot::new(device), ReadbackSlot::new(device)],
             lower: GrowBuffer::new(device, "gpu raster peel bounds", U::STORAGE | U::COPY_DST),
@@ -711,7 +703,6 @@ impl FrameBuffers {
             5 => &self.visibility.buffer,
             6 => &self.attributes.buffer,
             7 => &self.texels.buffer,
-            8 => &self.samples.buffer,
             9 => &self.pixels.buffer,
             10 => &self.work,
             11 => &self.lower.buffer,
@@ -721,7 +712,9 @@ impl FrameBuffers {
             15 => &self.bin_state.buffer,
             16 => &self.entries.buffer,
             17 => &self.bin_dispatch,
-            _ => &self.peel_gate,
+            18 => &self.peel_gate,
+            // The binding tables above name no other number.
+            _ => unreachable!("no buffer at binding {binding}"),
         }
     }
 }
@@ -933,7 +926,6 @@ pub struct GpuRenderer {
     /// bits (see `shade_features`).
     shade_module: wgpu::ShaderModule,
     shade: Vec<(u32, Pass)>,
-    peel_finish: Pass,
     /// The background pixels of the bins without entries (binned one-layer frames), over an
     /// opaque background (`RESOLVE_TRANSPARENT` false) and over a transparent one.
     shade_background: Pass,
@@ -1109,7 +1101,6 @@ impl GpuRenderer {
             ),
             bin_raster_key_plain,
             shade: Vec::new(),
-            peel_finish: Pass::new(device, &shade, "peel_finish", PEEL_FINISH_BINDINGS),
             shade_background: Pass::with_constants(
                 device,
                 &shade,
@@ -1238,7 +1229,6 @@ impl GpuRenderer {
             &mut self.bin_raster_id,
             &mut self.bin_raster_depth_plain,
             &mut self.bin_raster_id_plain,
-            &mut self.peel_finish,
             &mut self.shade_background,
             &mut self.shade_background_transparent,
             &mut self.downsample,
@@ -1514,9 +1504,6 @@ impl GpuRenderer {
         grown |= texel_grown;
         grown |= b.pixels.ensure(ctx, pixel_bytes)?;
         if peel {
-            // Per-sample levels only for the peeled frames' downsample (one-layer frames
-            // resolve each pixel as they shade it).
-            grown |= b.samples.ensure(ctx, sample_count * 8)?;
             grown |= b.lower.ensure(ctx, sample_count * 8)?;
             grown |= b.accum.ensure(ctx, sample_count * 16)?;
         }
@@ -1830,8 +1817,7 @@ impl GpuRenderer {
                 self.raster(ctx, &mut pass, tris, raster_tiles, binned, binned)?;
                 self.shade_dispatch(ctx, &mut pass, shade_plain, shade_clip, &frame, binned)?;
             }
-            self.peel_finish
-                .dispatch(ctx, &mut pass, "peel finish", sample_count32, 1)?;
+            // The samples' levels, resolved per pixel (and the open ones counted).
             self.downsample_dispatch(ctx, &mut pass, &frame)?;
         }
         let b = &self.buffers;

@@ -44,11 +44,12 @@
 //! | `piece_weights` | `rules::piece_barycentrics` |
 //! | `whole_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
 //! | `stored_sample_weights` | `shade::original_order_weights`, `shade::perspective_barycentrics` |
-//! | `downsample`, `resolve`, `shade_background` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `resolve`, `shade_background` | `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
+//! | `downsample` | `shade::Composite::levels`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
 //! | `shade_pixels` | `cpu::shade_triangle_sample`, `shade::light_intensity`, `shade::quantize`, `shade::resolve_pixel`, `shade::resolve_pixel_alpha` |
 //! | `above_lower` | `rules::raster_layer` |
 //! | `composite_layer` | `shade::surface`, `shade::Composite::add` |
-//! | `peel_finish` | `shade::Composite::levels` |
+//! | `peeled_levels` | `shade::Composite::levels` |
 //! | `shade_sample` | `cpu::shade_triangle_sample` |
 //! | `environment` | `shade::environment` |
 //! | `one_minus_pow5` | `shade::one_minus_pow5` |
@@ -243,7 +244,7 @@ wgsl_struct! {
         /// 1 when the shade pass visits every bin (workgroup row y is bin y): tiled
         /// frames; 0 when it visits only the bins with list entries that `bin_scan`
         /// listed (the others hold background samples only, whose pixels
-        /// `shade_background` writes, or in a depth-peeled frame `peel_finish` and the
+        /// `shade_background` writes, or in a depth-peeled frame the
         /// downsample).
         shade_all_bins: u32,
         /// 1 when a depth-peeled frame is binned: each bin records the last layer after
