@@ -292,7 +292,6 @@ fn scan_bins(lane: u32, layer: u32) -> BinScan {
     let per = (n + WORKGROUP - 1u) / WORKGROUP;
     let first = min(lane * per, n);
     let last = min(first + per, n);
-    let counts = bin_array(0u);
     let flags = bin_array(5u);
     let full = layer == 0u;
     var e = 0u;
