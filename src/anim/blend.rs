@@ -211,7 +211,10 @@ pub(crate) fn blend_layers<'l, I>(
     I: Iterator<Item = Layer<'l>> + Clone,
 {
     if let Some(pair) = two_plain_layers(layers.clone()) {
-        blend_two(pair, mode, rest, output);
+        lanes::wide(
+            #[inline(always)]
+            || blend_two(pair, mode, rest, output),
+        );
         return;
     }
     for node in 0..output.locals.len() {
@@ -319,6 +322,10 @@ fn two_plain_layers<'l>(layers: impl Iterator<Item = Layer<'l>>) -> Option<[Laye
 /// operations in the same order as the general loop (weights summed from 0, normalised,
 /// scale and morph weights accumulated from 0 in layer order, `sclerp(a, b, w₁)` or
 /// [`dlb_pair`]), without re-walking the layer list, masks and scratch buffer at every node.
+/// Inlined into [`lanes::wide`].
+#[inline(always)]
+// The four-node kernels are passed as `inline(always)` closures on purpose (see below).
+#[allow(clippy::redundant_closure)]
 fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output: &mut LocalPose) {
     let total = 0.0f32 + la.weight + lb.weight;
     if !total.is_finite() {
@@ -334,13 +341,29 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
     let mut first = 0;
     // Four nodes at a time where a lane kernel gives the one-node path's bits: DLB at any
     // weights, ScLERP where `sclerp` takes its closed form (`t = w_b = 0.5`).
-    // (Each kernel is its own instance of `four_nodes`, so it is inlined into its loop.)
+    // (Each kernel is its own instance of `four_nodes`, so it is inlined into its loop; the
+    // kernels are `inline(always)` closures, not function items, whose `Fn::call` shim would
+    // not be inlined and would run outside `lanes::wide`'s build.)
     let lanes_done = match mode {
         _ if !lanes::FOUR_WIDE => None,
-        BlendMode::Dlb => Some(four_nodes(dlb_four, output, pa, pb, wa, wb)),
-        BlendMode::Sclerp if wb == 0.5 => {
-            Some(four_nodes(sclerp_half_four, output, pa, pb, wa, wb))
-        }
+        BlendMode::Dlb => Some(four_nodes(
+            #[inline(always)]
+            |o, a, b, wa, wb| dlb_four(o, a, b, wa, wb),
+            output,
+            pa,
+            pb,
+            wa,
+            wb,
+        )),
+        BlendMode::Sclerp if wb == 0.5 => Some(four_nodes(
+            #[inline(always)]
+            |o, a, b, wa, wb| sclerp_half_four(o, a, b, wa, wb),
+            output,
+            pa,
+            pb,
+            wa,
+            wb,
+        )),
         BlendMode::Sclerp => None,
     };
     if let Some(done) = lanes_done {
@@ -390,7 +413,7 @@ fn blend_two([la, lb]: [Layer<'_>; 2], mode: BlendMode, rest: &LocalPose, output
 
 /// Runs a four-node lane kernel over the whole groups of four of `output`'s nodes; returns
 /// the number of nodes it wrote (the rest are left to the one-node loop).
-#[inline]
+#[inline(always)]
 fn four_nodes<K>(
     kernel: K,
     output: &mut LocalPose,
@@ -427,7 +450,7 @@ where
 /// a product with ±1 is exact), so this runs only where glam runs that code
 /// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
 /// `dlb_four_is_the_one_node_path_bit_for_bit` compares the bits.
-#[inline]
+#[inline(always)]
 fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let (a, b) = (lanes::TrsLanes::load(a), lanes::TrsLanes::load(b));
     let zero = Vec4::ZERO;
@@ -471,7 +494,7 @@ fn dlb_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
 
 /// The scale of [`blend_two`]'s two-layer blends per lane: `Vec3::ZERO + a · wₐ + b · w_b`,
 /// per axis, in that order.
-#[inline]
+#[inline(always)]
 fn blend_scales_four(a: &[Vec4; 3], b: &[Vec4; 3], wa: f32, wb: f32) -> [Vec4; 3] {
     let (wa, wb) = (Vec4::splat(wa), Vec4::splat(wb));
     core::array::from_fn(|i| (Vec4::ZERO + a[i] * wa) + b[i] * wb)
@@ -479,7 +502,7 @@ fn blend_scales_four(a: &[Vec4; 3], b: &[Vec4; 3], wa: f32, wb: f32) -> [Vec4; 3
 
 /// [`rigid`] per lane (`DualQuat::from_rotation_translation`): the real part glam's
 /// `Quat::normalize` of the rotation, the dual part `½ (0, t) ⊗ real`.
-#[inline]
+#[inline(always)]
 fn rigid_four(nodes: &lanes::TrsLanes) -> (lanes::Lanes, lanes::Lanes) {
     let r = lanes::normalize(&nodes.rotation);
     (r, lanes::half_translation_product(&r, nodes.translation))
@@ -487,7 +510,7 @@ fn rigid_four(nodes: &lanes::TrsLanes) -> (lanes::Lanes, lanes::Lanes) {
 
 /// `DualQuat::normalize` per lane: both parts times `1 / |r|`, then `d − r (r · d)`; the
 /// identity where `|r|` is 0 or not finite.
-#[inline]
+#[inline(always)]
 fn unit_dual_four(r: &lanes::Lanes, d: &lanes::Lanes) -> (lanes::Lanes, lanes::Lanes) {
     let n = lanes::dot(r, r).sqrt();
     let degenerate = n.cmpeq(Vec4::ZERO) | !n.is_finite_mask();
@@ -518,7 +541,7 @@ fn unit_dual_four(r: &lanes::Lanes, d: &lanes::Lanes) -> (lanes::Lanes, lanes::L
 /// operation order ([`lanes`]), so this runs only where glam runs that code
 /// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
 /// `sclerp_half_four_is_the_one_node_path_bit_for_bit` compares the bits.
-#[inline]
+#[inline(always)]
 fn sclerp_half_four(out: &mut [Trs], a: &[Trs], b: &[Trs], wa: f32, wb: f32) {
     let (a, b) = (lanes::TrsLanes::load(a), lanes::TrsLanes::load(b));
     let zero = Vec4::ZERO;

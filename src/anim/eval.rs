@@ -527,4 +527,135 @@ mod tests {
         let frame = ev.evaluate(&rig, &PoseRequest::new(&[], 0.7)).unwrap();
         assert_eq!(frame.locals, rig.rest_pose());
     }
+
+    /// A [`chain`] of 11 joints (two groups of four and a tail) with random LINEAR keys:
+    /// rotations (some pairs antipodal, so the slerp takes its short way), translations on
+    /// every joint, a scale on one (a non-rigid palette entry: the polar split) and a STEP
+    /// rotation on another (the one-channel path between four-lane groups).
+    fn random_rig(seed: u64) -> Rig {
+        use crate::anim::test_rigs::channel;
+        use crate::scene::{Interpolation, Property};
+        let mut rng = crate::test_rng::Xorshift::new(seed);
+        let mut rig = chain(11);
+        let times = [0.0, 0.4, 0.7, 1.0];
+        for c in 0..2 {
+            let mut channels = Vec::new();
+            for j in 1..=11 {
+                let mut rotations = Vec::new();
+                for k in 0..times.len() {
+                    let q = Quat::from_xyzw(rng.signed(), rng.signed(), rng.signed(), rng.signed())
+                        .normalize();
+                    let q = if k % 2 == 1 && j % 3 == 0 { -q } else { q };
+                    rotations.extend(q.to_array());
+                }
+                let interpolation = if j == 6 {
+                    Interpolation::Step
+                } else {
+                    Interpolation::Linear
+                };
+                channels.push(channel(
+                    j,
+                    Property::Rotation,
+                    interpolation,
+                    &times,
+                    &rotations,
+                ));
+                let translations: Vec<f32> = (0..times.len() * 3).map(|_| rng.signed()).collect();
+                channels.push(channel(
+                    j,
+                    Property::Translation,
+                    Interpolation::Linear,
+                    &times,
+                    &translations,
+                ));
+            }
+            let scales: Vec<f32> = (0..times.len() * 3).map(|_| 0.5 + rng.unit()).collect();
+            channels.push(channel(
+                4,
+                Property::Scale,
+                Interpolation::Linear,
+                &times,
+                &scales,
+            ));
+            rig.clips[c] = crate::anim::test_rigs::clip(channels);
+        }
+        rig
+    }
+
+    /// Every bit of a frame: locals, world matrices and palette entries.
+    fn frame_bits(frame: &FramePose) -> Vec<u32> {
+        let mut bits = Vec::new();
+        for l in &frame.locals {
+            bits.extend(l.translation.to_array().map(f32::to_bits));
+            bits.extend(l.rotation.to_array().map(f32::to_bits));
+            bits.extend(l.scale.to_array().map(f32::to_bits));
+        }
+        for w in &frame.world {
+            bits.extend(w.to_cols_array().map(f32::to_bits));
+        }
+        for e in frame.palettes.iter().flatten() {
+            bits.extend(e.matrix.to_cols_array().map(f32::to_bits));
+            bits.extend(e.rigid.real.to_array().map(f32::to_bits));
+            bits.extend(e.rigid.dual.to_array().map(f32::to_bits));
+            bits.extend(e.scale_shear.to_cols_array().map(f32::to_bits));
+        }
+        bits
+    }
+
+    #[test]
+    fn passes_give_the_same_bits_on_every_isa() {
+        // The AVX2 build of the passes (`lanes::wide`) against the baseline build, frame for
+        // frame: DLB, ScLERP at equal weights (its four-lane closed form) and at 0.3/0.7,
+        // forward playback with cursors and seeks, over three random rigs.
+        use crate::anim::lanes::{with_isa, PassIsa};
+        if PassIsa::current() == PassIsa::Baseline {
+            eprintln!("AVX2 is not in use here: the baseline build is compared with itself");
+        }
+        for seed in [
+            0x2545_f491_4f6c_dd1d_u64,
+            0x9e37_79b9_7f4a_7c15,
+            0xd1b5_4a32_d192_ed03,
+        ] {
+            let rig = random_rig(seed);
+            let mut baseline = Evaluator::new(&rig);
+            let mut wide = Evaluator::new(&rig);
+            for (blend, wb) in [
+                (BlendMode::Dlb, 0.5),
+                (BlendMode::Sclerp, 0.5),
+                (BlendMode::Sclerp, 0.7),
+            ] {
+                let clips = [
+                    ClipWeight {
+                        clip: 0,
+                        weight: 1.0 - wb,
+                    },
+                    ClipWeight {
+                        clip: 1,
+                        weight: wb,
+                    },
+                ];
+                for step in 0..40 {
+                    // Forward, then a jump back (a seek) half-way.
+                    let time = if step < 20 {
+                        step as f32 * 0.05
+                    } else {
+                        (step - 20) as f32 * 0.045
+                    };
+                    let req = PoseRequest {
+                        blend,
+                        ..PoseRequest::new(&clips, time)
+                    };
+                    let a = frame_bits(
+                        with_isa(PassIsa::Baseline, || baseline.evaluate(&rig, &req)).unwrap(),
+                    );
+                    let b =
+                        frame_bits(with_isa(PassIsa::Avx2, || wide.evaluate(&rig, &req)).unwrap());
+                    assert!(
+                        a == b,
+                        "seed {seed:#x}, {blend:?} at w_b {wb}, time {time}: bits differ"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -29,11 +29,103 @@ pub(crate) const FOUR_WIDE: bool = cfg!(all(
     not(target_feature = "fma")
 ));
 
+/// The instruction set the animation passes ([`wide`]) are compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum PassIsa {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// x86-64-v3 (AVX2, entered through `pulp`'s safe run-time dispatch): the same SSE
+    /// operations, VEX-encoded with three operands (fewer register copies and spills).
+    Avx2,
+}
+
+impl PassIsa {
+    /// What [`wide`] runs: `RIGBLEND_ANIM_SIMD=baseline` forces the baseline, else AVX2
+    /// where the CPU has it. Read once per process; an unknown value is reported once on
+    /// stderr and ignored.
+    pub(crate) fn current() -> Self {
+        static ISA: std::sync::OnceLock<PassIsa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(|| {
+            let best = if avx2_available() {
+                Self::Avx2
+            } else {
+                Self::Baseline
+            };
+            match std::env::var("RIGBLEND_ANIM_SIMD").as_deref() {
+                Err(_) | Ok("avx2") => best,
+                Ok("baseline") => Self::Baseline,
+                Ok(other) => {
+                    eprintln!(
+                        "warning: RIGBLEND_ANIM_SIMD={other:?} is not baseline or avx2; using {best:?}"
+                    );
+                    best
+                }
+            }
+        })
+    }
+}
+
+/// Whether this CPU runs x86-64-v3 code (AVX2 and the rest of `pulp`'s `V3` set): the
+/// AVX2 build of the animation passes and the 8-lane skinning kernels. Cached by `pulp`.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn avx2_available() -> bool {
+    pulp::x86::V3::is_available()
+}
+
+/// Not x86-64: no AVX2 build.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) fn avx2_available() -> bool {
+    false
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Test hook: the ISA [`wide`] uses on this thread instead of [`PassIsa::current`].
+    static FORCED: std::cell::Cell<Option<PassIsa>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with `isa` forced for [`wide`] on this thread (tests compare the two builds).
+#[cfg(test)]
+pub(crate) fn with_isa<R>(isa: PassIsa, f: impl FnOnce() -> R) -> R {
+    let before = FORCED.with(|c| c.replace(Some(isa)));
+    let out = f();
+    FORCED.with(|c| c.set(before));
+    out
+}
+
+/// Runs one animation pass (sampling, blending, world pose, palette) compiled for AVX2
+/// where [`PassIsa::current`] says so, else for the baseline. Bits do not depend on the
+/// choice: the pass's code is the same SSE2 operations either way (glam picks its SSE2
+/// code, and whether it uses fused multiply-adds, when the crate is compiled, not per
+/// function, and Rust never contracts `a * b + c` by itself), so only their encoding
+/// differs. (Measured: about 15% fewer instructions a Fox frame, see docs/performance.md;
+/// the unit test `passes_give_the_same_bits_on_every_isa` compares whole frames.)
+///
+/// `f` must be an `#[inline(always)]` closure over `#[inline(always)]` code: only what is
+/// inlined into it is compiled with the wider features.
+#[inline(always)]
+pub(crate) fn wide<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(test)]
+    let isa = FORCED
+        .with(std::cell::Cell::get)
+        .unwrap_or_else(PassIsa::current);
+    #[cfg(not(test))]
+    let isa = PassIsa::current();
+    #[cfg(target_arch = "x86_64")]
+    if isa == PassIsa::Avx2 {
+        if let Some(v3) = pulp::x86::V3::try_new() {
+            return v3.vectorize(f);
+        }
+    }
+    let _ = isa;
+    f()
+}
+
 /// Four quaternions (or other 4-vectors) as lanes: `[x, y, z, w]`, lane `i` from item `i`.
 pub(crate) type Lanes = [Vec4; 4];
 
 /// The transpose of four columns: four items in, their components as lanes out (and back).
-#[inline]
+#[inline(always)]
 pub(crate) fn transpose(items: [Vec4; 4]) -> Lanes {
     let m = Mat4::from_cols(items[0], items[1], items[2], items[3]).transpose();
     [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
@@ -50,7 +142,7 @@ pub(crate) struct TrsLanes {
 
 impl TrsLanes {
     /// The first four nodes of `nodes`, one per lane.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn load(nodes: &[Trs]) -> Self {
         let rotation = transpose(core::array::from_fn(|i| nodes[i].rotation.into()));
         let [tx, ty, tz, _] = transpose(core::array::from_fn(|i| nodes[i].translation.extend(0.0)));
@@ -64,7 +156,7 @@ impl TrsLanes {
 
     /// Writes lane `i` to `nodes[i]`, for the first four nodes (no component is changed on
     /// the way: transposes move bits).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn store(&self, nodes: &mut [Trs]) {
         let rotation = transpose(self.rotation);
         let [tx, ty, tz] = self.translation;
@@ -82,13 +174,13 @@ impl TrsLanes {
 }
 
 /// glam's SSE2 4-vector dot product per lane: `(x·x' + z·z') + (y·y' + w·w')`.
-#[inline]
+#[inline(always)]
 pub(crate) fn dot(a: &Lanes, b: &Lanes) -> Vec4 {
     (a[0] * b[0] + a[2] * b[2]) + (a[1] * b[1] + a[3] * b[3])
 }
 
 /// glam's `Quat::normalize` per lane: `q / sqrt(q · q)`, with [`dot`]'s grouping.
-#[inline]
+#[inline(always)]
 pub(crate) fn normalize(q: &Lanes) -> Lanes {
     let length = dot(q, q).sqrt();
     [q[0] / length, q[1] / length, q[2] / length, q[3] / length]
@@ -97,7 +189,7 @@ pub(crate) fn normalize(q: &Lanes) -> Lanes {
 /// The dual part of `DualQuat::from_rotation_translation` per lane: `½ (0, t) ⊗ r` for a
 /// unit rotation `r` and translation `t = [x, y, z]`: [`quat_product`] (the zero `w` of
 /// `(0, t)` still multiplies, as in glam) and then the halving.
-#[inline]
+#[inline(always)]
 pub(crate) fn half_translation_product(r: &Lanes, t: [Vec4; 3]) -> Lanes {
     let [tx, ty, tz] = t;
     times(
@@ -109,7 +201,7 @@ pub(crate) fn half_translation_product(r: &Lanes, t: [Vec4; 3]) -> Lanes {
 /// glam's SSE2 quaternion product `l ⊗ r` per lane (`Quat::mul_quat` without fused
 /// multiply-adds: its four partial products, its ±1 sign constants written as negations,
 /// which are exact, and its grouping of the sums).
-#[inline]
+#[inline(always)]
 pub(crate) fn quat_product(l: &Lanes, r: &Lanes) -> Lanes {
     let [lx, ly, lz, lw] = *l;
     let [rx, ry, rz, rw] = *r;
@@ -122,14 +214,14 @@ pub(crate) fn quat_product(l: &Lanes, r: &Lanes) -> Lanes {
 }
 
 /// glam's `Quat::conjugate` per lane: `x, y, z` negated (a sign flip, exact).
-#[inline]
+#[inline(always)]
 pub(crate) fn conjugate(q: &Lanes) -> Lanes {
     [-q[0], -q[1], -q[2], q[3]]
 }
 
 /// Every component of `q` times `s`, lane by lane (with `s` = ±1 per lane this is glam's
 /// `-q`, which is `q * -1.0`, where a lane's `s` is −1).
-#[inline]
+#[inline(always)]
 pub(crate) fn times(q: &Lanes, s: Vec4) -> Lanes {
     [q[0] * s, q[1] * s, q[2] * s, q[3] * s]
 }
@@ -137,7 +229,7 @@ pub(crate) fn times(q: &Lanes, s: Vec4) -> Lanes {
 /// `needs_sign_flip` (`crate::math::canonical`) per lane, as a mask: the first of
 /// `w, x, y, z` that is not zero (`-0` counts as zero) is negative. A NaN met before any
 /// nonzero component is "not zero and not negative", so no flip, as there.
-#[inline]
+#[inline(always)]
 pub(crate) fn sign_flip_mask(q: &Lanes) -> BVec4A {
     let zero = Vec4::ZERO;
     let [x, y, z, w] = *q;

@@ -47,7 +47,7 @@ mod blend;
 mod error;
 mod eval;
 mod ik;
-mod lanes;
+pub(crate) mod lanes;
 mod pose;
 mod root_motion;
 mod sample;

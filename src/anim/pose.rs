@@ -74,7 +74,7 @@ impl PaletteEntry {
 
     /// `*self = PaletteEntry::from_matrix(m)`, writing a rigid joint's fields in place
     /// (no copy of a whole entry through a temporary).
-    #[inline]
+    #[inline(always)]
     fn set_from_matrix(&mut self, m: Mat4) {
         let m3 = Mat3A::from_mat4(m);
         if is_rigid_a(m3) {
@@ -145,7 +145,7 @@ fn is_rigid(m: Mat3) -> bool {
 /// then the determinant below is NaN too, which fails both. The determinant `(x × y) · z`
 /// is the scalar one's products and differences in the same order (written out with
 /// swizzles so no fused multiply-add can enter).
-#[inline]
+#[inline(always)]
 fn is_rigid_a(m: Mat3A) -> bool {
     let rows = m.transpose();
     let (r0, r1, r2) = (rows.x_axis, rows.y_axis, rows.z_axis);
@@ -163,7 +163,7 @@ fn is_rigid_a(m: Mat3A) -> bool {
 /// Four [`PaletteEntry::set_from_matrix`] at once, bit for bit: when all four are rigid
 /// ([`rigid_four`]) their fields are written from the four-lane result, else each entry
 /// takes the one-joint path.
-#[inline]
+#[inline(always)]
 fn set_four_from_matrices(out: &mut [PaletteEntry], m: &[Mat4; 4]) {
     if let Some(rigid) = rigid_four(m) {
         for ((entry, m), rigid) in out.iter_mut().zip(m).zip(rigid) {
@@ -191,7 +191,7 @@ fn set_four_from_matrices(out: &mut [PaletteEntry], m: &[Mat4; 4]) {
 /// product for the dual part `½ (0, t) ⊗ real`, whose sign constants are written as
 /// negations (a product with ±1 is exact). The unit test
 /// `four_wide_palette_is_the_one_joint_path_bit_for_bit` compares the bits.
-#[inline]
+#[inline(always)]
 fn rigid_four(m: &[Mat4; 4]) -> Option<[DualQuat; 4]> {
     let [a, b, c, d] = m;
     let [m00, m01, m02, _] = lanes::transpose([a.x_axis, b.x_axis, c.x_axis, d.x_axis]);
@@ -341,6 +341,16 @@ impl WorldJob<'_> {
     /// world matrix, final by then since parents precede children.
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
+        lanes::wide(
+            #[inline(always)]
+            || self.compute(),
+        );
+        Ok(())
+    }
+
+    /// [`WorldJob::run`] after validation (inlined into [`lanes::wide`]).
+    #[inline(always)]
+    fn compute(&mut self) {
         let mut first = 0;
         if FOUR_WIDE {
             for (out, locals) in self
@@ -365,7 +375,6 @@ impl WorldJob<'_> {
                 self.world[n] = self.world[p] * self.world[n];
             }
         }
-        Ok(())
     }
 }
 
@@ -374,7 +383,7 @@ impl WorldJob<'_> {
 /// the same order, every column scaled including its `0` row, translation column
 /// `(t, 1)`). The unit test `four_wide_world_is_the_one_node_path_bit_for_bit` compares
 /// the bits.
-#[inline]
+#[inline(always)]
 fn trs_matrices_four(out: &mut [Mat4], locals: &[Trs]) {
     let [x, y, z, w] = lanes::transpose(core::array::from_fn(|i| locals[i].rotation.into()));
     let [sx, sy, sz, _] = lanes::transpose(core::array::from_fn(|i| locals[i].scale.extend(0.0)));
@@ -453,6 +462,16 @@ impl PaletteJob<'_> {
     /// Validates, then computes every palette.
     pub fn run(&mut self) -> Result<(), AnimError> {
         self.validate()?;
+        lanes::wide(
+            #[inline(always)]
+            || self.compute(),
+        );
+        Ok(())
+    }
+
+    /// [`PaletteJob::run`] after validation (inlined into [`lanes::wide`]).
+    #[inline(always)]
+    fn compute(&mut self) {
         for (skin, palette) in self.rig.skins.iter().zip(self.palettes.iter_mut()) {
             let (joints, inverse_bind) = (&skin.joints[..palette.len()], &skin.inverse_bind);
             let mut done = 0;
@@ -480,7 +499,6 @@ impl PaletteJob<'_> {
                 entry.set_from_matrix(self.world[joint] * *ibm);
             }
         }
-        Ok(())
     }
 }
 

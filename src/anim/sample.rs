@@ -99,7 +99,7 @@ const CURSOR_STEPS: usize = 3;
 /// interval containing `t` is unique (strictly increasing times), so the result is exactly
 /// [`locate`]'s; only the cost differs: O(1) when `t` is in the same interval or a few
 /// ahead (forward playback), a binary search otherwise (a seek, a loop wrap).
-#[inline]
+#[inline(always)]
 fn locate_from(times: &[f32], t: f32, cursor: &mut u32) -> Span {
     let last = times.len() - 1;
     if t <= times[0] {
@@ -401,7 +401,7 @@ fn sample_rotation_fast(channel: &Channel, span: Span) -> Quat {
 /// runs only where glam runs that SSE2 code without fused multiply-adds
 /// ([`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)). The unit test
 /// `four_wide_rotations_are_the_one_channel_path_bit_for_bit` compares the bits.
-#[inline]
+#[inline(always)]
 fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
     let half_of = |h: usize| {
         lanes::transpose(core::array::from_fn(|i| {
@@ -467,7 +467,7 @@ fn slerp_four(keys: [&[f32; 8]; 4], u: f32) -> [Quat; 4] {
 /// group's keyframe count), written into `locals` in list order: LINEAR channels between
 /// keys four at a time ([`slerp_four`], where [`FOUR_WIDE`](crate::anim::lanes::FOUR_WIDE)),
 /// every other one by [`sample_rotation_fast`]. Bit for bit the one-channel loop.
-#[inline]
+#[inline(always)]
 fn sample_rotations(
     channels: &[Channel],
     rotations: &[usize],
@@ -490,7 +490,16 @@ fn sample_rotations(
     let mut nodes = [0usize; 4];
     let mut pending = [NONE; 4];
     let mut count = 0;
-    let flush = |locals: &mut [Trs], nodes: &[usize; 4], pending: &mut [&[f32; 8]; 4], count| {
+    // A function, not a closure, so that it can be `inline(always)`: it runs in the
+    // caller's `lanes::wide` build.
+    #[inline(always)]
+    fn flush(
+        locals: &mut [Trs],
+        nodes: &[usize; 4],
+        pending: &mut [&[f32; 8]; 4],
+        count: usize,
+        u: f32,
+    ) {
         match count {
             0 => {}
             1 => locals[nodes[0]].rotation = slerp_stored_pair(pending[0], u),
@@ -505,7 +514,7 @@ fn sample_rotations(
                 }
             }
         }
-    };
+    }
     for &i in rotations {
         let ch = &channels[i];
         match linear_key_pair::<8>(ch, keys, k) {
@@ -514,18 +523,18 @@ fn sample_rotations(
                 pending[count] = v;
                 count += 1;
                 if count == 4 {
-                    flush(locals, &nodes, &mut pending, count);
+                    flush(locals, &nodes, &mut pending, count, u);
                     count = 0;
                 }
             }
             None => {
-                flush(locals, &nodes, &mut pending, count);
+                flush(locals, &nodes, &mut pending, count, u);
                 count = 0;
                 locals[ch.node].rotation = sample_rotation_fast(ch, span_of(ch));
             }
         }
     }
-    flush(locals, &nodes, &mut pending, count);
+    flush(locals, &nodes, &mut pending, count, u);
 }
 
 /// The span of `ch` at `t` in a key group of `keys` keyframes located at `span`: the group's
@@ -564,7 +573,7 @@ enum VecPart {
 /// span matched once for the group (`a + (b − a) u`, the operations of
 /// [`sample_vec3_fast`], so the same bits); every other channel takes
 /// [`sample_vec3_fast`].
-#[inline]
+#[inline(always)]
 fn sample_vec3s(
     channels: &[Channel],
     list: &[usize],
@@ -1039,7 +1048,16 @@ impl SampleJob<'_> {
 
     /// Samples (after validation), locating each channel's keys from its cursor in
     /// `cursors` (one per channel) when given, else by a search.
-    fn sample(&mut self, mut cursors: Option<&mut [u32]>) -> Result<(), AnimError> {
+    fn sample(&mut self, cursors: Option<&mut [u32]>) -> Result<(), AnimError> {
+        lanes::wide(
+            #[inline(always)]
+            || self.sample_body(cursors),
+        )
+    }
+
+    /// [`SampleJob::sample`]'s work (inlined into [`lanes::wide`](crate::anim::lanes::wide)).
+    #[inline(always)]
+    fn sample_body(&mut self, mut cursors: Option<&mut [u32]>) -> Result<(), AnimError> {
         let clip = &self.rig.clips[self.bindings.clip];
         let t = map_time(clip.start, clip.end, self.time, self.play);
         let out = &mut *self.output;

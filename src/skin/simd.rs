@@ -131,14 +131,9 @@ impl KernelWidth {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
+/// The 8-lane kernels are compiled for x86-64-v3, the animation passes' AVX2 build.
 fn lanes8_available() -> bool {
-    pulp::x86::V3::is_available()
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn lanes8_available() -> bool {
-    false
+    crate::anim::lanes::avx2_available()
 }
 
 /// Skins the first `len − len % N` vertices of `start..start + out_positions.len()` with the
