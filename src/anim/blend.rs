@@ -690,12 +690,7 @@ mod tests {
         // A zero rotation normalises to NaN: the sum is degenerate, the result the identity.
         a.locals[5].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
         b.locals[5].rotation = a.locals[5].rotation;
-        let bits = |t: &Trs| {
-            let mut v = t.translation.to_array().map(f32::to_bits).to_vec();
-            v.extend(t.rotation.to_array().map(f32::to_bits));
-            v.extend(t.scale.to_array().map(f32::to_bits));
-            v
-        };
+        let bits = crate::anim::test_rigs::trs_bits;
         let mut out = LocalPose::rest(&rig);
         for (wa, wb) in [(0.5, 0.5), (0.3, 0.7), (0.9, 0.1), (1.0, 0.0)] {
             blend_two(
@@ -790,15 +785,7 @@ mod tests {
         )
     }
 
-    /// The bits of a node's parts, every NaN as one value (a NaN's payload is not part of
-    /// the match).
-    fn trs_bits(t: &Trs) -> Vec<u32> {
-        let bits = |f: f32| if f.is_nan() { u32::MAX } else { f.to_bits() };
-        let mut v: Vec<u32> = t.translation.to_array().map(bits).to_vec();
-        v.extend(t.rotation.to_array().map(bits));
-        v.extend(t.scale.to_array().map(bits));
-        v
-    }
+    use crate::anim::test_rigs::trs_bits_nan_folded as trs_bits;
 
     #[test]
     fn sclerp_half_four_is_the_one_node_path_bit_for_bit() {

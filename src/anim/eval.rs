@@ -586,18 +586,13 @@ mod tests {
     fn frame_bits(frame: &FramePose) -> Vec<u32> {
         let mut bits = Vec::new();
         for l in &frame.locals {
-            bits.extend(l.translation.to_array().map(f32::to_bits));
-            bits.extend(l.rotation.to_array().map(f32::to_bits));
-            bits.extend(l.scale.to_array().map(f32::to_bits));
+            bits.extend(crate::anim::test_rigs::trs_bits(l));
         }
         for w in &frame.world {
             bits.extend(w.to_cols_array().map(f32::to_bits));
         }
         for e in frame.palettes.iter().flatten() {
-            bits.extend(e.matrix.to_cols_array().map(f32::to_bits));
-            bits.extend(e.rigid.real.to_array().map(f32::to_bits));
-            bits.extend(e.rigid.dual.to_array().map(f32::to_bits));
-            bits.extend(e.scale_shear.to_cols_array().map(f32::to_bits));
+            bits.extend(crate::anim::test_rigs::palette_entry_bits(e));
         }
         bits
     }

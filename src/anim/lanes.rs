@@ -259,12 +259,7 @@ mod tests {
         nodes[1].translation.y = -0.0;
         nodes[2].scale.z = f32::from_bits(0x7fc0_1234);
         nodes[3].rotation = Quat::from_xyzw(f32::INFINITY, -0.0, f32::NAN, 1.0);
-        let bits = |t: &Trs| {
-            let mut b: Vec<u32> = t.translation.to_array().map(f32::to_bits).to_vec();
-            b.extend(t.rotation.to_array().map(f32::to_bits));
-            b.extend(t.scale.to_array().map(f32::to_bits));
-            b
-        };
+        let bits = crate::anim::test_rigs::trs_bits;
         let before: Vec<Vec<u32>> = nodes.iter().map(bits).collect();
         let mut out = vec![Trs::IDENTITY; 5];
         TrsLanes::load(&nodes).store(&mut out);

@@ -714,13 +714,7 @@ mod tests {
             set_four_from_matrices(&mut got, &m);
             four_wide += usize::from(rigid_four(&m).is_some());
             for (g, e) in got.iter().zip(&expected) {
-                let bits = |p: &PaletteEntry| {
-                    let mut v: Vec<u32> = p.matrix.to_cols_array().map(f32::to_bits).to_vec();
-                    v.extend(p.rigid.real.to_array().map(f32::to_bits));
-                    v.extend(p.rigid.dual.to_array().map(f32::to_bits));
-                    v.extend(p.scale_shear.to_cols_array().map(f32::to_bits));
-                    v
-                };
+                let bits = crate::anim::test_rigs::palette_entry_bits;
                 assert_eq!(bits(g), bits(e), "group {group}: {m:?}");
             }
         }

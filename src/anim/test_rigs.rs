@@ -150,3 +150,30 @@ pub fn chain_with_morph(joints: usize) -> Rig {
     rig.nodes[1].mesh = Some(0);
     rig
 }
+
+/// Every bit of a node's parts: translation, rotation, scale.
+pub fn trs_bits(t: &Trs) -> Vec<u32> {
+    trs_bits_with(t, f32::to_bits)
+}
+
+/// The bits of a node's parts with every NaN as one value, for a match in which a NaN's
+/// payload does not count.
+pub fn trs_bits_nan_folded(t: &Trs) -> Vec<u32> {
+    trs_bits_with(t, |f| if f.is_nan() { u32::MAX } else { f.to_bits() })
+}
+
+fn trs_bits_with(t: &Trs, bits: impl Fn(f32) -> u32) -> Vec<u32> {
+    let mut v: Vec<u32> = t.translation.to_array().map(&bits).to_vec();
+    v.extend(t.rotation.to_array().map(&bits));
+    v.extend(t.scale.to_array().map(&bits));
+    v
+}
+
+/// Every bit of a palette entry: its matrix, dual quaternion and scale-shear matrix.
+pub fn palette_entry_bits(e: &crate::anim::PaletteEntry) -> Vec<u32> {
+    let mut v: Vec<u32> = e.matrix.to_cols_array().map(f32::to_bits).to_vec();
+    v.extend(e.rigid.real.to_array().map(f32::to_bits));
+    v.extend(e.rigid.dual.to_array().map(f32::to_bits));
+    v.extend(e.scale_shear.to_cols_array().map(f32::to_bits));
+    v
+}
