@@ -20,14 +20,15 @@
 //!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
 //!      slots, sign alignment to the pivot), with palette columns and quaternions added
 //!      four components at a time through glam's `Vec4` (one IEEE operation per component,
-//!      so the same numbers as the scalar `Vec3` sums); the blended result is moved into
-//!      lanes once.
+//!      so the same numbers as the scalar `Vec3` sums); each lane's real part, dual part
+//!      and rigid-path sums are kept as whole registers and moved into lanes by one 4×4
+//!      transpose per four lanes.
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
-//!      outputs. The lanes are plain `[f32; N]` arrays whose element-wise `+ − × ÷ √` are
-//!      IEEE-754 operations with one rounding each (Rust never contracts `a * b + c` into
-//!      a fused multiply-add), and every branch of the scalar kernel becomes a per-lane
-//!      select between both sides.
+//!      outputs. A lane value is `N / 4` registers of glam's `Vec4` (`F<R>`), whose packed
+//!      `+ − × ÷ √` are IEEE-754 operations per lane with one rounding each (Rust never
+//!      contracts `a * b + c` into a fused multiply-add), and every branch of the scalar
+//!      kernel becomes a per-lane bitwise select between both sides.
 //!
 //!   A per-vertex DQS kernel like the LBS one was measured too: fewer instructions (343
 //!   against 408 per vertex) but slower (latency-bound), so DQS stays on lanes.
@@ -65,7 +66,7 @@
 // turns into one vector instruction each.
 #![allow(clippy::needless_range_loop)]
 
-use glam::{Vec3, Vec3A, Vec4};
+use glam::{BVec4A, Vec3, Vec3A, Vec4};
 
 use super::cpu::{morph_vertex, Deform, JobInputs};
 use super::prepared::{prepare_vertex, total_and_pivot, PreparedInfluences};
@@ -173,7 +174,7 @@ pub(super) fn skin_range(
     };
     match width {
         KernelWidth::Scalar => 0,
-        KernelWidth::Lanes4 => job.dispatch::<4>(kind, out_positions, out_normals),
+        KernelWidth::Lanes4 => job.dispatch::<1>(kind, out_positions, out_normals),
         KernelWidth::Lanes8 => lanes8(&job, kind, out_positions, out_normals),
     }
 }
@@ -190,9 +191,9 @@ fn lanes8(
         // the AVX2 features `vectorize` enables.
         Some(v3) => v3.vectorize(
             #[inline(always)]
-            || job.dispatch::<8>(kind, out_positions, out_normals),
+            || job.dispatch::<2>(kind, out_positions, out_normals),
         ),
-        None => job.dispatch::<4>(kind, out_positions, out_normals),
+        None => job.dispatch::<1>(kind, out_positions, out_normals),
     }
 }
 
@@ -203,7 +204,7 @@ fn lanes8(
     out_positions: &mut [Vec3],
     out_normals: Option<&mut [Vec3]>,
 ) -> usize {
-    job.dispatch::<4>(kind, out_positions, out_normals)
+    job.dispatch::<1>(kind, out_positions, out_normals)
 }
 
 /// Whether every scale/shear part is exactly the identity, bit for bit (`+0.0` off the
@@ -226,48 +227,52 @@ enum Kind {
     DqsRigid,
 }
 
-/// `N` f32 lanes.
+/// `4·R` f32 lanes, held as `R` four-lane registers (glam's `Vec4`: SSE on x86-64, NEON on
+/// aarch64), so that every lane operation below is one packed instruction per register.
+/// (Plain `[f32; N]` arrays were split into scalars once the kernel was inlined, and LLVM
+/// re-packed them across a lane's components instead: 140 scalar instructions a vertex.)
+/// Each packed `+ − × ÷ √` is the IEEE-754 operation per lane, as the scalar kernel's.
 #[derive(Clone, Copy)]
-struct F<const N: usize>([f32; N]);
+struct F<const R: usize>([Vec4; R]);
 
-/// `N` lane conditions, each all ones (true) or all zeros (false), so that a select is
-/// three bitwise operations per lane instead of a branch or a byte-to-mask widening.
+/// `4·R` lane conditions, each all ones (true) or all zeros (false), so that a select is
+/// bitwise.
 #[derive(Clone, Copy)]
-struct M<const N: usize>([u32; N]);
+struct M<const R: usize>([BVec4A; R]);
 
-impl<const N: usize> F<N> {
-    const ZERO: Self = Self([0.0; N]);
+impl<const R: usize> F<R> {
+    const ZERO: Self = Self([Vec4::ZERO; R]);
 
     #[inline(always)]
     fn splat(v: f32) -> Self {
-        Self([v; N])
+        Self([Vec4::splat(v); R])
     }
 
     #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(f32, f32) -> f32) -> Self {
-        let mut r = [0.0; N];
-        for i in 0..N {
-            r[i] = f(self.0[i], o.0[i]);
-        }
-        Self(r)
+    fn zip(self, o: Self, f: impl Fn(Vec4, Vec4) -> Vec4) -> Self {
+        Self(core::array::from_fn(|r| f(self.0[r], o.0[r])))
     }
 
     #[inline(always)]
-    fn test(self, o: Self, f: impl Fn(f32, f32) -> bool) -> M<N> {
-        let mut r = [0u32; N];
-        for i in 0..N {
-            r[i] = u32::from(f(self.0[i], o.0[i])).wrapping_neg();
-        }
-        M(r)
+    fn test(self, o: Self, f: impl Fn(Vec4, Vec4) -> BVec4A) -> M<R> {
+        M(core::array::from_fn(|r| f(self.0[r], o.0[r])))
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, lane: usize, v: f32) {
+        // Through the register's array view: `Vec4`'s `IndexMut` is a `match` on the index,
+        // which a lane loop that is not unrolled runs as a jump table.
+        self.0[lane / 4].as_mut()[lane % 4] = v;
+    }
+
+    #[inline(always)]
+    fn lane(&self, lane: usize) -> f32 {
+        self.0[lane / 4].as_ref()[lane % 4]
     }
 
     #[inline(always)]
     fn sqrt(self) -> Self {
-        let mut r = self.0;
-        for v in &mut r {
-            *v = v.sqrt();
-        }
-        Self(r)
+        Self(self.0.map(Vec4::sqrt))
     }
 
     /// `1 / self`.
@@ -277,7 +282,7 @@ impl<const N: usize> F<N> {
     }
 }
 
-impl<const N: usize> std::ops::Add for F<N> {
+impl<const R: usize> std::ops::Add for F<R> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -285,7 +290,7 @@ impl<const N: usize> std::ops::Add for F<N> {
     }
 }
 
-impl<const N: usize> std::ops::Sub for F<N> {
+impl<const R: usize> std::ops::Sub for F<R> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -293,7 +298,7 @@ impl<const N: usize> std::ops::Sub for F<N> {
     }
 }
 
-impl<const N: usize> std::ops::Mul for F<N> {
+impl<const R: usize> std::ops::Mul for F<R> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
@@ -301,32 +306,26 @@ impl<const N: usize> std::ops::Mul for F<N> {
     }
 }
 
-impl<const N: usize> std::ops::Neg for F<N> {
+impl<const R: usize> std::ops::Neg for F<R> {
     type Output = Self;
+    /// A sign flip per lane (glam's `-v` is an exclusive or with `-0.0`, as `-x` is).
     #[inline(always)]
     fn neg(self) -> Self {
-        let mut r = self.0;
-        for v in &mut r {
-            *v = -*v;
-        }
-        Self(r)
+        Self(self.0.map(|v| -v))
     }
 }
 
-impl<const N: usize> M<N> {
+impl<const R: usize> M<R> {
     /// Per lane: `a` where the condition holds, else `b`.
     #[inline(always)]
-    fn select(self, a: F<N>, b: F<N>) -> F<N> {
-        let mut r = b.0;
-        for i in 0..N {
-            let m = self.0[i];
-            r[i] = f32::from_bits((a.0[i].to_bits() & m) | (b.0[i].to_bits() & !m));
-        }
-        F(r)
+    fn select(self, a: F<R>, b: F<R>) -> F<R> {
+        F(core::array::from_fn(|r| {
+            Vec4::select(self.0[r], a.0[r], b.0[r])
+        }))
     }
 
     #[inline(always)]
-    fn select3(self, a: V3<N>, b: V3<N>) -> V3<N> {
+    fn select3(self, a: V3<R>, b: V3<R>) -> V3<R> {
         V3 {
             x: self.select(a.x, b.x),
             y: self.select(a.y, b.y),
@@ -336,32 +335,24 @@ impl<const N: usize> M<N> {
 
     #[inline(always)]
     fn or(self, o: Self) -> Self {
-        let mut r = self.0;
-        for i in 0..N {
-            r[i] |= o.0[i];
-        }
-        Self(r)
+        Self(core::array::from_fn(|r| self.0[r] | o.0[r]))
     }
 
     #[inline(always)]
     fn not(self) -> Self {
-        let mut r = self.0;
-        for v in &mut r {
-            *v = !*v;
-        }
-        Self(r)
+        Self(self.0.map(|m| !m))
     }
 }
 
-/// `N` 3-vectors, one per lane.
+/// `4·R` 3-vectors, one per lane.
 #[derive(Clone, Copy)]
-struct V3<const N: usize> {
-    x: F<N>,
-    y: F<N>,
-    z: F<N>,
+struct V3<const R: usize> {
+    x: F<R>,
+    y: F<R>,
+    z: F<R>,
 }
 
-impl<const N: usize> V3<N> {
+impl<const R: usize> V3<R> {
     const ZERO: Self = Self {
         x: F::ZERO,
         y: F::ZERO,
@@ -370,14 +361,14 @@ impl<const N: usize> V3<N> {
 
     #[inline(always)]
     fn set(&mut self, lane: usize, v: Vec3) {
-        self.x.0[lane] = v.x;
-        self.y.0[lane] = v.y;
-        self.z.0[lane] = v.z;
+        self.x.set_lane(lane, v.x);
+        self.y.set_lane(lane, v.y);
+        self.z.set_lane(lane, v.z);
     }
 
     #[inline(always)]
     fn get(&self, lane: usize) -> Vec3 {
-        Vec3::new(self.x.0[lane], self.y.0[lane], self.z.0[lane])
+        Vec3::new(self.x.lane(lane), self.y.lane(lane), self.z.lane(lane))
     }
 
     #[inline(always)]
@@ -399,7 +390,7 @@ impl<const N: usize> V3<N> {
     }
 
     #[inline(always)]
-    fn scale(self, s: F<N>) -> Self {
+    fn scale(self, s: F<R>) -> Self {
         Self {
             x: self.x * s,
             y: self.y * s,
@@ -428,32 +419,19 @@ impl<const N: usize> V3<N> {
 
     /// glam's `Vec3::dot`: `(xx + yy) + zz`.
     #[inline(always)]
-    fn dot(self, o: Self) -> F<N> {
+    fn dot(self, o: Self) -> F<R> {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 }
 
-/// `N` 4-vectors (quaternions `x, y, z, w`), one per lane.
+/// `4·R` 4-vectors (quaternions `x, y, z, w`), one per lane.
 #[derive(Clone, Copy)]
-struct V4<const N: usize> {
-    v: V3<N>,
-    w: F<N>,
+struct V4<const R: usize> {
+    v: V3<R>,
+    w: F<R>,
 }
 
-impl<const N: usize> V4<N> {
-    const ZERO: Self = Self {
-        v: V3::ZERO,
-        w: F::ZERO,
-    };
-
-    #[inline(always)]
-    fn set(&mut self, lane: usize, q: [f32; 4]) {
-        self.v.x.0[lane] = q[0];
-        self.v.y.0[lane] = q[1];
-        self.v.z.0[lane] = q[2];
-        self.w.0[lane] = q[3];
-    }
-
+impl<const R: usize> V4<R> {
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
         Self {
@@ -463,7 +441,7 @@ impl<const N: usize> V4<N> {
     }
 
     #[inline(always)]
-    fn scale(self, s: F<N>) -> Self {
+    fn scale(self, s: F<R>) -> Self {
         Self {
             v: self.v.scale(s),
             w: self.w * s,
@@ -472,23 +450,38 @@ impl<const N: usize> V4<N> {
 
     /// `dot4` of `cpu.rs`: `((xx + yy) + zz) + ww`.
     #[inline(always)]
-    fn dot4(self, o: Self) -> F<N> {
+    fn dot4(self, o: Self) -> F<R> {
         self.v.x * o.v.x + self.v.y * o.v.y + self.v.z * o.v.z + self.w * o.w
+    }
+}
+
+/// `4·R` 4-vectors given as whole registers (row `[r][k]` holds lane `4r + k`) as lanes:
+/// one 4×4 transpose per four lanes, so every bit is moved as it is.
+#[inline(always)]
+fn rows_to_lanes<const R: usize>(rows: [[Vec4; 4]; R]) -> V4<R> {
+    let t = rows.map(crate::anim::lanes::transpose);
+    V4 {
+        v: V3 {
+            x: F(core::array::from_fn(|r| t[r][0])),
+            y: F(core::array::from_fn(|r| t[r][1])),
+            z: F(core::array::from_fn(|r| t[r][2])),
+        },
+        w: F(core::array::from_fn(|r| t[r][3])),
     }
 }
 
 /// The blended affine transform of `cpu.rs` (`AffineBlend`), per lane.
 #[derive(Clone, Copy)]
-struct Affine<const N: usize> {
-    c0: V3<N>,
-    c1: V3<N>,
-    c2: V3<N>,
+struct Affine<const R: usize> {
+    c0: V3<R>,
+    c1: V3<R>,
+    c2: V3<R>,
 }
 
-impl<const N: usize> Affine<N> {
+impl<const R: usize> Affine<R> {
     /// `c0 p.x + c1 p.y + c2 p.z`, summed left to right.
     #[inline(always)]
-    fn apply_linear(&self, p: V3<N>) -> V3<N> {
+    fn apply_linear(&self, p: V3<R>) -> V3<R> {
         self.c0
             .scale(p.x)
             .add(self.c1.scale(p.y))
@@ -497,13 +490,13 @@ impl<const N: usize> Affine<N> {
 
     /// `AffineBlend::cofactor_normal`.
     #[inline(always)]
-    fn cofactor_normal(&self, n: V3<N>) -> V3<N> {
+    fn cofactor_normal(&self, n: V3<R>) -> V3<R> {
         let k0 = self.c1.cross(self.c2);
         let k1 = self.c2.cross(self.c0);
         let k2 = self.c0.cross(self.c1);
         let det = self.c0.dot(k0);
         let m = k0.scale(n.x).add(k1.scale(n.y)).add(k2.scale(n.z));
-        det.test(F::ZERO, |d, z| d < z).select3(m.neg(), m)
+        det.test(F::ZERO, Vec4::cmplt).select3(m.neg(), m)
     }
 }
 
@@ -516,16 +509,16 @@ fn dot4(a: Vec4, b: Vec4) -> f32 {
 
 /// `normalize_or_zero` of `cpu.rs`.
 #[inline(always)]
-fn normalize_or_zero<const N: usize>(v: V3<N>) -> V3<N> {
+fn normalize_or_zero<const R: usize>(v: V3<R>) -> V3<R> {
     let len2 = v.dot(v);
     let inv = len2.sqrt().recip();
-    len2.test(F::ZERO, |l, z| l > z)
+    len2.test(F::ZERO, Vec4::cmpgt)
         .select3(v.scale(inv), V3::ZERO)
 }
 
 /// `rotate` of `cpu.rs`: `v + (w t + u × t) · 2`, `t = u × v`.
 #[inline(always)]
-fn rotate<const N: usize>(q: V4<N>, v: V3<N>) -> V3<N> {
+fn rotate<const R: usize>(q: V4<R>, v: V3<R>) -> V3<R> {
     let t = q.v.cross(v);
     v.add(t.scale(q.w).add(q.v.cross(t)).scale(F::splat(2.0)))
 }
@@ -758,19 +751,19 @@ impl Block<'_, '_> {
     /// Picks the monomorphised kernel for `kind`, the presence of normals and the
     /// primitive's influence count.
     #[inline(always)]
-    fn dispatch<const N: usize>(
+    fn dispatch<const R: usize>(
         &self,
         kind: Kind,
         out_positions: &mut [Vec3],
         out_normals: Option<&mut [Vec3]>,
     ) -> usize {
         match (kind, out_normals) {
-            (Kind::Lbs, Some(n)) => self.counted::<N, true, 0>(out_positions, n),
-            (Kind::Lbs, None) => self.counted::<N, false, 0>(out_positions, &mut []),
-            (Kind::Dqs, Some(n)) => self.counted::<N, true, 1>(out_positions, n),
-            (Kind::Dqs, None) => self.counted::<N, false, 1>(out_positions, &mut []),
-            (Kind::DqsRigid, Some(n)) => self.counted::<N, true, 2>(out_positions, n),
-            (Kind::DqsRigid, None) => self.counted::<N, false, 2>(out_positions, &mut []),
+            (Kind::Lbs, Some(n)) => self.counted::<R, true, 0>(out_positions, n),
+            (Kind::Lbs, None) => self.counted::<R, false, 0>(out_positions, &mut []),
+            (Kind::Dqs, Some(n)) => self.counted::<R, true, 1>(out_positions, n),
+            (Kind::Dqs, None) => self.counted::<R, false, 1>(out_positions, &mut []),
+            (Kind::DqsRigid, Some(n)) => self.counted::<R, true, 2>(out_positions, n),
+            (Kind::DqsRigid, None) => self.counted::<R, false, 2>(out_positions, &mut []),
         }
     }
 
@@ -782,7 +775,7 @@ impl Block<'_, '_> {
     /// the crate's release build took 13 minutes instead of 5 on the shared development
     /// machine.
     #[inline(always)]
-    fn counted<const N: usize, const NORMALS: bool, const KIND: u8>(
+    fn counted<const R: usize, const NORMALS: bool, const KIND: u8>(
         &self,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
@@ -790,9 +783,9 @@ impl Block<'_, '_> {
         let (p, n) = (out_positions, out_normals);
         match self.influences.count {
             0 => 0,
-            4 => self.run::<N, NORMALS, KIND, 4>(p, n),
-            8 => self.run::<N, NORMALS, KIND, 8>(p, n),
-            _ => self.run::<N, NORMALS, KIND, 0>(p, n),
+            4 => self.run::<R, NORMALS, KIND, 4>(p, n),
+            8 => self.run::<R, NORMALS, KIND, 8>(p, n),
+            _ => self.run::<R, NORMALS, KIND, 0>(p, n),
         }
     }
 
@@ -800,7 +793,7 @@ impl Block<'_, '_> {
     /// vertex (0: the primitive's count, read at run time, at most 8 as validated).
     /// Without `NORMALS`, `out_normals` is empty and no normal is computed.
     #[inline(always)]
-    fn run<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
+    fn run<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
@@ -809,9 +802,9 @@ impl Block<'_, '_> {
             return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
         }
         match self.prepared {
-            Some(prepared) => self.run_dqs::<N, NORMALS, KIND, C, _>(
+            Some(prepared) => self.run_dqs::<R, NORMALS, KIND, C, _>(
                 |v0| {
-                    let (weights, joints, pivots, valid) = prepared.block(v0, N);
+                    let (weights, joints, pivots, valid) = prepared.block(v0, 4 * R);
                     PreparedLanes {
                         weights,
                         joints,
@@ -822,10 +815,10 @@ impl Block<'_, '_> {
                 out_positions,
                 out_normals,
             ),
-            None => self.run_dqs::<N, NORMALS, KIND, C, _>(
+            None => self.run_dqs::<R, NORMALS, KIND, C, _>(
                 |v0| RawLanes {
-                    joints: &self.influences.joints[v0..v0 + N],
-                    weights: &self.influences.weights[v0..v0 + N],
+                    joints: &self.influences.joints[v0..v0 + 4 * R],
+                    weights: &self.influences.weights[v0..v0 + 4 * R],
                 },
                 out_positions,
                 out_normals,
@@ -836,7 +829,7 @@ impl Block<'_, '_> {
     /// The DQS kernel loop over the range's full blocks of `N`, each block's influences read
     /// from `lanes(first vertex)`.
     #[inline(always)]
-    fn run_dqs<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize, S>(
+    fn run_dqs<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize, S>(
         &self,
         lanes: impl Fn(usize) -> S,
         out_positions: &mut [Vec3],
@@ -845,21 +838,21 @@ impl Block<'_, '_> {
     where
         S: LaneSource,
     {
-        let full = out_positions.len() / N * N;
+        let full = out_positions.len() / (4 * R) * (4 * R);
         let bind = BindVertices::new(self.inputs, self.start, full);
-        for b in (0..full).step_by(N) {
+        for b in (0..full).step_by(4 * R) {
             let v0 = self.start + b;
-            let mut p = V3::<N>::ZERO;
-            let mut n = V3::<N>::ZERO;
-            for lane in 0..N {
+            let mut p = V3::<R>::ZERO;
+            let mut n = V3::<R>::ZERO;
+            for lane in 0..4 * R {
                 let (pl, nl) = bind.get(self.start, b + lane);
                 p.set(lane, pl);
                 if NORMALS {
                     n.set(lane, nl);
                 }
             }
-            let (op, on) = self.vertex::<N, NORMALS, KIND, C>(&lanes(v0), p, n);
-            for lane in 0..N {
+            let (op, on) = self.vertex::<R, NORMALS, KIND, C>(&lanes(v0), p, n);
+            for lane in 0..4 * R {
                 out_positions[b + lane] = op.get(lane);
                 if NORMALS {
                     out_normals[b + lane] = on.get(lane);
@@ -969,22 +962,25 @@ impl Block<'_, '_> {
     /// whose weights do not sum to a positive finite total keeps zeros through the vector
     /// stage and is replaced by its morphed bind vertex at the end.
     #[inline(always)]
-    fn vertex<const N: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
+    fn vertex<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
         lanes: &impl LaneSource,
-        p: V3<N>,
-        n: V3<N>,
-    ) -> (V3<N>, V3<N>) {
-        let mut valid = M([0u32; N]);
-        // The scale/shear columns (or the rigid fast path's diagonal and off-diagonal sums)
-        // and the blended dual quaternion.
-        let mut c = [V3::<N>::ZERO; 3];
-        let mut diag = F::<N>::ZERO;
-        let mut off = F::<N>::ZERO;
-        let mut real = V4::<N>::ZERO;
-        let mut dual = V4::<N>::ZERO;
+        p: V3<R>,
+        n: V3<R>,
+    ) -> (V3<R>, V3<R>) {
+        // Each lane's blend is kept as whole registers, one per quantity (lane `4r + k` in
+        // row `[r][k]`), and turned into lanes by one 4×4 transpose per four lanes: the
+        // real and dual parts, and `[diagonal sum, off-diagonal sum, 1, 0]` (the rigid fast
+        // path's sums and whether the lane is skinned). Rows of an unskinned lane stay zero.
+        // (Storing each component into its lane array took a scalar store and an address
+        // computation per component: 208 instructions a vertex, for 4 influences.)
+        let mut real_rows = [[Vec4::ZERO; 4]; R];
+        let mut dual_rows = [[Vec4::ZERO; 4]; R];
+        let mut sums_rows = [[Vec4::ZERO; 4]; R];
+        // The scale/shear columns (two-phase DQS only).
+        let mut c = [V3::<R>::ZERO; 3];
         let count = if C == 0 { self.influences.count } else { C };
-        for lane in 0..N {
+        for lane in 0..4 * R {
             // An unskinned lane keeps zeros and is replaced by its bind vertex at the end.
             let blend = lanes.blend_lane(
                 lane,
@@ -1021,19 +1017,20 @@ impl Block<'_, '_> {
             let Some((_, s, [dg, of], r_sum, d_sum)) = blend else {
                 continue;
             };
-            valid.0[lane] = u32::MAX;
             if KIND == 1 {
                 for (col, s) in c.iter_mut().zip(s) {
                     col.set(lane, s);
                 }
-            } else {
-                diag.0[lane] = dg;
-                off.0[lane] = of;
             }
-            real.set(lane, r_sum.to_array());
-            dual.set(lane, d_sum.to_array());
+            let (r, k) = (lane / 4, lane % 4);
+            real_rows[r][k] = r_sum;
+            dual_rows[r][k] = d_sum;
+            sums_rows[r][k] = Vec4::new(dg, of, 1.0, 0.0);
         }
-
+        let (real, dual) = (rows_to_lanes(real_rows), rows_to_lanes(dual_rows));
+        let sums = rows_to_lanes(sums_rows);
+        let (diag, off) = (sums.v.x, sums.v.y);
+        let valid = sums.v.z.test(F::ZERO, Vec4::cmpne);
         let a = if KIND == 1 {
             Affine {
                 c0: c[0],
@@ -1064,7 +1061,9 @@ impl Block<'_, '_> {
         let ns = if NORMALS { a.cofactor_normal(n) } else { n };
         // Phase 2: the normalised blended rigid motion.
         let len = real.dot4(real).sqrt();
-        let degenerate = len.test(len, |a, b| a.is_nan() || b == 0.0).or(valid.not());
+        let degenerate = len
+            .test(F::ZERO, |l, z| l.is_nan_mask() | l.cmpeq(z))
+            .or(valid.not());
         let inv_len = len.recip();
         let r = real.scale(inv_len);
         let d0 = dual.scale(inv_len);
