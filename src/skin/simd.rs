@@ -266,11 +266,6 @@ impl<const R: usize> F<R> {
     }
 
     #[inline(always)]
-    fn lane(&self, lane: usize) -> f32 {
-        self.0[lane / 4].as_ref()[lane % 4]
-    }
-
-    #[inline(always)]
     fn sqrt(self) -> Self {
         Self(self.0.map(Vec4::sqrt))
     }
@@ -366,9 +361,25 @@ impl<const R: usize> V3<R> {
         self.z.set_lane(lane, v.z);
     }
 
+    /// Lane `4r + k` of `rows[r][k]`.
     #[inline(always)]
-    fn get(&self, lane: usize) -> Vec3 {
-        Vec3::new(self.x.lane(lane), self.y.lane(lane), self.z.lane(lane))
+    fn from_rows(rows: &[[Vec3; 4]; R]) -> Self {
+        let part = |c: usize| F(core::array::from_fn(|r| Vec4::from(rows[r].map(|v| v[c]))));
+        Self {
+            x: part(0),
+            y: part(1),
+            z: part(2),
+        }
+    }
+
+    /// Lane `4r + k`.
+    #[inline(always)]
+    fn row(&self, r: usize, k: usize) -> Vec3 {
+        Vec3::new(
+            self.x.0[r].as_ref()[k],
+            self.y.0[r].as_ref()[k],
+            self.z.0[r].as_ref()[k],
+        )
     }
 
     #[inline(always)]
@@ -842,20 +853,23 @@ impl Block<'_, '_> {
         let bind = BindVertices::new(self.inputs, self.start, full);
         for b in (0..full).step_by(4 * R) {
             let v0 = self.start + b;
-            let mut p = V3::<R>::ZERO;
-            let mut n = V3::<R>::ZERO;
-            for lane in 0..4 * R {
-                let (pl, nl) = bind.get(self.start, b + lane);
-                p.set(lane, pl);
-                if NORMALS {
-                    n.set(lane, nl);
+            // Four lanes at a time with constant lane indices, so that the loops unroll and
+            // each component goes straight between memory and its register lane.
+            let mut ps = [[Vec3::ZERO; 4]; R];
+            let mut ns = [[Vec3::ZERO; 4]; R];
+            for r in 0..R {
+                for k in 0..4 {
+                    (ps[r][k], ns[r][k]) = bind.get(self.start, b + 4 * r + k);
                 }
             }
+            let (p, n) = (V3::from_rows(&ps), V3::from_rows(&ns));
             let (op, on) = self.vertex::<R, NORMALS, KIND, C>(&lanes(v0), p, n);
-            for lane in 0..4 * R {
-                out_positions[b + lane] = op.get(lane);
-                if NORMALS {
-                    out_normals[b + lane] = on.get(lane);
+            for r in 0..R {
+                for k in 0..4 {
+                    out_positions[b + 4 * r + k] = op.row(r, k);
+                    if NORMALS {
+                        out_normals[b + 4 * r + k] = on.row(r, k);
+                    }
                 }
             }
         }
