@@ -259,13 +259,6 @@ impl<const R: usize> F<R> {
     }
 
     #[inline(always)]
-    fn set_lane(&mut self, lane: usize, v: f32) {
-        // Through the register's array view: `Vec4`'s `IndexMut` is a `match` on the index,
-        // which a lane loop that is not unrolled runs as a jump table.
-        self.0[lane / 4].as_mut()[lane % 4] = v;
-    }
-
-    #[inline(always)]
     fn sqrt(self) -> Self {
         Self(self.0.map(Vec4::sqrt))
     }
@@ -353,13 +346,6 @@ impl<const R: usize> V3<R> {
         y: F::ZERO,
         z: F::ZERO,
     };
-
-    #[inline(always)]
-    fn set(&mut self, lane: usize, v: Vec3) {
-        self.x.set_lane(lane, v.x);
-        self.y.set_lane(lane, v.y);
-        self.z.set_lane(lane, v.z);
-    }
 
     /// Lane `4r + k` of `rows[r][k]`.
     #[inline(always)]
@@ -991,8 +977,8 @@ impl Block<'_, '_> {
         let mut real_rows = [[Vec4::ZERO; 4]; R];
         let mut dual_rows = [[Vec4::ZERO; 4]; R];
         let mut sums_rows = [[Vec4::ZERO; 4]; R];
-        // The scale/shear columns (two-phase DQS only).
-        let mut c = [V3::<R>::ZERO; 3];
+        // The scale/shear columns (two-phase DQS only), one row array per column.
+        let mut column_rows = [[[Vec4::ZERO; 4]; R]; 3];
         let count = if C == 0 { self.influences.count } else { C };
         for lane in 0..4 * R {
             // An unskinned lane keeps zeros and is replaced by its bind vertex at the end.
@@ -1031,12 +1017,12 @@ impl Block<'_, '_> {
             let Some((_, s, [dg, of], r_sum, d_sum)) = blend else {
                 continue;
             };
+            let (r, k) = (lane / 4, lane % 4);
             if KIND == 1 {
-                for (col, s) in c.iter_mut().zip(s) {
-                    col.set(lane, s);
+                for (rows, s) in column_rows.iter_mut().zip(s) {
+                    rows[r][k] = s.extend(0.0);
                 }
             }
-            let (r, k) = (lane / 4, lane % 4);
             real_rows[r][k] = r_sum;
             dual_rows[r][k] = d_sum;
             sums_rows[r][k] = Vec4::new(dg, of, 1.0, 0.0);
@@ -1046,11 +1032,8 @@ impl Block<'_, '_> {
         let (diag, off) = (sums.v.x, sums.v.y);
         let valid = sums.v.z.test(F::ZERO, Vec4::cmpne);
         let a = if KIND == 1 {
-            Affine {
-                c0: c[0],
-                c1: c[1],
-                c2: c[2],
-            }
+            let [c0, c1, c2] = column_rows.map(|rows| rows_to_lanes(rows).v);
+            Affine { c0, c1, c2 }
         } else {
             Affine {
                 c0: V3 {
