@@ -20,9 +20,9 @@
 //!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
 //!      slots, sign alignment to the pivot), with palette columns and quaternions added
 //!      four components at a time through glam's `Vec4` (one IEEE operation per component,
-//!      so the same numbers as the scalar `Vec3` sums); each lane's real part, dual part
-//!      and rigid-path sums are kept as whole registers and moved into lanes by one 4×4
-//!      transpose per four lanes.
+//!      so the same numbers as the scalar `Vec3` sums); each lane's real part, dual part,
+//!      scale/shear columns (or rigid-path sums) are kept as whole registers and moved
+//!      into lanes by one 4×4 transpose per four lanes and quantity.
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
 //!      outputs. A lane value is `N / 4` registers of glam's `Vec4` (`F<R>`), whose packed
