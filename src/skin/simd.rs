@@ -25,10 +25,13 @@
 //!      into lanes by one 4×4 transpose per four lanes and quantity.
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
-//!      outputs. A lane value is `N / 4` registers of glam's `Vec4` (`F<R>`), whose packed
-//!      `+ − × ÷ √` are IEEE-754 operations per lane with one rounding each (Rust never
-//!      contracts `a * b + c` into a fused multiply-add), and every branch of the scalar
-//!      kernel becomes a per-lane bitwise select between both sides.
+//!      outputs. A lane value is one register (`F<L>` over a `Reg` type): glam's `Vec4`
+//!      for 4 lanes, one 256-bit AVX register (`Lanes8`, through `pulp`'s safe intrinsic
+//!      wrappers) for 8. Their packed `+ − × ÷ √` are IEEE-754 operations per lane with one
+//!      rounding each (Rust never contracts `a * b + c` into a fused multiply-add), and
+//!      every branch of the scalar kernel becomes a per-lane bitwise select between both
+//!      sides. A block's bind vertices and results move between the flat vertex streams
+//!      and lanes by three vector loads or stores and shuffles per four vertices.
 //!
 //!   A per-vertex DQS kernel like the LBS one was measured too: fewer instructions (343
 //!   against 408 per vertex) but slower (latency-bound), so DQS stays on lanes.
@@ -174,7 +177,7 @@ pub(super) fn skin_range(
     };
     match width {
         KernelWidth::Scalar => 0,
-        KernelWidth::Lanes4 => job.dispatch::<1>(kind, out_positions, out_normals),
+        KernelWidth::Lanes4 => job.dispatch::<1, _>(Vec4::ZERO, kind, out_positions, out_normals),
         KernelWidth::Lanes8 => lanes8(&job, kind, out_positions, out_normals),
     }
 }
@@ -191,9 +194,9 @@ fn lanes8(
         // the AVX2 features `vectorize` enables.
         Some(v3) => v3.vectorize(
             #[inline(always)]
-            || job.dispatch::<2>(kind, out_positions, out_normals),
+            || job.dispatch::<2, _>(Lanes8::zero(v3), kind, out_positions, out_normals),
         ),
-        None => job.dispatch::<1>(kind, out_positions, out_normals),
+        None => job.dispatch::<1, _>(Vec4::ZERO, kind, out_positions, out_normals),
     }
 }
 
@@ -204,7 +207,7 @@ fn lanes8(
     out_positions: &mut [Vec3],
     out_normals: Option<&mut [Vec3]>,
 ) -> usize {
-    job.dispatch::<1>(kind, out_positions, out_normals)
+    job.dispatch::<1, _>(Vec4::ZERO, kind, out_positions, out_normals)
 }
 
 /// Whether every scale/shear part is exactly the identity, bit for bit (`+0.0` off the
@@ -227,93 +230,350 @@ enum Kind {
     DqsRigid,
 }
 
-/// `4·R` f32 lanes, held as `R` four-lane registers (glam's `Vec4`: SSE on x86-64, NEON on
-/// aarch64), so that every lane operation below is one packed instruction per register.
-/// (Plain `[f32; N]` arrays were split into scalars once the kernel was inlined, and LLVM
-/// re-packed them across a lane's components instead: 140 scalar instructions a vertex.)
-/// Each packed `+ − × ÷ √` is the IEEE-754 operation per lane, as the scalar kernel's.
-#[derive(Clone, Copy)]
-struct F<const R: usize>([Vec4; R]);
+/// One register of lanes, one vertex per lane: the operations the DQS vector stage uses.
+/// Every implementation performs each `+ − × ÷ √` as the IEEE-754 operation per lane with
+/// one rounding (no fused multiply-add), a negation as a sign-bit flip (what `-x` is), a
+/// comparison with the predicate of the scalar kernel's operator and a select bitwise, so
+/// the lane width never changes a bit.
+trait Reg: Copy {
+    /// A condition per lane, all ones (true) or all zeros (false).
+    type Mask: Copy;
+    /// `v` in every lane, built with the instruction set `self` was built with (the
+    /// 256-bit lanes carry the proof that the CPU has AVX; a constant needs one too).
+    fn splat_like(self, v: f32) -> Self;
+    fn add(self, o: Self) -> Self;
+    fn sub(self, o: Self) -> Self;
+    fn mul(self, o: Self) -> Self;
+    fn div(self, o: Self) -> Self;
+    fn sqrt(self) -> Self;
+    /// A sign-bit flip per lane.
+    fn neg(self) -> Self;
+    /// `self < o` per lane (false where either is NaN).
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self > o` per lane (false where either is NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `self != o` per lane (true where either is NaN).
+    fn ne(self, o: Self) -> Self::Mask;
+    /// `self == o` per lane (false where either is NaN).
+    fn eq(self, o: Self) -> Self::Mask;
+    fn is_nan(self) -> Self::Mask;
+    /// Per lane: `a` where `m` holds, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    fn not(m: Self::Mask) -> Self::Mask;
+}
 
-/// `4·R` lane conditions, each all ones (true) or all zeros (false), so that a select is
-/// bitwise.
-#[derive(Clone, Copy)]
-struct M<const R: usize>([BVec4A; R]);
+/// A register of `4·R` lanes that moves to and from `R` four-lane quads (lane `4r + k` is
+/// component `k` of quad `r`), every bit as it is.
+trait Quads<const R: usize>: Reg {
+    /// The lanes of `q`, built with the instruction set of `self`.
+    fn with_quads(self, q: [Vec4; R]) -> Self;
+    /// Quad `r`.
+    fn quad(self, r: usize) -> Vec4;
+}
 
-impl<const R: usize> F<R> {
-    const ZERO: Self = Self([Vec4::ZERO; R]);
-
+/// Four lanes: glam's `Vec4` (SSE on x86-64, NEON on aarch64). Its `+ − × ÷` and `sqrt`
+/// are the packed IEEE operations, `-v` flips the sign bits, `select` is bitwise, and its
+/// comparisons are `_mm_cmplt_ps`-style (ordered; `cmpne` unordered), as the scalar
+/// operators.
+impl Reg for Vec4 {
+    type Mask = BVec4A;
     #[inline(always)]
-    fn splat(v: f32) -> Self {
-        Self([Vec4::splat(v); R])
+    fn splat_like(self, v: f32) -> Self {
+        Vec4::splat(v)
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        self - o
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        self * o
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        self / o
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Vec4::sqrt(self)
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        -self
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> BVec4A {
+        self.cmplt(o)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> BVec4A {
+        self.cmpgt(o)
+    }
+    #[inline(always)]
+    fn ne(self, o: Self) -> BVec4A {
+        self.cmpne(o)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> BVec4A {
+        self.cmpeq(o)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> BVec4A {
+        self.is_nan_mask()
+    }
+    #[inline(always)]
+    fn select(m: BVec4A, a: Self, b: Self) -> Self {
+        Vec4::select(m, a, b)
+    }
+    #[inline(always)]
+    fn or(a: BVec4A, b: BVec4A) -> BVec4A {
+        a | b
+    }
+    #[inline(always)]
+    fn not(m: BVec4A) -> BVec4A {
+        !m
+    }
+}
+
+impl Quads<1> for Vec4 {
+    #[inline(always)]
+    fn with_quads(self, q: [Vec4; 1]) -> Self {
+        q[0]
+    }
+    #[inline(always)]
+    fn quad(self, _: usize) -> Vec4 {
+        self
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+use avx_lanes::Lanes8;
+
+/// Eight lanes in one 256-bit AVX register, through `pulp`'s safe wrappers of the
+/// `core::arch` intrinsics (a value carries the zero-sized proof that the CPU has the
+/// x86-64-v3 set, so no `unsafe` is needed). Each operation is the 256-bit form of the
+/// SSE instruction glam's `Vec4` uses for the same operation, so lanes 0-3 and 4-7 get the
+/// bits two `Vec4`s would.
+#[cfg(target_arch = "x86_64")]
+mod avx_lanes {
+    use core::arch::x86_64::{
+        __m256, _CMP_EQ_OQ, _CMP_GT_OS, _CMP_LT_OS, _CMP_NEQ_UQ, _CMP_UNORD_Q,
+    };
+    use glam::Vec4;
+    use pulp::x86::V3;
+
+    use super::{Quads, Reg};
+
+    /// Eight `f32` lanes, or eight conditions (all-ones or all-zeros lanes).
+    #[derive(Clone, Copy)]
+    pub(super) struct Lanes8 {
+        simd: V3,
+        v: __m256,
     }
 
-    #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(Vec4, Vec4) -> Vec4) -> Self {
-        Self(core::array::from_fn(|r| f(self.0[r], o.0[r])))
+    impl Lanes8 {
+        /// Zeros in every lane.
+        #[inline(always)]
+        pub(super) fn zero(simd: V3) -> Self {
+            Self {
+                simd,
+                v: simd.avx._mm256_setzero_ps(),
+            }
+        }
+
+        #[inline(always)]
+        fn with(self, v: __m256) -> Self {
+            Self { simd: self.simd, v }
+        }
     }
 
+    impl Reg for Lanes8 {
+        type Mask = Self;
+        #[inline(always)]
+        fn splat_like(self, v: f32) -> Self {
+            self.with(self.simd.avx._mm256_set1_ps(v))
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_add_ps(self.v, o.v))
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_sub_ps(self.v, o.v))
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_mul_ps(self.v, o.v))
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_div_ps(self.v, o.v))
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            self.with(self.simd.avx._mm256_sqrt_ps(self.v))
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            let sign = self.simd.avx._mm256_set1_ps(-0.0);
+            self.with(self.simd.avx._mm256_xor_ps(self.v, sign))
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_cmp_ps::<_CMP_LT_OS>(self.v, o.v))
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_cmp_ps::<_CMP_GT_OS>(self.v, o.v))
+        }
+        #[inline(always)]
+        fn ne(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_cmp_ps::<_CMP_NEQ_UQ>(self.v, o.v))
+        }
+        #[inline(always)]
+        fn eq(self, o: Self) -> Self {
+            self.with(self.simd.avx._mm256_cmp_ps::<_CMP_EQ_OQ>(self.v, o.v))
+        }
+        #[inline(always)]
+        fn is_nan(self) -> Self {
+            self.with(self.simd.avx._mm256_cmp_ps::<_CMP_UNORD_Q>(self.v, self.v))
+        }
+        #[inline(always)]
+        fn select(m: Self, a: Self, b: Self) -> Self {
+            // Bitwise, as glam's `Vec4::select`: the masks are whole lanes.
+            let avx = m.simd.avx;
+            m.with(avx._mm256_or_ps(avx._mm256_and_ps(m.v, a.v), avx._mm256_andnot_ps(m.v, b.v)))
+        }
+        #[inline(always)]
+        fn or(a: Self, b: Self) -> Self {
+            a.with(a.simd.avx._mm256_or_ps(a.v, b.v))
+        }
+        #[inline(always)]
+        fn not(m: Self) -> Self {
+            // An exclusive or with all ones, as glam's `!BVec4A`.
+            let avx = m.simd.avx;
+            let ones = avx._mm256_castsi256_ps(avx._mm256_set1_epi32(-1));
+            m.with(avx._mm256_xor_ps(m.v, ones))
+        }
+    }
+
+    impl Quads<2> for Lanes8 {
+        #[inline(always)]
+        fn with_quads(self, q: [Vec4; 2]) -> Self {
+            self.with(self.simd.avx._mm256_set_m128(q[1].into(), q[0].into()))
+        }
+        #[inline(always)]
+        fn quad(self, r: usize) -> Vec4 {
+            if r == 0 {
+                self.simd.avx._mm256_castps256_ps128(self.v).into()
+            } else {
+                self.simd.avx._mm256_extractf128_ps::<1>(self.v).into()
+            }
+        }
+    }
+}
+
+/// Lane values of register type `L`. Each packed `+ − × ÷ √` is the IEEE-754 operation per
+/// lane, as the scalar kernel's.
+#[derive(Clone, Copy)]
+struct F<L>(L);
+
+/// Lane conditions of register type `L`, each all ones (true) or all zeros (false), so that
+/// a select is bitwise.
+#[derive(Clone, Copy)]
+struct M<L: Reg>(L::Mask);
+
+impl<L: Reg> F<L> {
+    /// `v` in every lane, built with the instruction set of `self`.
     #[inline(always)]
-    fn test(self, o: Self, f: impl Fn(Vec4, Vec4) -> BVec4A) -> M<R> {
-        M(core::array::from_fn(|r| f(self.0[r], o.0[r])))
+    fn splat_like(self, v: f32) -> Self {
+        Self(self.0.splat_like(v))
     }
 
     #[inline(always)]
     fn sqrt(self) -> Self {
-        Self(self.0.map(Vec4::sqrt))
+        Self(self.0.sqrt())
     }
 
     /// `1 / self`.
     #[inline(always)]
     fn recip(self) -> Self {
-        Self::splat(1.0).zip(self, |a, b| a / b)
+        Self(self.0.splat_like(1.0).div(self.0))
+    }
+
+    #[inline(always)]
+    fn lt(self, o: Self) -> M<L> {
+        M(self.0.lt(o.0))
+    }
+
+    #[inline(always)]
+    fn gt(self, o: Self) -> M<L> {
+        M(self.0.gt(o.0))
+    }
+
+    #[inline(always)]
+    fn ne(self, o: Self) -> M<L> {
+        M(self.0.ne(o.0))
+    }
+
+    #[inline(always)]
+    fn eq(self, o: Self) -> M<L> {
+        M(self.0.eq(o.0))
+    }
+
+    #[inline(always)]
+    fn is_nan(self) -> M<L> {
+        M(self.0.is_nan())
     }
 }
 
-impl<const R: usize> std::ops::Add for F<R> {
+impl<L: Reg> std::ops::Add for F<L> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
-        self.zip(o, |a, b| a + b)
+        Self(self.0.add(o.0))
     }
 }
 
-impl<const R: usize> std::ops::Sub for F<R> {
+impl<L: Reg> std::ops::Sub for F<L> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
-        self.zip(o, |a, b| a - b)
+        Self(self.0.sub(o.0))
     }
 }
 
-impl<const R: usize> std::ops::Mul for F<R> {
+impl<L: Reg> std::ops::Mul for F<L> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
-        self.zip(o, |a, b| a * b)
+        Self(self.0.mul(o.0))
     }
 }
 
-impl<const R: usize> std::ops::Neg for F<R> {
+impl<L: Reg> std::ops::Neg for F<L> {
     type Output = Self;
-    /// A sign flip per lane (glam's `-v` is an exclusive or with `-0.0`, as `-x` is).
+    /// A sign flip per lane (as `-x` is).
     #[inline(always)]
     fn neg(self) -> Self {
-        Self(self.0.map(|v| -v))
+        Self(self.0.neg())
     }
 }
 
-impl<const R: usize> M<R> {
+impl<L: Reg> M<L> {
     /// Per lane: `a` where the condition holds, else `b`.
     #[inline(always)]
-    fn select(self, a: F<R>, b: F<R>) -> F<R> {
-        F(core::array::from_fn(|r| {
-            Vec4::select(self.0[r], a.0[r], b.0[r])
-        }))
+    fn select(self, a: F<L>, b: F<L>) -> F<L> {
+        F(L::select(self.0, a.0, b.0))
     }
 
     #[inline(always)]
-    fn select3(self, a: V3<R>, b: V3<R>) -> V3<R> {
+    fn select3(self, a: V3<L>, b: V3<L>) -> V3<L> {
         V3 {
             x: self.select(a.x, b.x),
             y: self.select(a.y, b.y),
@@ -323,49 +583,75 @@ impl<const R: usize> M<R> {
 
     #[inline(always)]
     fn or(self, o: Self) -> Self {
-        Self(core::array::from_fn(|r| self.0[r] | o.0[r]))
+        Self(L::or(self.0, o.0))
     }
 
     #[inline(always)]
     fn not(self) -> Self {
-        Self(self.0.map(|m| !m))
+        Self(L::not(self.0))
     }
 }
 
 /// `4·R` 3-vectors, one per lane.
 #[derive(Clone, Copy)]
-struct V3<const R: usize> {
-    x: F<R>,
-    y: F<R>,
-    z: F<R>,
+struct V3<L> {
+    x: F<L>,
+    y: F<L>,
+    z: F<L>,
 }
 
-impl<const R: usize> V3<R> {
-    const ZERO: Self = Self {
-        x: F::ZERO,
-        y: F::ZERO,
-        z: F::ZERO,
-    };
-
-    /// Lane `4r + k` of `rows[r][k]`.
+impl<L: Reg> V3<L> {
+    /// `v` in every lane.
     #[inline(always)]
-    fn from_rows(rows: &[[Vec3; 4]; R]) -> Self {
-        let part = |c: usize| F(core::array::from_fn(|r| Vec4::from(rows[r].map(|v| v[c]))));
+    fn splat(v: F<L>) -> Self {
+        Self { x: v, y: v, z: v }
+    }
+
+    /// Lane `i` from `vertices[i]` (`4·R` vertices), built with the instruction set of
+    /// `isa`. Read as flat `f32`s, three loads per four lanes, and moved into lanes by
+    /// shuffles: every bit as it is. (A load per component and a stack copy of each
+    /// vertex, with a bounds check per vertex, cost 27 instructions a vertex.)
+    #[inline(always)]
+    fn load<const R: usize>(isa: L, vertices: &[Vec3]) -> Self
+    where
+        L: Quads<R>,
+    {
+        let flat: &[f32] = bytemuck::cast_slice(vertices);
+        let flat = &flat[..12 * R];
+        // Per four vertices: `[x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3]`.
+        let quads: [[Vec4; 3]; R] = core::array::from_fn(|r| {
+            let f = &flat[12 * r..12 * r + 12];
+            [
+                Vec4::from_slice(&f[0..4]),
+                Vec4::from_slice(&f[4..8]),
+                Vec4::from_slice(&f[8..12]),
+            ]
+        });
+        let part = |pick: fn([Vec4; 3]) -> Vec4| {
+            F(isa.with_quads(core::array::from_fn(|r| pick(quads[r]))))
+        };
         Self {
-            x: part(0),
-            y: part(1),
-            z: part(2),
+            x: part(|[a, b, c]| Vec4::new(a.x, a.w, b.z, c.y)),
+            y: part(|[a, b, c]| Vec4::new(a.y, b.x, b.w, c.z)),
+            z: part(|[a, b, c]| Vec4::new(a.z, b.y, c.x, c.w)),
         }
     }
 
-    /// Lane `4r + k`.
+    /// Lane `i` into `out[i]` (`4·R` vertices): [`Self::load`] backwards.
     #[inline(always)]
-    fn row(&self, r: usize, k: usize) -> Vec3 {
-        Vec3::new(
-            self.x.0[r].as_ref()[k],
-            self.y.0[r].as_ref()[k],
-            self.z.0[r].as_ref()[k],
-        )
+    fn store<const R: usize>(&self, out: &mut [Vec3])
+    where
+        L: Quads<R>,
+    {
+        let flat: &mut [f32] = bytemuck::cast_slice_mut(out);
+        let flat = &mut flat[..12 * R];
+        for r in 0..R {
+            let (x, y, z) = (self.x.0.quad(r), self.y.0.quad(r), self.z.0.quad(r));
+            let f = &mut flat[12 * r..12 * r + 12];
+            Vec4::new(x.x, y.x, z.x, x.y).write_to_slice(&mut f[0..4]);
+            Vec4::new(y.y, z.y, x.z, y.z).write_to_slice(&mut f[4..8]);
+            Vec4::new(z.z, x.w, y.w, z.w).write_to_slice(&mut f[8..12]);
+        }
     }
 
     #[inline(always)]
@@ -387,7 +673,7 @@ impl<const R: usize> V3<R> {
     }
 
     #[inline(always)]
-    fn scale(self, s: F<R>) -> Self {
+    fn scale(self, s: F<L>) -> Self {
         Self {
             x: self.x * s,
             y: self.y * s,
@@ -416,19 +702,19 @@ impl<const R: usize> V3<R> {
 
     /// glam's `Vec3::dot`: `(xx + yy) + zz`.
     #[inline(always)]
-    fn dot(self, o: Self) -> F<R> {
+    fn dot(self, o: Self) -> F<L> {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 }
 
 /// `4·R` 4-vectors (quaternions `x, y, z, w`), one per lane.
 #[derive(Clone, Copy)]
-struct V4<const R: usize> {
-    v: V3<R>,
-    w: F<R>,
+struct V4<L> {
+    v: V3<L>,
+    w: F<L>,
 }
 
-impl<const R: usize> V4<R> {
+impl<L: Reg> V4<L> {
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
         Self {
@@ -438,7 +724,7 @@ impl<const R: usize> V4<R> {
     }
 
     #[inline(always)]
-    fn scale(self, s: F<R>) -> Self {
+    fn scale(self, s: F<L>) -> Self {
         Self {
             v: self.v.scale(s),
             w: self.w * s,
@@ -447,7 +733,7 @@ impl<const R: usize> V4<R> {
 
     /// `dot4` of `cpu.rs`: `((xx + yy) + zz) + ww`.
     #[inline(always)]
-    fn dot4(self, o: Self) -> F<R> {
+    fn dot4(self, o: Self) -> F<L> {
         self.v.x * o.v.x + self.v.y * o.v.y + self.v.z * o.v.z + self.w * o.w
     }
 }
@@ -455,30 +741,31 @@ impl<const R: usize> V4<R> {
 /// `4·R` 4-vectors given as whole registers (row `[r][k]` holds lane `4r + k`) as lanes:
 /// one 4×4 transpose per four lanes, so every bit is moved as it is.
 #[inline(always)]
-fn rows_to_lanes<const R: usize>(rows: [[Vec4; 4]; R]) -> V4<R> {
+fn rows_to_lanes<const R: usize, L: Quads<R>>(isa: L, rows: [[Vec4; 4]; R]) -> V4<L> {
     let t = rows.map(crate::anim::lanes::transpose);
+    let part = |c: usize| F(isa.with_quads(core::array::from_fn(|r| t[r][c])));
     V4 {
         v: V3 {
-            x: F(core::array::from_fn(|r| t[r][0])),
-            y: F(core::array::from_fn(|r| t[r][1])),
-            z: F(core::array::from_fn(|r| t[r][2])),
+            x: part(0),
+            y: part(1),
+            z: part(2),
         },
-        w: F(core::array::from_fn(|r| t[r][3])),
+        w: part(3),
     }
 }
 
 /// The blended affine transform of `cpu.rs` (`AffineBlend`), per lane.
 #[derive(Clone, Copy)]
-struct Affine<const R: usize> {
-    c0: V3<R>,
-    c1: V3<R>,
-    c2: V3<R>,
+struct Affine<L> {
+    c0: V3<L>,
+    c1: V3<L>,
+    c2: V3<L>,
 }
 
-impl<const R: usize> Affine<R> {
+impl<L: Reg> Affine<L> {
     /// `c0 p.x + c1 p.y + c2 p.z`, summed left to right.
     #[inline(always)]
-    fn apply_linear(&self, p: V3<R>) -> V3<R> {
+    fn apply_linear(&self, p: V3<L>) -> V3<L> {
         self.c0
             .scale(p.x)
             .add(self.c1.scale(p.y))
@@ -487,13 +774,13 @@ impl<const R: usize> Affine<R> {
 
     /// `AffineBlend::cofactor_normal`.
     #[inline(always)]
-    fn cofactor_normal(&self, n: V3<R>) -> V3<R> {
+    fn cofactor_normal(&self, n: V3<L>) -> V3<L> {
         let k0 = self.c1.cross(self.c2);
         let k1 = self.c2.cross(self.c0);
         let k2 = self.c0.cross(self.c1);
         let det = self.c0.dot(k0);
         let m = k0.scale(n.x).add(k1.scale(n.y)).add(k2.scale(n.z));
-        det.test(F::ZERO, Vec4::cmplt).select3(m.neg(), m)
+        det.lt(det.splat_like(0.0)).select3(m.neg(), m)
     }
 }
 
@@ -506,18 +793,25 @@ fn dot4(a: Vec4, b: Vec4) -> f32 {
 
 /// `normalize_or_zero` of `cpu.rs`.
 #[inline(always)]
-fn normalize_or_zero<const R: usize>(v: V3<R>) -> V3<R> {
+fn normalize_or_zero<L: Reg>(v: V3<L>) -> V3<L> {
     let len2 = v.dot(v);
     let inv = len2.sqrt().recip();
-    len2.test(F::ZERO, Vec4::cmpgt)
-        .select3(v.scale(inv), V3::ZERO)
+    let zero = len2.splat_like(0.0);
+    len2.gt(zero).select3(
+        v.scale(inv),
+        V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        },
+    )
 }
 
 /// `rotate` of `cpu.rs`: `v + (w t + u × t) · 2`, `t = u × v`.
 #[inline(always)]
-fn rotate<const R: usize>(q: V4<R>, v: V3<R>) -> V3<R> {
+fn rotate<L: Reg>(q: V4<L>, v: V3<L>) -> V3<L> {
     let t = q.v.cross(v);
-    v.add(t.scale(q.w).add(q.v.cross(t)).scale(F::splat(2.0)))
+    v.add(t.scale(q.w).add(q.v.cross(t)).scale(v.x.splat_like(2.0)))
 }
 
 /// `a · b` over x, y, z: `(xx + yy) + zz`, as glam's scalar `Vec3::dot`.
@@ -748,19 +1042,20 @@ impl Block<'_, '_> {
     /// Picks the monomorphised kernel for `kind`, the presence of normals and the
     /// primitive's influence count.
     #[inline(always)]
-    fn dispatch<const R: usize>(
+    fn dispatch<const R: usize, L: Quads<R>>(
         &self,
+        isa: L,
         kind: Kind,
         out_positions: &mut [Vec3],
         out_normals: Option<&mut [Vec3]>,
     ) -> usize {
         match (kind, out_normals) {
-            (Kind::Lbs, Some(n)) => self.counted::<R, true, 0>(out_positions, n),
-            (Kind::Lbs, None) => self.counted::<R, false, 0>(out_positions, &mut []),
-            (Kind::Dqs, Some(n)) => self.counted::<R, true, 1>(out_positions, n),
-            (Kind::Dqs, None) => self.counted::<R, false, 1>(out_positions, &mut []),
-            (Kind::DqsRigid, Some(n)) => self.counted::<R, true, 2>(out_positions, n),
-            (Kind::DqsRigid, None) => self.counted::<R, false, 2>(out_positions, &mut []),
+            (Kind::Lbs, Some(n)) => self.counted::<R, L, true, 0>(isa, out_positions, n),
+            (Kind::Lbs, None) => self.counted::<R, L, false, 0>(isa, out_positions, &mut []),
+            (Kind::Dqs, Some(n)) => self.counted::<R, L, true, 1>(isa, out_positions, n),
+            (Kind::Dqs, None) => self.counted::<R, L, false, 1>(isa, out_positions, &mut []),
+            (Kind::DqsRigid, Some(n)) => self.counted::<R, L, true, 2>(isa, out_positions, n),
+            (Kind::DqsRigid, None) => self.counted::<R, L, false, 2>(isa, out_positions, &mut []),
         }
     }
 
@@ -772,17 +1067,18 @@ impl Block<'_, '_> {
     /// the crate's release build took 13 minutes instead of 5 on the shared development
     /// machine.
     #[inline(always)]
-    fn counted<const R: usize, const NORMALS: bool, const KIND: u8>(
+    fn counted<const R: usize, L: Quads<R>, const NORMALS: bool, const KIND: u8>(
         &self,
+        isa: L,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> usize {
         let (p, n) = (out_positions, out_normals);
         match self.influences.count {
             0 => 0,
-            4 => self.run::<R, NORMALS, KIND, 4>(p, n),
-            8 => self.run::<R, NORMALS, KIND, 8>(p, n),
-            _ => self.run::<R, NORMALS, KIND, 0>(p, n),
+            4 => self.run::<R, L, NORMALS, KIND, 4>(isa, p, n),
+            8 => self.run::<R, L, NORMALS, KIND, 8>(isa, p, n),
+            _ => self.run::<R, L, NORMALS, KIND, 0>(isa, p, n),
         }
     }
 
@@ -790,8 +1086,9 @@ impl Block<'_, '_> {
     /// vertex (0: the primitive's count, read at run time, at most 8 as validated).
     /// Without `NORMALS`, `out_normals` is empty and no normal is computed.
     #[inline(always)]
-    fn run<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
+    fn run<const R: usize, L: Quads<R>, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
+        isa: L,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> usize {
@@ -799,7 +1096,8 @@ impl Block<'_, '_> {
             return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
         }
         match self.prepared {
-            Some(prepared) => self.run_dqs::<R, NORMALS, KIND, C, _>(
+            Some(prepared) => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
+                isa,
                 |v0| {
                     let (weights, joints, pivots, valid) = prepared.block(v0, 4 * R);
                     PreparedLanes {
@@ -812,7 +1110,8 @@ impl Block<'_, '_> {
                 out_positions,
                 out_normals,
             ),
-            None => self.run_dqs::<R, NORMALS, KIND, C, _>(
+            None => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
+                isa,
                 |v0| RawLanes {
                     joints: &self.influences.joints[v0..v0 + 4 * R],
                     weights: &self.influences.weights[v0..v0 + 4 * R],
@@ -826,8 +1125,16 @@ impl Block<'_, '_> {
     /// The DQS kernel loop over the range's full blocks of `N`, each block's influences read
     /// from `lanes(first vertex)`.
     #[inline(always)]
-    fn run_dqs<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize, S>(
+    fn run_dqs<
+        const R: usize,
+        L: Quads<R>,
+        const NORMALS: bool,
+        const KIND: u8,
+        const C: usize,
+        S,
+    >(
         &self,
+        isa: L,
         lanes: impl Fn(usize) -> S,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
@@ -837,25 +1144,38 @@ impl Block<'_, '_> {
     {
         let full = out_positions.len() / (4 * R) * (4 * R);
         let bind = BindVertices::new(self.inputs, self.start, full);
-        for b in (0..full).step_by(4 * R) {
-            let v0 = self.start + b;
-            // Four lanes at a time with constant lane indices, so that the loops unroll and
-            // each component goes straight between memory and its register lane.
-            let mut ps = [[Vec3::ZERO; 4]; R];
-            let mut ns = [[Vec3::ZERO; 4]; R];
-            for r in 0..R {
-                for k in 0..4 {
-                    (ps[r][k], ns[r][k]) = bind.get(self.start, b + 4 * r + k);
-                }
-            }
-            let (p, n) = (V3::from_rows(&ps), V3::from_rows(&ns));
-            let (op, on) = self.vertex::<R, NORMALS, KIND, C>(&lanes(v0), p, n);
-            for r in 0..R {
-                for k in 0..4 {
-                    out_positions[b + 4 * r + k] = op.row(r, k);
-                    if NORMALS {
-                        out_normals[b + 4 * r + k] = on.row(r, k);
+        let zero = V3::splat(F(isa.splat_like(0.0)));
+        // Empty without `NORMALS`.
+        let mut out_normal_blocks = out_normals.chunks_exact_mut(4 * R);
+        for (block, out_p) in out_positions[..full].chunks_exact_mut(4 * R).enumerate() {
+            let b = block * 4 * R;
+            let (p, n) = match bind {
+                BindVertices::Plain { positions, normals } => (
+                    V3::load(isa, &positions[b..b + 4 * R]),
+                    match normals {
+                        Some(ns) if NORMALS => V3::load(isa, &ns[b..b + 4 * R]),
+                        _ => zero,
+                    },
+                ),
+                BindVertices::Morphed(_) => {
+                    let mut ps = [[Vec3::ZERO; 4]; R];
+                    let mut ns = [[Vec3::ZERO; 4]; R];
+                    for r in 0..R {
+                        for k in 0..4 {
+                            (ps[r][k], ns[r][k]) = bind.get(self.start, b + 4 * r + k);
+                        }
                     }
+                    (
+                        V3::load(isa, ps.as_flattened()),
+                        V3::load(isa, ns.as_flattened()),
+                    )
+                }
+            };
+            let (op, on) = self.vertex::<R, L, NORMALS, KIND, C>(isa, &lanes(self.start + b), p, n);
+            op.store::<R>(out_p);
+            if NORMALS {
+                if let Some(out_n) = out_normal_blocks.next() {
+                    on.store::<R>(out_n);
                 }
             }
         }
@@ -962,12 +1282,13 @@ impl Block<'_, '_> {
     /// whose weights do not sum to a positive finite total keeps zeros through the vector
     /// stage and is replaced by its morphed bind vertex at the end.
     #[inline(always)]
-    fn vertex<const R: usize, const NORMALS: bool, const KIND: u8, const C: usize>(
+    fn vertex<const R: usize, L: Quads<R>, const NORMALS: bool, const KIND: u8, const C: usize>(
         &self,
+        isa: L,
         lanes: &impl LaneSource,
-        p: V3<R>,
-        n: V3<R>,
-    ) -> (V3<R>, V3<R>) {
+        p: V3<L>,
+        n: V3<L>,
+    ) -> (V3<L>, V3<L>) {
         // Each lane's blend is kept as whole registers, one per quantity (lane `4r + k` in
         // row `[r][k]`), and turned into lanes by one 4×4 transpose per four lanes: the
         // real and dual parts, and `[diagonal sum, off-diagonal sum, 1, 0]` (the rigid fast
@@ -1027,12 +1348,13 @@ impl Block<'_, '_> {
             dual_rows[r][k] = d_sum;
             sums_rows[r][k] = Vec4::new(dg, of, 1.0, 0.0);
         }
-        let (real, dual) = (rows_to_lanes(real_rows), rows_to_lanes(dual_rows));
-        let sums = rows_to_lanes(sums_rows);
+        let (real, dual) = (rows_to_lanes(isa, real_rows), rows_to_lanes(isa, dual_rows));
+        let sums = rows_to_lanes(isa, sums_rows);
         let (diag, off) = (sums.v.x, sums.v.y);
-        let valid = sums.v.z.test(F::ZERO, Vec4::cmpne);
+        let zero = F(isa.splat_like(0.0));
+        let valid = sums.v.z.ne(zero);
         let a = if KIND == 1 {
-            let [c0, c1, c2] = column_rows.map(|rows| rows_to_lanes(rows).v);
+            let [c0, c1, c2] = column_rows.map(|rows| rows_to_lanes(isa, rows).v);
             Affine { c0, c1, c2 }
         } else {
             Affine {
@@ -1058,9 +1380,7 @@ impl Block<'_, '_> {
         let ns = if NORMALS { a.cofactor_normal(n) } else { n };
         // Phase 2: the normalised blended rigid motion.
         let len = real.dot4(real).sqrt();
-        let degenerate = len
-            .test(F::ZERO, |l, z| l.is_nan_mask() | l.cmpeq(z))
-            .or(valid.not());
+        let degenerate = len.is_nan().or(len.eq(zero)).or(valid.not());
         let inv_len = len.recip();
         let r = real.scale(inv_len);
         let d0 = dual.scale(inv_len);
@@ -1070,7 +1390,7 @@ impl Block<'_, '_> {
             r.v.cross(d.v)
                 .add(d.v.scale(r.w))
                 .sub(r.v.scale(d.w))
-                .scale(F::splat(2.0));
+                .scale(zero.splat_like(2.0));
         let moved = rotate(r, ps).add(t);
         let out_p = valid.select3(degenerate.select3(ps, moved), p);
         let out_n = if NORMALS {
@@ -1392,17 +1712,26 @@ mod tests {
             };
             let mut fast = (vec![Vec3::ZERO; 96], vec![Vec3::ZERO; 96]);
             let mut general = fast.clone();
-            let lanes = width.lanes();
-            let (a, b) = if lanes == 4 {
+            let four = |fast: &mut (Vec<Vec3>, Vec<Vec3>), general: &mut (Vec<Vec3>, Vec<Vec3>)| {
                 (
-                    job.run::<4, true, 2, 4>(&mut fast.0, &mut fast.1),
-                    job.run::<4, true, 1, 4>(&mut general.0, &mut general.1),
+                    job.run::<1, _, true, 2, 4>(Vec4::ZERO, &mut fast.0, &mut fast.1),
+                    job.run::<1, _, true, 1, 4>(Vec4::ZERO, &mut general.0, &mut general.1),
                 )
-            } else {
-                (
-                    job.run::<8, true, 2, 4>(&mut fast.0, &mut fast.1),
-                    job.run::<8, true, 1, 4>(&mut general.0, &mut general.1),
-                )
+            };
+            let (a, b) = match width {
+                #[cfg(target_arch = "x86_64")]
+                KernelWidth::Lanes8 => match pulp::x86::V3::try_new() {
+                    Some(v3) => (
+                        job.run::<2, _, true, 2, 4>(Lanes8::zero(v3), &mut fast.0, &mut fast.1),
+                        job.run::<2, _, true, 1, 4>(
+                            Lanes8::zero(v3),
+                            &mut general.0,
+                            &mut general.1,
+                        ),
+                    ),
+                    None => four(&mut fast, &mut general),
+                },
+                _ => four(&mut fast, &mut general),
             };
             assert_eq!((a, b), (96, 96));
             assert_eq!(bits(&fast.0), bits(&general.0), "{width:?} positions");
