@@ -3,7 +3,8 @@
 //! Everything the skinning kernels derive from a vertex's weights alone is the same every
 //! frame: the weight total, each slot's normalised weight `w · (1 / total)`, which slots
 //! are skipped (weight exactly zero), the DQS pivot joint, whether the vertex is skinned at
-//! all (total positive and finite), and the largest joint index a nonzero weight names.
+//! all (total positive and finite), what rigid DQS blends for the identity scale/shear
+//! part ([`rigid_sums`]), and the largest joint index a nonzero weight names.
 //! [`PreparedInfluences`] computes them once, with the scalar kernel's f32 operations in
 //! its order (so every result bit stays the scalar kernel's), and the per-frame check of
 //! the joints against the palette becomes one comparison.
@@ -23,7 +24,7 @@
 //! weights (a skipped slot holds NaN, which no kept slot can hold: a nonzero finite weight
 //! times the finite positive `1 / total` is never NaN), joint indices (0 in skipped slots,
 //! so the kernels read only palette entries named by kept slots), and per vertex the pivot
-//! joint and an all-ones/all-zeros validity mask.
+//! joint, an all-ones/all-zeros validity mask and the two rigid sums.
 
 use super::cpu::validate_influences;
 use super::{Attribute, SkinError};
@@ -101,6 +102,10 @@ pub struct PreparedInfluences {
     pivots: Vec<u16>,
     /// All ones for a skinned vertex, else zero.
     valid: Vec<u32>,
+    /// Per vertex, what rigid DQS blends for the identity scale/shear part:
+    /// `[Σ 1·wᵢ, Σ 0·wᵢ]` over the kept slots in slot order, from `+0.0` (see
+    /// [`rigid_sums`]).
+    rigid_sums: Vec<[f32; 2]>,
     /// The largest joint a nonzero weight names, `None` when no weight is nonzero.
     max_joint: Option<u16>,
 }
@@ -122,6 +127,7 @@ impl PreparedInfluences {
             joints: Vec::with_capacity(n * count),
             pivots: Vec::with_capacity(n),
             valid: Vec::with_capacity(n),
+            rigid_sums: Vec::with_capacity(n),
             max_joint: None,
             source,
         };
@@ -138,6 +144,7 @@ impl PreparedInfluences {
             out.joints.extend_from_slice(&js[..count]);
             out.pivots.push(pivot);
             out.valid.push(valid);
+            out.rigid_sums.push(rigid_sums(&ws[..count]));
         }
         out.max_joint = max_joint;
         Ok(out)
@@ -196,18 +203,51 @@ impl PreparedInfluences {
         }
     }
 
-    /// The streams of vertices `start..start + len`: weights and joints (`count` each per
-    /// vertex), pivots and validity masks.
+    /// The streams of vertices `start..start + len`.
     #[inline(always)]
-    pub(super) fn block(&self, start: usize, len: usize) -> (&[f32], &[u16], &[u16], &[u32]) {
+    pub(super) fn block(&self, start: usize, len: usize) -> PreparedBlock<'_> {
         let c = self.source.count;
-        (
-            &self.weights[start * c..(start + len) * c],
-            &self.joints[start * c..(start + len) * c],
-            &self.pivots[start..start + len],
-            &self.valid[start..start + len],
-        )
+        PreparedBlock {
+            weights: &self.weights[start * c..(start + len) * c],
+            joints: &self.joints[start * c..(start + len) * c],
+            pivots: &self.pivots[start..start + len],
+            valid: &self.valid[start..start + len],
+            rigid_sums: &self.rigid_sums[start..start + len],
+        }
     }
+}
+
+/// The streams of a range of vertices of a [`PreparedInfluences`].
+pub(super) struct PreparedBlock<'a> {
+    /// Normalised weights, `count` per vertex ([`SKIPPED`] in skipped slots).
+    pub(super) weights: &'a [f32],
+    /// Joints, `count` per vertex (0 in skipped slots).
+    pub(super) joints: &'a [u16],
+    /// The pivot joint per vertex.
+    pub(super) pivots: &'a [u16],
+    /// All ones for a skinned vertex, else zero.
+    pub(super) valid: &'a [u32],
+    /// [`rigid_sums`] per vertex.
+    pub(super) rigid_sums: &'a [[f32; 2]],
+}
+
+/// What blending identity scale/shear parts gives with one vertex's normalised weights
+/// (`weights`, [`SKIPPED`] in skipped slots): the diagonal `Σ 1·wᵢ` and the off-diagonal
+/// `Σ 0·wᵢ`, each summed over the kept slots in slot order from `+0.0`, the operations the
+/// two-phase DQS blend performs on identity columns. They depend on the weights alone, so
+/// the rigid DQS kernel reads them instead of summing per frame: the same bits (including
+/// the signed zeros, and the NaN that `0 · ∞` gives when a denormal total's reciprocal
+/// overflows).
+#[inline(always)]
+pub(super) fn rigid_sums(weights: &[f32]) -> [f32; 2] {
+    let mut sums = [0.0f32; 2];
+    for &wn in weights {
+        if !wn.is_nan() {
+            sums[0] += 1.0 * wn;
+            sums[1] += 0.0 * wn;
+        }
+    }
+    sums
 }
 
 #[cfg(test)]
@@ -254,7 +294,8 @@ mod tests {
         let p = PreparedInfluences::new(src.clone()).unwrap();
         assert_eq!(p.len(), 5);
         assert!(p.is_built_from(&src));
-        let (w, j, pivots, valid) = p.block(0, 5);
+        let b = p.block(0, 5);
+        let (w, j, pivots, valid) = (b.weights, b.joints, b.pivots, b.valid);
         let inv = 1.0 / (0.1f32 + 0.7);
         assert_eq!(w[0].to_bits(), (0.1f32 * inv).to_bits());
         assert!(
@@ -276,6 +317,36 @@ mod tests {
         let none = PreparedInfluences::new(influences(&[([9; 8], [0.0; 8])], 8)).unwrap();
         assert_eq!(none.max_joint(), None);
         none.check(0, 1).expect("no joint is named");
+    }
+
+    #[test]
+    fn rigid_sums_are_the_identity_blend_of_the_kept_weights() {
+        // All weights negative: `0 · w` is `-0.0` in every kept slot, and `+0.0 + -0.0`
+        // is `+0.0`, so the start value decides the off-diagonal's sign.
+        let negative = [-0.25f32, SKIPPED, -0.75];
+        let [s, o] = rigid_sums(&negative);
+        assert_eq!(s.to_bits(), ((0.0f32 + -0.25) + -0.75).to_bits());
+        assert_eq!(o.to_bits(), 0.0f32.to_bits());
+        // A denormal total: `1 / total` overflows, the weight is infinite, `0 · ∞` is NaN.
+        let src = influences(
+            &[(
+                [2, 0, 0, 0, 0, 0, 0, 0],
+                [1e-45, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            )],
+            4,
+        );
+        let p = PreparedInfluences::new(src).unwrap();
+        let b = p.block(0, 1);
+        assert_eq!(b.valid, [u32::MAX]);
+        assert_eq!(b.weights[0], f32::INFINITY);
+        let [s, o] = b.rigid_sums[0];
+        assert_eq!(s, f32::INFINITY);
+        assert!(o.is_nan());
+        // What the stream holds is what the function gives for the vertex's weights.
+        assert_eq!(
+            b.rigid_sums[0].map(f32::to_bits),
+            rigid_sums(&b.weights[..4]).map(f32::to_bits)
+        );
     }
 
     #[test]

@@ -20,9 +20,11 @@
 //!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
 //!      slots, sign alignment to the pivot), with palette columns and quaternions added
 //!      four components at a time through glam's `Vec4` (one IEEE operation per component,
-//!      so the same numbers as the scalar `Vec3` sums); each lane's real part, dual part,
-//!      scale/shear columns (or rigid-path sums) are kept as whole registers and moved
-//!      into lanes by one 4×4 transpose per four lanes and quantity.
+//!      so the same numbers as the scalar `Vec3` sums). The pivot-hemisphere test runs on
+//!      four slots at once: their real parts transposed, the products summed in `dot4`'s
+//!      order, one comparison and one select give the four signed weights. Each lane's
+//!      real part, dual part, scale/shear columns (or rigid-path sums) are kept as whole
+//!      registers and moved into lanes by one 4×4 transpose per four lanes and quantity.
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
 //!      outputs. A lane value is one register (`F<L>` over a `Reg` type): glam's `Vec4`
@@ -62,8 +64,9 @@
 //! scale/shear entries per influence. Blending identities gives the matrix
 //! `[[s, o, o], [o, s, o], [o, o, s]]` with `s = Σ 1·wᵢ` and `o = Σ 0·wᵢ` summed in slot order
 //! (the same numbers the general blend computes, including its signed zeros and any NaN), so
-//! the fast path accumulates just `s` and `o` and then runs the general phase-one formulas:
-//! bit for bit the general path's result.
+//! the fast path takes just `s` and `o` (depending on the weights alone, so prepared once
+//! per primitive, `rigid_sums` in `prepared.rs`; summed per lane for raw influences) and
+//! then runs the general phase-one formulas: bit for bit the general path's result.
 
 // Lane loops index several lane arrays at once; plain index loops are what the vectoriser
 // turns into one vector instruction each.
@@ -72,7 +75,7 @@
 use glam::{BVec4A, Vec3, Vec3A, Vec4};
 
 use super::cpu::{morph_vertex, Deform, JobInputs};
-use super::prepared::{prepare_vertex, total_and_pivot, PreparedInfluences};
+use super::prepared::{prepare_vertex, PreparedBlock, PreparedInfluences, SKIPPED};
 use super::SkinningMethod;
 use crate::anim::PaletteEntry;
 use crate::scene::Influences;
@@ -784,13 +787,6 @@ impl<L: Reg> Affine<L> {
     }
 }
 
-/// `dot4` of `cpu.rs` on one lane: the four products, then `((xx + yy) + zz) + ww`.
-#[inline(always)]
-fn dot4(a: Vec4, b: Vec4) -> f32 {
-    let p = a * b;
-    p.x + p.y + p.z + p.w
-}
-
 /// `normalize_or_zero` of `cpu.rs`.
 #[inline(always)]
 fn normalize_or_zero<L: Reg>(v: V3<L>) -> V3<L> {
@@ -954,87 +950,86 @@ struct Block<'j, 'a> {
     start: usize,
 }
 
+/// One skinned lane's influences for the DQS blend, prepared (`prepare_vertex`): the pivot
+/// joint, and per slot the normalised weight `w · (1 / total)` and joint, [`SKIPPED`] and 0
+/// in skipped slots and in the slots past the count (so the blend reads whole groups of
+/// four).
+struct LaneInfluences {
+    pivot: u16,
+    joints: [u16; 8],
+    weights: [f32; 8],
+    /// `rigid_sums` of the weights when the source has them precomputed
+    /// ([`LaneSource::RIGID_SUMS`]), else unused.
+    rigid_sums: [f32; 2],
+}
+
 /// Where the DQS kernel reads each lane's influences from.
 trait LaneSource {
-    /// For a skinned lane `lane` (weights with a positive finite total): `start(pivot
-    /// joint)`, then `add(.., joint, w · (1 / total))` for each slot of a nonzero weight, in
-    /// slot order; `None` for an unskinned lane.
-    fn blend_lane<A>(
-        &self,
-        lane: usize,
-        count: usize,
-        start: impl FnOnce(u16) -> A,
-        add: impl FnMut(&mut A, u16, f32),
-    ) -> Option<A>;
+    /// Whether [`LaneInfluences::rigid_sums`] is filled in (else the rigid kernel sums the
+    /// weights itself, with the same operations).
+    const RIGID_SUMS: bool;
+
+    /// Lane `lane`'s influences (`count` slots; `C` the count when it is a constant, else
+    /// 0), `None` for an unskinned lane (weights without a positive finite total).
+    fn lane<const C: usize>(&self, lane: usize, count: usize) -> Option<LaneInfluences>;
 }
 
-/// A block of a [`PreparedInfluences`]: the streams as they are (a skipped slot holds NaN).
-struct PreparedLanes<'a> {
-    weights: &'a [f32],
-    joints: &'a [u16],
-    pivots: &'a [u16],
-    valid: &'a [u32],
-}
+/// A block of a [`PreparedInfluences`]: the streams as they are.
+struct PreparedLanes<'a>(PreparedBlock<'a>);
 
 impl LaneSource for PreparedLanes<'_> {
+    const RIGID_SUMS: bool = true;
+
     #[inline(always)]
-    fn blend_lane<A>(
-        &self,
-        lane: usize,
-        count: usize,
-        start: impl FnOnce(u16) -> A,
-        mut add: impl FnMut(&mut A, u16, f32),
-    ) -> Option<A> {
-        if self.valid[lane] == 0 {
+    fn lane<const C: usize>(&self, lane: usize, count: usize) -> Option<LaneInfluences> {
+        let b = &self.0;
+        if b.valid[lane] == 0 {
             return None;
         }
+        let count = if C == 0 { count } else { C };
         let at = lane * count;
-        let mut acc = start(self.pivots[lane]);
-        for (&j, &wn) in self.joints[at..at + count]
-            .iter()
-            .zip(&self.weights[at..at + count])
-        {
-            if !wn.is_nan() {
-                add(&mut acc, j, wn);
-            }
-        }
-        Some(acc)
+        let mut joints = [0u16; 8];
+        let mut weights = [SKIPPED; 8];
+        joints[..count].copy_from_slice(&b.joints[at..at + count]);
+        weights[..count].copy_from_slice(&b.weights[at..at + count]);
+        Some(LaneInfluences {
+            pivot: b.pivots[lane],
+            joints,
+            weights,
+            rigid_sums: b.rigid_sums[lane],
+        })
     }
 }
 
-/// A block of raw influences: each lane's total and pivot are found (`total_and_pivot`, the
-/// operations `prepare_vertex` uses) just before the kernel blends it, and each kept
-/// slot's weight is normalised as it is added, the scalar kernel's order. (Preparing the
-/// whole block into a stack buffer first and reading it back cost 6-8% more instructions
-/// than this; see `docs/performance.md`.)
+/// A block of raw influences: each lane is prepared (`prepare_vertex`, the scalar kernel's
+/// operations) just before the kernel blends it. (Preparing the whole block into a stack
+/// buffer first and reading it back cost 6-8% more instructions; see
+/// `docs/performance.md`.)
 struct RawLanes<'a> {
     joints: &'a [[u16; 8]],
     weights: &'a [[f32; 8]],
 }
 
 impl LaneSource for RawLanes<'_> {
+    const RIGID_SUMS: bool = false;
+
     #[inline(always)]
-    fn blend_lane<A>(
-        &self,
-        lane: usize,
-        count: usize,
-        start: impl FnOnce(u16) -> A,
-        mut add: impl FnMut(&mut A, u16, f32),
-    ) -> Option<A> {
-        let (js, ws) = (&self.joints[lane][..count], &self.weights[lane][..count]);
-        let (total, pivot) = total_and_pivot::<true>(ws);
-        // Also rejects NaN totals.
-        if !(total > 0.0 && total.is_finite()) {
-            return None;
-        }
-        let inv_total = 1.0 / total;
-        let mut acc = start(js[pivot]);
-        for (&j, &w) in js.iter().zip(ws) {
-            if w != 0.0 {
-                add(&mut acc, j, w * inv_total);
-            }
-        }
-        Some(acc)
+    fn lane<const C: usize>(&self, lane: usize, count: usize) -> Option<LaneInfluences> {
+        let count = if C == 0 { count } else { C };
+        let mut joints = [0u16; 8];
+        let mut weights = [SKIPPED; 8];
+        let (pivot, valid) = prepare_vertex::<true>(
+            &self.joints[lane],
+            &self.weights[lane],
+            &mut weights[..count],
+            &mut joints[..count],
+        );
+        (valid != 0).then_some(LaneInfluences {
+            pivot,
+            joints,
+            weights,
+            rigid_sums: [0.0; 2],
+        })
     }
 }
 
@@ -1098,15 +1093,7 @@ impl Block<'_, '_> {
         match self.prepared {
             Some(prepared) => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
                 isa,
-                |v0| {
-                    let (weights, joints, pivots, valid) = prepared.block(v0, 4 * R);
-                    PreparedLanes {
-                        weights,
-                        joints,
-                        pivots,
-                        valid,
-                    }
-                },
+                |v0| PreparedLanes(prepared.block(v0, 4 * R)),
                 out_positions,
                 out_normals,
             ),
@@ -1171,7 +1158,8 @@ impl Block<'_, '_> {
                     )
                 }
             };
-            let (op, on) = self.vertex::<R, L, NORMALS, KIND, C>(isa, &lanes(self.start + b), p, n);
+            let (op, on) =
+                self.vertex::<R, L, NORMALS, KIND, C, S>(isa, &lanes(self.start + b), p, n);
             op.store::<R>(out_p);
             if NORMALS {
                 if let Some(out_n) = out_normal_blocks.next() {
@@ -1202,7 +1190,8 @@ impl Block<'_, '_> {
                 // `validate` requires normals whenever they are skinned, so the zips below
                 // run over every vertex.
                 debug_assert!(!NORMALS || normals.is_some_and(|n| n.len() == len));
-                let (weights, joints, _, valid) = prepared.block(self.start, len);
+                let b = prepared.block(self.start, len);
+                let (weights, joints, valid) = (b.weights, b.joints, b.valid);
                 let streams = weights
                     .chunks_exact(count)
                     .zip(joints.chunks_exact(count))
@@ -1227,7 +1216,8 @@ impl Block<'_, '_> {
                 }
             }
             (Some(prepared), _) => {
-                let (weights, joints, _, valid) = prepared.block(self.start, len);
+                let b = prepared.block(self.start, len);
+                let (weights, joints, valid) = (b.weights, b.joints, b.valid);
                 for (k, out_p) in out_positions.iter_mut().enumerate() {
                     let (p, n) = morph(k);
                     let at = k * count;
@@ -1282,10 +1272,17 @@ impl Block<'_, '_> {
     /// whose weights do not sum to a positive finite total keeps zeros through the vector
     /// stage and is replaced by its morphed bind vertex at the end.
     #[inline(always)]
-    fn vertex<const R: usize, L: Quads<R>, const NORMALS: bool, const KIND: u8, const C: usize>(
+    fn vertex<
+        const R: usize,
+        L: Quads<R>,
+        const NORMALS: bool,
+        const KIND: u8,
+        const C: usize,
+        S: LaneSource,
+    >(
         &self,
         isa: L,
-        lanes: &impl LaneSource,
+        lanes: &S,
         p: V3<L>,
         n: V3<L>,
     ) -> (V3<L>, V3<L>) {
@@ -1303,41 +1300,61 @@ impl Block<'_, '_> {
         let count = if C == 0 { self.influences.count } else { C };
         for lane in 0..4 * R {
             // An unskinned lane keeps zeros and is replaced by its bind vertex at the end.
-            let blend = lanes.blend_lane(
-                lane,
-                count,
-                |pivot| {
-                    let pivot_real = Vec4::from(self.palette[usize::from(pivot)].rigid.real);
-                    // Scale/shear columns (or the diagonal and off-diagonal sums), real and
-                    // dual parts.
-                    (
-                        pivot_real,
-                        [Vec3::ZERO; 3],
-                        [0.0f32; 2],
-                        Vec4::ZERO,
-                        Vec4::ZERO,
-                    )
-                },
-                |(pivot_real, s, dg_of, r_sum, d_sum), j, wn| {
-                    let e = &self.palette[usize::from(j)];
+            let Some(inf) = lanes.lane::<C>(lane, count) else {
+                continue;
+            };
+            // The pivot's real part, one component per register, for the sign tests below.
+            let pivot = Vec4::from(self.palette[usize::from(inf.pivot)].rigid.real);
+            let [px, py, pz, pw] = [pivot.x, pivot.y, pivot.z, pivot.w].map(Vec4::splat);
+            // Scale/shear columns (two-phase) or the diagonal and off-diagonal sums (rigid,
+            // when the source has not summed them), real and dual parts.
+            let mut s = [Vec3::ZERO; 3];
+            let mut dg_of = [0.0f32; 2];
+            let (mut r_sum, mut d_sum) = (Vec4::ZERO, Vec4::ZERO);
+            for group in 0..count.div_ceil(4) {
+                let at = 4 * group;
+                // Four slots at once (the slots past the count are skipped, and read joint
+                // 0, which a skinned lane's palette has).
+                let weights = Vec4::from_slice(&inf.weights[at..at + 4]);
+                let entries: [&PaletteEntry; 4] =
+                    core::array::from_fn(|i| &self.palette[usize::from(inf.joints[at + i])]);
+                let reals = entries.map(|e| Vec4::from(e.rigid.real));
+                // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
+                // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
+                let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
+                let dots = px * rx + py * ry + pz * rz + pw * rw;
+                // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
+                let signed = Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights).to_array();
+                let weights = weights.to_array();
+                // One call per slot with a constant index (a loop over the four was kept
+                // as a loop, reading each lane through memory).
+                let mut add = |i: usize| {
+                    let wn = weights[i];
+                    // A skipped slot holds NaN.
+                    if wn.is_nan() {
+                        return;
+                    }
+                    let e = entries[i];
                     if KIND == 1 {
                         s[0] += e.scale_shear.x_axis * wn;
                         s[1] += e.scale_shear.y_axis * wn;
                         s[2] += e.scale_shear.z_axis * wn;
-                    } else {
-                        // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it.
+                    } else if !S::RIGID_SUMS {
+                        // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it
+                        // (`rigid_sums` of `prepared.rs`).
                         dg_of[0] += 1.0 * wn;
                         dg_of[1] += 0.0 * wn;
                     }
-                    let r = Vec4::from(e.rigid.real);
-                    let sign = if dot4(*pivot_real, r) < 0.0 { -wn } else { wn };
-                    *r_sum += r * sign;
-                    *d_sum += Vec4::from(e.rigid.dual) * sign;
-                },
-            );
-            let Some((_, s, [dg, of], r_sum, d_sum)) = blend else {
-                continue;
-            };
+                    let sign = Vec4::splat(signed[i]);
+                    r_sum += reals[i] * sign;
+                    d_sum += Vec4::from(e.rigid.dual) * sign;
+                };
+                add(0);
+                add(1);
+                add(2);
+                add(3);
+            }
+            let [dg, of] = if S::RIGID_SUMS { inf.rigid_sums } else { dg_of };
             let (r, k) = (lane / 4, lane % 4);
             if KIND == 1 {
                 for (rows, s) in column_rows.iter_mut().zip(s) {
