@@ -1355,15 +1355,16 @@ impl Block<'_, '_> {
                 add(3);
             }
             let [dg, of] = if S::RIGID_SUMS { inf.rigid_sums } else { dg_of };
-            let (r, k) = (lane / 4, lane % 4);
+            // Lane `lane` is row `[lane / 4][lane % 4]`; indexed flat, one address a store
+            // (the two indices cost 14 instructions a lane).
             if KIND == 1 {
                 for (rows, s) in column_rows.iter_mut().zip(s) {
-                    rows[r][k] = s.extend(0.0);
+                    rows.as_flattened_mut()[lane] = s.extend(0.0);
                 }
             }
-            real_rows[r][k] = r_sum;
-            dual_rows[r][k] = d_sum;
-            sums_rows[r][k] = Vec4::new(dg, of, 1.0, 0.0);
+            real_rows.as_flattened_mut()[lane] = r_sum;
+            dual_rows.as_flattened_mut()[lane] = d_sum;
+            sums_rows.as_flattened_mut()[lane] = Vec4::new(dg, of, 1.0, 0.0);
         }
         let (real, dual) = (rows_to_lanes(isa, real_rows), rows_to_lanes(isa, dual_rows));
         let sums = rows_to_lanes(isa, sums_rows);
