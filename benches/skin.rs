@@ -4,6 +4,8 @@
 //! - `4_inf_pos_nrm`: 4 influences, positions + normals;
 //! - `4_inf_pos`: 4 influences, positions only;
 //! - `8_inf_pos_nrm`: 8 influences, positions + normals;
+//! - `4_inf_pos_nrm_scaled`: as `4_inf_pos_nrm` with a non-uniformly scaled palette
+//!   (`support::scaled_palette`), so DQS runs its two phases, not the rigid fast path;
 //!
 //! each on one thread (`SkinJob::run`) and on all cores (`SkinJob::run_parallel`), with the
 //! influences given raw (`Deform::Skinned`, ids `lbs`/`dqs`: each job prepares them vertex by
@@ -29,6 +31,8 @@ fn skinning(c: &mut Criterion) {
     eprintln!("skin kernel width: {:?}", KernelWidth::current());
     let mesh4 = support::synthetic_skin_with(4);
     let mesh8 = support::synthetic_skin_with(8);
+    let mut mesh4_scaled = support::synthetic_skin_with(4);
+    mesh4_scaled.palette = support::scaled_palette();
     let mut out_positions = vec![Vec3::ZERO; VERTICES];
     let mut out_normals = vec![Vec3::ZERO; VERTICES];
     let mut group = c.benchmark_group("skin_100k_v_64_j");
@@ -37,6 +41,7 @@ fn skinning(c: &mut Criterion) {
         ("4_inf_pos_nrm", &mesh4, true),
         ("4_inf_pos", &mesh4, false),
         ("8_inf_pos_nrm", &mesh8, true),
+        ("4_inf_pos_nrm_scaled", &mesh4_scaled, true),
     ];
     for (case, mesh, with_normals) in cases {
         let prepared = PreparedInfluences::new(mesh.influences.clone()).expect("valid influences");

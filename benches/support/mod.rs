@@ -86,3 +86,25 @@ pub fn synthetic_skin_with(count: usize) -> SyntheticSkin {
         palette,
     }
 }
+
+/// The palette of [`synthetic_skin_with`] with a non-uniform scale per joint (1 ± 0.25 on
+/// each axis, varying along the chain): what a stretched or squashed rig gives, where DQS
+/// runs its two phases (scale/shear blended linearly, then the rigid part) instead of the
+/// rigid fast path.
+#[allow(dead_code)] // Not every bench uses every builder.
+pub fn scaled_palette() -> Vec<PaletteEntry> {
+    (0..JOINTS)
+        .map(|i| {
+            let a = i as f32 * 0.1;
+            PaletteEntry::from_matrix(Mat4::from_scale_rotation_translation(
+                Vec3::new(
+                    1.0 + 0.25 * a.sin(),
+                    1.0 - 0.25 * a.cos(),
+                    1.0 + 0.2 * (2.0 * a).sin(),
+                ),
+                Quat::from_euler(glam::EulerRot::ZYX, a, 0.5 * a, -0.3 * a),
+                Vec3::new(a.sin(), a, a.cos()),
+            ))
+        })
+        .collect()
+}
