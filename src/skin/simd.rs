@@ -1372,7 +1372,11 @@ impl Block<'_, '_> {
         let zero = F(isa.splat_like(0.0));
         let valid = sums.v.z.ne(zero);
         let a = if KIND == 1 {
-            let [c0, c1, c2] = column_rows.map(|rows| rows_to_lanes(isa, rows).v);
+            // Three calls, not `array::map`, which LLVM may leave out of line (then compiled
+            // without the AVX features; measured so for a four-element map).
+            let [r0, r1, r2] = column_rows;
+            let (c0, c1) = (rows_to_lanes(isa, r0).v, rows_to_lanes(isa, r1).v);
+            let c2 = rows_to_lanes(isa, r2).v;
             Affine { c0, c1, c2 }
         } else {
             Affine {
