@@ -1325,13 +1325,13 @@ impl Block<'_, '_> {
                 let dots = px * rx + py * ry + pz * rz + pw * rw;
                 // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
                 let signed = Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights).to_array();
-                let weights = weights.to_array();
+                let (weight_lanes, weights) = (weights, weights.to_array());
                 // One call per slot with a constant index (a loop over the four was kept
                 // as a loop, reading each lane through memory).
-                let mut add = |i: usize| {
+                let mut add = |i: usize, test: bool| {
                     let wn = weights[i];
                     // A skipped slot holds NaN.
-                    if wn.is_nan() {
+                    if test && wn.is_nan() {
                         return;
                     }
                     let e = entries[i];
@@ -1349,10 +1349,19 @@ impl Block<'_, '_> {
                     r_sum += reals[i] * sign;
                     d_sum += Vec4::from(e.rigid.dual) * sign;
                 };
-                add(0);
-                add(1);
-                add(2);
-                add(3);
+                // The usual group has no skipped slot: one test for the four instead of
+                // one per slot (the same additions either way).
+                if weight_lanes.is_nan_mask().any() {
+                    add(0, true);
+                    add(1, true);
+                    add(2, true);
+                    add(3, true);
+                } else {
+                    add(0, false);
+                    add(1, false);
+                    add(2, false);
+                    add(3, false);
+                }
             }
             let [dg, of] = if S::RIGID_SUMS { inf.rigid_sums } else { dg_of };
             // Lane `lane` is row `[lane / 4][lane % 4]`; indexed flat, one address a store
