@@ -24,7 +24,8 @@
 //!      four slots at once: their real parts transposed, the products summed in `dot4`'s
 //!      order, one comparison and one select give the four signed weights. Each lane's
 //!      real part, dual part, scale/shear columns (or rigid-path sums) are kept as whole
-//!      registers and moved into lanes by one 4×4 transpose per four lanes and quantity.
+//!      registers and moved into lanes by a 4×4 transpose per quantity (for 8 lanes, on
+//!      both halves of a 256-bit register at once).
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
 //!      outputs. A lane value is one register (`F<L>` over a `Reg` type): glam's `Vec4`
@@ -273,6 +274,9 @@ trait Quads<const R: usize>: Reg {
     fn with_quads(self, q: [Vec4; R]) -> Self;
     /// Quad `r`.
     fn quad(self, r: usize) -> Vec4;
+    /// The components of `4·R` 4-vectors given as rows (lane `4r + k` in `rows[r][k]`), as
+    /// lanes `[x, y, z, w]`: a transpose, every bit moved as it is.
+    fn transpose_rows(self, rows: [[Vec4; 4]; R]) -> [Self; 4];
 }
 
 /// Four lanes: glam's `Vec4` (SSE on x86-64, NEON on aarch64). Its `+ − × ÷` and `sqrt`
@@ -351,6 +355,10 @@ impl Quads<1> for Vec4 {
     #[inline(always)]
     fn quad(self, _: usize) -> Vec4 {
         self
+    }
+    #[inline(always)]
+    fn transpose_rows(self, rows: [[Vec4; 4]; 1]) -> [Self; 4] {
+        crate::anim::lanes::transpose(rows[0])
     }
 }
 
@@ -477,6 +485,40 @@ mod avx_lanes {
             } else {
                 self.simd.avx._mm256_extractf128_ps::<1>(self.v).into()
             }
+        }
+        /// Both halves at once: rows `[0][k]` and `[1][k]` share one register (low and high
+        /// half), then the usual 4×4 transpose by unpacks runs on the two halves together
+        /// (12 instructions for eight lanes instead of two 4×4 transposes and four inserts).
+        #[inline(always)]
+        fn transpose_rows(self, rows: [[Vec4; 4]; 2]) -> [Self; 4] {
+            let avx = self.simd.avx;
+            let pair = |k: usize| avx._mm256_set_m128(rows[1][k].into(), rows[0][k].into());
+            let (r0, r1, r2, r3) = (pair(0), pair(1), pair(2), pair(3));
+            // Per half: `[r0.x r1.x r0.y r1.y]`, `[r2.x r3.x r2.y r3.y]`, and the same of z, w.
+            let (t0, t1) = (
+                avx._mm256_unpacklo_ps(r0, r1),
+                avx._mm256_unpacklo_ps(r2, r3),
+            );
+            let (t2, t3) = (
+                avx._mm256_unpackhi_ps(r0, r1),
+                avx._mm256_unpackhi_ps(r2, r3),
+            );
+            let low = |a: __m256, b: __m256| {
+                avx._mm256_castpd_ps(
+                    avx._mm256_unpacklo_pd(avx._mm256_castps_pd(a), avx._mm256_castps_pd(b)),
+                )
+            };
+            let high = |a: __m256, b: __m256| {
+                avx._mm256_castpd_ps(
+                    avx._mm256_unpackhi_pd(avx._mm256_castps_pd(a), avx._mm256_castps_pd(b)),
+                )
+            };
+            [
+                self.with(low(t0, t1)),
+                self.with(high(t0, t1)),
+                self.with(low(t2, t3)),
+                self.with(high(t2, t3)),
+            ]
         }
     }
 }
@@ -741,19 +783,19 @@ impl<L: Reg> V4<L> {
     }
 }
 
-/// `4·R` 4-vectors given as whole registers (row `[r][k]` holds lane `4r + k`) as lanes:
-/// one 4×4 transpose per four lanes, so every bit is moved as it is.
+/// `4·R` 4-vectors given as whole registers (row `[r][k]` holds lane `4r + k`) as lanes
+/// ([`Quads::transpose_rows`]: a 4×4 transpose, on both halves of a 256-bit register at
+/// once for 8 lanes), so every bit is moved as it is.
 #[inline(always)]
 fn rows_to_lanes<const R: usize, L: Quads<R>>(isa: L, rows: [[Vec4; 4]; R]) -> V4<L> {
-    let t = rows.map(crate::anim::lanes::transpose);
-    let part = |c: usize| F(isa.with_quads(core::array::from_fn(|r| t[r][c])));
+    let [x, y, z, w] = isa.transpose_rows(rows);
     V4 {
         v: V3 {
-            x: part(0),
-            y: part(1),
-            z: part(2),
+            x: F(x),
+            y: F(y),
+            z: F(z),
         },
-        w: part(3),
+        w: F(w),
     }
 }
 
