@@ -15,7 +15,9 @@
 //!   the products and subtraction of `Vec3::cross`). Each component is the scalar kernel's
 //!   IEEE operations in its order, so the bits are the same, and no value moves between
 //!   lanes. This replaced an 8-lane LBS kernel whose per-lane stores into lane arrays, read
-//!   back as vectors, stalled on store forwarding (see `docs/performance.md`).
+//!   back as vectors, stalled on store forwarding (see `docs/performance.md`); an 8-lane
+//!   LBS built like the DQS kernel below (rows and transposes) was measured too, 143.4
+//!   against 137.0 instructions a vertex with normals, and left out.
 //! - **DQS** runs `N` vertices at once, one per lane, in two stages:
 //!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
 //!      slots, sign alignment to the pivot), with palette columns and quaternions added
