@@ -4,14 +4,14 @@
 
 use std::ffi::CString;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use glam::{Vec3, Vec4};
 use rigblend::anim::{BlendMode, ClipWeight, Evaluator, InterpMode, PlayMode, PoseRequest};
 use rigblend::pipeline::{CameraSource, FramePipeline};
 use rigblend::raster::{self, Background, FrameSettings, Framing, RenderOutput, Shading};
-use rigblend::scene::{Instance, Rig};
-use rigblend::skin::{Deform, SkinJob, SkinningMethod};
+use rigblend::scene::{Influences, Instance, Rig};
+use rigblend::skin::{Deform, PreparedInfluences, SkinJob, SkinningMethod};
 
 /// Status codes every C function returns (`RB_STATUS_OK` is 0).
 #[repr(u32)]
@@ -266,6 +266,11 @@ pub struct RigHandle {
     clip_names: Vec<CString>,
     node_names: Vec<CString>,
     warnings: Vec<CString>,
+    /// Per mesh and primitive, its influences prepared for the SIMD skinning kernels, built
+    /// on the first skinning call that needs them (`None` inside: influences that do not
+    /// prepare, which the raw job then reports). A prepared job takes about half the
+    /// instructions of a raw one for DQS.
+    prepared: Vec<Vec<OnceLock<Option<PreparedInfluences>>>>,
 }
 
 fn c_string(s: &str) -> CString {
@@ -292,8 +297,30 @@ impl RigHandle {
                 .collect(),
             warnings: warnings.iter().map(|w| c_string(&w.to_string())).collect(),
             instances,
+            prepared: rig
+                .meshes
+                .iter()
+                .map(|m| m.primitives.iter().map(|_| OnceLock::new()).collect())
+                .collect(),
             rig,
         })
+    }
+
+    /// The prepared form of `influences`, primitive `primitive` of mesh `mesh`, when it is
+    /// still built from them bit for bit (`rig` is a public field, so they may have been
+    /// edited since; a bitwise comparison, no arithmetic).
+    fn prepared(
+        &self,
+        mesh: usize,
+        primitive: usize,
+        influences: &Influences,
+    ) -> Option<&PreparedInfluences> {
+        self.prepared
+            .get(mesh)?
+            .get(primitive)?
+            .get_or_init(|| PreparedInfluences::new(influences.clone()).ok())
+            .as_ref()
+            .filter(|p| p.is_built_from(influences))
     }
 
     /// The name of clip `index` (empty when it has none).
@@ -582,11 +609,21 @@ impl EvaluatorHandle {
             check_len("skinned normals", n.len(), count, 3)?;
         }
         let deform = match (inst.skin, prim.influences.as_ref()) {
-            (Some(skin), Some(influences)) => Deform::Skinned {
-                influences,
-                palette: &frame.palettes[skin],
-                method,
-            },
+            (Some(skin), Some(influences)) => {
+                let palette = &frame.palettes[skin];
+                match rig_handle.prepared(inst.mesh, inst.primitive, influences) {
+                    Some(influences) => Deform::Prepared {
+                        influences,
+                        palette,
+                        method,
+                    },
+                    None => Deform::Skinned {
+                        influences,
+                        palette,
+                        method,
+                    },
+                }
+            }
             _ => Deform::Matrix(
                 inst.vertex_matrix(&frame.world)
                     .unwrap_or(frame.world[inst.node]),
