@@ -18,7 +18,7 @@
 //!   back as vectors, stalled on store forwarding (see `docs/performance.md`); an 8-lane
 //!   LBS built like the DQS kernel below (rows and transposes) was measured too, 143.4
 //!   against 137.0 instructions a vertex with normals, and left out.
-//! - **DQS** runs `N` vertices at once, one per lane, in two stages:
+//! - **DQS** runs 4 or 8 vertices at once, one per lane, in two stages:
 //!   1. *Blend, per lane*: each lane's influence loop is the scalar kernel's (skipped
 //!      slots, sign alignment to the pivot), with palette columns and quaternions added
 //!      four components at a time through glam's `Vec4` (one IEEE operation per component,
@@ -1153,8 +1153,8 @@ impl Block<'_, '_> {
         }
     }
 
-    /// The DQS kernel loop over the range's full blocks of `N`, each block's influences read
-    /// from `lanes(first vertex)`.
+    /// The DQS kernel loop over the range's full blocks of `4·R` vertices, each block's
+    /// influences read from `lanes(first vertex)`.
     #[inline(always)]
     fn run_dqs<
         const R: usize,
@@ -1309,7 +1309,7 @@ impl Block<'_, '_> {
         len
     }
 
-    /// `skin_vertex` of `cpu.rs` for DQS (`KIND` 1 or 2) on `N` lanes; the normal is left
+    /// `skin_vertex` of `cpu.rs` for DQS (`KIND` 1 or 2) on `4·R` lanes; the normal is left
     /// unnormalised when not `NORMALS` (and then unused).
     ///
     /// The two stages of the module documentation. A lane
