@@ -342,11 +342,12 @@ mod tests {
         let [s, o] = b.rigid_sums[0];
         assert_eq!(s, f32::INFINITY);
         assert!(o.is_nan());
-        // What the stream holds is what the function gives for the vertex's weights.
-        assert_eq!(
-            b.rigid_sums[0].map(f32::to_bits),
-            rigid_sums(&b.weights[..4]).map(f32::to_bits)
-        );
+        // What the stream holds is what the function gives for the vertex's weights. (A
+        // NaN's sign and payload are not specified: x86 gives `0 · ∞` a negative NaN, while
+        // a release build may fold the call below at compile time to a positive one.)
+        let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        let again = rigid_sums(&b.weights[..4]);
+        assert!(same(b.rigid_sums[0][0], again[0]) && same(b.rigid_sums[0][1], again[1]));
     }
 
     #[test]
