@@ -25,9 +25,11 @@
 //!      so the same numbers as the scalar `Vec3` sums). The pivot-hemisphere test runs on
 //!      four slots at once: their real parts transposed, the products summed in `dot4`'s
 //!      order, one comparison and one select give the four signed weights. Each lane's
-//!      real part, dual part, scale/shear columns (or rigid-path sums) are kept as whole
-//!      registers and moved into lanes by a 4×4 transpose per quantity (for 8 lanes, on
-//!      both halves of a 256-bit register at once).
+//!      dual quaternion sum is kept as one row (for 8 lanes one 256-bit register holding
+//!      the real and the dual part) and its scale/shear columns as `Vec4` rows; rows move
+//!      into lanes by transposes (for 8 lanes an 8×8 one of the dual quaternions, and 4×4
+//!      ones on both halves of a 256-bit register at once). The rigid-path sums and the
+//!      validity masks of prepared influences are read as lanes from their streams.
 //!   2. *Everything after the blend, on all lanes at once*: phase one of DQS, normalising
 //!      the blended dual quaternion, rotating, the cofactor normal, normalising the
 //!      outputs. A lane value is one register (`F<L>` over a `Reg` type): glam's `Vec4`
@@ -279,6 +281,37 @@ trait Quads<const R: usize>: Reg {
     /// The components of `4·R` 4-vectors given as rows (lane `4r + k` in `rows[r][k]`), as
     /// lanes `[x, y, z, w]`: a transpose, every bit moved as it is.
     fn transpose_rows(self, rows: [[Vec4; 4]; R]) -> [Self; 4];
+
+    /// Lane `i` from `v[i]` (`4·R` floats).
+    fn load_lanes(self, v: &[f32]) -> Self;
+    /// The rigid sums `[diagonal, off-diagonal]` of `4·R` vertices (`sums[i]` for lane `i`)
+    /// as two lane registers.
+    fn sums_lanes(self, sums: &[[f32; 2]]) -> (Self, Self);
+
+    /// One lane's dual quaternion sum while the lane's influences are added, real and dual
+    /// part: for 8 lanes the two halves of one 256-bit register, so that a lane's sum is
+    /// one store and is read back by one load of the same width (two 128-bit stores read
+    /// by a 256-bit load do not forward and stall the load).
+    type Dq: Copy;
+    /// Four signed weights made ready for [`Quads::dq_add`].
+    type Signs: Copy;
+    /// `(+0, +0)`.
+    fn dq_zero(self) -> Self::Dq;
+
+    /// The weights `signed` of four slots for [`Quads::dq_add`].
+    fn dq_signs(self, signed: Vec4) -> Self::Signs;
+    /// `acc + (real · s, dual · s)` with `s` the weight of slot `i` of `signs`, per component
+    /// one IEEE product and one sum (what `Vec4` arithmetic does).
+    fn dq_add(
+        self,
+        acc: Self::Dq,
+        real: Vec4,
+        dual: Vec4,
+        signs: Self::Signs,
+        i: usize,
+    ) -> Self::Dq;
+    /// `4·R` lanes' sums (lane `4r + k` in `rows[r][k]`) as lanes: real and dual part.
+    fn dq_lanes(self, rows: [[Self::Dq; 4]; R]) -> (V4<Self>, V4<Self>);
 }
 
 /// Four lanes: glam's `Vec4` (SSE on x86-64, NEON on aarch64). Its `+ − × ÷` and `sqrt`
@@ -362,6 +395,41 @@ impl Quads<1> for Vec4 {
     fn transpose_rows(self, rows: [[Vec4; 4]; 1]) -> [Self; 4] {
         crate::anim::lanes::transpose(rows[0])
     }
+    #[inline(always)]
+    fn load_lanes(self, v: &[f32]) -> Self {
+        Vec4::from_slice(v)
+    }
+    #[inline(always)]
+    fn sums_lanes(self, s: &[[f32; 2]]) -> (Self, Self) {
+        (
+            Vec4::new(s[0][0], s[1][0], s[2][0], s[3][0]),
+            Vec4::new(s[0][1], s[1][1], s[2][1], s[3][1]),
+        )
+    }
+    type Dq = [Vec4; 2];
+    type Signs = Vec4;
+    #[inline(always)]
+    fn dq_zero(self) -> [Vec4; 2] {
+        [Vec4::ZERO; 2]
+    }
+
+    #[inline(always)]
+    fn dq_signs(self, signed: Vec4) -> Vec4 {
+        signed
+    }
+    #[inline(always)]
+    fn dq_add(self, acc: [Vec4; 2], real: Vec4, dual: Vec4, signs: Vec4, i: usize) -> [Vec4; 2] {
+        let s = Vec4::splat(signs[i]);
+        [acc[0] + real * s, acc[1] + dual * s]
+    }
+    #[inline(always)]
+    fn dq_lanes(self, rows: [[[Vec4; 2]; 4]; 1]) -> (V4<Self>, V4<Self>) {
+        let [a, b, c, d] = rows[0];
+        (
+            rows_to_lanes(self, [[a[0], b[0], c[0], d[0]]]),
+            rows_to_lanes(self, [[a[1], b[1], c[1], d[1]]]),
+        )
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -380,7 +448,7 @@ mod avx_lanes {
     use glam::Vec4;
     use pulp::x86::V3;
 
-    use super::{Quads, Reg};
+    use super::{Quads, Reg, F, V4};
 
     /// Eight `f32` lanes, or eight conditions (all-ones or all-zeros lanes).
     #[derive(Clone, Copy)]
@@ -521,6 +589,111 @@ mod avx_lanes {
                 self.with(low(t2, t3)),
                 self.with(high(t2, t3)),
             ]
+        }
+        #[inline(always)]
+        fn load_lanes(self, v: &[f32]) -> Self {
+            self.with_quads([Vec4::from_slice(&v[0..4]), Vec4::from_slice(&v[4..8])])
+        }
+        /// `[d0 o0 d1 o1 | d2 o2 d3 o3]` and the next four vertices: even and odd floats of
+        /// each half, then the 64-bit pieces in order.
+        #[inline(always)]
+        fn sums_lanes(self, s: &[[f32; 2]]) -> (Self, Self) {
+            let flat = s.as_flattened();
+            let (a, b) = (
+                self.load_lanes(&flat[0..8]).v,
+                self.load_lanes(&flat[8..16]).v,
+            );
+            let (avx, avx2) = (self.simd.avx, self.simd.avx2);
+            // `[d0 d1 d4 d5 | d2 d3 d6 d7]` (and the same of the odd floats) to lane order.
+            let order = |v: __m256| {
+                avx._mm256_castpd_ps(avx2._mm256_permute4x64_pd::<0xD8>(avx._mm256_castps_pd(v)))
+            };
+            (
+                self.with(order(avx._mm256_shuffle_ps::<0x88>(a, b))),
+                self.with(order(avx._mm256_shuffle_ps::<0xDD>(a, b))),
+            )
+        }
+        type Dq = __m256;
+        type Signs = __m256;
+        #[inline(always)]
+        fn dq_zero(self) -> __m256 {
+            self.simd.avx._mm256_setzero_ps()
+        }
+
+        #[inline(always)]
+        fn dq_signs(self, signed: Vec4) -> __m256 {
+            self.simd.avx._mm256_set_m128(signed.into(), signed.into())
+        }
+        #[inline(always)]
+        fn dq_add(self, acc: __m256, real: Vec4, dual: Vec4, signs: __m256, i: usize) -> __m256 {
+            let avx = self.simd.avx;
+            // Both halves hold the four weights, so an in-half permute spreads slot `i`.
+            let s = match i {
+                0 => avx._mm256_permute_ps::<0x00>(signs),
+                1 => avx._mm256_permute_ps::<0x55>(signs),
+                2 => avx._mm256_permute_ps::<0xAA>(signs),
+                _ => avx._mm256_permute_ps::<0xFF>(signs),
+            };
+            let pair = avx._mm256_set_m128(dual.into(), real.into());
+            avx._mm256_add_ps(acc, avx._mm256_mul_ps(pair, s))
+        }
+        /// An 8×8 transpose: unpacks and shuffles within each half give, per half, four
+        /// lanes' component `j` (low half) and `j + 4` (high half); the halves of rows 0-3
+        /// and 4-7 are then paired.
+        #[inline(always)]
+        fn dq_lanes(self, rows: [[__m256; 4]; 2]) -> (V4<Self>, V4<Self>) {
+            // Written out: closures here were left out of line (then without AVX).
+            let avx = self.simd.avx;
+            let [[r0, r1, r2, r3], [r4, r5, r6, r7]] = rows;
+            let (a0, a1) = (
+                avx._mm256_unpacklo_ps(r0, r1),
+                avx._mm256_unpackhi_ps(r0, r1),
+            );
+            let (a2, a3) = (
+                avx._mm256_unpacklo_ps(r2, r3),
+                avx._mm256_unpackhi_ps(r2, r3),
+            );
+            let (b0, b1) = (
+                avx._mm256_unpacklo_ps(r4, r5),
+                avx._mm256_unpackhi_ps(r4, r5),
+            );
+            let (b2, b3) = (
+                avx._mm256_unpacklo_ps(r6, r7),
+                avx._mm256_unpackhi_ps(r6, r7),
+            );
+            // Component j of lanes 0-3 (low half) and j + 4 (high half), and of lanes 4-7.
+            let lo = [
+                avx._mm256_shuffle_ps::<0x44>(a0, a2),
+                avx._mm256_shuffle_ps::<0xEE>(a0, a2),
+                avx._mm256_shuffle_ps::<0x44>(a1, a3),
+                avx._mm256_shuffle_ps::<0xEE>(a1, a3),
+            ];
+            let hi = [
+                avx._mm256_shuffle_ps::<0x44>(b0, b2),
+                avx._mm256_shuffle_ps::<0xEE>(b0, b2),
+                avx._mm256_shuffle_ps::<0x44>(b1, b3),
+                avx._mm256_shuffle_ps::<0xEE>(b1, b3),
+            ];
+            let real = |j: usize| F(self.with(avx._mm256_permute2f128_ps::<0x20>(lo[j], hi[j])));
+            let dual = |j: usize| F(self.with(avx._mm256_permute2f128_ps::<0x31>(lo[j], hi[j])));
+            (
+                V4 {
+                    v: super::V3 {
+                        x: real(0),
+                        y: real(1),
+                        z: real(2),
+                    },
+                    w: real(3),
+                },
+                V4 {
+                    v: super::V3 {
+                        x: dual(0),
+                        y: dual(1),
+                        z: dual(2),
+                    },
+                    w: dual(3),
+                },
+            )
         }
     }
 }
@@ -1016,6 +1189,10 @@ trait LaneSource {
     /// Lane `lane`'s influences (`count` slots; `C` the count when it is a constant, else
     /// 0), `None` for an unskinned lane (weights without a positive finite total).
     fn lane<const C: usize>(&self, lane: usize, count: usize) -> Option<LaneInfluences>;
+
+    /// The block's validity masks and rigid sums as streams when the source has them, read
+    /// as lanes at once (else the kernel moves each lane's into lanes with its blend).
+    fn block_sums(&self) -> Option<(&[u32], &[[f32; 2]])>;
 }
 
 /// A block of a [`PreparedInfluences`]: the streams as they are.
@@ -1042,6 +1219,11 @@ impl LaneSource for PreparedLanes<'_> {
             weights,
             rigid_sums: b.rigid_sums[lane],
         })
+    }
+
+    #[inline(always)]
+    fn block_sums(&self) -> Option<(&[u32], &[[f32; 2]])> {
+        Some((self.0.valid, self.0.rigid_sums))
     }
 }
 
@@ -1074,6 +1256,11 @@ impl LaneSource for RawLanes<'_> {
             weights,
             rigid_sums: [0.0; 2],
         })
+    }
+
+    #[inline(always)]
+    fn block_sums(&self) -> Option<(&[u32], &[[f32; 2]])> {
+        None
     }
 }
 
@@ -1330,14 +1517,20 @@ impl Block<'_, '_> {
         p: V3<L>,
         n: V3<L>,
     ) -> (V3<L>, V3<L>) {
-        // Each lane's blend is kept as whole registers, one per quantity (lane `4r + k` in
-        // row `[r][k]`), and turned into lanes by one 4×4 transpose per four lanes: the
-        // real and dual parts, and `[diagonal sum, off-diagonal sum, 1, 0]` (the rigid fast
-        // path's sums and whether the lane is skinned). Rows of an unskinned lane stay zero.
-        // (Storing each component into its lane array took a scalar store and an address
-        // computation per component: 208 instructions a vertex, for 4 influences.)
-        let mut real_rows = [[Vec4::ZERO; 4]; R];
-        let mut dual_rows = [[Vec4::ZERO; 4]; R];
+        // Each lane's blend is kept as whole registers (lane `4r + k` in row `[r][k]`) and
+        // turned into lanes by transposes: the real and dual parts as one row (for 8 lanes
+        // one 256-bit register, so one store per lane, read back by a load of the same
+        // width: 162.6 instead of 169.8 instructions a vertex, and no 256-bit load of two
+        // 128-bit stores, which does not forward), the scale/shear columns (two-phase DQS)
+        // as one `Vec4` row each, and `[diagonal sum, off-diagonal sum, 1, 0]` (the rigid
+        // fast path's sums and whether the lane is skinned), read from the prepared streams
+        // instead when there are some. Rows of an unskinned lane stay zero. (32-byte rows
+        // for the columns and sums too cost 5 more instructions a vertex two-phase, and 2
+        // more with raw influences, for no time this machine could tell; storing each
+        // component into its lane array took a scalar store and an address computation per
+        // component: 208 instructions a vertex, for 4 influences.)
+        let mut dq_rows = [[isa.dq_zero(); 4]; R];
+        let block_sums = lanes.block_sums();
         let mut sums_rows = [[Vec4::ZERO; 4]; R];
         // The scale/shear columns (two-phase DQS only), one row array per column.
         let mut column_rows = [[[Vec4::ZERO; 4]; R]; 3];
@@ -1354,7 +1547,7 @@ impl Block<'_, '_> {
             // when the source has not summed them), real and dual parts.
             let mut s = [Vec3::ZERO; 3];
             let mut dg_of = [0.0f32; 2];
-            let (mut r_sum, mut d_sum) = (Vec4::ZERO, Vec4::ZERO);
+            let mut dq = isa.dq_zero();
             for group in 0..count.div_ceil(4) {
                 let at = 4 * group;
                 // Four slots at once (the slots past the count are skipped, and read joint
@@ -1368,7 +1561,7 @@ impl Block<'_, '_> {
                 let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
                 let dots = px * rx + py * ry + pz * rz + pw * rw;
                 // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
-                let signed = Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights).to_array();
+                let signed = isa.dq_signs(Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights));
                 let (weight_lanes, weights) = (weights, weights.to_array());
                 // One call per slot with a constant index (a loop over the four was kept
                 // as a loop, reading each lane through memory).
@@ -1389,9 +1582,7 @@ impl Block<'_, '_> {
                         dg_of[0] += 1.0 * wn;
                         dg_of[1] += 0.0 * wn;
                     }
-                    let sign = Vec4::splat(signed[i]);
-                    r_sum += reals[i] * sign;
-                    d_sum += Vec4::from(e.rigid.dual) * sign;
+                    dq = isa.dq_add(dq, reals[i], Vec4::from(e.rigid.dual), signed, i);
                 };
                 // The usual group has no skipped slot: one test for the four instead of
                 // one per slot (the same additions either way).
@@ -1415,15 +1606,25 @@ impl Block<'_, '_> {
                     rows.as_flattened_mut()[lane] = s.extend(0.0);
                 }
             }
-            real_rows.as_flattened_mut()[lane] = r_sum;
-            dual_rows.as_flattened_mut()[lane] = d_sum;
-            sums_rows.as_flattened_mut()[lane] = Vec4::new(dg, of, 1.0, 0.0);
+            dq_rows.as_flattened_mut()[lane] = dq;
+            if block_sums.is_none() {
+                sums_rows.as_flattened_mut()[lane] = Vec4::new(dg, of, 1.0, 0.0);
+            }
         }
-        let (real, dual) = (rows_to_lanes(isa, real_rows), rows_to_lanes(isa, dual_rows));
-        let sums = rows_to_lanes(isa, sums_rows);
-        let (diag, off) = (sums.v.x, sums.v.y);
+        let (real, dual) = isa.dq_lanes(dq_rows);
         let zero = F(isa.splat_like(0.0));
-        let valid = sums.v.z.ne(zero);
+        let (diag, off, valid) = match block_sums {
+            // All-ones masks read as floats are NaNs, zeros are `+0.0`.
+            Some((valid, sums)) => {
+                let (diag, off) = isa.sums_lanes(sums);
+                let valid = F(isa.load_lanes(bytemuck::cast_slice(valid))).is_nan();
+                (F(diag), F(off), valid)
+            }
+            None => {
+                let sums = rows_to_lanes(isa, sums_rows);
+                (sums.v.x, sums.v.y, sums.v.z.ne(zero))
+            }
+        };
         let a = if KIND == 1 {
             // Three calls, not `array::map`, which LLVM may leave out of line (then compiled
             // without the AVX features; measured so for a four-element map).
