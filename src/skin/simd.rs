@@ -1324,12 +1324,14 @@ impl Block<'_, '_> {
         match self.prepared {
             Some(prepared) => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
                 isa,
+                #[inline(always)]
                 |v0| PreparedLanes(prepared.block(v0, 4 * R)),
                 out_positions,
                 out_normals,
             ),
             None => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
                 isa,
+                #[inline(always)]
                 |v0| RawLanes {
                     joints: &self.influences.joints[v0..v0 + 4 * R],
                     weights: &self.influences.weights[v0..v0 + 4 * R],
