@@ -207,12 +207,14 @@ impl PreparedInfluences {
     #[inline(always)]
     pub(super) fn block(&self, start: usize, len: usize) -> PreparedBlock<'_> {
         let c = self.source.count;
+        // `[start..][..len]`, so that each slice's length is `len` as written (a kernel
+        // indexing a block of constant length then checks no lane index).
         PreparedBlock {
-            weights: &self.weights[start * c..(start + len) * c],
-            joints: &self.joints[start * c..(start + len) * c],
-            pivots: &self.pivots[start..start + len],
-            valid: &self.valid[start..start + len],
-            rigid_sums: &self.rigid_sums[start..start + len],
+            weights: &self.weights[start * c..][..len * c],
+            joints: &self.joints[start * c..][..len * c],
+            pivots: &self.pivots[start..][..len],
+            valid: &self.valid[start..][..len],
+            rigid_sums: &self.rigid_sums[start..][..len],
         }
     }
 }

@@ -1537,13 +1537,15 @@ impl Block<'_, '_> {
         // The scale/shear columns (two-phase DQS only), one row array per column.
         let mut column_rows = [[[Vec4::ZERO; 4]; R]; 3];
         let count = if C == 0 { self.influences.count } else { C };
+        // A local, so that its address and length need not be reloaded through `self`.
+        let palette = self.palette;
         for lane in 0..4 * R {
             // An unskinned lane keeps zeros and is replaced by its bind vertex at the end.
             let Some(inf) = lanes.lane::<C>(lane, count) else {
                 continue;
             };
             // The pivot's real part, one component per register, for the sign tests below.
-            let pivot = Vec4::from(self.palette[usize::from(inf.pivot)].rigid.real);
+            let pivot = Vec4::from(palette[usize::from(inf.pivot)].rigid.real);
             let [px, py, pz, pw] = [pivot.x, pivot.y, pivot.z, pivot.w].map(Vec4::splat);
             // Scale/shear columns (two-phase) or the diagonal and off-diagonal sums (rigid,
             // when the source has not summed them), real and dual parts.
@@ -1556,7 +1558,7 @@ impl Block<'_, '_> {
                 // 0, which a skinned lane's palette has).
                 let weights = Vec4::from_slice(&inf.weights[at..at + 4]);
                 let entries: [&PaletteEntry; 4] =
-                    core::array::from_fn(|i| &self.palette[usize::from(inf.joints[at + i])]);
+                    core::array::from_fn(|i| &palette[usize::from(inf.joints[at + i])]);
                 let reals = entries.map(|e| Vec4::from(e.rigid.real));
                 // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
                 // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
