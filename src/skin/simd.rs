@@ -176,11 +176,24 @@ pub(super) fn skin_range(
         SkinningMethod::Dqs if is_rigid(palette) => Kind::DqsRigid,
         SkinningMethod::Dqs => Kind::Dqs,
     };
+    // Rigid DQS over prepared influences naming joints below 256 only (nearly every
+    // rig's): the rigid parts as small rows (see `SmallRigid`), when the range is long
+    // enough to repay building them (8 KiB written, about 16 instructions a vertex saved).
+    let mut small = None;
+    let rows: SmallRigid;
+    if kind == Kind::DqsRigid
+        && out_positions.len() >= SMALL_RIGID_MIN_VERTICES
+        && prepared.is_some_and(|p| p.max_joint().is_some_and(|m| m < 256))
+    {
+        rows = small_rigid(palette);
+        small = Some(&rows);
+    }
     let job = Block {
         inputs,
         influences,
         prepared,
         palette,
+        small,
         start,
     };
     match width {
@@ -297,7 +310,6 @@ trait Quads<const R: usize>: Reg {
     type Signs: Copy;
     /// `(+0, +0)`.
     fn dq_zero(self) -> Self::Dq;
-
     /// The weights `signed` of four slots for [`Quads::dq_add`].
     fn dq_signs(self, signed: Vec4) -> Self::Signs;
     /// `acc + (real · s, dual · s)` with `s` the weight of slot `i` of `signs`, per component
@@ -412,7 +424,6 @@ impl Quads<1> for Vec4 {
     fn dq_zero(self) -> [Vec4; 2] {
         [Vec4::ZERO; 2]
     }
-
     #[inline(always)]
     fn dq_signs(self, signed: Vec4) -> Vec4 {
         signed
@@ -619,7 +630,6 @@ mod avx_lanes {
         fn dq_zero(self) -> __m256 {
             self.simd.avx._mm256_setzero_ps()
         }
-
         #[inline(always)]
         fn dq_signs(self, signed: Vec4) -> __m256 {
             self.simd.avx._mm256_set_m128(signed.into(), signed.into())
@@ -642,7 +652,8 @@ mod avx_lanes {
         /// and 4-7 are then paired.
         #[inline(always)]
         fn dq_lanes(self, rows: [[__m256; 4]; 2]) -> (V4<Self>, V4<Self>) {
-            // Written out: closures here were left out of line (then without AVX).
+            // The unpacks and shuffles written out: a closure holding them was left out of
+            // line (and so compiled without AVX), which cost 48 instructions a vertex.
             let avx = self.simd.avx;
             let [[r0, r1, r2, r3], [r4, r5, r6, r7]] = rows;
             let (a0, a1) = (
@@ -1164,7 +1175,60 @@ struct Block<'j, 'a> {
     /// kernel reaches it.
     prepared: Option<&'j PreparedInfluences>,
     palette: &'j [PaletteEntry],
+    /// The palette's rigid parts as [`SmallRigid`] rows, for rigid DQS over prepared
+    /// influences whose joints are all below 256.
+    small: Option<&'j SmallRigid>,
     start: usize,
+}
+
+/// Where the DQS kernel reads a joint's rigid part. (One lookup giving both parts cost
+/// 1.5 more instructions a vertex.)
+trait RigidRows {
+    /// The real part.
+    fn real(&self, joint: u16) -> Vec4;
+    /// The dual part.
+    fn dual(&self, joint: u16) -> Vec4;
+}
+
+impl RigidRows for [PaletteEntry] {
+    #[inline(always)]
+    fn real(&self, joint: u16) -> Vec4 {
+        Vec4::from(self[usize::from(joint)].rigid.real)
+    }
+    #[inline(always)]
+    fn dual(&self, joint: u16) -> Vec4 {
+        Vec4::from(self[usize::from(joint)].rigid.dual)
+    }
+}
+
+/// The rigid parts of a palette's first 256 entries (zeros past its end), for influences
+/// whose joints are all below 256 (`PreparedInfluences::max_joint`): indexed by the
+/// joint's low byte, so a read needs no bounds check, and 32-byte rows, so its address is
+/// one shift. Built on the stack per range (8 KiB), so nothing is allocated.
+type SmallRigid = [[Vec4; 2]; 256];
+
+/// The shortest range for which rigid DQS builds [`SmallRigid`] rows.
+const SMALL_RIGID_MIN_VERTICES: usize = 128;
+
+/// The [`SmallRigid`] rows of `palette`.
+fn small_rigid(palette: &[PaletteEntry]) -> SmallRigid {
+    let mut rows = [[Vec4::ZERO; 2]; 256];
+    for (row, e) in rows.iter_mut().zip(palette) {
+        *row = [e.rigid.real.into(), e.rigid.dual.into()];
+    }
+    rows
+}
+
+impl RigidRows for SmallRigid {
+    #[inline(always)]
+    fn real(&self, joint: u16) -> Vec4 {
+        // Every joint read is below 256 (see the type), so the low byte is the joint.
+        self[usize::from(joint as u8)][0]
+    }
+    #[inline(always)]
+    fn dual(&self, joint: u16) -> Vec4 {
+        self[usize::from(joint as u8)][1]
+    }
 }
 
 /// One skinned lane's influences for the DQS blend, prepared (`prepare_vertex`): the pivot
@@ -1321,16 +1385,27 @@ impl Block<'_, '_> {
         if KIND == 0 {
             return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
         }
-        match self.prepared {
-            Some(prepared) => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
+        match (self.prepared, self.small) {
+            (Some(prepared), Some(small)) if KIND == 2 => self
+                .run_dqs::<R, L, NORMALS, KIND, C, _, _>(
+                    isa,
+                    small,
+                    #[inline(always)]
+                    |v0| PreparedLanes(prepared.block(v0, 4 * R)),
+                    out_positions,
+                    out_normals,
+                ),
+            (Some(prepared), _) => self.run_dqs::<R, L, NORMALS, KIND, C, _, _>(
                 isa,
+                self.palette,
                 #[inline(always)]
                 |v0| PreparedLanes(prepared.block(v0, 4 * R)),
                 out_positions,
                 out_normals,
             ),
-            None => self.run_dqs::<R, L, NORMALS, KIND, C, _>(
+            (None, _) => self.run_dqs::<R, L, NORMALS, KIND, C, _, _>(
                 isa,
+                self.palette,
                 #[inline(always)]
                 |v0| RawLanes {
                     joints: &self.influences.joints[v0..v0 + 4 * R],
@@ -1352,15 +1427,18 @@ impl Block<'_, '_> {
         const KIND: u8,
         const C: usize,
         S,
+        P,
     >(
         &self,
         isa: L,
+        rows: &P,
         lanes: impl Fn(usize) -> S,
         out_positions: &mut [Vec3],
         out_normals: &mut [Vec3],
     ) -> usize
     where
         S: LaneSource,
+        P: RigidRows + ?Sized,
     {
         let full = out_positions.len() / (4 * R) * (4 * R);
         let bind = BindVertices::new(self.inputs, self.start, full);
@@ -1391,8 +1469,13 @@ impl Block<'_, '_> {
                     )
                 }
             };
-            let (op, on) =
-                self.vertex::<R, L, NORMALS, KIND, C, S>(isa, &lanes(self.start + b), p, n);
+            let (op, on) = self.vertex::<R, L, NORMALS, KIND, C, S, P>(
+                isa,
+                rows,
+                &lanes(self.start + b),
+                p,
+                n,
+            );
             op.store::<R>(out_p);
             if NORMALS {
                 if let Some(out_n) = out_normal_blocks.next() {
@@ -1512,9 +1595,11 @@ impl Block<'_, '_> {
         const KIND: u8,
         const C: usize,
         S: LaneSource,
+        P: RigidRows + ?Sized,
     >(
         &self,
         isa: L,
+        rows: &P,
         lanes: &S,
         p: V3<L>,
         n: V3<L>,
@@ -1545,7 +1630,7 @@ impl Block<'_, '_> {
                 continue;
             };
             // The pivot's real part, one component per register, for the sign tests below.
-            let pivot = Vec4::from(palette[usize::from(inf.pivot)].rigid.real);
+            let pivot = rows.real(inf.pivot);
             let [px, py, pz, pw] = [pivot.x, pivot.y, pivot.z, pivot.w].map(Vec4::splat);
             // Scale/shear columns (two-phase) or the diagonal and off-diagonal sums (rigid,
             // when the source has not summed them), real and dual parts.
@@ -1557,9 +1642,13 @@ impl Block<'_, '_> {
                 // Four slots at once (the slots past the count are skipped, and read joint
                 // 0, which a skinned lane's palette has).
                 let weights = Vec4::from_slice(&inf.weights[at..at + 4]);
-                let entries: [&PaletteEntry; 4] =
-                    core::array::from_fn(|i| &palette[usize::from(inf.joints[at + i])]);
-                let reals = entries.map(|e| Vec4::from(e.rigid.real));
+                let joints = [0, 1, 2, 3].map(|i| inf.joints[at + i]);
+                let reals = [
+                    rows.real(joints[0]),
+                    rows.real(joints[1]),
+                    rows.real(joints[2]),
+                    rows.real(joints[3]),
+                ];
                 // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
                 // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
                 let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
@@ -1567,39 +1656,50 @@ impl Block<'_, '_> {
                 // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
                 let signed = isa.dq_signs(Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights));
                 let (weight_lanes, weights) = (weights, weights.to_array());
-                // One call per slot with a constant index (a loop over the four was kept
-                // as a loop, reading each lane through memory).
-                let mut add = |i: usize, test: bool| {
-                    let wn = weights[i];
-                    // A skipped slot holds NaN.
-                    if test && wn.is_nan() {
-                        return;
-                    }
-                    let e = entries[i];
-                    if KIND == 1 {
-                        s[0] += e.scale_shear.x_axis * wn;
-                        s[1] += e.scale_shear.y_axis * wn;
-                        s[2] += e.scale_shear.z_axis * wn;
-                    } else if !S::RIGID_SUMS {
-                        // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it
-                        // (`rigid_sums` of `prepared.rs`).
-                        dg_of[0] += 1.0 * wn;
-                        dg_of[1] += 0.0 * wn;
-                    }
-                    dq = isa.dq_add(dq, reals[i], Vec4::from(e.rigid.dual), signed, i);
-                };
+                // Two-phase only: the slots' palette entries, for their scale/shear parts.
+                let entries: Option<[&PaletteEntry; 4]> = (KIND == 1).then(|| {
+                    [
+                        &palette[usize::from(joints[0])],
+                        &palette[usize::from(joints[1])],
+                        &palette[usize::from(joints[2])],
+                        &palette[usize::from(joints[3])],
+                    ]
+                });
+                // One expansion per slot with a constant index (a loop over the four was kept
+                // as a loop, reading each lane through memory; a closure called four times was
+                // left out of line, and so compiled without AVX, once it held bounds checks).
+                macro_rules! add {
+                    ($i:literal, $test:literal) => {{
+                        let wn = weights[$i];
+                        // A skipped slot holds NaN.
+                        if !($test && wn.is_nan()) {
+                            if let Some(entries) = entries {
+                                let e: &PaletteEntry = entries[$i];
+                                s[0] += e.scale_shear.x_axis * wn;
+                                s[1] += e.scale_shear.y_axis * wn;
+                                s[2] += e.scale_shear.z_axis * wn;
+                            } else if !S::RIGID_SUMS {
+                                // Identity columns: `1 · wn` on the diagonal, `0 · wn` off it
+                                // (`rigid_sums` of `prepared.rs`).
+                                dg_of[0] += 1.0 * wn;
+                                dg_of[1] += 0.0 * wn;
+                            }
+                            dq = isa.dq_add(dq, reals[$i], rows.dual(joints[$i]), signed, $i);
+                        }
+                    }};
+                }
                 // The usual group has no skipped slot: one test for the four instead of
                 // one per slot (the same additions either way).
                 if weight_lanes.is_nan_mask().any() {
-                    add(0, true);
-                    add(1, true);
-                    add(2, true);
-                    add(3, true);
+                    add!(0, true);
+                    add!(1, true);
+                    add!(2, true);
+                    add!(3, true);
                 } else {
-                    add(0, false);
-                    add(1, false);
-                    add(2, false);
-                    add(3, false);
+                    add!(0, false);
+                    add!(1, false);
+                    add!(2, false);
+                    add!(3, false);
                 }
             }
             let [dg, of] = if S::RIGID_SUMS { inf.rigid_sums } else { dg_of };
@@ -1897,6 +1997,26 @@ mod tests {
     }
 
     #[test]
+    fn every_width_matches_the_scalar_kernel_with_joints_past_255() {
+        // Rigid DQS over prepared influences reads the small 256-row palette when every
+        // joint named is below 256, even if the palette is longer, and the palette itself
+        // otherwise.
+        let mut rng = Rng::new(0x2561);
+        let palette: Vec<_> = (0..300).map(|_| rigid(&mut rng)).collect();
+        let wide = case(41, 203, 4, palette);
+        let prepared = PreparedInfluences::new(wide.influences.clone()).expect("prepares");
+        assert!(prepared.max_joint().is_some_and(|m| m >= 256));
+        check_all_widths(&wide, "joints up to 299");
+        let mut narrow = wide;
+        for j in narrow.influences.joints.iter_mut().flatten() {
+            *j = if *j == u16::MAX { *j } else { *j % 256 };
+        }
+        let prepared = PreparedInfluences::new(narrow.influences.clone()).expect("prepares");
+        assert!(prepared.max_joint().is_some_and(|m| m < 256));
+        check_all_widths(&narrow, "joints below 256 of a 300-entry palette");
+    }
+
+    #[test]
     fn every_width_matches_the_scalar_kernel_with_scale_and_shear() {
         for count in [1, 3, 4, 5, 8] {
             let mut rng = Rng::new(0xABCD + count as u64);
@@ -1972,9 +2092,17 @@ mod tests {
         let palette: Vec<_> = (0..10).map(|_| rigid(&mut rng)).collect();
         let c = case(3, 96, 4, palette);
         let prepared_influences = PreparedInfluences::new(c.influences.clone()).expect("prepares");
-        for (width, prepared) in [KernelWidth::Lanes4, KernelWidth::Lanes8]
+        let rows = small_rigid(&c.palette);
+        // Raw; prepared with the palette's own rows; prepared with the small rows.
+        for (width, prepared, small) in [KernelWidth::Lanes4, KernelWidth::Lanes8]
             .into_iter()
-            .flat_map(|w| [(w, None), (w, Some(&prepared_influences))])
+            .flat_map(|w| {
+                [
+                    (w, None, None),
+                    (w, Some(&prepared_influences), None),
+                    (w, Some(&prepared_influences), Some(&rows)),
+                ]
+            })
         {
             let job = Block {
                 inputs: &JobInputs {
@@ -1988,6 +2116,7 @@ mod tests {
                 influences: &c.influences,
                 prepared,
                 palette: &c.palette,
+                small,
                 start: 0,
             };
             let mut fast = (vec![Vec3::ZERO; 96], vec![Vec3::ZERO; 96]);
