@@ -63,8 +63,11 @@
 //! vertex with the scalar `morph_vertex` first.
 //!
 //! Palette: the kernels read [`PaletteEntry`] rows as they are (one row per joint, read by
-//! the lane that needs it). The only per-frame preparation is one scan of the palette for the **rigid fast
-//! path**: when every entry's scale/shear part is exactly the identity (what
+//! the lane that needs it), except rigid DQS over prepared influences whose joints are all
+//! below 256, which reads each joint's rigid part from a small stack copy of 256 32-byte
+//! rows indexed by the joint's low byte (`SmallRigid`: no bounds check, one-shift
+//! addresses). The other per-frame preparation is one scan of the palette for the **rigid
+//! fast path**: when every entry's scale/shear part is exactly the identity (what
 //! [`PaletteEntry::from_matrix`] snaps rigid joints to), DQS does not read or blend the nine
 //! scale/shear entries per influence. Blending identities gives the matrix
 //! `[[s, o, o], [o, s, o], [o, o, s]]` with `s = Σ 1·wᵢ` and `o = Σ 0·wᵢ` summed in slot order
