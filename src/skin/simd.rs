@@ -300,6 +300,11 @@ trait Quads<const R: usize>: Reg {
 
     /// Lane `i` from `v[i]` (`4·R` floats).
     fn load_lanes(self, v: &[f32]) -> Self;
+    /// The components of `4·R` vertices given flat (`[x0 y0 z0 x1 …]`, `12·R` floats) as
+    /// lanes `[x, y, z]`, every bit as it is.
+    fn xyz_lanes(self, flat: &[f32]) -> [Self; 3];
+    /// [`Quads::xyz_lanes`] backwards: lanes `x`, `y`, `z` into `flat` (`12·R` floats).
+    fn lanes_xyz(x: Self, y: Self, z: Self, flat: &mut [f32]);
     /// The rigid sums `[diagonal, off-diagonal]` of `4·R` vertices (`sums[i]` for lane `i`)
     /// as two lane registers.
     fn sums_lanes(self, sums: &[[f32; 2]]) -> (Self, Self);
@@ -413,6 +418,28 @@ impl Quads<1> for Vec4 {
     #[inline(always)]
     fn load_lanes(self, v: &[f32]) -> Self {
         Vec4::from_slice(v)
+    }
+    #[inline(always)]
+    fn xyz_lanes(self, flat: &[f32]) -> [Self; 3] {
+        // `[x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3]`.
+        let f = &flat[..12];
+        let (a, b, c) = (
+            Vec4::from_slice(&f[0..4]),
+            Vec4::from_slice(&f[4..8]),
+            Vec4::from_slice(&f[8..12]),
+        );
+        [
+            Vec4::new(a.x, a.w, b.z, c.y),
+            Vec4::new(a.y, b.x, b.w, c.z),
+            Vec4::new(a.z, b.y, c.x, c.w),
+        ]
+    }
+    #[inline(always)]
+    fn lanes_xyz(x: Self, y: Self, z: Self, flat: &mut [f32]) {
+        let f = &mut flat[..12];
+        Vec4::new(x.x, y.x, z.x, x.y).write_to_slice(&mut f[0..4]);
+        Vec4::new(y.y, z.y, x.z, y.z).write_to_slice(&mut f[4..8]);
+        Vec4::new(z.z, x.w, y.w, z.w).write_to_slice(&mut f[8..12]);
     }
     #[inline(always)]
     fn sums_lanes(self, s: &[[f32; 2]]) -> (Self, Self) {
@@ -607,6 +634,52 @@ mod avx_lanes {
         #[inline(always)]
         fn load_lanes(self, v: &[f32]) -> Self {
             self.with_quads([Vec4::from_slice(&v[0..4]), Vec4::from_slice(&v[4..8])])
+        }
+        /// Three 256-bit rows of two vertex quads each (vertices 0-3 low, 4-7 high), then
+        /// five in-half shuffles: 11 instructions for 24 floats, where the generic moves
+        /// (`Vec4::new` of picked components) compiled to a scalar load and an insert per
+        /// component.
+        #[inline(always)]
+        fn xyz_lanes(self, flat: &[f32]) -> [Self; 3] {
+            let avx = self.simd.avx;
+            let f = &flat[..24];
+            let row = |at: usize| {
+                avx._mm256_set_m128(
+                    Vec4::from_slice(&f[at + 12..at + 16]).into(),
+                    Vec4::from_slice(&f[at..at + 4]).into(),
+                )
+            };
+            // Per half: `[x0 y0 z0 x1]`, `[y1 z1 x2 y2]`, `[z2 x3 y3 z3]`.
+            let (m0, m1, m2) = (row(0), row(4), row(8));
+            // `[x2 y2 x3 y3]` and `[y0 z0 y1 z1]`.
+            let xy = avx._mm256_shuffle_ps::<0x9E>(m1, m2);
+            let yz = avx._mm256_shuffle_ps::<0x49>(m0, m1);
+            [
+                self.with(avx._mm256_shuffle_ps::<0x8C>(m0, xy)),
+                self.with(avx._mm256_shuffle_ps::<0xD8>(yz, xy)),
+                self.with(avx._mm256_shuffle_ps::<0xCD>(yz, m2)),
+            ]
+        }
+        /// [`Quads::xyz_lanes`] backwards: six in-half shuffles, then each half's three quads
+        /// stored where they belong.
+        #[inline(always)]
+        fn lanes_xyz(x: Self, y: Self, z: Self, flat: &mut [f32]) {
+            let avx = x.simd.avx;
+            let f = &mut flat[..24];
+            // Per half: `[x0 x2 y0 y2]`, `[y1 y3 z1 z3]`, `[z0 z2 x1 x3]`.
+            let t0 = avx._mm256_shuffle_ps::<0x88>(x.v, y.v);
+            let t1 = avx._mm256_shuffle_ps::<0xDD>(y.v, z.v);
+            let t2 = avx._mm256_shuffle_ps::<0xD8>(z.v, x.v);
+            // `[x0 y0 z0 x1]`, `[y1 z1 x2 y2]`, `[z2 x3 y3 z3]`.
+            let rows = [
+                x.with(avx._mm256_shuffle_ps::<0x88>(t0, t2)),
+                x.with(avx._mm256_shuffle_ps::<0xD8>(t1, t0)),
+                x.with(avx._mm256_shuffle_ps::<0xDD>(t2, t1)),
+            ];
+            for (k, row) in rows.into_iter().enumerate() {
+                row.quad(0).write_to_slice(&mut f[4 * k..4 * k + 4]);
+                row.quad(1).write_to_slice(&mut f[12 + 4 * k..16 + 4 * k]);
+            }
         }
         /// `[d0 o0 d1 o1 | d2 o2 d3 o3]` and the next four vertices: even and odd floats of
         /// each half, then the 64-bit pieces in order.
@@ -842,32 +915,19 @@ impl<L: Reg> V3<L> {
     }
 
     /// Lane `i` from `vertices[i]` (`4·R` vertices), built with the instruction set of
-    /// `isa`. Read as flat `f32`s, three loads per four lanes, and moved into lanes by
-    /// shuffles: every bit as it is. (A load per component and a stack copy of each
-    /// vertex, with a bounds check per vertex, cost 27 instructions a vertex.)
+    /// `isa`: read as flat `f32`s and moved into lanes by shuffles ([`Quads::xyz_lanes`]),
+    /// every bit as it is. (A load per component and a stack copy of each vertex, with a
+    /// bounds check per vertex, cost 27 instructions a vertex.)
     #[inline(always)]
     fn load<const R: usize>(isa: L, vertices: &[Vec3]) -> Self
     where
         L: Quads<R>,
     {
-        let flat: &[f32] = bytemuck::cast_slice(vertices);
-        let flat = &flat[..12 * R];
-        // Per four vertices: `[x0 y0 z0 x1] [y1 z1 x2 y2] [z2 x3 y3 z3]`.
-        let quads: [[Vec4; 3]; R] = core::array::from_fn(|r| {
-            let f = &flat[12 * r..12 * r + 12];
-            [
-                Vec4::from_slice(&f[0..4]),
-                Vec4::from_slice(&f[4..8]),
-                Vec4::from_slice(&f[8..12]),
-            ]
-        });
-        let part = |pick: fn([Vec4; 3]) -> Vec4| {
-            F(isa.with_quads(core::array::from_fn(|r| pick(quads[r]))))
-        };
+        let [x, y, z] = isa.xyz_lanes(bytemuck::cast_slice(&vertices[..4 * R]));
         Self {
-            x: part(|[a, b, c]| Vec4::new(a.x, a.w, b.z, c.y)),
-            y: part(|[a, b, c]| Vec4::new(a.y, b.x, b.w, c.z)),
-            z: part(|[a, b, c]| Vec4::new(a.z, b.y, c.x, c.w)),
+            x: F(x),
+            y: F(y),
+            z: F(z),
         }
     }
 
@@ -877,15 +937,12 @@ impl<L: Reg> V3<L> {
     where
         L: Quads<R>,
     {
-        let flat: &mut [f32] = bytemuck::cast_slice_mut(out);
-        let flat = &mut flat[..12 * R];
-        for r in 0..R {
-            let (x, y, z) = (self.x.0.quad(r), self.y.0.quad(r), self.z.0.quad(r));
-            let f = &mut flat[12 * r..12 * r + 12];
-            Vec4::new(x.x, y.x, z.x, x.y).write_to_slice(&mut f[0..4]);
-            Vec4::new(y.y, z.y, x.z, y.z).write_to_slice(&mut f[4..8]);
-            Vec4::new(z.z, x.w, y.w, z.w).write_to_slice(&mut f[8..12]);
-        }
+        L::lanes_xyz(
+            self.x.0,
+            self.y.0,
+            self.z.0,
+            bytemuck::cast_slice_mut(&mut out[..4 * R]),
+        );
     }
 
     #[inline(always)]
@@ -1646,19 +1703,6 @@ impl Block<'_, '_> {
                 // 0, which a skinned lane's palette has).
                 let weights = Vec4::from_slice(&inf.weights[at..at + 4]);
                 let joints = [0, 1, 2, 3].map(|i| inf.joints[at + i]);
-                let reals = [
-                    rows.real(joints[0]),
-                    rows.real(joints[1]),
-                    rows.real(joints[2]),
-                    rows.real(joints[3]),
-                ];
-                // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
-                // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
-                let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
-                let dots = px * rx + py * ry + pz * rz + pw * rw;
-                // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
-                let signed = isa.dq_signs(Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights));
-                let (weight_lanes, weights) = (weights, weights.to_array());
                 // Two-phase only: the slots' palette entries, for their scale/shear parts.
                 let entries: Option<[&PaletteEntry; 4]> = (KIND == 1).then(|| {
                     [
@@ -1668,6 +1712,24 @@ impl Block<'_, '_> {
                         &palette[usize::from(joints[3])],
                     ]
                 });
+                // Two-phase reads the rigid parts from the same entries (through `rows` too,
+                // LLVM kept a second bounds check per slot).
+                let reals = match entries {
+                    Some([e0, e1, e2, e3]) => [e0, e1, e2, e3].map(|e| Vec4::from(e.rigid.real)),
+                    None => [
+                        rows.real(joints[0]),
+                        rows.real(joints[1]),
+                        rows.real(joints[2]),
+                        rows.real(joints[3]),
+                    ],
+                };
+                // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
+                // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
+                let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
+                let dots = px * rx + py * ry + pz * rz + pw * rw;
+                // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
+                let signed = isa.dq_signs(Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights));
+                let (weight_lanes, weights) = (weights, weights.to_array());
                 // One expansion per slot with a constant index (a loop over the four was kept
                 // as a loop, reading each lane through memory; a closure called four times was
                 // left out of line, and so compiled without AVX, once it held bounds checks).
@@ -1687,7 +1749,11 @@ impl Block<'_, '_> {
                                 dg_of[0] += 1.0 * wn;
                                 dg_of[1] += 0.0 * wn;
                             }
-                            dq = isa.dq_add(dq, reals[$i], rows.dual(joints[$i]), signed, $i);
+                            let dual = match entries {
+                                Some(e) => Vec4::from(e[$i].rigid.dual),
+                                None => rows.dual(joints[$i]),
+                            };
+                            dq = isa.dq_add(dq, reals[$i], dual, signed, $i);
                         }
                     }};
                 }
