@@ -66,7 +66,9 @@
 //! the lane that needs it), except rigid DQS over prepared influences whose joints are all
 //! below 256, which reads each joint's rigid part from a small stack copy of 256 32-byte
 //! rows indexed by the joint's low byte (`SmallRigid`: no bounds check, one-shift
-//! addresses). The other per-frame preparation is one scan of the palette for the **rigid
+//! addresses, one 32-byte load per slot) and takes each slot's DQS sign from a table of the
+//! pivot test `dot4(real_p, real_j) < 0` for every pair of joints the range names, built
+//! with the scalar kernel's products and sums, so the same bits. The other per-frame preparation is one scan of the palette for the **rigid
 //! fast path**: when every entry's scale/shear part is exactly the identity (what
 //! [`PaletteEntry::from_matrix`] snaps rigid joints to), DQS does not read or blend the nine
 //! scale/shear entries per influence. Blending identities gives the matrix
@@ -180,15 +182,17 @@ pub(super) fn skin_range(
         SkinningMethod::Dqs => Kind::Dqs,
     };
     // Rigid DQS over prepared influences naming joints below 256 only (nearly every
-    // rig's): the rigid parts as small rows (see `SmallRigid`), when the range is long
-    // enough to repay building them (8 KiB written, about 16 instructions a vertex saved).
+    // rig's): the rigid parts as small rows and the pivot test of every pair of joints
+    // (see `SmallRigid`), when the range is long enough to repay building them.
     let mut small = None;
     let rows: SmallRigid;
-    if kind == Kind::DqsRigid
-        && out_positions.len() >= SMALL_RIGID_MIN_VERTICES
-        && prepared.is_some_and(|p| p.max_joint().is_some_and(|m| m < 256))
-    {
-        rows = small_rigid(palette);
+    let joints = prepared
+        .and_then(|p| p.max_joint())
+        .map(|m| usize::from(m) + 1);
+    if let Some(joints) = joints.filter(|&j| {
+        kind == Kind::DqsRigid && j <= 256 && out_positions.len() >= small_rigid_min_vertices(j)
+    }) {
+        rows = small_rigid(palette, joints);
         small = Some(&rows);
     }
     let job = Block {
@@ -318,18 +322,14 @@ trait Quads<const R: usize>: Reg {
     type Signs: Copy;
     /// `(+0, +0)`.
     fn dq_zero(self) -> Self::Dq;
+    /// `w` with the sign bits of the lanes set in `pattern` (bit `k`: lane `k`, below 16)
+    /// flipped: `-w` there (what the scalar kernel's negation is), `w` elsewhere.
+    fn flip_signs(self, w: Vec4, pattern: usize) -> Vec4;
     /// The weights `signed` of four slots for [`Quads::dq_add`].
     fn dq_signs(self, signed: Vec4) -> Self::Signs;
-    /// `acc + (real · s, dual · s)` with `s` the weight of slot `i` of `signs`, per component
-    /// one IEEE product and one sum (what `Vec4` arithmetic does).
-    fn dq_add(
-        self,
-        acc: Self::Dq,
-        real: Vec4,
-        dual: Vec4,
-        signs: Self::Signs,
-        i: usize,
-    ) -> Self::Dq;
+    /// `acc + (row[0] · s, row[1] · s)` (real and dual part) with `s` the weight of slot `i`
+    /// of `signs`, per component one IEEE product and one sum (what `Vec4` arithmetic does).
+    fn dq_add(self, acc: Self::Dq, row: [Vec4; 2], signs: Self::Signs, i: usize) -> Self::Dq;
     /// `4·R` lanes' sums (lane `4r + k` in `rows[r][k]`) as lanes: real and dual part.
     fn dq_lanes(self, rows: [[Self::Dq; 4]; R]) -> (V4<Self>, V4<Self>);
 }
@@ -455,13 +455,17 @@ impl Quads<1> for Vec4 {
         [Vec4::ZERO; 2]
     }
     #[inline(always)]
+    fn flip_signs(self, w: Vec4, pattern: usize) -> Vec4 {
+        Vec4::select(OPPOSITE_MASKS[pattern & 15], -w, w)
+    }
+    #[inline(always)]
     fn dq_signs(self, signed: Vec4) -> Vec4 {
         signed
     }
     #[inline(always)]
-    fn dq_add(self, acc: [Vec4; 2], real: Vec4, dual: Vec4, signs: Vec4, i: usize) -> [Vec4; 2] {
+    fn dq_add(self, acc: [Vec4; 2], row: [Vec4; 2], signs: Vec4, i: usize) -> [Vec4; 2] {
         let s = Vec4::splat(signs[i]);
-        [acc[0] + real * s, acc[1] + dual * s]
+        [acc[0] + row[0] * s, acc[1] + row[1] * s]
     }
     #[inline(always)]
     fn dq_lanes(self, rows: [[[Vec4; 2]; 4]; 1]) -> (V4<Self>, V4<Self>) {
@@ -489,7 +493,7 @@ mod avx_lanes {
     use glam::Vec4;
     use pulp::x86::V3;
 
-    use super::{Quads, Reg, F, V4};
+    use super::{Quads, Reg, F, OPPOSITE_SIGNS, V4};
 
     /// Eight `f32` lanes, or eight conditions (all-ones or all-zeros lanes).
     #[derive(Clone, Copy)]
@@ -707,11 +711,17 @@ mod avx_lanes {
             self.simd.avx._mm256_setzero_ps()
         }
         #[inline(always)]
+        fn flip_signs(self, w: Vec4, pattern: usize) -> Vec4 {
+            // One exclusive or with the pattern's sign bits, not a select of `-w` and `w`.
+            let signs = Vec4::from_array(OPPOSITE_SIGNS[pattern & 15]);
+            self.simd.sse._mm_xor_ps(w.into(), signs.into()).into()
+        }
+        #[inline(always)]
         fn dq_signs(self, signed: Vec4) -> __m256 {
             self.simd.avx._mm256_set_m128(signed.into(), signed.into())
         }
         #[inline(always)]
-        fn dq_add(self, acc: __m256, real: Vec4, dual: Vec4, signs: __m256, i: usize) -> __m256 {
+        fn dq_add(self, acc: __m256, row: [Vec4; 2], signs: __m256, i: usize) -> __m256 {
             let avx = self.simd.avx;
             // Both halves hold the four weights, so an in-half permute spreads slot `i`.
             let s = match i {
@@ -720,7 +730,8 @@ mod avx_lanes {
                 2 => avx._mm256_permute_ps::<0xAA>(signs),
                 _ => avx._mm256_permute_ps::<0xFF>(signs),
             };
-            let pair = avx._mm256_set_m128(dual.into(), real.into());
+            // One 256-bit value (a cast, so a row in memory is one 32-byte load).
+            let pair: __m256 = bytemuck::cast(row);
             avx._mm256_add_ps(acc, avx._mm256_mul_ps(pair, s))
         }
         /// An 8×8 transpose: unpacks and shuffles within each half give, per half, four
@@ -1241,54 +1252,193 @@ struct Block<'j, 'a> {
     start: usize,
 }
 
-/// Where the DQS kernel reads a joint's rigid part. (One lookup giving both parts cost
-/// 1.5 more instructions a vertex.)
+/// Where the DQS kernel reads a joint's rigid part, and how it tells which slots lie in the
+/// pivot's opposite hemisphere. (One lookup giving both parts cost 1.5 more instructions a
+/// vertex.)
 trait RigidRows {
+    /// What the hemisphere test needs of a lane's pivot, read once per lane.
+    type Pivot: Copy;
     /// The real part.
     fn real(&self, joint: u16) -> Vec4;
-    /// The dual part.
-    fn dual(&self, joint: u16) -> Vec4;
+    /// The real and the dual part.
+    fn row(&self, joint: u16) -> [Vec4; 2];
+    /// The pivot `joint`'s [`RigidRows::Pivot`].
+    fn pivot(&self, joint: u16) -> Self::Pivot;
+    /// The weights of a group of four slots (`joints`, their real parts `reals`), each
+    /// negated (its sign bit flipped) where `dot4(pivot, real) < 0`, the scalar kernel's
+    /// test (`cpu.rs`): the slot's rotation lies in the pivot's opposite hemisphere.
+    fn signed<const R: usize, L: Quads<R>>(
+        &self,
+        isa: L,
+        pivot: Self::Pivot,
+        joints: [u16; 4],
+        reals: [Vec4; 4],
+        weights: Vec4,
+    ) -> Vec4;
+}
+
+/// `dot4(pivot, reals[k]) < 0` for the four slots, one slot per lane, with `pivot` given one
+/// component per register: the same products, summed `((x + y) + z) + w` as `dot4` of
+/// `cpu.rs`.
+#[inline(always)]
+fn opposite_by_dots(pivot: [Vec4; 4], reals: [Vec4; 4]) -> BVec4A {
+    let [px, py, pz, pw] = pivot;
+    let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
+    (px * rx + py * ry + pz * rz + pw * rw).cmplt(Vec4::ZERO)
 }
 
 impl RigidRows for [PaletteEntry] {
+    /// The pivot's real part, one component splatted per register.
+    type Pivot = [Vec4; 4];
     #[inline(always)]
     fn real(&self, joint: u16) -> Vec4 {
         Vec4::from(self[usize::from(joint)].rigid.real)
     }
     #[inline(always)]
-    fn dual(&self, joint: u16) -> Vec4 {
-        Vec4::from(self[usize::from(joint)].rigid.dual)
+    fn row(&self, joint: u16) -> [Vec4; 2] {
+        let e = &self[usize::from(joint)].rigid;
+        [e.real.into(), e.dual.into()]
+    }
+    #[inline(always)]
+    fn pivot(&self, joint: u16) -> [Vec4; 4] {
+        let p = self.real(joint);
+        [p.x, p.y, p.z, p.w].map(Vec4::splat)
+    }
+    #[inline(always)]
+    fn signed<const R: usize, L: Quads<R>>(
+        &self,
+        _: L,
+        pivot: [Vec4; 4],
+        _: [u16; 4],
+        reals: [Vec4; 4],
+        weights: Vec4,
+    ) -> Vec4 {
+        Vec4::select(opposite_by_dots(pivot, reals), -weights, weights)
     }
 }
 
-/// The rigid parts of a palette's first 256 entries (zeros past its end), for influences
-/// whose joints are all below 256 (`PreparedInfluences::max_joint`): indexed by the
-/// joint's low byte, so a read needs no bounds check, and 32-byte rows, so its address is
-/// one shift. Built on the stack per range (8 KiB), so nothing is allocated.
-type SmallRigid = [[Vec4; 2]; 256];
+/// For rigid DQS over prepared influences whose joints are all below 256
+/// (`PreparedInfluences::max_joint`), built on the stack per range (16 KiB), so nothing is
+/// allocated:
+/// - the rigid parts of the palette's first 256 entries (zeros past its end) as 32-byte
+///   rows indexed by the joint's low byte, so a read needs no bounds check and its address
+///   is one shift;
+/// - the hemisphere test of every pair of joints the range can name: bit `j % 64` of
+///   `opposite[p][j / 64]` is `dot4(real_p, real_j) < 0`, so a lane's slot signs are a few
+///   bit operations and one 16-byte load instead of a transpose and a dot product of its
+///   slots' real parts with its pivot's.
+struct SmallRigid {
+    rows: [[Vec4; 2]; 256],
+    opposite: [[u64; 4]; 256],
+}
 
-/// The shortest range for which rigid DQS builds [`SmallRigid`] rows.
-const SMALL_RIGID_MIN_VERTICES: usize = 128;
+/// The shortest range for which rigid DQS builds a [`SmallRigid`]: at least 128 vertices,
+/// and `joints² / 8` for `joints` joints, since its pair table costs about 2.3 instructions
+/// a pair to build and saves about 20 a vertex.
+fn small_rigid_min_vertices(joints: usize) -> usize {
+    (joints * joints / 8).max(128)
+}
 
-/// The [`SmallRigid`] rows of `palette`.
-fn small_rigid(palette: &[PaletteEntry]) -> SmallRigid {
-    let mut rows = [[Vec4::ZERO; 2]; 256];
-    for (row, e) in rows.iter_mut().zip(palette) {
+/// The 16 patterns of four bits (bit `k` set: lane `k` set) as lane masks.
+const OPPOSITE_MASKS: [BVec4A; 16] = {
+    let mut m = [BVec4A::new(false, false, false, false); 16];
+    let mut i = 0;
+    while i < 16 {
+        m[i] = BVec4A::new(i & 1 != 0, i & 2 != 0, i & 4 != 0, i & 8 != 0);
+        i += 1;
+    }
+    m
+};
+
+/// The same patterns as sign bits: `-0.0` in the lanes set, `+0.0` in the others.
+const OPPOSITE_SIGNS: [[f32; 4]; 16] = {
+    let mut m = [[0.0; 4]; 16];
+    let mut i = 0;
+    while i < 16 {
+        let mut k = 0;
+        while k < 4 {
+            m[i][k] = if i & (1 << k) != 0 { -0.0 } else { 0.0 };
+            k += 1;
+        }
+        i += 1;
+    }
+    m
+};
+
+/// The [`SmallRigid`] of `palette`, whose hemisphere table covers joints `0..joints`
+/// (`joints ≤ 256` and `≤ palette.len()`; the other pairs are false).
+fn small_rigid(palette: &[PaletteEntry], joints: usize) -> SmallRigid {
+    let mut t = SmallRigid {
+        rows: [[Vec4::ZERO; 2]; 256],
+        opposite: [[0; 4]; 256],
+    };
+    for (row, e) in t.rows.iter_mut().zip(palette) {
         *row = [e.rigid.real.into(), e.rigid.dual.into()];
     }
-    rows
+    let joints = joints.min(256).min(palette.len());
+    // The real parts of four joints at a time, one component per register.
+    let mut quads = [[Vec4::ZERO; 4]; 64];
+    for (q, rows) in quads.iter_mut().zip(t.rows.chunks_exact(4)) {
+        *q = crate::anim::lanes::transpose([rows[0][0], rows[1][0], rows[2][0], rows[3][0]]);
+    }
+    for p in 0..joints {
+        let r = t.rows[p][0];
+        let pivot = [r.x, r.y, r.z, r.w].map(Vec4::splat);
+        for (g, q) in quads.iter().enumerate().take(joints.div_ceil(4)) {
+            let [qx, qy, qz, qw] = *q;
+            let [px, py, pz, pw] = pivot;
+            // The joints of the group below `joints` only.
+            let kept = (1u32 << (joints - 4 * g).min(4)) - 1;
+            let bits = (px * qx + py * qy + pz * qz + pw * qw)
+                .cmplt(Vec4::ZERO)
+                .bitmask()
+                & kept;
+            t.opposite[p][g / 16] |= u64::from(bits) << (4 * (g % 16));
+        }
+    }
+    t
 }
 
 impl RigidRows for SmallRigid {
+    /// The pivot joint's low byte: its row of the hemisphere table.
+    type Pivot = u8;
     #[inline(always)]
     fn real(&self, joint: u16) -> Vec4 {
         // Every joint read is below 256 (see the type), so the low byte is the joint.
-        self[usize::from(joint as u8)][0]
+        self.rows[usize::from(joint as u8)][0]
     }
     #[inline(always)]
-    fn dual(&self, joint: u16) -> Vec4 {
-        self[usize::from(joint as u8)][1]
+    fn row(&self, joint: u16) -> [Vec4; 2] {
+        self.rows[usize::from(joint as u8)]
     }
+    #[inline(always)]
+    fn pivot(&self, joint: u16) -> u8 {
+        joint as u8
+    }
+    #[inline(always)]
+    fn signed<const R: usize, L: Quads<R>>(
+        &self,
+        isa: L,
+        pivot: u8,
+        joints: [u16; 4],
+        _: [Vec4; 4],
+        weights: Vec4,
+    ) -> Vec4 {
+        let row = &self.opposite[usize::from(pivot)];
+        let pattern = opposite_bit(row, joints[0])
+            | opposite_bit(row, joints[1]) << 1
+            | opposite_bit(row, joints[2]) << 2
+            | opposite_bit(row, joints[3]) << 3;
+        isa.flip_signs(weights, pattern as usize & 15)
+    }
+}
+
+/// Bit `joint` of a [`SmallRigid`] hemisphere row (a function, not a closure, so that it is
+/// always inlined into the AVX2 kernel).
+#[inline(always)]
+fn opposite_bit(row: &[u64; 4], joint: u16) -> u64 {
+    let j = joint as u8;
+    (row[usize::from(j >> 6)] >> (j & 63)) & 1
 }
 
 /// One skinned lane's influences for the DQS blend, prepared (`prepare_vertex`): the pivot
@@ -1689,9 +1839,8 @@ impl Block<'_, '_> {
             let Some(inf) = lanes.lane::<C>(lane, count) else {
                 continue;
             };
-            // The pivot's real part, one component per register, for the sign tests below.
-            let pivot = rows.real(inf.pivot);
-            let [px, py, pz, pw] = [pivot.x, pivot.y, pivot.z, pivot.w].map(Vec4::splat);
+            // What the sign tests below need of the pivot.
+            let pivot = rows.pivot(inf.pivot);
             // Scale/shear columns (two-phase) or the diagonal and off-diagonal sums (rigid,
             // when the source has not summed them), real and dual parts.
             let mut s = [Vec3::ZERO; 3];
@@ -1723,12 +1872,8 @@ impl Block<'_, '_> {
                         rows.real(joints[3]),
                     ],
                 };
-                // `dot4(pivot, real) < 0` for the four slots, one slot per lane: the same
-                // products, summed `((x + y) + z) + w` as `dot4` of `cpu.rs`.
-                let [rx, ry, rz, rw] = crate::anim::lanes::transpose(reals);
-                let dots = px * rx + py * ry + pz * rz + pw * rw;
                 // `-wn` where the slot's rotation is in the pivot's opposite hemisphere.
-                let signed = isa.dq_signs(Vec4::select(dots.cmplt(Vec4::ZERO), -weights, weights));
+                let signed = isa.dq_signs(rows.signed(isa, pivot, joints, reals, weights));
                 let (weight_lanes, weights) = (weights, weights.to_array());
                 // One expansion per slot with a constant index (a loop over the four was kept
                 // as a loop, reading each lane through memory; a closure called four times was
@@ -1749,11 +1894,11 @@ impl Block<'_, '_> {
                                 dg_of[0] += 1.0 * wn;
                                 dg_of[1] += 0.0 * wn;
                             }
-                            let dual = match entries {
-                                Some(e) => Vec4::from(e[$i].rigid.dual),
-                                None => rows.dual(joints[$i]),
+                            let row = match entries {
+                                Some(e) => [reals[$i], Vec4::from(e[$i].rigid.dual)],
+                                None => rows.row(joints[$i]),
                             };
-                            dq = isa.dq_add(dq, reals[$i], dual, signed, $i);
+                            dq = isa.dq_add(dq, row, signed, $i);
                         }
                     }};
                 }
@@ -2086,6 +2231,65 @@ mod tests {
     }
 
     #[test]
+    fn the_hemisphere_table_is_the_scalar_pivot_test() {
+        // Random rotations, each also negated (the same rotation, opposite hemisphere), a
+        // zero and a NaN real part, so every bit pattern and both edges of `< 0` occur.
+        let mut rng = Rng::new(0x4E15);
+        let mut palette: Vec<_> = (0..127).map(|_| rigid(&mut rng)).collect();
+        let flipped: Vec<_> = palette
+            .iter()
+            .map(|e| {
+                let mut f = *e;
+                f.rigid.real = -e.rigid.real;
+                f
+            })
+            .collect();
+        palette.extend(flipped);
+        let mut zero = rigid(&mut rng);
+        zero.rigid.real = Quat::from_xyzw(0.0, -0.0, 0.0, 0.0);
+        let mut nan = rigid(&mut rng);
+        nan.rigid.real = Quat::from_xyzw(f32::NAN, 0.0, 0.0, 1.0);
+        palette.extend([zero, nan]);
+        assert_eq!(palette.len(), 256);
+        let dot4 = |a: Vec4, b: Vec4| a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
+        for joints in [1, 13, 64, 65, 200, 256] {
+            let t = small_rigid(&palette, joints);
+            for p in 0..256 {
+                for j in 0..256 {
+                    let bit = (t.opposite[p][j / 64] >> (j % 64)) & 1 == 1;
+                    let expected = p < joints
+                        && j < joints
+                        && dot4(palette[p].rigid.real.into(), palette[j].rigid.real.into()) < 0.0;
+                    assert_eq!(bit, expected, "pivot {p}, joint {j}, {joints} joints");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_width_matches_the_scalar_kernel_through_the_hemisphere_table() {
+        // Enough vertices over 256 joints for rigid DQS to build its pair table
+        // (`small_rigid_min_vertices`), joints in every 64-bit word of a table row, and each
+        // rotation twice with opposite signs.
+        let mut rng = Rng::new(0x7AB1);
+        let mut palette: Vec<_> = (0..128).map(|_| rigid(&mut rng)).collect();
+        let flipped: Vec<_> = palette
+            .iter()
+            .map(|e| {
+                let mut f = *e;
+                f.rigid = DualQuat {
+                    real: -e.rigid.real,
+                    dual: -e.rigid.dual,
+                };
+                f
+            })
+            .collect();
+        palette.extend(flipped);
+        let vertices = small_rigid_min_vertices(256) + 11;
+        check_widths(&case(77, vertices, 4, palette), "256 joints");
+    }
+
+    #[test]
     fn every_width_matches_the_scalar_kernel_with_scale_and_shear() {
         for count in [1, 3, 4, 5, 8] {
             let mut rng = Rng::new(0xABCD + count as u64);
@@ -2161,7 +2365,7 @@ mod tests {
         let palette: Vec<_> = (0..10).map(|_| rigid(&mut rng)).collect();
         let c = case(3, 96, 4, palette);
         let prepared_influences = PreparedInfluences::new(c.influences.clone()).expect("prepares");
-        let rows = small_rigid(&c.palette);
+        let rows = small_rigid(&c.palette, c.palette.len());
         // Raw; prepared with the palette's own rows; prepared with the small rows.
         for (width, prepared, small) in [KernelWidth::Lanes4, KernelWidth::Lanes8]
             .into_iter()
