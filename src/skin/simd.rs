@@ -82,6 +82,8 @@
 // turns into one vector instruction each.
 #![allow(clippy::needless_range_loop)]
 
+use std::cell::RefCell;
+
 use glam::{BVec4A, Vec3, Vec3A, Vec4};
 
 use super::cpu::{morph_vertex, Deform, JobInputs};
@@ -184,29 +186,61 @@ pub(super) fn skin_range(
     // Rigid DQS over prepared influences naming joints below 256 only (nearly every
     // rig's): the rigid parts as small rows and the pivot test of every pair of joints
     // (see `SmallRigid`), when the range is long enough to repay building them.
-    let mut small = None;
-    let rows: SmallRigid;
+    let job = Block {
+        inputs,
+        influences,
+        prepared,
+        palette,
+        small: None,
+        start,
+    };
     let joints = prepared
         .and_then(|p| p.max_joint())
         .map(|m| usize::from(m) + 1);
     if let Some(joints) = joints.filter(|&j| {
         kind == Kind::DqsRigid && j <= 256 && out_positions.len() >= small_rigid_min_vertices(j)
     }) {
-        rows = small_rigid(palette, joints);
-        small = Some(&rows);
+        let rows = small_rows(palette);
+        // This thread's pair table; were it unavailable (the thread exiting, or borrowed),
+        // the range runs without it, with the same bits.
+        let mut out_normals = out_normals;
+        let with_table = PAIR_SIGNS.try_with(|cell| {
+            let mut slot = cell.try_borrow_mut().ok()?;
+            let signs = slot.get_or_insert_with(new_pair_signs);
+            fill_pair_signs(signs, palette, joints);
+            let small = SmallRigid { rows, signs };
+            let job = Block {
+                small: Some(&small),
+                ..job
+            };
+            Some(run_width(
+                width,
+                &job,
+                kind,
+                &mut *out_positions,
+                out_normals.as_deref_mut(),
+            ))
+        });
+        return match with_table {
+            Ok(Some(done)) => done,
+            _ => run_width(width, &job, kind, out_positions, out_normals),
+        };
     }
-    let job = Block {
-        inputs,
-        influences,
-        prepared,
-        palette,
-        small,
-        start,
-    };
+    run_width(width, &job, kind, out_positions, out_normals)
+}
+
+/// Runs `job` on the `width` kernel.
+fn run_width(
+    width: KernelWidth,
+    job: &Block<'_, '_>,
+    kind: Kind,
+    out_positions: &mut [Vec3],
+    out_normals: Option<&mut [Vec3]>,
+) -> usize {
     match width {
         KernelWidth::Scalar => 0,
         KernelWidth::Lanes4 => job.dispatch::<1, _>(Vec4::ZERO, kind, out_positions, out_normals),
-        KernelWidth::Lanes8 => lanes8(&job, kind, out_positions, out_normals),
+        KernelWidth::Lanes8 => lanes8(job, kind, out_positions, out_normals),
     }
 }
 
@@ -1248,7 +1282,7 @@ struct Block<'j, 'a> {
     palette: &'j [PaletteEntry],
     /// The palette's rigid parts as [`SmallRigid`] rows, for rigid DQS over prepared
     /// influences whose joints are all below 256.
-    small: Option<&'j SmallRigid>,
+    small: Option<&'j SmallRigid<'j>>,
     start: usize,
 }
 
@@ -1318,23 +1352,41 @@ impl RigidRows for [PaletteEntry] {
 }
 
 /// For rigid DQS over prepared influences whose joints are all below 256
-/// (`PreparedInfluences::max_joint`), built on the stack per range (16 KiB), so nothing is
-/// allocated:
+/// (`PreparedInfluences::max_joint`):
 /// - the rigid parts of the palette's first 256 entries (zeros past its end) as 32-byte
 ///   rows indexed by the joint's low byte, so a read needs no bounds check and its address
-///   is one shift;
-/// - the hemisphere test of every pair of joints the range can name: bit `j % 64` of
-///   `opposite[p][j / 64]` is `dot4(real_p, real_j) < 0`, so a lane's slot signs are a few
-///   bit operations and one 16-byte load instead of a transpose and a dot product of its
-///   slots' real parts with its pivot's.
-struct SmallRigid {
+///   is one shift (built on the stack per range, 8 KiB);
+/// - the pivot test of every pair of joints the range can name ([`PairSigns`]), so a
+///   lane's slot signs are four byte loads, three additions and one 16-byte load instead
+///   of a transpose and a dot product of its slots' real parts with its pivot's.
+struct SmallRigid<'t> {
     rows: [[Vec4; 2]; 256],
-    opposite: [[u64; 4]; 256],
+    signs: &'t PairSigns,
+}
+
+/// `signs[p][j]` is 1 where `dot4(real_p, real_j) < 0` (the DQS pivot test of `cpu.rs`,
+/// with its products and sums, so the same answer), else 0, for the joints `p, j` below the
+/// count it was last filled for ([`fill_pair_signs`]; the other entries are stale). One byte
+/// a pair, so that a lookup is one load at `row + joint`: 64 KiB, kept per thread.
+type PairSigns = [[u8; 256]; 256];
+
+thread_local! {
+    /// This thread's [`PairSigns`]: allocated by its first long rigid DQS range and reused
+    /// by every later one, so warm frames allocate nothing.
+    static PAIR_SIGNS: RefCell<Option<Box<PairSigns>>> = const { RefCell::new(None) };
+}
+
+/// A zeroed [`PairSigns`] on the heap (not built on the stack first).
+fn new_pair_signs() -> Box<PairSigns> {
+    vec![[0u8; 256]; 256]
+        .into_boxed_slice()
+        .try_into()
+        .expect("256 rows")
 }
 
 /// The shortest range for which rigid DQS builds a [`SmallRigid`]: at least 128 vertices,
-/// and `joints² / 8` for `joints` joints, since its pair table costs about 2.3 instructions
-/// a pair to build and saves about 20 a vertex.
+/// and `joints² / 8` for `joints` joints, since its pair table costs about 2.5 instructions
+/// a pair to fill and saves about 30 a vertex.
 fn small_rigid_min_vertices(joints: usize) -> usize {
     (joints * joints / 8).max(128)
 }
@@ -1365,42 +1417,42 @@ const OPPOSITE_SIGNS: [[f32; 4]; 16] = {
     m
 };
 
-/// The [`SmallRigid`] of `palette`, whose hemisphere table covers joints `0..joints`
-/// (`joints ≤ 256` and `≤ palette.len()`; the other pairs are false).
-fn small_rigid(palette: &[PaletteEntry], joints: usize) -> SmallRigid {
-    let mut t = SmallRigid {
-        rows: [[Vec4::ZERO; 2]; 256],
-        opposite: [[0; 4]; 256],
-    };
-    for (row, e) in t.rows.iter_mut().zip(palette) {
+/// The rigid rows of [`SmallRigid`] for `palette`.
+fn small_rows(palette: &[PaletteEntry]) -> [[Vec4; 2]; 256] {
+    let mut rows = [[Vec4::ZERO; 2]; 256];
+    for (row, e) in rows.iter_mut().zip(palette) {
         *row = [e.rigid.real.into(), e.rigid.dual.into()];
     }
-    let joints = joints.min(256).min(palette.len());
-    // The real parts of four joints at a time, one component per register.
-    let mut quads = [[Vec4::ZERO; 4]; 64];
-    for (q, rows) in quads.iter_mut().zip(t.rows.chunks_exact(4)) {
-        *q = crate::anim::lanes::transpose([rows[0][0], rows[1][0], rows[2][0], rows[3][0]]);
-    }
-    for p in 0..joints {
-        let r = t.rows[p][0];
-        let pivot = [r.x, r.y, r.z, r.w].map(Vec4::splat);
-        for (g, q) in quads.iter().enumerate().take(joints.div_ceil(4)) {
-            let [qx, qy, qz, qw] = *q;
-            let [px, py, pz, pw] = pivot;
-            // The joints of the group below `joints` only.
-            let kept = (1u32 << (joints - 4 * g).min(4)) - 1;
-            let bits = (px * qx + py * qy + pz * qz + pw * qw)
-                .cmplt(Vec4::ZERO)
-                .bitmask()
-                & kept;
-            t.opposite[p][g / 16] |= u64::from(bits) << (4 * (g % 16));
-        }
-    }
-    t
+    rows
 }
 
-impl RigidRows for SmallRigid {
-    /// The pivot joint's low byte: its row of the hemisphere table.
+/// Fills `signs` for the joints `0..joints` of `palette` (`joints ≤ 256`; at most
+/// `palette.len()` are filled), four joints at a time.
+fn fill_pair_signs(signs: &mut PairSigns, palette: &[PaletteEntry], joints: usize) {
+    let joints = joints.min(256).min(palette.len());
+    // The real parts of four joints at a time, one component per register.
+    let real = |j: usize| palette.get(j).map_or(Vec4::ZERO, |e| e.rigid.real.into());
+    let mut quads = [[Vec4::ZERO; 4]; 64];
+    for (g, q) in quads.iter_mut().enumerate().take(joints.div_ceil(4)) {
+        *q = crate::anim::lanes::transpose([0, 1, 2, 3].map(|k| real(4 * g + k)));
+    }
+    for (p, row) in signs.iter_mut().enumerate().take(joints) {
+        let r = real(p);
+        let [px, py, pz, pw] = [r.x, r.y, r.z, r.w].map(Vec4::splat);
+        for (g, q) in quads.iter().enumerate().take(joints.div_ceil(4)) {
+            let [qx, qy, qz, qw] = *q;
+            let bits = (px * qx + py * qy + pz * qz + pw * qw)
+                .cmplt(Vec4::ZERO)
+                .bitmask();
+            for (k, sign) in row[4 * g..4 * g + 4].iter_mut().enumerate() {
+                *sign = ((bits >> k) & 1) as u8;
+            }
+        }
+    }
+}
+
+impl RigidRows for SmallRigid<'_> {
+    /// The pivot joint's low byte: its row of the pair table.
     type Pivot = u8;
     #[inline(always)]
     fn real(&self, joint: u16) -> Vec4 {
@@ -1424,21 +1476,11 @@ impl RigidRows for SmallRigid {
         _: [Vec4; 4],
         weights: Vec4,
     ) -> Vec4 {
-        let row = &self.opposite[usize::from(pivot)];
-        let pattern = opposite_bit(row, joints[0])
-            | opposite_bit(row, joints[1]) << 1
-            | opposite_bit(row, joints[2]) << 2
-            | opposite_bit(row, joints[3]) << 3;
-        isa.flip_signs(weights, pattern as usize & 15)
+        let row = &self.signs[usize::from(pivot)];
+        let sign = |k: usize| usize::from(row[usize::from(joints[k] as u8)]);
+        let pattern = sign(0) + 2 * sign(1) + 4 * sign(2) + 8 * sign(3);
+        isa.flip_signs(weights, pattern & 15)
     }
-}
-
-/// Bit `joint` of a [`SmallRigid`] hemisphere row (a function, not a closure, so that it is
-/// always inlined into the AVX2 kernel).
-#[inline(always)]
-fn opposite_bit(row: &[u64; 4], joint: u16) -> u64 {
-    let j = joint as u8;
-    (row[usize::from(j >> 6)] >> (j & 63)) & 1
 }
 
 /// One skinned lane's influences for the DQS blend, prepared (`prepare_vertex`): the pivot
@@ -2252,15 +2294,19 @@ mod tests {
         palette.extend([zero, nan]);
         assert_eq!(palette.len(), 256);
         let dot4 = |a: Vec4, b: Vec4| a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
-        for joints in [1, 13, 64, 65, 200, 256] {
-            let t = small_rigid(&palette, joints);
-            for p in 0..256 {
-                for j in 0..256 {
-                    let bit = (t.opposite[p][j / 64] >> (j % 64)) & 1 == 1;
-                    let expected = p < joints
-                        && j < joints
-                        && dot4(palette[p].rigid.real.into(), palette[j].rigid.real.into()) < 0.0;
-                    assert_eq!(bit, expected, "pivot {p}, joint {j}, {joints} joints");
+        // One table refilled for fewer joints each time, as a thread's table is reused.
+        let mut signs = new_pair_signs();
+        for joints in [256, 200, 65, 64, 13, 1] {
+            fill_pair_signs(&mut signs, &palette, joints);
+            for p in 0..joints {
+                for j in 0..joints {
+                    let expected =
+                        dot4(palette[p].rigid.real.into(), palette[j].rigid.real.into()) < 0.0;
+                    assert_eq!(
+                        signs[p][j],
+                        u8::from(expected),
+                        "pivot {p}, joint {j}, {joints} joints"
+                    );
                 }
             }
         }
@@ -2365,7 +2411,12 @@ mod tests {
         let palette: Vec<_> = (0..10).map(|_| rigid(&mut rng)).collect();
         let c = case(3, 96, 4, palette);
         let prepared_influences = PreparedInfluences::new(c.influences.clone()).expect("prepares");
-        let rows = small_rigid(&c.palette, c.palette.len());
+        let mut signs = new_pair_signs();
+        fill_pair_signs(&mut signs, &c.palette, c.palette.len());
+        let rows = SmallRigid {
+            rows: small_rows(&c.palette),
+            signs: &signs,
+        };
         // Raw; prepared with the palette's own rows; prepared with the small rows.
         for (width, prepared, small) in [KernelWidth::Lanes4, KernelWidth::Lanes8]
             .into_iter()
