@@ -605,9 +605,10 @@ mod avx_lanes {
         }
         #[inline(always)]
         fn select(m: Self, a: Self, b: Self) -> Self {
-            // Bitwise, as glam's `Vec4::select`: the masks are whole lanes.
-            let avx = m.simd.avx;
-            m.with(avx._mm256_or_ps(avx._mm256_and_ps(m.v, a.v), avx._mm256_andnot_ps(m.v, b.v)))
+            // A blend by each lane's sign bit: the masks are whole lanes (all ones or all
+            // zeros), so it picks what glam's bitwise `Vec4::select` picks, in one instruction
+            // instead of three.
+            m.with(m.simd.avx._mm256_blendv_ps(b.v, a.v, m.v))
         }
         #[inline(always)]
         fn or(a: Self, b: Self) -> Self {
