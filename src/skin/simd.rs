@@ -63,7 +63,7 @@
 //! vertex with the scalar `morph_vertex` first.
 //!
 //! Palette: the kernels read [`PaletteEntry`] rows as they are (one row per joint, read by
-//! the lane that needs it), except rigid DQS over prepared influences whose joints are all
+//! the lane that needs it), except DQS over prepared influences whose joints are all
 //! below 256, which reads each joint's rigid part from a small stack copy of 256 32-byte
 //! rows indexed by the joint's low byte (`SmallRigid`: no bounds check, one-shift
 //! addresses, one 32-byte load per slot) and takes each slot's DQS sign from a table of the
@@ -183,8 +183,8 @@ pub(super) fn skin_range(
         SkinningMethod::Dqs if is_rigid(palette) => Kind::DqsRigid,
         SkinningMethod::Dqs => Kind::Dqs,
     };
-    // Rigid DQS over prepared influences naming joints below 256 only (nearly every
-    // rig's): the rigid parts as small rows and the pivot test of every pair of joints
+    // DQS over prepared influences naming joints below 256 only (nearly every rig's): the
+    // rigid parts as small rows and the pivot test of every pair of joints
     // (see `SmallRigid`), when the range is long enough to repay building them.
     let job = Block {
         inputs,
@@ -198,7 +198,7 @@ pub(super) fn skin_range(
         .and_then(|p| p.max_joint())
         .map(|m| usize::from(m) + 1);
     if let Some(joints) = joints.filter(|&j| {
-        kind == Kind::DqsRigid && j <= 256 && out_positions.len() >= small_rigid_min_vertices(j)
+        kind != Kind::Lbs && j <= 256 && out_positions.len() >= small_rigid_min_vertices(j)
     }) {
         let rows = small_rows(palette);
         // This thread's pair table; were it unavailable (the thread exiting, or borrowed),
@@ -1281,7 +1281,7 @@ struct Block<'j, 'a> {
     /// kernel reaches it.
     prepared: Option<&'j PreparedInfluences>,
     palette: &'j [PaletteEntry],
-    /// The palette's rigid parts as [`SmallRigid`] rows, for rigid DQS over prepared
+    /// The palette's rigid parts as [`SmallRigid`] rows, for DQS over prepared
     /// influences whose joints are all below 256.
     small: Option<&'j SmallRigid<'j>>,
     start: usize,
@@ -1291,6 +1291,10 @@ struct Block<'j, 'a> {
 /// pivot's opposite hemisphere. (One lookup giving both parts cost 1.5 more instructions a
 /// vertex.)
 trait RigidRows {
+    /// Whether these are [`SmallRigid`] rows (read by the low byte of the joint, no bounds
+    /// check), which two-phase DQS reads instead of the rigid parts of the palette entries
+    /// it reads for their scale/shear parts.
+    const SMALL: bool;
     /// What the hemisphere test needs of a lane's pivot, read once per lane.
     type Pivot: Copy;
     /// The real part.
@@ -1323,6 +1327,7 @@ fn opposite_by_dots(pivot: [Vec4; 4], reals: [Vec4; 4]) -> BVec4A {
 }
 
 impl RigidRows for [PaletteEntry] {
+    const SMALL: bool = false;
     /// The pivot's real part, one component splatted per register.
     type Pivot = [Vec4; 4];
     #[inline(always)]
@@ -1352,7 +1357,7 @@ impl RigidRows for [PaletteEntry] {
     }
 }
 
-/// For rigid DQS over prepared influences whose joints are all below 256
+/// For DQS over prepared influences whose joints are all below 256
 /// (`PreparedInfluences::max_joint`):
 /// - the rigid parts of the palette's first 256 entries (zeros past its end) as 32-byte
 ///   rows indexed by the joint's low byte, so a read needs no bounds check and its address
@@ -1372,7 +1377,7 @@ struct SmallRigid<'t> {
 type PairSigns = [[u8; 256]; 256];
 
 thread_local! {
-    /// This thread's [`PairSigns`]: allocated by its first long rigid DQS range and reused
+    /// This thread's [`PairSigns`]: allocated by its first long DQS range and reused
     /// by every later one, so warm frames allocate nothing.
     static PAIR_SIGNS: RefCell<Option<Box<PairSigns>>> = const { RefCell::new(None) };
 }
@@ -1385,7 +1390,7 @@ fn new_pair_signs() -> Box<PairSigns> {
         .expect("256 rows")
 }
 
-/// The shortest range for which rigid DQS builds a [`SmallRigid`]: at least 128 vertices,
+/// The shortest range for which DQS builds a [`SmallRigid`]: at least 128 vertices,
 /// and `joints² / 8` for `joints` joints, since its pair table costs about 2.5 instructions
 /// a pair to fill and saves about 30 a vertex.
 fn small_rigid_min_vertices(joints: usize) -> usize {
@@ -1453,6 +1458,7 @@ fn fill_pair_signs(signs: &mut PairSigns, palette: &[PaletteEntry], joints: usiz
 }
 
 impl RigidRows for SmallRigid<'_> {
+    const SMALL: bool = true;
     /// The pivot joint's low byte: its row of the pair table.
     type Pivot = u8;
     #[inline(always)]
@@ -1639,15 +1645,14 @@ impl Block<'_, '_> {
             return self.run_lbs::<NORMALS, C>(out_positions, out_normals);
         }
         match (self.prepared, self.small) {
-            (Some(prepared), Some(small)) if KIND == 2 => self
-                .run_dqs::<R, L, NORMALS, KIND, C, _, _>(
-                    isa,
-                    small,
-                    #[inline(always)]
-                    |v0| PreparedLanes(prepared.block(v0, 4 * R)),
-                    out_positions,
-                    out_normals,
-                ),
+            (Some(prepared), Some(small)) => self.run_dqs::<R, L, NORMALS, KIND, C, _, _>(
+                isa,
+                small,
+                #[inline(always)]
+                |v0| PreparedLanes(prepared.block(v0, 4 * R)),
+                out_positions,
+                out_normals,
+            ),
             (Some(prepared), _) => self.run_dqs::<R, L, NORMALS, KIND, C, _, _>(
                 isa,
                 self.palette,
@@ -1907,8 +1912,10 @@ impl Block<'_, '_> {
                 // Two-phase reads the rigid parts from the same entries (through `rows` too,
                 // LLVM kept a second bounds check per slot).
                 let reals = match entries {
-                    Some([e0, e1, e2, e3]) => [e0, e1, e2, e3].map(|e| Vec4::from(e.rigid.real)),
-                    None => [
+                    Some([e0, e1, e2, e3]) if !P::SMALL => {
+                        [e0, e1, e2, e3].map(|e| Vec4::from(e.rigid.real))
+                    }
+                    _ => [
                         rows.real(joints[0]),
                         rows.real(joints[1]),
                         rows.real(joints[2]),
@@ -1938,8 +1945,8 @@ impl Block<'_, '_> {
                                 dg_of[1] += 0.0 * wn;
                             }
                             let row = match entries {
-                                Some(e) => [reals[$i], Vec4::from(e[$i].rigid.dual)],
-                                None => rows.row(joints[$i]),
+                                Some(e) if !P::SMALL => [reals[$i], Vec4::from(e[$i].rigid.dual)],
+                                _ => rows.row(joints[$i]),
                             };
                             dq = isa.dq_add(dq, row, signed, $i);
                         }
@@ -2315,7 +2322,7 @@ mod tests {
 
     #[test]
     fn every_width_matches_the_scalar_kernel_through_the_hemisphere_table() {
-        // Enough vertices over 256 joints for rigid DQS to build its pair table
+        // Enough vertices over 256 joints for DQS to build its pair table
         // (`small_rigid_min_vertices`), joints in every 64-bit word of a table row, and each
         // rotation twice with opposite signs.
         let mut rng = Rng::new(0x7AB1);
@@ -2333,7 +2340,13 @@ mod tests {
             .collect();
         palette.extend(flipped);
         let vertices = small_rigid_min_vertices(256) + 11;
-        check_widths(&case(77, vertices, 4, palette), "256 joints");
+        check_widths(&case(77, vertices, 4, palette.clone()), "256 joints");
+        // Two-phase DQS reads the same table (and the palette for scale and shear).
+        for k in [3, 100, 200] {
+            palette[k] = scaled(&mut rng);
+        }
+        assert!(!is_rigid(&palette));
+        check_widths(&case(78, vertices, 4, palette), "256 joints, scaled");
     }
 
     #[test]
