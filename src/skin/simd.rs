@@ -68,10 +68,10 @@
 //! rows indexed by the joint's low byte (`SmallRigid`: no bounds check, one-shift
 //! addresses, one 32-byte load per slot) and takes each slot's DQS sign from a table of the
 //! pivot test `dot4(real_p, real_j) < 0` for every pair of joints the range names, built
-//! with the scalar kernel's products and sums, so the same bits. The other per-frame preparation is one scan of the palette for the **rigid
-//! fast path**: when every entry's scale/shear part is exactly the identity (what
-//! [`PaletteEntry::from_matrix`] snaps rigid joints to), DQS does not read or blend the nine
-//! scale/shear entries per influence. Blending identities gives the matrix
+//! with the scalar kernel's products and sums, so the same bits. The other per-frame
+//! preparation is one scan of the palette for the **rigid fast path**: when every entry's
+//! scale/shear part is exactly the identity (what [`PaletteEntry::from_matrix`] snaps rigid
+//! joints to), DQS does not read or blend the nine scale/shear entries per influence. Blending identities gives the matrix
 //! `[[s, o, o], [o, s, o], [o, o, s]]` with `s = Σ 1·wᵢ` and `o = Σ 0·wᵢ` summed in slot order
 //! (the same numbers the general blend computes, including its signed zeros and any NaN), so
 //! the fast path takes just `s` and `o` (depending on the weights alone, so prepared once
@@ -1288,8 +1288,7 @@ struct Block<'j, 'a> {
 }
 
 /// Where the DQS kernel reads a joint's rigid part, and how it tells which slots lie in the
-/// pivot's opposite hemisphere. (One lookup giving both parts cost 1.5 more instructions a
-/// vertex.)
+/// pivot's opposite hemisphere.
 trait RigidRows {
     /// Whether these are [`SmallRigid`] rows (read by the low byte of the joint, no bounds
     /// check), which two-phase DQS reads instead of the rigid parts of the palette entries
@@ -1390,11 +1389,11 @@ fn new_pair_signs() -> Box<PairSigns> {
         .expect("256 rows")
 }
 
-/// The shortest range for which DQS builds a [`SmallRigid`]: at least 128 vertices,
-/// and `joints² / 8` for `joints` joints, since its pair table costs about 2.5 instructions
-/// a pair to fill and saves about 30 a vertex.
+/// The shortest range for which DQS builds a [`SmallRigid`]: at least 128 vertices, and
+/// `joints² / 2` for `joints` joints, since filling its pair table took about 7.6
+/// instructions a pair (31,000 for 64 joints) and it saves about 24 a vertex.
 fn small_rigid_min_vertices(joints: usize) -> usize {
-    (joints * joints / 8).max(128)
+    (joints * joints / 2).max(128)
 }
 
 /// The 16 patterns of four bits (bit `k` set: lane `k` set) as lane masks.
