@@ -2322,7 +2322,7 @@ mod tests {
     #[test]
     fn every_width_matches_the_scalar_kernel_through_the_hemisphere_table() {
         // Enough vertices over 256 joints for DQS to build its pair table
-        // (`small_rigid_min_vertices`), joints in every 64-bit word of a table row, and each
+        // (`small_rigid_min_vertices`), joints across the whole 256-byte row, and each
         // rotation twice with opposite signs.
         let mut rng = Rng::new(0x7AB1);
         let mut palette: Vec<_> = (0..128).map(|_| rigid(&mut rng)).collect();
